@@ -17,26 +17,18 @@ from pathlib import Path
 import numpy as np
 
 from .config import ConfigError, bounds, config_path, from_mapping, load_yaml
+from .kernels import expm
+from .kernels import zoh_step as kernels_zoh_step
 
 
 def small_expm(A: np.ndarray, terms: int = 12) -> np.ndarray:
-    """exp(A) of a small matrix by scaling and squaring with a Taylor series.
+    """exp(A) of a small matrix by scaling and squaring with a Taylor series (kernels.expm).
 
     For the 9x9 admittance matrices a dozen tiny products beat scipy.linalg.expm, whose Pade path
     goes through BLAS threads that stall when other processes hold the cores. Scaled to norm <= 0.25,
     12 Taylor terms leave a truncation error below 1e-16 relative; tests hold it to scipy's expm.
     """
-    norm = float(np.abs(A).sum(axis=-1).max())
-    squarings = max(0, int(np.ceil(np.log2(norm / 0.25)))) if norm > 0.25 else 0
-    X = A / (2.0**squarings)
-    result = np.eye(A.shape[-1]) + X
-    term = X
-    for k in range(2, terms + 1):
-        term = term @ X / k
-        result = result + term
-    for _ in range(squarings):
-        result = result @ result
-    return result
+    return expm(np.ascontiguousarray(A, dtype=np.float64), terms)
 
 
 def zoh_step(dp: np.ndarray, dv: np.ndarray, force: np.ndarray, M: np.ndarray, B: np.ndarray,
@@ -45,18 +37,15 @@ def zoh_step(dp: np.ndarray, dv: np.ndarray, force: np.ndarray, M: np.ndarray, B
     Any leading batch axes (e.g. the two arms) broadcast: dp (..., 3), M (..., 3, 3).
 
     State x = [dp, dv], x' = A x + G f with A = [[0, I], [-M^-1 K, -M^-1 B]], G = [0; M^-1].
-    The augmented exponential expm([[A, G], [0, 0]] h) gives both the transition and the input matrix.
+    The augmented exponential expm([[A, G], [0, 0]] h) gives both the transition and the input matrix
+    (kernels.zoh_step, which the env calls with M^-1 directly).
     """
-    Minv = np.linalg.inv(M)
-    aug = np.zeros((*Minv.shape[:-2], 9, 9))
-    aug[..., 0:3, 3:6] = np.eye(3)
-    aug[..., 3:6, 0:3] = -Minv * K[..., None, :]
-    aug[..., 3:6, 3:6] = -Minv * B[..., None, :]
-    aug[..., 3:6, 6:9] = Minv
-    E = small_expm(aug * h)
-    x = np.einsum("...ij,...j->...i", E[..., :6, :6], np.concatenate([dp, dv], axis=-1))
-    x += np.einsum("...ij,...j->...i", E[..., :6, 6:9], force)
-    return x[..., :3], x[..., 3:]
+    dp, dv, force, B, K = np.broadcast_arrays(*(np.asarray(x, dtype=np.float64) for x in (dp, dv, force, B, K)))
+    Minv = np.broadcast_to(np.linalg.inv(np.asarray(M, dtype=np.float64)), dp.shape + (3,))
+    flat = [np.ascontiguousarray(x.reshape(-1, 3)) for x in (dp, dv, force)]
+    p, v = kernels_zoh_step(*flat, np.ascontiguousarray(Minv.reshape(-1, 3, 3)),
+                            np.ascontiguousarray(B.reshape(-1, 3)), np.ascontiguousarray(K.reshape(-1, 3)), h, 12)
+    return p.reshape(dp.shape), v.reshape(dv.shape)
 
 
 @dataclass(frozen=True)

@@ -13,16 +13,14 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium import spaces
-from scipy.signal import lfilter
 
-from . import layout, metrics
-from .admittance import zoh_step
-from .arm import posture_to_angles, shoulder_angles
+from . import kernels, layout, metrics
+from .arm import posture_to_angles
 from .config import ConfigError, replace_checked
 from .patient import PatientConfig, PatientModel, active_deviation, subject_rng
 from .protocols import desired_trajectory, get_protocol, mirror_map
 from .safety import Limits, first_violation, instability
-from .scene import ARM_JOINTS, ARM_RANGES_DEG, HANDLE_ROT_WORLD, ROLES, quat_rotate, shoulder_position, side_sign
+from .scene import ARM_JOINTS, ARM_RANGES_DEG, HANDLE_ROT_WORLD, ROLES, shoulder_position, side_sign
 from .servo import CommandRamp, draw_latencies
 from .trajectories import arc_angle, arc_duration, arc_point, square_duration, square_path
 from .world import (
@@ -37,6 +35,7 @@ from .world import (
 
 SERVO_RATES = (500.0, 125.0)  # Hz: e-Series RTDE, CB3 servoj (REFERENCE.md)
 SETTLE_TIME = 0.3             # s of physics at reset before the sensors are tared
+EXPM_TERMS = 12               # Taylor terms of the admittance's matrix exponential (admittance.small_expm)
 PLANE_AXES = {"sagittal": (0, 2), "horizontal": (0, 1), "frontal": (1, 2)}
 
 
@@ -186,15 +185,37 @@ class BilateralRehabEnv(gym.Env):
         self._exercise_paths()
         self._initial_state()
         self._limits = self._safety_limits()
-        self._jacp = np.zeros((3, self.model.nv))
         self._act_adr = np.array([self.model.actuator_actadr[a] for a in self.idx.actuators])
-        self._sens_buf = np.empty((self.n_substeps, self.model.nsensordata))
         self._neural_steps = frozenset(range(0, self.n_substeps, self.neural_hold))
-        self._arm_jac = np.zeros((2, 3, 7))
-        self._upper_jac = np.zeros((2, 3, 7))
-        self._jacr = np.zeros((3, self.model.nv))
         self._sides = np.array([side_sign(r) for r in ROLES])
-        self._arm_dof_flat = self.idx.all_arm_dof.ravel()
+        self._buffers()
+
+    def _buffers(self) -> None:
+        """Scratch arrays the compiled kernels fill in place each step (kernels.py)."""
+        n = self.n_substeps
+        self._sens_buf = np.empty((n, self.model.nsensordata))
+        self._force_buf = np.empty((n, 2, 3))
+        self._pos_buf = np.empty((n + 1, 2, 3))
+        self._readouts = (np.empty((2, 3)), np.empty((2, 8)), np.empty((2, 7)), np.empty((2, 3, 7)),
+                          np.empty((2, 2, 3)), np.empty((2, 3, 7)))   # hands, q, qd, jac, joints, jac_upper
+        self._arm_root = np.array([self.model.body_rootid[self.model.site_bodyid[s]] for s in self.idx.hand_site])
+        self._check_arm_chains()
+
+    def _check_arm_chains(self) -> None:
+        """kernels.arm_readouts takes each hand's Jacobian over its arm's 7 dofs and the upper arm's
+        over the ball's 3: true while the arms hang from fixed bodies, as scene.py builds them."""
+        model = self.model
+        for r in range(2):
+            body = model.site_bodyid[self.idx.hand_site[r]]
+            dof = model.body_dofadr[body] + model.body_dofnum[body] - 1
+            chain = []
+            while dof >= 0:
+                chain.append(dof)
+                dof = model.dof_parentid[dof]
+            upper = model.body_dofadr[self.idx.upper_body[r]] + np.arange(model.body_dofnum[self.idx.upper_body[r]])
+            if sorted(chain) != sorted(self.idx.all_arm_dof[r]) or list(upper) != list(self.idx.all_arm_dof[r][:3]):
+                raise ValueError(f"the {ROLES[r]} arm is not a fixed-base chain of its 7 dofs; the compiled "
+                                 "Jacobians of kernels.arm_readouts would be wrong")
 
     def _exercise_paths(self) -> None:
         """Reference (RT) at the loop samples, and the path functions of the exercise (master frame)."""
@@ -359,7 +380,7 @@ class BilateralRehabEnv(gym.Env):
         self._handle_prev = self.handle_positions()
         self._handle_vel = np.zeros((2, 3))
         self._ramps = [CommandRamp(self.q_target[6 * r:6 * r + 6], self.dt) for r in range(2)]
-        self._filter_state = np.zeros((1, 6))
+        self._filter_state = np.zeros(6)
         self.data.act[self._act_adr] = self.q_target
         self.data.ctrl[self.idx.actuators] = 0.0
 
@@ -418,10 +439,11 @@ class BilateralRehabEnv(gym.Env):
     def _admittance_update(self) -> None:
         """Integrate each arm's admittance over one period on the loop's force sample (000 eq. 2)."""
         scale = self.configs.admittance.mass_scale
-        M = np.stack([self.kin[role].apparent_mass(self.data.qpos[self.idx.robot_qpos[role]]) * scale
-                      for role in ROLES])
-        M[1] = self.mirror.R @ M[1] @ self.mirror.R.T  # the slave's apparent mass in the master's frame
-        self.dp, self.dv = zoh_step(self.dp, self.dv, self.force_obs, M, self.damping, self.stiffness, self.dt)
+        Minv = np.stack([self.kin[role].inverse_apparent_mass(self.data.qpos[self.idx.robot_qpos[role]]) / scale
+                         for role in ROLES])
+        Minv[1] = self.mirror.R @ Minv[1] @ self.mirror.R.T  # the slave's, in the master's frame
+        self.dp, self.dv = kernels.zoh_step(self.dp, self.dv, self.force_obs, Minv, self.damping, self.stiffness,
+                                            self.dt, EXPM_TERMS)
 
     def _robot_targets(self, desired: np.ndarray) -> np.ndarray:
         """IK for the master at DT and the slave at DT through the mirror map (warm-started)."""
@@ -492,34 +514,30 @@ class BilateralRehabEnv(gym.Env):
         """Sensor model and watchdog over the period's substeps (safety.py)."""
         idx, data = self.idx, self.data
         force_world = self._forces_from_buffer(sens)
-        handle_pos = sens[:, idx.sens_grip_pos]
-        self._handle_vel = sens[-1, idx.sens_grip_vel].copy()
+        positions = self._pos_buf
+        positions[0] = self._handle_prev
+        positions[1:] = sens[:, idx.sens_grip_pos]
+        self._handle_vel = sens[-1, idx.sens_grip_vel]
         self._update_force_measurement(force_world)
         reason = instability(data.qpos, data.qvel, data.warning.number, self.configs.safety.stop_on_mujoco_warning)
         if reason is None:
-            positions = np.concatenate([self._handle_prev[None], handle_pos])
-            reason = first_violation(self._limits, force=force_world - self.tare[None], handle_pos=positions,
+            reason = first_violation(self._limits, force=force_world - self.tare, handle_pos=positions,
                                      shoulders=self.shoulders, robot_q=sens[:, idx.sens_robot_q],
                                      robot_qd=sens[:, idx.sens_robot_qd],
-                                     affected_q=self._affected_angles(sens[:, idx.sens_arm_posture[1]]),
-                                     dt=self.model.opt.timestep)
-        self._handle_prev = handle_pos[-1].copy()
+                                     affected_posture=sens[:, idx.sens_arm_posture[1]],
+                                     affected_side=self._sides[1], dt=self.model.opt.timestep)
+        self._handle_prev = positions[-1].copy()
         return reason
 
-    def _affected_angles(self, postures: np.ndarray) -> np.ndarray:
-        """002 angles (n, 7) of the affected arm from its recorded postures (n, 8)."""
-        return np.concatenate([shoulder_angles(postures[:, :4], self._sides[1]), postures[:, 4:]], axis=1)
-
     def _forces_from_buffer(self, sens: np.ndarray) -> np.ndarray:
-        """Patient force on each handle in the world frame for every substep, (n, 2, 3).
+        """Patient force on each handle in the world frame for every substep, (n, 2, 3) (kernels.handle_forces).
 
-        MuJoCo's force sensor gives the force the sensor body exerts on the handle, in the site frame;
-        the patient's push is its opposite (at rest the two balance on the handle, less its weight and
-        inertia, which the tare removes).
+        At rest the sensor's reading and the patient's push balance on the handle, less its weight and
+        inertia, which the tare removes.
         """
-        f_site = sens[:, self.idx.sens_force]            # (n, 2, 3)
-        quat = sens[:, self.idx.sens_ft_quat]            # (n, 2, 4) site orientation
-        return -quat_rotate(quat, f_site)
+        out = self._force_buf if len(sens) == len(self._force_buf) else np.empty((len(sens), 2, 3))
+        kernels.handle_forces(sens, self.idx.sens_force, self.idx.sens_ft_quat, out)
+        return out
 
     def _update_force_measurement(self, force_world: np.ndarray) -> None:
         """Sensor model at the servo rate (bias, noise, first-order low-pass), sampled by the 10 Hz loop."""
@@ -527,10 +545,8 @@ class BilateralRehabEnv(gym.Env):
         h = self.configs.physics.timestep
         alpha = 1.0 - math.exp(-2 * math.pi * sensor.filter_cutoff * h)
         noise = self.np_random.normal(0.0, sensor.noise_std, force_world.shape)
-        measured = force_world - self.tare[None] + self.sensor_bias[None] + noise
-        f, self._filter_state = lfilter([alpha], [1.0, alpha - 1.0], measured.reshape(len(measured), 6), axis=0,
-                                        zi=self._filter_state)
-        f = f[-1].reshape(2, 3)
+        measured = force_world - self.tare + self.sensor_bias + noise
+        f = kernels.low_pass(measured.reshape(len(measured), 6), alpha, self._filter_state).reshape(2, 3)
         previous = self.force_obs
         self.force_obs = np.stack([f[0], self.mirror.vector_to_master(f[1])])
         self.dforce_obs = (self.force_obs - previous) / self.dt
@@ -539,17 +555,13 @@ class BilateralRehabEnv(gym.Env):
 
     def _patient_torques(self) -> None:
         """Apply the patient's joint torques for the next neural period (patient.PatientModel)."""
-        model, data, idx = self.model, self.data, self.idx
-        jac, jac_upper = self._arm_jac, self._upper_jac
-        for r in range(2):
-            mujoco.mj_jacSite(model, data, self._jacp, None, idx.hand_site[r])
-            jac[r] = self._jacp[:, idx.all_arm_dof[r]]
-            mujoco.mj_jacBody(model, data, None, self._jacr, idx.upper_body[r])
-            jac_upper[r] = self._jacr[:, idx.all_arm_dof[r]]
-        joints = data.xpos[idx.arm_chain]  # (2, 2, 3): shoulder and elbow centres
-        tau = self.patient.torques(data.site_xpos[idx.hand_site], data.qpos[idx.all_arm_qpos],
-                                   data.qvel[idx.all_arm_dof], jac, joints, jac_upper)
-        data.qfrc_applied[self._arm_dof_flat] = tau.ravel()
+        data, idx = self.data, self.idx
+        readouts = self._readouts
+        kernels.arm_readouts(data.qpos, data.qvel, data.site_xpos, data.xpos, data.cdof, data.subtree_com,
+                             idx.all_arm_qpos, idx.all_arm_dof, idx.hand_site, idx.arm_chain, self._arm_root,
+                             *readouts)
+        tau = self.patient.torques(*readouts)
+        kernels.scatter(tau, idx.all_arm_dof, data.qfrc_applied)
 
     # ------------------------------------------------------------------------------ outputs
     def _signals(self) -> dict[str, np.ndarray]:

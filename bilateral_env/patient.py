@@ -23,10 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .arm import dof_parameters, posture_difference, relax_posture
+from .arm import dof_parameters
 from .config import ConfigError, bounds, config_path, from_mapping, load_yaml
-
-SPASTIC_DOFS = (0, 1, 3)  # shoulder abduction (ball local x), flexion (local y), elbow: arm.py dof order
+from .kernels import patient_torques
 
 
 @dataclass(frozen=True)
@@ -114,28 +113,6 @@ def subject_rng(subject_id: str) -> np.random.Generator:
     return np.random.default_rng(int.from_bytes(digest[:8], "little"))
 
 
-def swivel_angle(shoulder: np.ndarray, elbow: np.ndarray, hand: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Swivel angle of the elbow about the shoulder-hand axis (002 eq. 1), measured from the downward
-    direction projected on the plane normal to that axis, and the unit axis; per arm (2,) and (2, 3).
-
-    With u the axis, e the shoulder-to-elbow vector and d = (0, 0, -1): the angle between the parts of
-    d and e normal to u is atan2(u . (d x e), d . e - (d . u)(e . u)).
-    """
-    axis = hand - shoulder
-    axis /= np.sqrt(np.einsum("ri,ri->r", axis, axis))[:, None]
-    e = elbow - shoulder
-    eu = np.einsum("ri,ri->r", e, axis)
-    du = -axis[:, 2]
-    # u . (d x e) with d = -z: d x e = (e_y, -e_x, 0)
-    sin_part = axis[:, 0] * e[:, 1] - axis[:, 1] * e[:, 0]
-    cos_part = -e[:, 2] - du * eu
-    return np.arctan2(sin_part, cos_part), axis
-
-
-def wrap_angle(a: np.ndarray) -> np.ndarray:
-    return (a + np.pi) % (2 * np.pi) - np.pi
-
-
 def subject_traits(variation: SubjectVariation, subject_id: str) -> dict[str, float]:
     """Subject-specific factors, uniform within each configured range, fixed by the subject id."""
     rng = subject_rng(subject_id + "/traits")
@@ -202,30 +179,13 @@ def wobble(t: np.ndarray, rms: float, frequency: float, plane_axes: tuple[int, i
     return out * ramp
 
 
-def hand_force(p_int: np.ndarray, v_int: np.ndarray, p_hand: np.ndarray, v_hand: np.ndarray,
-               vol: Voluntary, strength: np.ndarray) -> np.ndarray:
-    """Voluntary hand force toward the intended path, (2, 3); bounded in norm by strength * max_force."""
-    f = vol.hand_stiffness * (p_int - p_hand) + vol.hand_damping * (v_int - v_hand)
-    f *= strength[:, None]
-    norm = np.linalg.norm(f, axis=1, keepdims=True)
-    limit = vol.max_force * strength[:, None]
-    return f * np.minimum(1.0, limit / np.maximum(norm, 1e-12))
-
-
-def spasticity_torque(qd_delayed: np.ndarray, gain: np.ndarray, threshold: np.ndarray) -> np.ndarray:
-    """Velocity-dependent resistance above a threshold speed (stretch reflex), (2, 7) in dof order."""
-    excess = np.maximum(np.abs(qd_delayed) - threshold[:, None], 0.0)
-    tau = -gain[:, None] * excess * np.sign(qd_delayed)
-    mask = np.zeros(qd_delayed.shape[1], dtype=bool)
-    mask[list(SPASTIC_DOFS)] = True
-    return np.where(mask[None, :], tau, 0.0)
-
-
 class PatientModel:
     """One episode's patient: constant arrays precomputed, torques from physics readouts only.
 
-    ``torques`` is called at the neural rate with the hands' positions, the arm joint angles and
-    velocities, and the hand Jacobians (2, 3, 7) of the two arms (unaffected, affected).
+    ``torques`` is called at the neural rate with the hands' positions, the arm postures and dof
+    velocities, the hand Jacobians, the shoulder and elbow centres and the upper arms' rotational
+    Jacobians of the two arms (unaffected, affected); kernels.arm_readouts gathers them from MjData.
+    The arithmetic is compiled (kernels.patient_torques).
     """
 
     def __init__(self, cfg: PatientConfig, profiles: tuple[ArmProfile, ArmProfile], neural_dt: float,
@@ -236,10 +196,9 @@ class PatientModel:
         # Stiffnesses are given per 002 angle (configs/patient.yaml); the torques act on the dofs.
         self.stiffness = dof_parameters(cfg.passive.stiffness)[None].repeat(2, 0)
         self.postural = dof_parameters(cfg.passive.postural_stiffness)[None].repeat(2, 0)
-        self.postural_shoulder = bool(np.any(self.postural[:, :3]))
-        self.relax = 1.0 - np.exp(-neural_dt / (cfg.passive.relax_time * traits["relax_time_factor"]))
-        self.q_rest = q_rest.copy()
-        self.q_eq = q_rest.copy()
+        self.relax = float(1.0 - np.exp(-neural_dt / (cfg.passive.relax_time * traits["relax_time_factor"])))
+        self.q_rest = np.array(q_rest, dtype=float)
+        self.q_eq = self.q_rest.copy()
         self.spastic_gain = np.array([p.spasticity_gain for p in profiles])
         self.spastic_threshold = np.array([p.spasticity_threshold for p in profiles])
         self.strength = np.array([p.strength for p in profiles])
@@ -248,21 +207,24 @@ class PatientModel:
         self.tremor_phase = rng.uniform(0, 2 * np.pi, 2)
         direction = rng.normal(size=(2, 3))
         self.tremor_dir = direction / np.linalg.norm(direction, axis=1, keepdims=True)
-        self.voluntary = replace(cfg.voluntary,
-                                 hand_stiffness=cfg.voluntary.hand_stiffness * traits["hand_stiffness_factor"])
-        self.force_noise = motor_noise(n_ticks, cfg.voluntary.force_noise_cv * traits["force_noise_factor"],
-                                       cfg.voluntary.force_noise_time, neural_dt, rng)
-        self.voluntary_joints = np.array(cfg.voluntary_joints)
+        vol = cfg.voluntary
+        self.voluntary = replace(vol, hand_stiffness=vol.hand_stiffness * traits["hand_stiffness_factor"])
+        self.force_noise = motor_noise(n_ticks, vol.force_noise_cv * traits["force_noise_factor"],
+                                       vol.force_noise_time, neural_dt, rng)
+        self.voluntary_mask = np.isin(np.arange(7), cfg.voluntary_joints)
         self.reaction_lag = int(round(cfg.reaction_delay / neural_dt))
         self.reflex_lag = int(round(cfg.reflex_delay / neural_dt))
-        self.intended = intended
-        self.intended_vel = None if intended is None else np.gradient(intended, neural_dt, axis=0)
+        self.intended = np.zeros((0, 2, 3)) if intended is None else np.ascontiguousarray(intended, dtype=float)
+        self.intended_vel = np.gradient(self.intended, neural_dt, axis=0) if len(self.intended) > 1 \
+            else np.zeros_like(self.intended)
         self.hand_hist = np.zeros((n_ticks, 2, 3))
         self.hand_vel_hist = np.zeros((n_ticks, 2, 3))
         self.qd_hist = np.zeros((n_ticks, 2, 7))
         self.tick = 0
         self.swivel_stiffness = cfg.passive.swivel_stiffness
-        self.swivel_rest: np.ndarray | None = None
+        self.swivel_rest = np.full(2, np.nan)   # set by the first tick
+        self._vol_gains = np.array([self.voluntary.hand_stiffness, vol.hand_damping, vol.max_force])
+        self._tau = np.zeros((2, 7))
 
     def torques(self, hands: np.ndarray, q: np.ndarray, qd: np.ndarray, jac: np.ndarray, joints: np.ndarray,
                 jac_upper: np.ndarray) -> np.ndarray:
@@ -270,40 +232,14 @@ class PatientModel:
 
         ``q`` are the arms' postures (2, 8: shoulder quaternion, hinges), ``qd`` their dof velocities,
         ``jac`` the hands' position Jacobians (2, 3, 7), ``joints`` the shoulder and elbow centres
-        (2, 2, 3) and ``jac_upper`` the upper arms' rotational Jacobians (2, 3, 7).
+        (2, 2, 3) and ``jac_upper`` the upper arms' rotational Jacobians (2, 3, 7). The returned array
+        is reused by the next call.
         """
-        k = min(self.tick, len(self.hand_hist) - 1)
-        self.hand_hist[k] = hands
-        self.qd_hist[k] = qd
-        if k > 0:
-            self.hand_vel_hist[k] = (hands - self.hand_hist[k - 1]) / self.h
-        # Passive stiffness toward a rest posture that relaxes toward the current one, plus tone.
-        # Slerp toward q leaves (1 - relax) of the displacement from the rest posture, exactly.
-        to_eq = posture_difference(q, self.q_eq)
-        self.q_eq = relax_posture(self.q_eq, q, self.relax, to_eq)
-        tau = -self.stiffness * (1.0 - self.relax) * to_eq
-        if self.postural_shoulder:
-            tau -= self.postural * posture_difference(q, self.q_rest)
-        else:  # tone on the hinges only: no quaternion work
-            tau[:, 3:] -= self.postural[:, 3:] * (q[:, 4:] - self.q_rest[:, 4:])
-        swivel, axis = swivel_angle(joints[:, 0], joints[:, 1], hands)
-        if self.swivel_rest is None:
-            self.swivel_rest = swivel
-        # Tone holds the elbow's swivel about the shoulder-hand axis (002 eqs. 1-2, 51-55): a torque
-        # about that axis, applied to the upper arm.
-        swivel_torque = -self.swivel_stiffness * wrap_angle(swivel - self.swivel_rest)[:, None] * axis
-        tau += np.einsum("rij,ri->rj", jac_upper, swivel_torque)
-        if self.spastic_gain.any():
-            tau += spasticity_torque(self.qd_hist[max(k - self.reflex_lag, 0)], self.spastic_gain,
-                                     self.spastic_threshold)
-        f = (self.tremor_amp * np.sin(self.tremor_omega * k * self.h + self.tremor_phase))[:, None] * self.tremor_dir
-        if self.intended is not None:
-            j = max(k - self.reaction_lag, 0)
-            ki = min(k, len(self.intended) - 1)
-            f_vol = hand_force(self.intended[ki], self.intended_vel[ki], self.hand_hist[j], self.hand_vel_hist[j],
-                               self.voluntary, self.strength)
-            f = f + f_vol * (1.0 + self.force_noise[k])[:, None]
-        vj = self.voluntary_joints
-        tau[:, vj] += np.einsum("rij,ri->rj", jac[:, :, vj], f)
+        patient_torques(self.tick, self.h, hands, q, qd, jac, joints, jac_upper,
+                        self.stiffness, self.postural, self.relax, self.q_rest, self.swivel_stiffness,
+                        self.spastic_gain, self.spastic_threshold, self.strength, self.tremor_amp,
+                        self.tremor_omega, self.tremor_phase, self.tremor_dir, self._vol_gains, self.force_noise,
+                        self.voluntary_mask, self.reaction_lag, self.reflex_lag, self.intended, self.intended_vel,
+                        self.q_eq, self.hand_hist, self.hand_vel_hist, self.qd_hist, self.swivel_rest, self._tau)
         self.tick += 1
-        return tau
+        return self._tau

@@ -162,11 +162,18 @@ class RobotKinematics:
         M = pin.crba(self.model, self.data, q)
         return np.triu(M) + np.triu(M, 1).T
 
+    def inverse_apparent_mass(self, q: np.ndarray) -> np.ndarray:
+        """J_v M_q^-1 J_v^T at the handle, world axes: the inverse of the apparent mass (000 eq. 5), which
+        the admittance's state matrix uses directly. M_q^-1 from pinocchio's computeMinverse."""
+        Jv = self.base_rot @ pin.computeFrameJacobian(self.model, self.data, q, self.handle_frame,
+                                                      pin.LOCAL_WORLD_ALIGNED)[:3]
+        Minv = pin.computeMinverse(self.model, self.data, q)
+        Minv = np.triu(Minv) + np.triu(Minv, 1).T   # pinocchio fills the upper triangle
+        return Jv @ Minv @ Jv.T
+
     def apparent_mass(self, q: np.ndarray) -> np.ndarray:
         """Translational apparent mass at the handle, (J_v M_q^-1 J_v^T)^-1, world axes (000 eq. 5)."""
-        Jv = self.handle_jacobian(q)[:3]
-        Minv_JT = np.linalg.solve(self.mass_matrix(q), Jv.T)
-        return np.linalg.inv(Jv @ Minv_JT)
+        return np.linalg.inv(self.inverse_apparent_mass(q))
 
     def ik(self, p_world: np.ndarray, R_world: np.ndarray, q_seed: np.ndarray, *, iters: int = 50,
            tol: float = 1e-10, damping: float = 1e-6, max_step: float = 0.3) -> tuple[np.ndarray, float]:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import bounds, config_path, from_mapping, load_yaml
+from .kernels import CHECK_HAS_VALUE, CHECK_NAMES, watchdog_scan
 
 
 @dataclass(frozen=True)
@@ -45,33 +46,24 @@ class Limits:
 
 
 def first_violation(limits: Limits, *, force: np.ndarray, handle_pos: np.ndarray, shoulders: np.ndarray,
-                    robot_q: np.ndarray, robot_qd: np.ndarray, affected_q: np.ndarray, dt: float) -> str | None:
+                    robot_q: np.ndarray, robot_qd: np.ndarray, affected_posture: np.ndarray, affected_side: float,
+                    dt: float) -> str | None:
     """The first limit broken in a buffer of substeps, as a reason string, or None.
 
-    Shapes: force (n, 2, 3) world N; handle_pos (n, 2, 3); shoulders (2, 3); robot_q/qd (n, 12);
-    affected_q (n, 7). Handle speed is the finite difference of consecutive substep positions.
+    Shapes: force (n, 2, 3) world N; handle_pos (n + 1, 2, 3), the previous period's last position
+    first, so that the handle speed of every substep is a finite difference; shoulders (2, 3);
+    robot_q/qd (n, 12); affected_posture (n, 8), the affected arm's postures (arm.py), whose 002
+    angles are held to the range of motion. Compiled (kernels.watchdog_scan).
     """
-    checks = []
-    fnorm = np.linalg.norm(force, axis=-1)
-    checks.append(("force", fnorm.max(axis=1) > limits.force, fnorm.max(axis=1)))
-    speed = np.linalg.norm(np.diff(handle_pos, axis=0), axis=-1).max(axis=1) / dt
-    checks.append(("handle_speed", speed > limits.speed, speed))
-    dist = np.linalg.norm(handle_pos - shoulders[None], axis=-1)
     lo, hi = limits.hand_distance
-    checks.append(("workspace", ((dist < lo) | (dist > hi)).any(axis=1), dist.max(axis=1)))
-    qlo, qhi = limits.robot_q
-    checks.append(("robot_joint_limit", ((robot_q < qlo) | (robot_q > qhi)).any(axis=1), None))
-    checks.append(("robot_joint_speed", (np.abs(robot_qd) > limits.robot_qd).any(axis=1), None))
-    alo, ahi = limits.affected_q
-    checks.append(("affected_arm_rom", ((affected_q < alo) | (affected_q > ahi)).any(axis=1), None))
-    first, reason = None, None
-    for name, hit, value in checks:
-        idx = np.flatnonzero(hit)
-        if idx.size and (first is None or idx[0] < first):
-            first = int(idx[0])
-            detail = f" ({value[first]:.3g})" if value is not None else ""
-            reason = f"{name}{detail} at substep {first}"
-    return reason
+    substep, check, value = watchdog_scan(
+        force, handle_pos, shoulders, robot_q, robot_qd, affected_posture, float(affected_side), dt,
+        limits.force, limits.speed, lo, hi, limits.robot_q[0], limits.robot_q[1], limits.robot_qd,
+        limits.affected_q[0], limits.affected_q[1])
+    if substep < 0:
+        return None
+    detail = f" ({value:.3g})" if CHECK_HAS_VALUE[check] else ""
+    return f"{CHECK_NAMES[check]}{detail} at substep {substep}"
 
 
 def instability(qpos: np.ndarray, qvel: np.ndarray, warnings: np.ndarray, stop_on_warning: bool) -> str | None:

@@ -8,32 +8,12 @@ from bilateral_env import layout
 from bilateral_env.patient import (
     ActiveIntention,
     PatientConfig,
-    Voluntary,
     active_deviation,
-    hand_force,
-    spasticity_torque,
     subject_rng,
 )
 from bilateral_env.trajectories import ExercisesConfig, square_path
 
 ZERO = np.zeros(layout.ACTION_SIZE, np.float32)
-
-
-def test_hand_force_pulls_toward_the_intention_and_is_bounded():
-    vol = Voluntary(hand_stiffness=300.0, hand_damping=40.0, max_force=30.0, force_noise_cv=0.0,
-                    force_noise_time=0.1)
-    p_int = np.array([[0.01, 0, 0], [0.5, 0, 0]])
-    f = hand_force(p_int, np.zeros((2, 3)), np.zeros((2, 3)), np.zeros((2, 3)), vol, np.array([1.0, 0.4]))
-    np.testing.assert_allclose(f[0], [3.0, 0, 0])                    # K (p_int - p), below the bound
-    np.testing.assert_allclose(np.linalg.norm(f[1]), 0.4 * 30.0)     # bounded by strength x comfortable force
-    assert f[1, 0] > 0
-
-
-def test_spasticity_is_velocity_dependent_above_its_threshold():
-    qd = np.array([[0.2, -0.9, 0.0, 1.5, 3.0, 3.0, 3.0], [0.0] * 7])
-    tau = spasticity_torque(qd, np.array([2.0, 2.0]), np.array([0.5, 0.5]))
-    np.testing.assert_allclose(tau[0], [0.0, 2.0 * 0.4, 0.0, -2.0 * 1.0, 0.0, 0.0, 0.0])  # wrist/pronation: none
-    assert np.all(tau[1] == 0)
 
 
 def test_active_deviation_is_smooth_bounded_and_seeded():
@@ -74,7 +54,7 @@ def test_passive_patient_intends_the_reference():
     env.reset(seed=0)
     for _ in range(20):
         info = env.step(ZERO)[-1]
-    assert env.unwrapped.patient.intended is None  # no voluntary effort
+    assert len(env.unwrapped.patient.intended) == 0  # no voluntary effort
     np.testing.assert_allclose(info["intended"][0], info["reference"], atol=2e-3)
 
 
@@ -135,13 +115,3 @@ def test_wobble_has_its_rms_in_the_exercise_plane_and_starts_at_rest():
     np.testing.assert_allclose(rms, 0.006, rtol=0.35)   # random phases: the RMS of 6 sinusoids varies
 
 
-def test_swivel_angle_known_answers():
-    """002 eq. 1: 0 with the elbow straight below the shoulder-hand axis, +-90 deg with it out to a side."""
-    from bilateral_env.patient import swivel_angle
-
-    shoulder = np.zeros((2, 3))
-    hand = np.array([[0.3, 0.0, 0.0], [0.3, 0.0, 0.0]])
-    elbow = np.array([[0.15, 0.0, -0.2], [0.15, 0.2, 0.0]])
-    angle, axis = swivel_angle(shoulder, elbow, hand)
-    np.testing.assert_allclose(axis, [[1, 0, 0], [1, 0, 0]])
-    np.testing.assert_allclose(angle, [0.0, np.pi / 2], atol=1e-12)

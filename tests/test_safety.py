@@ -5,9 +5,11 @@ import numpy as np
 import pytest
 
 from bilateral_env import layout
+from bilateral_env.arm import angles_to_posture, shoulder_angles
 from bilateral_env.safety import Limits, first_violation, instability
 
 ZERO = np.zeros(layout.ACTION_SIZE, np.float32)
+IDENTITY_POSTURE = np.array([1.0, 0, 0, 0, 0, 0, 0, 0])   # arm hanging, all 002 angles zero
 
 
 def _limits():
@@ -20,7 +22,8 @@ def _buffers(n=10):
     shoulders = np.array([[0, -0.2, 0], [0, 0.2, 0]])
     pos = np.repeat((shoulders + [0.27, 0, 0])[None], n + 1, axis=0)
     return dict(force=np.zeros((n, 2, 3)), handle_pos=pos, shoulders=shoulders, robot_q=np.zeros((n, 12)),
-                robot_qd=np.zeros((n, 12)), affected_q=np.zeros((n, 7)), dt=0.002)
+                robot_qd=np.zeros((n, 12)), affected_posture=np.tile(IDENTITY_POSTURE, (n, 1)), affected_side=1.0,
+                dt=0.002)
 
 
 def test_quiet_buffers_pass():
@@ -35,13 +38,53 @@ def test_quiet_buffers_pass():
     ("workspace", 0, lambda b: b["handle_pos"].__setitem__((slice(None), 1), [0.05, 0.2, 0.0])),
     ("robot_joint_limit", 6, lambda b: b["robot_q"].__setitem__((6, 3), 6.1)),
     ("robot_joint_speed", 6, lambda b: b["robot_qd"].__setitem__((6, 0), -2.5)),
-    ("affected_arm_rom", 6, lambda b: b["affected_q"].__setitem__((6, 3), 1.2)),
+    ("affected_arm_rom", 6, lambda b: b["affected_posture"].__setitem__((6, 4), 1.2)),       # the elbow
+    ("affected_arm_rom", 4, lambda b: b["affected_posture"].__setitem__(4, angles_to_posture(  # 70 deg flexion
+        np.array([1.2, 0, 0, 0, 0, 0, 0]), 1.0))),
 ])
 def test_each_limit_trips_at_its_substep(name, substep, mutate):
     b = _buffers()
     mutate(b)
     reason = first_violation(_limits(), **b)
     assert reason is not None and reason.startswith(name) and reason.endswith(f"substep {substep}")
+
+
+def _reference_first_violation(limits, *, force, handle_pos, shoulders, robot_q, robot_qd, affected_posture,
+                               affected_side, dt):
+    """The watchdog written with NumPy over the whole buffer: an independent implementation."""
+    angles = np.concatenate([shoulder_angles(affected_posture[:, :4], affected_side), affected_posture[:, 4:]], 1)
+    fnorm = np.linalg.norm(force, axis=-1).max(axis=1)
+    speed = np.linalg.norm(np.diff(handle_pos, axis=0), axis=-1).max(axis=1) / dt
+    dist = np.linalg.norm(handle_pos[1:] - shoulders[None], axis=-1)
+    (dlo, dhi), (qlo, qhi), (alo, ahi) = limits.hand_distance, limits.robot_q, limits.affected_q
+    hits = [fnorm > limits.force, speed > limits.speed, ((dist < dlo) | (dist > dhi)).any(axis=1),
+            ((robot_q < qlo) | (robot_q > qhi)).any(axis=1), (np.abs(robot_qd) > limits.robot_qd).any(axis=1),
+            ((angles < alo) | (angles > ahi)).any(axis=1)]
+    first = [(int(np.flatnonzero(h)[0]), c) for c, h in enumerate(hits) if h.any()]
+    return min(first) if first else None
+
+
+def test_compiled_watchdog_agrees_with_a_numpy_scan_on_random_buffers():
+    rng = np.random.default_rng(5)
+    names = ("force", "handle_speed", "workspace", "robot_joint_limit", "robot_joint_speed", "affected_arm_rom")
+    seen = set()
+    for _ in range(300):
+        b = _buffers(n=20)
+        b["force"] = rng.normal(0, 50, (20, 2, 3))
+        b["handle_pos"] = b["handle_pos"] + np.cumsum(rng.normal(0, 2e-4, (21, 2, 3)), axis=0)
+        b["handle_pos"][:, :, 0] += rng.choice([0.0, 0.5]) * rng.uniform(0, 1)
+        b["robot_q"] = rng.normal(0, 2.5, (20, 12))
+        b["robot_qd"] = rng.normal(0, 0.8, (20, 12))
+        b["affected_posture"] = np.stack([angles_to_posture(rng.normal(0, 0.45, 7), 1.0) for _ in range(20)])
+        expected = _reference_first_violation(_limits(), **b)
+        reason = first_violation(_limits(), **b)
+        if expected is None:
+            assert reason is None
+        else:
+            substep, check = expected
+            assert reason.startswith(names[check]) and reason.endswith(f"substep {substep}"), (reason, expected)
+            seen.add(check)
+    assert seen == set(range(6))   # every check was the first to trip somewhere
 
 
 def test_force_just_below_the_limit_passes():

@@ -1,0 +1,394 @@
+"""Compiled inner loops (numba): the work done at the patient's neural rate and over each loop
+period's physics substeps.
+
+The env spends its time in 50 MuJoCo substeps per 10 Hz step; what runs between them must cost a
+fraction of the physics (issue 2 section 10). NumPy on arrays of 2 x 7 spends microseconds per call
+on dispatch, so the per-tick patient model, the sensor model and the watchdog scan are written here
+as plain loops, compiled once and cached on disk. Each kernel is the same equation as the readable
+NumPy functions it replaces (patient.py, arm.py, safety.py, admittance.py cite the papers); tests
+hold the two to 1e-12.
+
+Conventions: MuJoCo's quaternions are (w, x, y, z); ``cdof`` rows are (angular, linear) motion axes;
+arrays are float64 and written in place where an ``out`` is given.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# Dofs of the arm (arm.py order) where spasticity acts: shoulder abduction, flexion, elbow.
+SPASTIC_DOFS = (0, 1, 3)
+N_BALL_DOF = 3   # the shoulder ball's angular velocity; the hinges follow
+
+
+# ----------------------------------------------------------------------------- quaternion algebra
+@njit(cache=True)
+def _quat_conj_mul(a, b, out):
+    """out = conj(a) * b (Hamilton product, w first)."""
+    w1, x1, y1, z1 = a[0], -a[1], -a[2], -a[3]
+    w2, x2, y2, z2 = b[0], b[1], b[2], b[3]
+    out[0] = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    out[1] = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
+    out[2] = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
+    out[3] = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
+
+
+@njit(cache=True)
+def _quat_log(q, out):
+    """Rotation vector of a unit quaternion, the short way round (arm.quat_log)."""
+    sign = -1.0 if q[0] < 0 else 1.0
+    w, x, y, z = sign * q[0], sign * q[1], sign * q[2], sign * q[3]
+    s = math.sqrt(x * x + y * y + z * z)
+    scale = 2.0 * math.atan2(s, w) / s if s > 1e-12 else 2.0
+    out[0], out[1], out[2] = x * scale, y * scale, z * scale
+
+
+@njit(cache=True)
+def posture_difference(posture, reference, out):
+    """arm.posture_difference for one arm: shoulder rotation vector (local frame), hinge differences."""
+    rel = np.empty(4)
+    _quat_conj_mul(reference, posture, rel)
+    _quat_log(rel, out)
+    for i in range(4):
+        out[3 + i] = posture[4 + i] - reference[4 + i]
+
+
+@njit(cache=True)
+def relax_posture(reference, difference, fraction):
+    """arm.relax_posture in place for one arm: move ``reference`` a ``fraction`` of the way along
+    ``difference`` (slerp for the shoulder quaternion)."""
+    rx, ry, rz = difference[0] * fraction, difference[1] * fraction, difference[2] * fraction
+    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
+    c = math.cos(angle / 2)
+    s = math.sin(angle / 2) / angle if angle > 1e-12 else 0.0
+    w2, x2, y2, z2 = c, s * rx, s * ry, s * rz
+    w1, x1, y1, z1 = reference[0], reference[1], reference[2], reference[3]
+    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    x = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
+    y = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
+    z = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    reference[0], reference[1], reference[2], reference[3] = w / norm, x / norm, y / norm, z / norm
+    for i in range(4):
+        reference[4 + i] += difference[3 + i] * fraction
+
+
+@njit(cache=True)
+def shoulder_angles(q, side, out):
+    """arm.shoulder_angles for one quaternion: (flex, abd, rot) of R = Ry(-flex) Rx(s abd) Rz(s rot)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    r12 = 2 * (y * z - w * x)
+    r10 = 2 * (x * y + w * z)
+    r11 = 1 - 2 * (x * x + z * z)
+    r02 = 2 * (x * z + w * y)
+    r22 = 1 - 2 * (x * x + y * y)
+    out[0] = -math.atan2(r02, r22)
+    out[1] = side * math.asin(min(max(-r12, -1.0), 1.0))
+    out[2] = side * math.atan2(r10, r11)
+
+
+@njit(cache=True)
+def _quat_rotate(q, v, out):
+    """scene.quat_rotate for one vector: v + 2 w (u x v) + 2 u x (u x v)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    tx, ty, tz = 2 * (y * v[2] - z * v[1]), 2 * (z * v[0] - x * v[2]), 2 * (x * v[1] - y * v[0])
+    out[0] = v[0] + w * tx + (y * tz - z * ty)
+    out[1] = v[1] + w * ty + (z * tx - x * tz)
+    out[2] = v[2] + w * tz + (x * ty - y * tx)
+
+
+# ----------------------------------------------------------------------------- arm readouts
+@njit(cache=True)
+def arm_readouts(qpos, qvel, site_xpos, xpos, cdof, subtree_com, arm_qpos, arm_dof, hand_site, chain_body,
+                 root_body, hands, q, qd, jac, joints, jac_upper):
+    """Everything the patient model reads from MjData, for both arms, into the given arrays.
+
+    hands (2, 3) hand-site positions; q (2, 8) postures; qd (2, 7) dof velocities; jac (2, 3, 7) the
+    hand's translational Jacobian; joints (2, 2, 3) shoulder and elbow centres; jac_upper (2, 3, 7)
+    the upper arm's rotational Jacobian over the arm dofs (the order of PatientModel.torques).
+    The Jacobians are mj_jac's formula (engine_support.c): column i = cdof_lin + cdof_ang x
+    (point - subtree_com[root]) over the dofs of the chain; the arm's chain is its 7 dofs (the torso
+    is fixed), the upper arm's the ball's 3.
+    """
+    for r in range(2):
+        for i in range(8):
+            q[r, i] = qpos[arm_qpos[r, i]]
+        for i in range(7):
+            qd[r, i] = qvel[arm_dof[r, i]]
+        for a in range(3):
+            hands[r, a] = site_xpos[hand_site[r], a]
+            joints[r, 0, a] = xpos[chain_body[r, 0], a]
+            joints[r, 1, a] = xpos[chain_body[r, 1], a]
+        com = subtree_com[root_body[r]]
+        ox, oy, oz = hands[r, 0] - com[0], hands[r, 1] - com[1], hands[r, 2] - com[2]
+        for i in range(7):
+            d = cdof[arm_dof[r, i]]
+            jac[r, 0, i] = d[3] + (d[1] * oz - d[2] * oy)
+            jac[r, 1, i] = d[4] + (d[2] * ox - d[0] * oz)
+            jac[r, 2, i] = d[5] + (d[0] * oy - d[1] * ox)
+            for a in range(3):
+                jac_upper[r, a, i] = d[a] if i < N_BALL_DOF else 0.0
+
+
+# ----------------------------------------------------------------------------- patient model
+@njit(cache=True)
+def swivel_angle(shoulder, elbow, hand, axis):
+    """Swivel angle of the elbow about the shoulder-hand axis (002 eq. 1) for one arm, measured from the
+    downward direction projected on the plane normal to that axis; writes the unit axis to ``axis``.
+
+    With u the axis, e the shoulder-to-elbow vector and d = (0, 0, -1): the angle between the parts of
+    d and e normal to u is atan2(u . (d x e), d . e - (d . u)(e . u)).
+    """
+    ax, ay, az = hand[0] - shoulder[0], hand[1] - shoulder[1], hand[2] - shoulder[2]
+    n = math.sqrt(ax * ax + ay * ay + az * az)
+    ax, ay, az = ax / n, ay / n, az / n
+    ex, ey, ez = elbow[0] - shoulder[0], elbow[1] - shoulder[1], elbow[2] - shoulder[2]
+    eu = ex * ax + ey * ay + ez * az
+    du = -az
+    axis[0], axis[1], axis[2] = ax, ay, az
+    return math.atan2(ax * ey - ay * ex, -ez - du * eu)   # u . (d x e) with d x e = (e_y, -e_x, 0)
+
+
+@njit(cache=True)
+def wrap_angle(a):
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+@njit(cache=True)
+def hand_force(p_int, v_int, p_hand, v_hand, stiffness, damping, max_force, strength, out):
+    """Voluntary hand force toward the intended path for one arm: an impedance (stiffness, damping)
+    scaled by the arm's strength, bounded in norm by strength x the comfortable force (000 II.C.2)."""
+    nn = 0.0
+    for a in range(3):
+        out[a] = (stiffness * (p_int[a] - p_hand[a]) + damping * (v_int[a] - v_hand[a])) * strength
+        nn += out[a] * out[a]
+    scale = min(1.0, max_force * strength / max(math.sqrt(nn), 1e-12))
+    for a in range(3):
+        out[a] *= scale
+
+
+@njit(cache=True)
+def spasticity(qd_delayed, gain, threshold, tau):
+    """Velocity-dependent resistance above a threshold speed (stretch reflex) on SPASTIC_DOFS:
+    T = -gain (|qd| - threshold) sign(qd), added to one arm's ``tau`` (7,)."""
+    for i in SPASTIC_DOFS:
+        v = qd_delayed[i]
+        tau[i] -= gain * max(abs(v) - threshold, 0.0) * np.sign(v)
+
+
+@njit(cache=True)
+def patient_torques(tick, h, hands, q, qd, jac, joints, jac_upper,
+                    stiffness, postural, relax, q_rest, swivel_stiffness, spastic_gain, spastic_threshold,
+                    strength, tremor_amp, tremor_omega, tremor_phase, tremor_dir, vol_gains, force_noise,
+                    voluntary_mask, reaction_lag, reflex_lag, intended, intended_vel,
+                    q_eq, hand_hist, hand_vel_hist, qd_hist, swivel_rest, tau):
+    """The patient's joint torques ``tau`` (2, 7) for one neural tick; updates the state arrays
+    (q_eq, the histories, swivel_rest). The model is patient.PatientModel's.
+
+    ``vol_gains`` = (hand stiffness, hand damping, max force); ``intended`` has length 0 when the
+    patient makes no voluntary effort; ``swivel_rest`` is NaN until the first tick sets it.
+    """
+    k = min(tick, hand_hist.shape[0] - 1)
+    to_eq, to_rest = np.empty(7), np.empty(7)
+    axis, f, f_vol = np.empty(3), np.empty(3), np.empty(3)
+    jr, js = max(k - reaction_lag, 0), max(k - reflex_lag, 0)
+    for r in range(2):
+        hand_hist[k, r] = hands[r]
+        qd_hist[k, r] = qd[r]
+        if k > 0:
+            hand_vel_hist[k, r] = (hands[r] - hand_hist[k - 1, r]) / h
+        # Passive stiffness toward a rest posture that relaxes toward the current one (slerp leaves
+        # exactly (1 - relax) of the displacement), and postural tone about the starting posture.
+        posture_difference(q[r], q_eq[r], to_eq)
+        relax_posture(q_eq[r], to_eq, relax)
+        posture_difference(q[r], q_rest[r], to_rest)
+        for i in range(7):
+            tau[r, i] = -stiffness[r, i] * (1.0 - relax) * to_eq[i] - postural[r, i] * to_rest[i]
+        # Tone holds the elbow's swivel about the shoulder-hand axis (002 eqs. 1-2, 51-55): a torque
+        # about that axis, applied to the upper arm.
+        swivel = swivel_angle(joints[r, 0], joints[r, 1], hands[r], axis)
+        if math.isnan(swivel_rest[r]):
+            swivel_rest[r] = swivel
+        m = -swivel_stiffness * wrap_angle(swivel - swivel_rest[r])
+        for i in range(7):
+            tau[r, i] += m * (jac_upper[r, 0, i] * axis[0] + jac_upper[r, 1, i] * axis[1]
+                              + jac_upper[r, 2, i] * axis[2])
+        spasticity(qd_hist[js, r], spastic_gain[r], spastic_threshold[r], tau[r])
+        # The hand force: tremor, plus the voluntary push toward the intention with the hand's state
+        # seen reaction_lag ticks ago and signal-dependent noise; joint torques J^T F.
+        amp = tremor_amp[r] * math.sin(tremor_omega[r] * k * h + tremor_phase[r])
+        for a in range(3):
+            f[a] = amp * tremor_dir[r, a]
+        if intended.shape[0] > 0:
+            ki = min(k, intended.shape[0] - 1)
+            hand_force(intended[ki, r], intended_vel[ki, r], hand_hist[jr, r], hand_vel_hist[jr, r],
+                       vol_gains[0], vol_gains[1], vol_gains[2], strength[r], f_vol)
+            for a in range(3):
+                f[a] += f_vol[a] * (1.0 + force_noise[k, r])
+        for i in range(7):
+            if voluntary_mask[i]:
+                tau[r, i] += jac[r, 0, i] * f[0] + jac[r, 1, i] * f[1] + jac[r, 2, i] * f[2]
+
+
+@njit(cache=True)
+def scatter(values, index, out):
+    """out[index[r, i]] = values[r, i]: the torques into qfrc_applied."""
+    for r in range(values.shape[0]):
+        for i in range(values.shape[1]):
+            out[index[r, i]] = values[r, i]
+
+
+# ----------------------------------------------------------------------------- sensors and watchdog
+@njit(cache=True)
+def handle_forces(sens, force_idx, quat_idx, out):
+    """The patient's force on each handle, world frame, for every substep of a buffer (n, 2, 3).
+
+    MuJoCo's force sensor reads the force the sensor body exerts on the handle, in the site frame;
+    the patient's push is its opposite, rotated by the site orientation.
+    """
+    f_site = np.empty(3)
+    quat = np.empty(4)
+    rotated = np.empty(3)
+    for t in range(sens.shape[0]):
+        for r in range(2):
+            for a in range(3):
+                f_site[a] = sens[t, force_idx[r, a]]
+            for a in range(4):
+                quat[a] = sens[t, quat_idx[r, a]]
+            _quat_rotate(quat, f_site, rotated)
+            for a in range(3):
+                out[t, r, a] = -rotated[a]
+
+
+@njit(cache=True)
+def low_pass(measured, alpha, state):
+    """First-order low-pass y = alpha x + (1 - alpha) y_prev over the rows of ``measured`` (n, c), in
+    scipy.signal.lfilter's transposed form (``state`` = (1 - alpha) y_prev, updated); returns the
+    last output row."""
+    y = np.empty(measured.shape[1])
+    for t in range(measured.shape[0]):
+        for c in range(measured.shape[1]):
+            y[c] = alpha * measured[t, c] + state[c]
+            state[c] = (1.0 - alpha) * y[c]
+    return y
+
+
+# Watchdog checks in the order safety.first_violation reports them.
+CHECK_NAMES = ("force", "handle_speed", "workspace", "robot_joint_limit", "robot_joint_speed", "affected_arm_rom")
+CHECK_HAS_VALUE = (True, True, True, False, False, False)
+
+
+@njit(cache=True)
+def watchdog_scan(force, handle_pos, shoulders, robot_q, robot_qd, affected_posture, affected_side, dt,
+                  force_limit, speed_limit, dist_lo, dist_hi, q_lo, q_hi, qd_limit, rom_lo, rom_hi):
+    """The first substep at which any limit is broken: (substep, check, value) or (-1, -1, 0).
+
+    ``handle_pos`` has one more row than the other buffers (the last position of the previous
+    period first), so the speed of substep t is |p[t + 1] - p[t]| / dt. At one substep the checks are
+    taken in CHECK_NAMES order; the value is the largest over the arms (force, speed, distance).
+    """
+    n = force.shape[0]
+    angles = np.empty(3)
+    for t in range(n):
+        peak_force, peak_speed, far, out_of_range = 0.0, 0.0, 0.0, False
+        for r in range(2):
+            fr = math.sqrt(force[t, r, 0] ** 2 + force[t, r, 1] ** 2 + force[t, r, 2] ** 2)
+            peak_force = max(peak_force, fr)
+            dx = handle_pos[t + 1, r, 0] - handle_pos[t, r, 0]
+            dy = handle_pos[t + 1, r, 1] - handle_pos[t, r, 1]
+            dz = handle_pos[t + 1, r, 2] - handle_pos[t, r, 2]
+            peak_speed = max(peak_speed, math.sqrt(dx * dx + dy * dy + dz * dz) / dt)
+            sx = handle_pos[t + 1, r, 0] - shoulders[r, 0]
+            sy = handle_pos[t + 1, r, 1] - shoulders[r, 1]
+            sz = handle_pos[t + 1, r, 2] - shoulders[r, 2]
+            dist = math.sqrt(sx * sx + sy * sy + sz * sz)
+            far = max(far, dist)
+            out_of_range |= dist < dist_lo[r] or dist > dist_hi[r]
+        if peak_force > force_limit:
+            return t, 0, peak_force
+        if peak_speed > speed_limit:
+            return t, 1, peak_speed
+        if out_of_range:
+            return t, 2, far
+        for j in range(robot_q.shape[1]):
+            if robot_q[t, j] < q_lo[j] or robot_q[t, j] > q_hi[j]:
+                return t, 3, 0.0
+        for j in range(robot_qd.shape[1]):
+            if abs(robot_qd[t, j]) > qd_limit[j]:
+                return t, 4, 0.0
+        shoulder_angles(affected_posture[t], affected_side, angles)
+        for j in range(7):
+            a = angles[j] if j < 3 else affected_posture[t, 1 + j]
+            if a < rom_lo[j] or a > rom_hi[j]:
+                return t, 5, 0.0
+    return -1, -1, 0.0
+
+
+# ----------------------------------------------------------------------------- admittance
+@njit(cache=True)
+def _matmul(a, b, out):
+    n = a.shape[0]
+    for i in range(n):
+        for j in range(n):
+            s = 0.0
+            for k in range(n):
+                s += a[i, k] * b[k, j]
+            out[i, j] = s
+
+
+@njit(cache=True)
+def expm(A, terms):
+    """exp(A) of a small square matrix by scaling and squaring a Taylor series (admittance.small_expm)."""
+    n = A.shape[0]
+    norm = 0.0
+    for i in range(n):
+        row = 0.0
+        for j in range(n):
+            row += abs(A[i, j])
+        norm = max(norm, row)
+    squarings = max(0, int(math.ceil(math.log2(norm / 0.25)))) if norm > 0.25 else 0
+    X = A / (2.0 ** squarings)
+    result = np.eye(n) + X
+    term = X.copy()
+    scratch = np.empty((n, n))
+    for k in range(2, terms + 1):
+        _matmul(term, X, scratch)
+        for i in range(n):
+            for j in range(n):
+                term[i, j] = scratch[i, j] / k
+                result[i, j] += term[i, j]
+    for _ in range(squarings):
+        _matmul(result, result, scratch)
+        result[:, :] = scratch
+    return result
+
+
+@njit(cache=True)
+def zoh_step(dp, dv, force, Minv, B, K, h, terms):
+    """admittance.zoh_step for a batch of arms (n, 3) given the inverse mass Minv (n, 3, 3):
+    x' = A x + G f with A = [[0, I], [-M^-1 K, -M^-1 B]], G = [0; M^-1], exact over h."""
+    n = dp.shape[0]
+    dp_new = np.empty_like(dp)
+    dv_new = np.empty_like(dv)
+    aug = np.zeros((9, 9))
+    for r in range(n):
+        aug[:, :] = 0.0
+        for i in range(3):
+            aug[i, 3 + i] = h
+            for j in range(3):
+                aug[3 + i, j] = -Minv[r, i, j] * K[r, j] * h
+                aug[3 + i, 3 + j] = -Minv[r, i, j] * B[r, j] * h
+                aug[3 + i, 6 + j] = Minv[r, i, j] * h
+        E = expm(aug, terms)
+        for i in range(6):
+            s = 0.0
+            for j in range(3):
+                s += E[i, j] * dp[r, j] + E[i, 3 + j] * dv[r, j] + E[i, 6 + j] * force[r, j]
+            if i < 3:
+                dp_new[r, i] = s
+            else:
+                dv_new[r, i - 3] = s
+    return dp_new, dv_new
