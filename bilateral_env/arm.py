@@ -81,14 +81,8 @@ def shoulder_angles(q: np.ndarray, side: float) -> np.ndarray:
     return np.stack([-np.arctan2(r02, r22), side * theta, side * np.arctan2(r10, r11)], axis=-1)
 
 
-def posture_to_angles(posture: np.ndarray, sides: np.ndarray) -> np.ndarray:
-    """7 angles (002 Table 1 order) of arm postures (..., 2 arms, 8) with per-arm sides (2,)."""
-    sh = shoulder_angles(posture[..., :4], sides)
-    return np.concatenate([sh, posture[..., 4:]], axis=-1)
-
-
 def angles_to_posture(angles: np.ndarray, side: float) -> np.ndarray:
-    """Inverse of posture_to_angles for one arm: 7 angles -> 8 qpos values."""
+    """7 angles (002 Table 1 order) -> 8 qpos values for one arm (kernels.arm_angles goes back)."""
     return np.concatenate([shoulder_quat(angles[0], angles[1], angles[2], side), angles[3:]])
 
 

@@ -15,11 +15,10 @@ import numpy as np
 from gymnasium import spaces
 
 from . import kernels, layout, metrics
-from .arm import posture_to_angles
 from .config import ConfigError, replace_checked
 from .patient import PatientConfig, PatientModel, active_deviation, subject_rng
 from .protocols import desired_trajectory, get_protocol, mirror_map
-from .safety import Limits, first_violation, instability
+from .safety import Limits, describe_violation, instability, watchdog_arguments
 from .scene import ARM_JOINTS, ARM_RANGES_DEG, HANDLE_ROT_WORLD, ROLES, shoulder_position, side_sign
 from .servo import CommandRamp, draw_latencies
 from .trajectories import arc_angle, arc_duration, arc_point, square_duration, square_path
@@ -35,8 +34,16 @@ from .world import (
 
 SERVO_RATES = (500.0, 125.0)  # Hz: e-Series RTDE, CB3 servoj (REFERENCE.md)
 SETTLE_TIME = 0.3             # s of physics at reset before the sensors are tared
+IK_ITERS, IK_TOL = 6, 1e-9    # per-step IK: a few warm-started Newton steps to 1e-9 (m, rad) of pose error
 EXPM_TERMS = 12               # Taylor terms of the admittance's matrix exponential (admittance.small_expm)
 PLANE_AXES = {"sagittal": (0, 2), "horizontal": (0, 1), "frontal": (1, 2)}
+
+
+def _as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """A run of consecutive indices as a slice (cheaper to assign through), else the indices."""
+    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
+        return slice(int(index[0]), int(index[0]) + len(index))
+    return index
 
 
 @dataclass(frozen=True)
@@ -185,7 +192,11 @@ class BilateralRehabEnv(gym.Env):
         self._exercise_paths()
         self._initial_state()
         self._limits = self._safety_limits()
+        self._watchdog_args = watchdog_arguments(self._limits, self.shoulders, side_sign(ROLES[1]),
+                                                 self.configs.physics.timestep)
         self._act_adr = np.array([self.model.actuator_actadr[a] for a in self.idx.actuators])
+        self._act_slices = [_as_slice(self._act_adr[6 * r:6 * r + 6]) for r in range(2)]
+        self._ctrl_slices = [_as_slice(self.idx.actuators[6 * r:6 * r + 6]) for r in range(2)]
         self._neural_steps = frozenset(range(0, self.n_substeps, self.neural_hold))
         self._sides = np.array([side_sign(r) for r in ROLES])
         self._buffers()
@@ -196,6 +207,10 @@ class BilateralRehabEnv(gym.Env):
         self._sens_buf = np.empty((n, self.model.nsensordata))
         self._force_buf = np.empty((n, 2, 3))
         self._pos_buf = np.empty((n + 1, 2, 3))
+        cutoff, h = self.patient_cfg.sensor.filter_cutoff, self.configs.physics.timestep
+        self._filter_alpha = 1.0 - math.exp(-2 * math.pi * cutoff * h)   # first-order low-pass at the servo rate
+        self._minv_buf = np.empty((2, 3, 3))
+        self._angles_buf = np.empty((2, 7))
         self._readouts = (np.empty((2, 3)), np.empty((2, 8)), np.empty((2, 7)), np.empty((2, 3, 7)),
                           np.empty((2, 2, 3)), np.empty((2, 3, 7)))   # hands, q, qd, jac, joints, jac_upper
         self._arm_root = np.array([self.model.body_rootid[self.model.site_bodyid[s]] for s in self.idx.hand_site])
@@ -303,11 +318,8 @@ class BilateralRehabEnv(gym.Env):
 
     def arm_angles(self) -> np.ndarray:
         """Patient joint angles in 002 Table 1's order (unaffected, affected), (2, 7) (arm.py)."""
-        return posture_to_angles(self.data.qpos[self.idx.all_arm_qpos], self._sides)
-
-    def _raw_handle_force(self) -> np.ndarray:
-        """Patient force on each handle now, world frame (2, 3), untared (see _forces_from_buffer)."""
-        return self._forces_from_buffer(self.data.sensordata[None])[0]
+        kernels.arm_angles(self.data.qpos[self.idx.all_arm_qpos], self._sides, self._angles_buf)
+        return self._angles_buf.copy()
 
     # ------------------------------------------------------------------------------ reset
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -371,6 +383,7 @@ class BilateralRehabEnv(gym.Env):
         self.damping = np.full((2, 3), self.configs.admittance.damping_nominal)
         self.stiffness = np.full((2, 3), self._effective_stiffness(self.configs.admittance.stiffness_nominal))
         self.q_target = np.concatenate([self.data.qpos[self.idx.robot_qpos[r]] for r in ROLES])
+        self._q_target_prev = self.q_target.copy()
         self.force_obs = np.zeros((2, 3))
         self.dforce_obs = np.zeros((2, 3))
         self.force_true = np.zeros((2, 3))
@@ -380,7 +393,7 @@ class BilateralRehabEnv(gym.Env):
         self._handle_prev = self.handle_positions()
         self._handle_vel = np.zeros((2, 3))
         self._ramps = [CommandRamp(self.q_target[6 * r:6 * r + 6], self.dt) for r in range(2)]
-        self._filter_state = np.zeros(6)
+        self._filter_state = np.zeros((2, 3))
         self.data.act[self._act_adr] = self.q_target
         self.data.ctrl[self.idx.actuators] = 0.0
 
@@ -438,10 +451,11 @@ class BilateralRehabEnv(gym.Env):
 
     def _admittance_update(self) -> None:
         """Integrate each arm's admittance over one period on the loop's force sample (000 eq. 2)."""
-        scale = self.configs.admittance.mass_scale
-        Minv = np.stack([self.kin[role].inverse_apparent_mass(self.data.qpos[self.idx.robot_qpos[role]]) / scale
-                         for role in ROLES])
+        Minv = self._minv_buf
+        for r, role in enumerate(ROLES):
+            self.kin[role].inverse_apparent_mass(self.data.qpos[self.idx.robot_qpos[role]], out=Minv[r])
         Minv[1] = self.mirror.R @ Minv[1] @ self.mirror.R.T  # the slave's, in the master's frame
+        Minv /= self.configs.admittance.mass_scale
         self.dp, self.dv = kernels.zoh_step(self.dp, self.dv, self.force_obs, Minv, self.damping, self.stiffness,
                                             self.dt, EXPM_TERMS)
 
@@ -449,9 +463,9 @@ class BilateralRehabEnv(gym.Env):
         """IK for the master at DT and the slave at DT through the mirror map (warm-started)."""
         targets = (desired, self.mirror.to_slave(desired))
         q_new = np.empty(12)
+        seeds = 2 * self.q_target - self._q_target_prev   # DT is smooth: extrapolate the last two solutions
         for r, role in enumerate(ROLES):
-            seed = self.q_target[6 * r:6 * r + 6]
-            q, _ = self.kin[role].ik(targets[r], HANDLE_ROT_WORLD, seed, iters=4, tol=1e-9)
+            q, _ = self.kin[role].ik(targets[r], HANDLE_ROT_WORLD, seeds[6 * r:6 * r + 6], iters=IK_ITERS, tol=IK_TOL)
             q_new[6 * r:6 * r + 6] = q
         return q_new
 
@@ -474,7 +488,7 @@ class BilateralRehabEnv(gym.Env):
                 self._servo_update(t0 + i * h, events[i])
             mujoco.mj_step(model, data)
             sens[i] = data.sensordata
-        self.q_target = q_new
+        self._q_target_prev, self.q_target = self.q_target, q_new
         return self._measure_and_check(sens)
 
     def _servo_events(self, q_new: np.ndarray) -> dict[int, list[tuple[int, np.ndarray]]]:
@@ -496,72 +510,60 @@ class BilateralRehabEnv(gym.Env):
         return events
 
     def _servo_update(self, t: float, changes: list[tuple[int, np.ndarray]]) -> None:
-        """Apply arrivals, then set each robot's actuator activation (target) and control (its rate)."""
+        """Apply arrivals: the arriving robot's actuator activation (its servo target) and control (the
+        ramp's rate). At 125 Hz every servo tick sets both robots' held targets, with zero rate."""
         for r, target in changes:
             self._ramps[r].arrive(t, target)
-        data, act, ctrl = self.data, self._act_adr, self.idx.actuators
-        held = self.servo_hold > 1
-        for r, ramp in enumerate(self._ramps):
-            sl = slice(6 * r, 6 * r + 6)
-            if held:  # 125 Hz: the command's target at this tick, held for the servo period
-                data.act[act[sl]] = ramp.position(t)
-                data.ctrl[ctrl[sl]] = 0.0
-            else:
-                data.act[act[sl]] = ramp.position(t)
-                data.ctrl[ctrl[sl]] = ramp.rate()
+        act, ctrl = self.data.act, self.data.ctrl
+        if self.servo_hold > 1:
+            for r, ramp in enumerate(self._ramps):
+                act[self._act_slices[r]] = ramp.position(t)
+                ctrl[self._ctrl_slices[r]] = 0.0
+        else:  # between arrivals the actuators integrate the ramp themselves
+            for r, _ in changes:
+                act[self._act_slices[r]] = self._ramps[r].start
+                ctrl[self._ctrl_slices[r]] = self._ramps[r].rate()
 
     def _measure_and_check(self, sens: np.ndarray) -> str | None:
-        """Sensor model and watchdog over the period's substeps (safety.py)."""
+        """Sensor model and watchdog over the period's substeps, in one compiled call (kernels.measure_period,
+        safety.py); then the simulator's own health."""
         idx, data = self.idx, self.data
-        force_world = self._forces_from_buffer(sens)
         positions = self._pos_buf
         positions[0] = self._handle_prev
-        positions[1:] = sens[:, idx.sens_grip_pos]
-        self._handle_vel = sens[-1, idx.sens_grip_vel]
-        self._update_force_measurement(force_world)
-        reason = instability(data.qpos, data.qvel, data.warning.number, self.configs.safety.stop_on_mujoco_warning)
-        if reason is None:
-            reason = first_violation(self._limits, force=force_world - self.tare, handle_pos=positions,
-                                     shoulders=self.shoulders, robot_q=sens[:, idx.sens_robot_q],
-                                     robot_qd=sens[:, idx.sens_robot_qd],
-                                     affected_posture=sens[:, idx.sens_arm_posture[1]],
-                                     affected_side=self._sides[1], dt=self.model.opt.timestep)
+        noise = self.np_random.normal(0.0, self.patient_cfg.sensor.noise_std, (len(sens), 2, 3))
+        f, substep, check, value = kernels.measure_period(
+            sens, idx.sens_force, idx.sens_ft_quat, idx.sens_grip_pos, idx.sens_robot_q, idx.sens_robot_qd,
+            idx.sens_arm_posture[1], self.tare, self.sensor_bias, noise, self._filter_alpha, self._filter_state,
+            self._force_buf, positions, *self._watchdog_args)
         self._handle_prev = positions[-1].copy()
-        return reason
+        self._handle_vel = sens[-1, idx.sens_grip_vel]
+        self._update_force_readings(f, self._force_buf[-1])
+        reason = instability(data.qpos, data.qvel, data.warning.number, self.configs.safety.stop_on_mujoco_warning)
+        return reason or describe_violation(substep, check, value)
 
-    def _forces_from_buffer(self, sens: np.ndarray) -> np.ndarray:
-        """Patient force on each handle in the world frame for every substep, (n, 2, 3) (kernels.handle_forces).
+    def _raw_handle_force(self) -> np.ndarray:
+        """Patient force on each handle now, world frame (2, 3), untared (kernels.handle_forces).
 
         At rest the sensor's reading and the patient's push balance on the handle, less its weight and
         inertia, which the tare removes.
         """
-        out = self._force_buf if len(sens) == len(self._force_buf) else np.empty((len(sens), 2, 3))
-        kernels.handle_forces(sens, self.idx.sens_force, self.idx.sens_ft_quat, out)
-        return out
+        out = np.empty((1, 2, 3))
+        kernels.handle_forces(self.data.sensordata[None], self.idx.sens_force, self.idx.sens_ft_quat, out)
+        return out[0]
 
-    def _update_force_measurement(self, force_world: np.ndarray) -> None:
-        """Sensor model at the servo rate (bias, noise, first-order low-pass), sampled by the 10 Hz loop."""
-        sensor = self.patient_cfg.sensor
-        h = self.configs.physics.timestep
-        alpha = 1.0 - math.exp(-2 * math.pi * sensor.filter_cutoff * h)
-        noise = self.np_random.normal(0.0, sensor.noise_std, force_world.shape)
-        measured = force_world - self.tare + self.sensor_bias + noise
-        f = kernels.low_pass(measured.reshape(len(measured), 6), alpha, self._filter_state).reshape(2, 3)
+    def _update_force_readings(self, filtered: np.ndarray, force_world: np.ndarray) -> None:
+        """The loop's sample of the filtered reading (and its rate), and the true force, in the master's frame."""
         previous = self.force_obs
-        self.force_obs = np.stack([f[0], self.mirror.vector_to_master(f[1])])
+        self.force_obs = np.stack([filtered[0], self.mirror.vector_to_master(filtered[1])])
         self.dforce_obs = (self.force_obs - previous) / self.dt
-        true = force_world[-1] - self.tare
+        true = force_world - self.tare
         self.force_true = np.stack([true[0], self.mirror.vector_to_master(true[1])])
 
     def _patient_torques(self) -> None:
         """Apply the patient's joint torques for the next neural period (patient.PatientModel)."""
-        data, idx = self.data, self.idx
-        readouts = self._readouts
-        kernels.arm_readouts(data.qpos, data.qvel, data.site_xpos, data.xpos, data.cdof, data.subtree_com,
-                             idx.all_arm_qpos, idx.all_arm_dof, idx.hand_site, idx.arm_chain, self._arm_root,
-                             *readouts)
-        tau = self.patient.torques(*readouts)
-        kernels.scatter(tau, idx.all_arm_dof, data.qfrc_applied)
+        idx = self.idx
+        self.patient.apply(self.data, idx.all_arm_qpos, idx.all_arm_dof, idx.hand_site, idx.arm_chain, self._arm_root,
+                           self._readouts)
 
     # ------------------------------------------------------------------------------ outputs
     def _signals(self) -> dict[str, np.ndarray]:
@@ -578,7 +580,8 @@ class BilateralRehabEnv(gym.Env):
     def _reward_terms(self, s: dict[str, np.ndarray], stopped: bool) -> dict[str, float]:
         sig = metrics.sample_signals(desired=self.desired, master=s["master"], slave_mapped=s["slave_mapped"],
                                      force=s["force"], intended=s["intended"], velocity=s["velocity"])
-        jerk = float(np.linalg.norm(metrics.desired_jerk(np.array(self.desired_history), self.dt)[-1]))
+        p_t3, p_t2, p_t1, p_t = self.desired_history
+        jerk = metrics.last_jerk(p_t, p_t1, p_t2, p_t3, self.dt)
         scalars = {k: float(v) for k, v in sig.items()}
         return metrics.step_reward_terms(self.score_cfg, n_nominal=self.n_nominal, jerk=jerk, stopped=stopped,
                                          **scalars)

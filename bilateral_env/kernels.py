@@ -234,6 +234,25 @@ def patient_torques(tick, h, hands, q, qd, jac, joints, jac_upper,
 
 
 @njit(cache=True)
+def patient_tick(tick, h, qpos, qvel, site_xpos, xpos, cdof, subtree_com, qfrc_applied,
+                 arm_qpos, arm_dof, hand_site, chain_body, root_body, hands, q, qd, jac, joints, jac_upper,
+                 stiffness, postural, relax, q_rest, swivel_stiffness, spastic_gain, spastic_threshold,
+                 strength, tremor_amp, tremor_omega, tremor_phase, tremor_dir, vol_gains, force_noise,
+                 voluntary_mask, reaction_lag, reflex_lag, intended, intended_vel,
+                 q_eq, hand_hist, hand_vel_hist, qd_hist, swivel_rest, tau):
+    """One neural tick straight from MjData: arm_readouts, patient_torques, and the torques written into
+    ``qfrc_applied`` (one call from Python per tick)."""
+    arm_readouts(qpos, qvel, site_xpos, xpos, cdof, subtree_com, arm_qpos, arm_dof, hand_site, chain_body,
+                 root_body, hands, q, qd, jac, joints, jac_upper)
+    patient_torques(tick, h, hands, q, qd, jac, joints, jac_upper,
+                    stiffness, postural, relax, q_rest, swivel_stiffness, spastic_gain, spastic_threshold,
+                    strength, tremor_amp, tremor_omega, tremor_phase, tremor_dir, vol_gains, force_noise,
+                    voluntary_mask, reaction_lag, reflex_lag, intended, intended_vel,
+                    q_eq, hand_hist, hand_vel_hist, qd_hist, swivel_rest, tau)
+    scatter(tau, arm_dof, qfrc_applied)
+
+
+@njit(cache=True)
 def scatter(values, index, out):
     """out[index[r, i]] = values[r, i]: the torques into qfrc_applied."""
     for r in range(values.shape[0]):
@@ -264,15 +283,17 @@ def handle_forces(sens, force_idx, quat_idx, out):
 
 
 @njit(cache=True)
-def low_pass(measured, alpha, state):
-    """First-order low-pass y = alpha x + (1 - alpha) y_prev over the rows of ``measured`` (n, c), in
-    scipy.signal.lfilter's transposed form (``state`` = (1 - alpha) y_prev, updated); returns the
-    last output row."""
-    y = np.empty(measured.shape[1])
-    for t in range(measured.shape[0]):
-        for c in range(measured.shape[1]):
-            y[c] = alpha * measured[t, c] + state[c]
-            state[c] = (1.0 - alpha) * y[c]
+def sensor_filter(force, tare, bias, noise, alpha, state):
+    """The F/T sensor model over a buffer of substeps: reading = force - tare + bias + noise, then a
+    first-order low-pass y = alpha x + (1 - alpha) y_prev, in scipy.signal.lfilter's transposed form
+    (``state`` (2, 3) = (1 - alpha) y_prev, updated). Returns the last output (2, 3)."""
+    y = np.empty((2, 3))
+    for t in range(force.shape[0]):
+        for r in range(2):
+            for a in range(3):
+                x = force[t, r, a] - tare[r, a] + bias[r, a] + noise[t, r, a]
+                y[r, a] = alpha * x + state[r, a]
+                state[r, a] = (1.0 - alpha) * y[r, a]
     return y
 
 
@@ -327,14 +348,50 @@ def watchdog_scan(force, handle_pos, shoulders, robot_q, robot_qd, affected_post
     return -1, -1, 0.0
 
 
+@njit(cache=True)
+def measure_period(sens, force_idx, quat_idx, grip_idx, robot_q_idx, robot_qd_idx, posture_idx,
+                   tare, bias, noise, alpha, filter_state, force_world, positions,
+                   shoulders, affected_side, dt, force_limit, speed_limit, dist_lo, dist_hi, q_lo, q_hi,
+                   qd_limit, rom_lo, rom_hi):
+    """One loop period's sensing in one call: the handle forces of every substep (``force_world``),
+    the sensor model's filtered reading (returned), and the watchdog scan of safety.first_violation.
+
+    ``sens`` (n, nsensordata) holds every substep's sensordata; ``positions`` (n + 1, 2, 3) comes with
+    its row 0 set to the previous period's last handle position and is filled from the buffer.
+    Returns (filtered force (2, 3), substep, check, value) with substep -1 when no limit is broken.
+    """
+    n = sens.shape[0]
+    handle_forces(sens, force_idx, quat_idx, force_world)
+    filtered = sensor_filter(force_world, tare, bias, noise, alpha, filter_state)
+    tared = np.empty((n, 2, 3))
+    robot_q = np.empty((n, robot_q_idx.shape[0]))
+    robot_qd = np.empty((n, robot_qd_idx.shape[0]))
+    posture = np.empty((n, posture_idx.shape[0]))
+    for t in range(n):
+        for r in range(2):
+            for a in range(3):
+                tared[t, r, a] = force_world[t, r, a] - tare[r, a]
+                positions[t + 1, r, a] = sens[t, grip_idx[r, a]]
+        for j in range(robot_q_idx.shape[0]):
+            robot_q[t, j] = sens[t, robot_q_idx[j]]
+        for j in range(robot_qd_idx.shape[0]):
+            robot_qd[t, j] = sens[t, robot_qd_idx[j]]
+        for j in range(posture_idx.shape[0]):
+            posture[t, j] = sens[t, posture_idx[j]]
+    substep, check, value = watchdog_scan(tared, positions, shoulders, robot_q, robot_qd, posture, affected_side,
+                                          dt, force_limit, speed_limit, dist_lo, dist_hi, q_lo, q_hi, qd_limit,
+                                          rom_lo, rom_hi)
+    return filtered, substep, check, value
+
+
 # ----------------------------------------------------------------------------- admittance
 @njit(cache=True)
 def _matmul(a, b, out):
-    n = a.shape[0]
-    for i in range(n):
-        for j in range(n):
+    """out = a @ b by hand: numba's @ would load scipy's BLAS (memory, issue 2 section 10)."""
+    for i in range(a.shape[0]):
+        for j in range(b.shape[1]):
             s = 0.0
-            for k in range(n):
+            for k in range(a.shape[1]):
                 s += a[i, k] * b[k, j]
             out[i, j] = s
 
@@ -392,3 +449,81 @@ def zoh_step(dp, dv, force, Minv, B, K, h, terms):
             else:
                 dv_new[r, i - 3] = s
     return dp_new, dv_new
+
+
+# ----------------------------------------------------------------------------- inverse kinematics
+@njit(cache=True)
+def damped_step(J, err, damping, max_step):
+    """The damped least-squares step J^T (J J^T + damping I)^-1 err (pinocchio's IK example), its
+    norm capped at ``max_step``; J J^T + damping I is symmetric positive definite (Cholesky)."""
+    n, m = J.shape
+    A = np.empty((n, n))
+    _matmul(J, J.T, A)
+    for i in range(n):
+        A[i, i] += damping
+    L = np.zeros((n, n))
+    for i in range(n):
+        for j in range(i + 1):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = math.sqrt(s) if i == j else s / L[j, j]
+    y = np.empty(n)
+    for i in range(n):
+        s = err[i]
+        for k in range(i):
+            s -= L[i, k] * y[k]
+        y[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):
+        s = y[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * y[k]
+        y[i] = s / L[i, i]
+    dq = np.zeros(m)
+    for k in range(m):
+        for i in range(n):
+            dq[k] += J[i, k] * y[i]
+    norm = math.sqrt(np.sum(dq * dq))
+    return dq * min(1.0, max_step / max(norm, 1e-12))
+
+
+@njit(cache=True)
+def arm_angles(postures, sides, out):
+    """arm.posture_to_angles for both arms: 002 Table 1 angles (2, 7) of postures (2, 8)."""
+    for r in range(postures.shape[0]):
+        shoulder_angles(postures[r, :4], sides[r], out[r, :3])
+        for i in range(4):
+            out[r, 3 + i] = postures[r, 4 + i]
+
+
+@njit(cache=True)
+def all_finite(a, b):
+    """Whether every entry of both arrays is finite (the watchdog's instability check)."""
+    for x in a:
+        if not math.isfinite(x):
+            return False
+    for x in b:  # noqa: SIM110 - numba compiles this loop, not a generator in all()
+        if not math.isfinite(x):
+            return False
+    return True
+
+
+@njit(cache=True)
+def inverse_task_inertia(J, Minv_upper, R, out):
+    """out = (R J_v) M_q^-1 (R J_v)^T: the inverse of the apparent mass at a point (000 eq. 5) from its
+    6 x n frame Jacobian J (linear rows first), the upper triangle of M_q^-1 (as pinocchio's
+    computeMinverse fills it) and the base rotation R to world axes."""
+    n = J.shape[1]
+    Jw = np.zeros((3, n))
+    for a in range(3):
+        for b in range(3):
+            for j in range(n):
+                Jw[a, j] += R[a, b] * J[b, j]
+    for a in range(3):
+        for b in range(3):
+            s = 0.0
+            for i in range(n):
+                for j in range(n):
+                    m = Minv_upper[i, j] if i <= j else Minv_upper[j, i]
+                    s += Jw[a, i] * m * Jw[b, j]
+            out[a, b] = s

@@ -1,6 +1,7 @@
 """The one shared metric module: paper 000's criteria, the measures beyond it, and the composite score.
 
-Pure numpy/scipy; imported by the env (its reward), the evaluation runner and the reports.
+Pure numpy (scipy.stats for the reports' correlations); imported by the env (its reward), the evaluation
+runner and the reports.
 
 Conventions
 -----------
@@ -59,7 +60,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import integrate, stats
 
 from bilateral_env.config import ConfigError, bounds, config_path, from_mapping, load_yaml
 
@@ -185,11 +185,13 @@ def pearson_table(data: Any, criteria: tuple[str, ...] = PAPER_CRITERIA) -> Pear
     for c, v in columns.items():
         if np.ptp(v) == 0:
             raise ValueError(f"{c}: constant across subjects, its correlation is undefined")
+    from scipy.stats import pearsonr  # the reports' only need of scipy.stats: kept out of the env's import
+
     k = len(criteria)
     r, p = np.eye(k), np.zeros((k, k))
     for i in range(k):
         for j in range(i + 1, k):
-            res = stats.pearsonr(columns[criteria[i]], columns[criteria[j]])
+            res = pearsonr(columns[criteria[i]], columns[criteria[j]])
             r[i, j] = r[j, i] = res.statistic
             p[i, j] = p[j, i] = res.pvalue
     return PearsonTable(tuple(criteria), r, p)
@@ -217,8 +219,8 @@ def mechanical_work(force: Any, velocity: Any, dt: float) -> dict[str, float]:
     velocity = _series("velocity", velocity, tail=(3,))
     _same_length(force=force, velocity=velocity)
     power = np.einsum("ti,ti->t", force, velocity)
-    positive = float(integrate.trapezoid(np.maximum(power, 0.0), dx=dt))
-    negative = float(integrate.trapezoid(np.minimum(power, 0.0), dx=dt))
+    positive = float(np.trapezoid(np.maximum(power, 0.0), dx=dt))
+    negative = float(np.trapezoid(np.minimum(power, 0.0), dx=dt))
     return {"total": positive + negative, "positive": positive, "negative": negative}
 
 
@@ -245,15 +247,29 @@ def desired_jerk(desired: Any, dt: float) -> np.ndarray:
     """Jerk vectors of the desired trajectory, (T, 3), m/s^3, from the backward 3rd difference.
 
     j_t = (p_t - 3 p_{t-1} + 3 p_{t-2} - p_{t-3}) / dt^3 uses only the last 4 samples, so the env can
-    compute it causally each step. It is exact for a cubic; for a general trajectory it is the jerk at
-    t - 1.5 dt to O(dt^2). Before the first sample the trajectory is taken at rest at its first value
-    (the robots start at rest), so the first three samples are defined too. The env passes its last
-    (up to) 4 samples of DT and takes the last row.
+    compute it causally each step (:func:`last_jerk`). It is exact for a cubic; for a general
+    trajectory it is the jerk at t - 1.5 dt to O(dt^2). Before the first sample the trajectory is
+    taken at rest at its first value (the robots start at rest), so the first three samples are
+    defined too.
     """
     desired = _series("desired", desired, tail=(3,))
     padded = np.concatenate([np.repeat(desired[:1], 3, axis=0), desired])
-    third_difference = padded[3:] - 3 * padded[2:-1] + 3 * padded[1:-2] - padded[:-3]
-    return third_difference / dt ** 3
+    return _third_difference(padded[3:], padded[2:-1], padded[1:-2], padded[:-3], dt)
+
+
+def last_jerk(p_t: np.ndarray, p_t1: np.ndarray, p_t2: np.ndarray, p_t3: np.ndarray, dt: float) -> float:
+    """|j_t| of :func:`desired_jerk` from the last four samples p_t, p_{t-1}, p_{t-2}, p_{t-3} (the env's
+    per-step smoothness; before the start the samples repeat the first, as desired_jerk pads)."""
+    return float(_norm(_third_difference(p_t, p_t1, p_t2, p_t3, dt)))
+
+
+def _third_difference(p_t, p_t1, p_t2, p_t3, dt: float) -> np.ndarray:
+    return (p_t - 3 * p_t1 + 3 * p_t2 - p_t3) / dt ** 3
+
+
+def _norm(x: np.ndarray) -> np.ndarray:
+    """Euclidean norm over the last axis (np.linalg.norm's checks cost more than the sum on a step)."""
+    return np.sqrt(np.einsum("...i,...i->...", x, x))
 
 
 def jerk_stats(desired: Any, dt: float) -> dict[str, float]:
@@ -425,15 +441,15 @@ def sample_signals(*, desired: Any, master: Any, slave_mapped: Any, force: Any, 
     """
     desired, master, slave_mapped = (np.asarray(x, dtype=np.float64) for x in (desired, master, slave_mapped))
     force, intended, velocity = (np.asarray(x, dtype=np.float64) for x in (force, intended, velocity))
-    handles = np.stack([master, slave_mapped], axis=-2)
-    force_magnitude = np.linalg.norm(force, axis=-1)
+    force_magnitude = _norm(force)
+    intention_err = _norm(intended[..., MASTER, :] - master) + _norm(intended[..., SLAVE, :] - slave_mapped)
     return {
-        "master_err": np.linalg.norm(desired - master, axis=-1),
-        "ms_err": np.linalg.norm(master - slave_mapped, axis=-1),
-        "intention_err": np.linalg.norm(intended - handles, axis=-1).mean(axis=-1),
-        "force_mean": force_magnitude.mean(axis=-1),
-        "force_peak": force_magnitude.max(axis=-1),
-        "affected_speed": np.linalg.norm(velocity[..., SLAVE, :], axis=-1),
+        "master_err": _norm(desired - master),
+        "ms_err": _norm(master - slave_mapped),
+        "intention_err": intention_err / 2,
+        "force_mean": (force_magnitude[..., MASTER] + force_magnitude[..., SLAVE]) / 2,
+        "force_peak": np.maximum(force_magnitude[..., MASTER], force_magnitude[..., SLAVE]),
+        "affected_speed": _norm(velocity[..., SLAVE, :]),
     }
 
 

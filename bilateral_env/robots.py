@@ -16,6 +16,7 @@ intends (computed by pinocchio's CRBA) and J_v the handle's 3x6 linear Jacobian 
 from __future__ import annotations
 
 import functools
+import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from .config import bounds, config_path, from_mapping, load_yaml
+from .kernels import damped_step, inverse_task_inertia
 
 URDF_NAMES = {"ur5": "ur5_robot.urdf", "ur10": "ur10_robot.urdf"}
 JOINT_NAMES = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
@@ -162,14 +164,13 @@ class RobotKinematics:
         M = pin.crba(self.model, self.data, q)
         return np.triu(M) + np.triu(M, 1).T
 
-    def inverse_apparent_mass(self, q: np.ndarray) -> np.ndarray:
+    def inverse_apparent_mass(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """J_v M_q^-1 J_v^T at the handle, world axes: the inverse of the apparent mass (000 eq. 5), which
         the admittance's state matrix uses directly. M_q^-1 from pinocchio's computeMinverse."""
-        Jv = self.base_rot @ pin.computeFrameJacobian(self.model, self.data, q, self.handle_frame,
-                                                      pin.LOCAL_WORLD_ALIGNED)[:3]
-        Minv = pin.computeMinverse(self.model, self.data, q)
-        Minv = np.triu(Minv) + np.triu(Minv, 1).T   # pinocchio fills the upper triangle
-        return Jv @ Minv @ Jv.T
+        J = pin.computeFrameJacobian(self.model, self.data, q, self.handle_frame, pin.LOCAL_WORLD_ALIGNED)
+        out = np.empty((3, 3)) if out is None else out
+        inverse_task_inertia(J, pin.computeMinverse(self.model, self.data, q), self.base_rot, out)
+        return out
 
     def apparent_mass(self, q: np.ndarray) -> np.ndarray:
         """Translational apparent mass at the handle, (J_v M_q^-1 J_v^T)^-1, world axes (000 eq. 5)."""
@@ -179,22 +180,22 @@ class RobotKinematics:
            tol: float = 1e-10, damping: float = 1e-6, max_step: float = 0.3) -> tuple[np.ndarray, float]:
         """Damped least-squares IK for the full handle pose; returns (q, final error norm).
 
-        Follows pinocchio's examples/inverse-kinematics.py (log6 error in the local frame).
+        Follows pinocchio's examples/inverse-kinematics.py (log6 error in the local frame); only the
+        handle's frame is placed each iteration, and the 6x6 damped step is a compiled solve.
         """
+        model, data, frame = self.model, self.data, self.handle_frame
         p_base = self.base_rot.T @ (np.asarray(p_world) - self.base_pos)
         oMdes = pin.SE3(self.base_rot.T @ R_world, p_base)
         q = np.array(q_seed, dtype=float)
         err_norm = np.inf
         for _ in range(iters):
-            self._update(q)
-            iMd = self.data.oMf[self.handle_frame].actInv(oMdes)
+            pin.forwardKinematics(model, data, q)
+            iMd = pin.updateFramePlacement(model, data, frame).actInv(oMdes)
             err = pin.log6(iMd).vector
-            err_norm = float(np.linalg.norm(err))
+            err_norm = math.sqrt(err @ err)
             if err_norm < tol:
                 break
-            J = pin.computeFrameJacobian(self.model, self.data, q, self.handle_frame, pin.LOCAL)
-            J = -pin.Jlog6(iMd.inverse()) @ J
-            dq = -J.T @ np.linalg.solve(J @ J.T + damping * np.eye(6), err)
-            dq *= min(1.0, max_step / max(float(np.linalg.norm(dq)), 1e-12))  # no wild jumps near singularities
-            q = pin.integrate(self.model, q, dq)
+            J = pin.Jlog6(iMd.inverse()) @ pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL)
+            # J here is d(err)/dq up to sign: err' = -Jlog6 J dq; no wild jumps near singularities.
+            q = pin.integrate(model, q, damped_step(J, err, damping, max_step))
         return q, err_norm

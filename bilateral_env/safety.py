@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import bounds, config_path, from_mapping, load_yaml
-from .kernels import CHECK_HAS_VALUE, CHECK_NAMES, watchdog_scan
+from .kernels import CHECK_HAS_VALUE, CHECK_NAMES, all_finite, watchdog_scan
 
 
 @dataclass(frozen=True)
@@ -45,6 +45,14 @@ class Limits:
     affected_q: tuple[np.ndarray, np.ndarray]      # (lo, hi) for the affected arm's 7 joints
 
 
+def watchdog_arguments(limits: Limits, shoulders: np.ndarray, affected_side: float, dt: float) -> tuple:
+    """The scene's limits as kernels.watchdog_scan / measure_period take them (after the buffers)."""
+    (lo, hi), (qlo, qhi), (alo, ahi) = limits.hand_distance, limits.robot_q, limits.affected_q
+    arrays = (lo, hi, qlo, qhi, limits.robot_qd, alo, ahi)
+    return (np.ascontiguousarray(shoulders, dtype=float), float(affected_side), float(dt), float(limits.force),
+            float(limits.speed), *(np.ascontiguousarray(a, dtype=float) for a in arrays))
+
+
 def first_violation(limits: Limits, *, force: np.ndarray, handle_pos: np.ndarray, shoulders: np.ndarray,
                     robot_q: np.ndarray, robot_qd: np.ndarray, affected_posture: np.ndarray, affected_side: float,
                     dt: float) -> str | None:
@@ -55,11 +63,14 @@ def first_violation(limits: Limits, *, force: np.ndarray, handle_pos: np.ndarray
     robot_q/qd (n, 12); affected_posture (n, 8), the affected arm's postures (arm.py), whose 002
     angles are held to the range of motion. Compiled (kernels.watchdog_scan).
     """
-    lo, hi = limits.hand_distance
-    substep, check, value = watchdog_scan(
-        force, handle_pos, shoulders, robot_q, robot_qd, affected_posture, float(affected_side), dt,
-        limits.force, limits.speed, lo, hi, limits.robot_q[0], limits.robot_q[1], limits.robot_qd,
-        limits.affected_q[0], limits.affected_q[1])
+    shoulders, side, dt, *limit_args = watchdog_arguments(limits, shoulders, affected_side, dt)
+    substep, check, value = watchdog_scan(force, handle_pos, shoulders, robot_q, robot_qd, affected_posture, side,
+                                          dt, *limit_args)
+    return describe_violation(substep, check, value)
+
+
+def describe_violation(substep: int, check: int, value: float) -> str | None:
+    """The reason string of a kernels.watchdog_scan result, e.g. "force (141) at substep 6"; None if clear."""
     if substep < 0:
         return None
     detail = f" ({value:.3g})" if CHECK_HAS_VALUE[check] else ""
@@ -68,7 +79,7 @@ def first_violation(limits: Limits, *, force: np.ndarray, handle_pos: np.ndarray
 
 def instability(qpos: np.ndarray, qvel: np.ndarray, warnings: np.ndarray, stop_on_warning: bool) -> str | None:
     """Simulator instability: non-finite state, or any MuJoCo warning counter raised this period."""
-    if not (np.all(np.isfinite(qpos)) and np.all(np.isfinite(qvel))):
+    if not all_finite(qpos, qvel):
         return "simulator_instability (non-finite state)"
     if stop_on_warning and np.any(warnings > 0):
         return f"simulator_instability (MuJoCo warnings {np.flatnonzero(warnings).tolist()})"

@@ -149,17 +149,19 @@ def test_swivel_angle_known_answers():
     np.testing.assert_allclose([kernels.swivel_angle(s[r], e[r], h[r], axis) for r in range(2)], expected)
 
 
-def test_low_pass_equals_scipy_lfilter():
+def test_sensor_filter_equals_scipy_lfilter():
     from scipy.signal import lfilter
 
     rng = np.random.default_rng(0)
-    x = rng.normal(size=(50, 6))
+    force, noise = rng.normal(size=(50, 2, 3)), rng.normal(size=(50, 2, 3))
+    tare, bias = rng.normal(size=(2, 3)), rng.normal(size=(2, 3))
     alpha = 0.1
-    state = np.full(6, 0.3)
-    expected, zf = lfilter([alpha], [1.0, alpha - 1.0], x, axis=0, zi=state[None].copy())
-    got = kernels.low_pass(x, alpha, state)
-    np.testing.assert_allclose(got, expected[-1], rtol=1e-13)
-    np.testing.assert_allclose(state, zf[0], rtol=1e-13)
+    state = np.full((2, 3), 0.3)
+    reading = (force - tare + bias + noise).reshape(50, 6)
+    expected, zf = lfilter([alpha], [1.0, alpha - 1.0], reading, axis=0, zi=state.reshape(1, 6).copy())
+    got = kernels.sensor_filter(force, tare, bias, noise, alpha, state)
+    np.testing.assert_allclose(got.ravel(), expected[-1], rtol=1e-13)
+    np.testing.assert_allclose(state.ravel(), zf[0], rtol=1e-13)
 
 
 def test_handle_forces_rotate_the_sensor_reading_into_the_world():
@@ -174,3 +176,18 @@ def test_handle_forces_rotate_the_sensor_reading_into_the_world():
     kernels.handle_forces(sens, force_idx, quat_idx, out)
     expected = -np.einsum("trij,trj->tri", quat_to_matrix(sens[:, quat_idx]), sens[:, force_idx])
     np.testing.assert_allclose(out, expected, atol=1e-12)
+
+
+def test_arm_angles_equal_the_numpy_decomposition():
+    from bilateral_env.arm import angles_to_posture, shoulder_angles
+
+    rng = np.random.default_rng(7)
+    sides = np.array([-1.0, 1.0])
+    for _ in range(50):
+        angles = rng.uniform(-1.2, 1.2, (2, 7))
+        postures = np.stack([angles_to_posture(angles[r], sides[r]) for r in range(2)])
+        out = np.empty((2, 7))
+        kernels.arm_angles(postures, sides, out)
+        np.testing.assert_allclose(out, angles, atol=1e-12)   # round trip: Table 1 angles back
+        for r in range(2):
+            np.testing.assert_allclose(out[r, :3], shoulder_angles(postures[r, :4], sides[r]), atol=1e-14)
