@@ -1,12 +1,13 @@
 """``bilateral-bench perf``: env speed beside the physics floor, memory, and the fuzzy inference.
 
-For each env, in one run and alternating so that machine noise hits both alike:
-- the env: ``step`` with the fixed-gain action over whole episodes (steps/s, simulated s per wall s);
-- the physics floor: a bare loop of ``mj_step`` on the same MjModel for the same number of substeps.
-Medians over ``--repeats`` blocks, and their ratio (issue 2 section 10: env <= 1.5 x floor, >= 50 x
-real time at the 500 Hz servo). Peak memory is the max RSS of a fresh process that imports only the
-env (no torch), makes one env and runs one episode. Then the fuzzy inference beside scikit-fuzzy
-(benchmarks/perf_fuzzy.py).
+For each env, in one run and alternating every 10 env steps so that machine noise hits both alike:
+- the env: ``step`` with the fixed-gain action (steps/s, simulated s per wall s);
+- the physics floor: a bare loop of ``mj_step`` on the same MjModel for the same number of substeps,
+  from the same state (a copy of the env's MjData after reset).
+Medians over ``--repeats`` runs of ``--steps`` steps, and the median of their ratios (issue 2 section
+10: env <= 1.5 x floor, >= 50 x real time at the 500 Hz servo). Peak memory is the max RSS of a fresh
+process that imports only the env (no torch), makes one env and runs one episode. Then the fuzzy
+inference beside scikit-fuzzy (benchmarks/perf_fuzzy.py).
 """
 
 from __future__ import annotations
@@ -30,28 +31,38 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
 """
 
 
-def _time_env(env, n_steps: int) -> float:
+def _time_interleaved(env, steps: int, block: int) -> tuple[float, float]:
+    """Wall time of ``steps`` env steps and of the same number of bare ``mj_step`` calls (the physics
+    floor), alternating in blocks of ``block`` env steps so that both see the same machine load.
+
+    The floor runs on a copy of the env's MjData after reset: the same scene and state, strapped arms
+    and all, without anything the env does between substeps.
+    """
+    import mujoco
     import numpy as np
 
+    u = env.unwrapped
     action = np.zeros(env.action_space.shape, np.float32)
     env.reset(seed=0)
-    start = time.perf_counter()
-    for _ in range(n_steps):
-        env.step(action)
-    return time.perf_counter() - start
+    floor_data = mujoco.MjData(u.model)
+    mujoco.mj_copyData(floor_data, u.model, u.data)
+    model, n_sub = u.model, u.n_substeps
+    env_s = floor_s = 0.0
+    for start in range(0, steps, block):
+        n = min(block, steps - start)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            env.step(action)
+        t1 = time.perf_counter()
+        for _ in range(n * n_sub):
+            mujoco.mj_step(model, floor_data)
+        t2 = time.perf_counter()
+        env_s += t1 - t0
+        floor_s += t2 - t1
+    return env_s, floor_s
 
 
-def _time_floor(model, n_physics_steps: int) -> float:
-    import mujoco
-
-    data = mujoco.MjData(model)
-    start = time.perf_counter()
-    for _ in range(n_physics_steps):
-        mujoco.mj_step(model, data)
-    return time.perf_counter() - start
-
-
-def measure_env(env_id: str, steps: int, repeats: int) -> dict:
+def measure_env(env_id: str, steps: int, repeats: int, block: int = 10) -> dict:
     import gymnasium as gym
 
     import bilateral_env  # noqa: F401
@@ -59,15 +70,15 @@ def measure_env(env_id: str, steps: int, repeats: int) -> dict:
     env = gym.make(env_id)
     u = env.unwrapped
     steps = min(steps, env.spec.max_episode_steps)
-    env_times, floor_times = [], []
-    for _ in range(repeats):
-        env_times.append(_time_env(env, steps))
-        floor_times.append(_time_floor(u.model, steps * u.n_substeps))
+    pairs = [_time_interleaved(env, steps, block) for _ in range(repeats)]
+    env_times, floor_times = [p[0] for p in pairs], [p[1] for p in pairs]
+    ratios = [e / f for e, f in pairs]
     env_s, floor_s = statistics.median(env_times), statistics.median(floor_times)
     sim_s = steps * u.dt
     return {"env_id": env_id, "steps": steps, "substeps": u.n_substeps, "env_wall_s": env_s,
             "floor_wall_s": floor_s, "env_steps_per_s": steps / env_s, "env_realtime": sim_s / env_s,
-            "floor_steps_per_s": steps / floor_s, "floor_realtime": sim_s / floor_s, "ratio": env_s / floor_s,
+            "floor_steps_per_s": steps / floor_s, "floor_realtime": sim_s / floor_s,
+            "ratio": statistics.median(ratios), "ratios": ratios,
             "episode_s": u.n_nominal * u.dt, "episode_wall_s": u.n_nominal * env_s / steps}
 
 

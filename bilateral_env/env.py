@@ -406,10 +406,10 @@ class BilateralRehabEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (layout.ACTION_SIZE,):
             raise ValueError(f"action must have shape ({layout.ACTION_SIZE},), got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            bad = np.flatnonzero(~np.isfinite(a)).tolist()
-            raise ValueError(f"action has NaN or inf at indices {bad}")
-        if np.any(np.abs(a) > 1.0 + 1e-6):
+        if not np.abs(a).max() <= 1.0 + 1e-6:   # also False for NaN
+            if not np.all(np.isfinite(a)):
+                bad = np.flatnonzero(~np.isfinite(a)).tolist()
+                raise ValueError(f"action has NaN or inf at indices {bad}")
             bad = np.flatnonzero(np.abs(a) > 1.0 + 1e-6).tolist()
             raise ValueError(f"action must lie in [-1, 1]; indices {bad} are outside: {a[bad]}")
         return a
@@ -587,15 +587,17 @@ class BilateralRehabEnv(gym.Env):
                                          **scalars)
 
     def _observation(self) -> np.ndarray:
-        handles = self.handle_positions()
+        """The layout.py observation, written field by field into a fresh float32 array (a copy)."""
+        handles = self.data.site_xpos[self.idx.grip_site]
         measured = np.stack([handles[0], self.mirror.to_master(handles[1])])
-        track_err = self.desired[None] - measured
+        obs = np.empty(layout.OBS_SIZE, np.float32)
+        per_arm = obs[:layout.PHASE_SLICE.start].reshape(2, -1)   # (2, 21) in layout.ARM_FIELDS order
+        for j, field in enumerate((self.force_obs, self.dforce_obs, self.dp, self.dv, self.desired[None] - measured,
+                                   self.damping, self.stiffness)):
+            per_arm[:, 3 * j:3 * j + 3] = field
         phase = 2 * np.pi * self.step_count / max(self.n_nominal, 1)
-        per_arm = np.concatenate([self.force_obs, self.dforce_obs, self.dp, self.dv, track_err, self.damping,
-                                  self.stiffness], axis=1)  # (2, 21) in layout.ARM_FIELDS order
-        obs = np.concatenate([per_arm.reshape(-1),
-                              [math.sin(phase), math.cos(phase), self.step_count / self.n_nominal]])
-        return obs.astype(np.float32)
+        obs[layout.PHASE_SLICE] = (math.sin(phase), math.cos(phase), self.step_count / self.n_nominal)
+        return obs
 
     def _info(self, s: dict[str, np.ndarray], stopped: str | None, terms: dict[str, float] | None) -> dict[str, Any]:
         k = min(self.step_count, self.n_nominal)

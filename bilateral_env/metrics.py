@@ -453,32 +453,45 @@ def sample_signals(*, desired: Any, master: Any, slave_mapped: Any, force: Any, 
     }
 
 
-def safety_excess(cfg: ScoreConfig, affected_speed: Any, force_peak: Any) -> np.ndarray:
+def _positive_part(x: Any) -> Any:
+    """max(x, 0) of a float (the env's step) or elementwise of an array (an episode)."""
+    return max(x, 0.0) if isinstance(x, float) else np.maximum(np.asarray(x, dtype=np.float64), 0.0)
+
+
+def _exp_neg(x: Any) -> Any:
+    return math.exp(-x) if isinstance(x, float) else np.exp(-np.asarray(x, dtype=np.float64))
+
+
+def safety_excess(cfg: ScoreConfig, affected_speed: Any, force_peak: Any) -> Any:
     """Dimensionless excess over the soft safety margins (configs/score.yaml, safety)."""
     s = cfg.safety
-    speed_over = np.maximum(np.asarray(affected_speed) - s.safe_speed_m_s, 0.0) / s.speed_excess_scale_m_s
-    force_over = np.maximum(np.asarray(force_peak) - s.force_soft_limit_n, 0.0) / s.force_excess_scale_n
+    speed_over = _positive_part(affected_speed - s.safe_speed_m_s) / s.speed_excess_scale_m_s
+    force_over = _positive_part(force_peak - s.force_soft_limit_n) / s.force_excess_scale_n
     return speed_over + force_over
 
 
 def term_scores(cfg: ScoreConfig, *, master_err: Any, ms_err: Any, intention_err: Any, force_mean: Any,
-                force_peak: Any, jerk: Any, affected_speed: Any, stopped: Any) -> dict[str, np.ndarray]:
+                force_peak: Any, jerk: Any, affected_speed: Any, stopped: Any) -> dict[str, Any]:
     """Normalised scores s_i = exp(-e_i / scale_i) in [0, 1] of each term, elementwise over steps.
 
     Inputs in SI: errors in m, forces in N, jerk magnitude in m/s^3, speed in m/s; ``stopped`` is
-    True at a protective stop (its safety score is 0).
+    True at a protective stop (its safety score is 0). Floats in, floats out (one step, plain math);
+    arrays in, arrays out (an episode).
     """
     sc = cfg.scales
     errors_over_scale = {
-        "tracking": np.asarray(master_err) * MM_PER_M / sc.tracking_mm,
-        "master_slave": np.asarray(ms_err) * MM_PER_M / sc.master_slave_mm,
-        "intention": np.asarray(intention_err) * MM_PER_M / sc.intention_mm,
-        "effort": np.asarray(force_mean) / sc.effort_n,
-        "smoothness": np.asarray(jerk) / sc.smoothness_m_s3,
+        "tracking": master_err * MM_PER_M / sc.tracking_mm,
+        "master_slave": ms_err * MM_PER_M / sc.master_slave_mm,
+        "intention": intention_err * MM_PER_M / sc.intention_mm,
+        "effort": force_mean / sc.effort_n,
+        "smoothness": jerk / sc.smoothness_m_s3,
         "safety": safety_excess(cfg, affected_speed, force_peak),
     }
-    scores = {term: np.exp(-e) for term, e in errors_over_scale.items()}
-    scores["safety"] = np.where(np.asarray(stopped, dtype=bool), 0.0, scores["safety"])
+    scores = {term: _exp_neg(e) for term, e in errors_over_scale.items()}
+    if isinstance(stopped, bool):
+        scores["safety"] = 0.0 if stopped else scores["safety"]
+    else:
+        scores["safety"] = np.where(np.asarray(stopped, dtype=bool), 0.0, scores["safety"])
     return scores
 
 
@@ -502,8 +515,8 @@ def step_reward_terms(cfg: ScoreConfig, *, n_nominal: int, master_err: float, ms
     for name, value in signals.items():
         if not math.isfinite(value):
             raise ValueError(f"{name}: must be finite, got {value!r}")
-    scores = term_scores(cfg, stopped=stopped, **signals)
-    return {term: float(getattr(cfg.weights, term) * scores[term] / n_nominal) for term in TERMS}
+    scores = term_scores(cfg, stopped=bool(stopped), **{k: float(v) for k, v in signals.items()})
+    return {term: getattr(cfg.weights, term) * scores[term] / n_nominal for term in TERMS}
 
 
 def episode_score(cfg: ScoreConfig, *, n_nominal: int, master_err: Any, ms_err: Any, intention_err: Any,
