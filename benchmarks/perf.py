@@ -2,8 +2,9 @@
 
 For each env, in one run and alternating every 10 env steps so that machine noise hits both alike:
 - the env: ``step`` with the fixed-gain action (steps/s, simulated s per wall s);
-- the physics floor: a bare loop of ``mj_step`` on the same MjModel for the same number of substeps,
-  from the same state (a copy of the env's MjData after reset).
+- the physics floor: a bare loop of ``mj_step`` on the same MjModel for the same number of substeps
+  and the same motion (each period replayed from the env's recorded state; see _time_interleaved),
+  and beside it the static floor, stepping the reset state where nothing moves.
 Medians over ``--repeats`` runs of ``--steps`` steps, and the median of their ratios (issue 2 section
 10: env <= 1.5 x floor, >= 50 x real time at the 500 Hz servo). Peak memory is the max RSS of a fresh
 process that imports only the env (no torch), makes one env and runs one episode. Then the fuzzy
@@ -31,35 +32,48 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
 """
 
 
-def _time_interleaved(env, steps: int, block: int) -> tuple[float, float]:
-    """Wall time of ``steps`` env steps and of the same number of bare ``mj_step`` calls (the physics
-    floor), alternating in blocks of ``block`` env steps so that both see the same machine load.
+def _time_interleaved(env, steps: int, block: int) -> tuple[float, float, float]:
+    """Wall time of ``steps`` env steps and of the physics floor, alternating in blocks of ``block`` env
+    steps so that both see the same machine load. Returns (env, floor, static floor) seconds.
 
-    The floor runs on a copy of the env's MjData after reset: the same scene and state, strapped arms
-    and all, without anything the env does between substeps.
+    The floor is a bare loop of ``mj_step``, ``n_substeps`` per env step, on the same MjModel and the
+    same motion: before each env step its full integration state (positions, velocities, actuator
+    states, solver warm start, controls and applied forces; mjSTATE_INTEGRATION) is recorded, and the
+    floor replays each period from it with those inputs held. The static floor steps a copy of the
+    reset state instead, where nothing moves and the constraint solver has no work (kept for
+    reference: it is cheaper than the same scene in motion).
     """
     import mujoco
     import numpy as np
 
     u = env.unwrapped
+    model, n_sub = u.model, u.n_substeps
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
     action = np.zeros(env.action_space.shape, np.float32)
     env.reset(seed=0)
-    floor_data = mujoco.MjData(u.model)
-    mujoco.mj_copyData(floor_data, u.model, u.data)
-    model, n_sub = u.model, u.n_substeps
-    env_s = floor_s = 0.0
+    replay, static = mujoco.MjData(model), mujoco.MjData(model)
+    mujoco.mj_copyData(static, model, u.data)
+    states = np.empty((block, mujoco.mj_stateSize(model, spec)))
+    env_s = floor_s = static_s = 0.0
     for start in range(0, steps, block):
         n = min(block, steps - start)
-        t0 = time.perf_counter()
-        for _ in range(n):
+        for k in range(n):
+            mujoco.mj_getState(model, u.data, states[k], spec)
+            t0 = time.perf_counter()
             env.step(action)
+            env_s += time.perf_counter() - t0
+        t0 = time.perf_counter()
+        for k in range(n):
+            mujoco.mj_setState(model, replay, states[k], spec)
+            for _ in range(n_sub):
+                mujoco.mj_step(model, replay)
         t1 = time.perf_counter()
         for _ in range(n * n_sub):
-            mujoco.mj_step(model, floor_data)
+            mujoco.mj_step(model, static)
         t2 = time.perf_counter()
-        env_s += t1 - t0
-        floor_s += t2 - t1
-    return env_s, floor_s
+        floor_s += t1 - t0
+        static_s += t2 - t1
+    return env_s, floor_s, static_s
 
 
 def measure_env(env_id: str, steps: int, repeats: int, block: int = 10) -> dict:
@@ -70,15 +84,17 @@ def measure_env(env_id: str, steps: int, repeats: int, block: int = 10) -> dict:
     env = gym.make(env_id)
     u = env.unwrapped
     steps = min(steps, env.spec.max_episode_steps)
-    pairs = [_time_interleaved(env, steps, block) for _ in range(repeats)]
-    env_times, floor_times = [p[0] for p in pairs], [p[1] for p in pairs]
-    ratios = [e / f for e, f in pairs]
+    runs = [_time_interleaved(env, steps, block) for _ in range(repeats)]
+    env_times, floor_times, static_times = ([r[i] for r in runs] for i in range(3))
+    ratios = [e / f for e, f, _ in runs]
     env_s, floor_s = statistics.median(env_times), statistics.median(floor_times)
+    static_s = statistics.median(static_times)
     sim_s = steps * u.dt
     return {"env_id": env_id, "steps": steps, "substeps": u.n_substeps, "env_wall_s": env_s,
-            "floor_wall_s": floor_s, "env_steps_per_s": steps / env_s, "env_realtime": sim_s / env_s,
-            "floor_steps_per_s": steps / floor_s, "floor_realtime": sim_s / floor_s,
-            "ratio": statistics.median(ratios), "ratios": ratios,
+            "floor_wall_s": floor_s, "static_floor_wall_s": static_s, "env_steps_per_s": steps / env_s,
+            "env_realtime": sim_s / env_s, "floor_steps_per_s": steps / floor_s, "floor_realtime": sim_s / floor_s,
+            "static_floor_realtime": sim_s / static_s, "ratio": statistics.median(ratios), "ratios": ratios,
+            "static_ratio": statistics.median([e / s for e, _, s in runs]),
             "episode_s": u.n_nominal * u.dt, "episode_wall_s": u.n_nominal * env_s / steps}
 
 
@@ -89,10 +105,12 @@ def measure_memory(env_id: str) -> float:
 
 def format_env_rows(rows: list[dict]) -> str:
     lines = ["| env | steps/s | sim s / wall s | floor steps/s | floor sim s / wall s | env / floor | "
-             "episode wall (s) | peak RSS (MB) |", "|---|---|---|---|---|---|---|---|"]
+             "static floor sim s / wall s (env / it) | episode wall (s) | peak RSS (MB) |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['env_id']} | {r['env_steps_per_s']:.0f} | {r['env_realtime']:.1f} | "
                      f"{r['floor_steps_per_s']:.0f} | {r['floor_realtime']:.1f} | {r['ratio']:.2f} | "
+                     f"{r['static_floor_realtime']:.1f} ({r['static_ratio']:.2f}) | "
                      f"{r['episode_wall_s']:.2f} ({r['episode_s']:.0f} s simulated) | {r.get('peak_rss_mb', 0):.0f} |")
     return "\n".join(lines)
 

@@ -20,7 +20,7 @@ from .patient import PatientConfig, PatientModel, active_deviation, subject_rng
 from .protocols import desired_trajectory, get_protocol, mirror_map
 from .safety import Limits, describe_violation, instability, watchdog_arguments
 from .scene import ARM_JOINTS, ARM_RANGES_DEG, HANDLE_ROT_WORLD, ROLES, shoulder_position, side_sign
-from .servo import CommandRamp, draw_latencies
+from .servo import draw_latencies
 from .trajectories import arc_angle, arc_duration, arc_point, square_duration, square_path
 from .world import (
     Configs,
@@ -37,13 +37,6 @@ SETTLE_TIME = 0.3             # s of physics at reset before the sensors are tar
 IK_ITERS, IK_TOL = 6, 1e-9    # per-step IK: a few warm-started Newton steps to 1e-9 (m, rad) of pose error
 EXPM_TERMS = 12               # Taylor terms of the admittance's matrix exponential (admittance.small_expm)
 PLANE_AXES = {"sagittal": (0, 2), "horizontal": (0, 1), "frontal": (1, 2)}
-
-
-def _as_slice(index: np.ndarray) -> slice | np.ndarray:
-    """A run of consecutive indices as a slice (cheaper to assign through), else the indices."""
-    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
-        return slice(int(index[0]), int(index[0]) + len(index))
-    return index
 
 
 @dataclass(frozen=True)
@@ -195,9 +188,6 @@ class BilateralRehabEnv(gym.Env):
         self._watchdog_args = watchdog_arguments(self._limits, self.shoulders, side_sign(ROLES[1]),
                                                  self.configs.physics.timestep)
         self._act_adr = np.array([self.model.actuator_actadr[a] for a in self.idx.actuators])
-        self._act_slices = [_as_slice(self._act_adr[6 * r:6 * r + 6]) for r in range(2)]
-        self._ctrl_slices = [_as_slice(self.idx.actuators[6 * r:6 * r + 6]) for r in range(2)]
-        self._neural_steps = frozenset(range(0, self.n_substeps, self.neural_hold))
         self._sides = np.array([side_sign(r) for r in ROLES])
         self._buffers()
 
@@ -392,7 +382,8 @@ class BilateralRehabEnv(gym.Env):
         self.patient.hand_hist[:] = self.hand_positions()[None]
         self._handle_prev = self.handle_positions()
         self._handle_vel = np.zeros((2, 3))
-        self._ramps = [CommandRamp(self.q_target[6 * r:6 * r + 6], self.dt) for r in range(2)]
+        # The servo command ramps (servo.py): start, target and start time per robot.
+        self._ramps = (self.q_target.reshape(2, 6).copy(), self.q_target.reshape(2, 6).copy(), np.zeros(2))
         self._filter_state = np.zeros((2, 3))
         self.data.act[self._act_adr] = self.q_target
         self.data.ctrl[self.idx.actuators] = 0.0
@@ -465,7 +456,8 @@ class BilateralRehabEnv(gym.Env):
         q_new = np.empty(12)
         seeds = 2 * self.q_target - self._q_target_prev   # DT is smooth: extrapolate the last two solutions
         for r, role in enumerate(ROLES):
-            q, _ = self.kin[role].ik(targets[r], HANDLE_ROT_WORLD, seeds[6 * r:6 * r + 6], iters=IK_ITERS, tol=IK_TOL)
+            q, _ = self.kin[role].track(targets[r], HANDLE_ROT_WORLD, seeds[6 * r:6 * r + 6], iters=IK_ITERS,
+                                        tol=IK_TOL)
             q_new[6 * r:6 * r + 6] = q
         return q_new
 
@@ -473,56 +465,27 @@ class BilateralRehabEnv(gym.Env):
         """The physics substeps of one loop period; returns the watchdog's stop reason or None.
 
         Each robot's new target arrives after its link latency (servo.py) and is ramped servoj-style;
-        all sensors of every substep are recorded in one buffer for the sensor model and the watchdog.
+        the patient acts at its neural rate; all sensors of every substep are recorded in one buffer for
+        the sensor model and the watchdog. The substeps run compiled (kernels.simulate_period).
         """
-        model, data = self.model, self.data
-        n, h = self.n_substeps, model.opt.timestep
-        events = self._servo_events(q_new)
-        neural = self._neural_steps
-        sens = self._sens_buf
-        t0 = self.step_count * self.dt
-        for i in range(n):
-            if i in neural:
-                self._patient_torques()
-            if i in events:
-                self._servo_update(t0 + i * h, events[i])
-            mujoco.mj_step(model, data)
-            sens[i] = data.sensordata
+        model, data, idx, patient = self.model, self.data, self.idx, self.patient
+        h = model.opt.timestep
+        ticks = kernels.simulate_period(
+            kernels.MJ_STEP, model._address, data._address, self.n_substeps, h, self.step_count * self.dt,
+            self.neural_hold, self.servo_hold, (-self.step_count * self.n_substeps) % self.servo_hold,
+            self._arrivals(), q_new, *self._ramps, self.dt, data.act, data.ctrl, self._act_adr, idx.actuators,
+            data.sensordata, self._sens_buf, patient.tick, patient.h, data.qpos, data.qvel, data.site_xpos,
+            data.xpos, data.cdof, data.subtree_com, data.qfrc_applied, idx.all_arm_qpos, idx.all_arm_dof,
+            idx.hand_site, idx.arm_chain, self._arm_root, *self._readouts, *patient.arrays())
+        patient.tick += ticks
         self._q_target_prev, self.q_target = self.q_target, q_new
-        return self._measure_and_check(sens)
+        return self._measure_and_check(self._sens_buf)
 
-    def _servo_events(self, q_new: np.ndarray) -> dict[int, list[tuple[int, np.ndarray]]]:
-        """Substeps at which a robot's servo command changes: (robot, new target).
-
-        At 500 Hz only a command's arrival; at 125 Hz every servo tick as well (the held target is
-        refreshed; an empty list).
-        """
+    def _arrivals(self) -> np.ndarray:
+        """Substep at which each robot's command of this period arrives (its link latency, servo.py)."""
         h = self.configs.physics.timestep
         latencies = draw_latencies(self.configs.physics.link, self.np_random)
-        events: dict[int, list] = {}
-        for r, latency in enumerate(latencies):
-            arrival = min(int(math.ceil(latency / h - 1e-9)), self.n_substeps - 1)
-            events.setdefault(arrival, []).append((r, q_new[6 * r:6 * r + 6]))
-        if self.servo_hold > 1:  # the servo's own clock: 8 ms ticks need not divide the 100 ms loop
-            first = (-self.step_count * self.n_substeps) % self.servo_hold
-            for i in range(first, self.n_substeps, self.servo_hold):
-                events.setdefault(i, [])
-        return events
-
-    def _servo_update(self, t: float, changes: list[tuple[int, np.ndarray]]) -> None:
-        """Apply arrivals: the arriving robot's actuator activation (its servo target) and control (the
-        ramp's rate). At 125 Hz every servo tick sets both robots' held targets, with zero rate."""
-        for r, target in changes:
-            self._ramps[r].arrive(t, target)
-        act, ctrl = self.data.act, self.data.ctrl
-        if self.servo_hold > 1:
-            for r, ramp in enumerate(self._ramps):
-                act[self._act_slices[r]] = ramp.position(t)
-                ctrl[self._ctrl_slices[r]] = 0.0
-        else:  # between arrivals the actuators integrate the ramp themselves
-            for r, _ in changes:
-                act[self._act_slices[r]] = self._ramps[r].start
-                ctrl[self._ctrl_slices[r]] = self._ramps[r].rate()
+        return np.array([min(int(math.ceil(latency / h - 1e-9)), self.n_substeps - 1) for latency in latencies])
 
     def _measure_and_check(self, sens: np.ndarray) -> str | None:
         """Sensor model and watchdog over the period's substeps, in one compiled call (kernels.measure_period,
@@ -558,12 +521,6 @@ class BilateralRehabEnv(gym.Env):
         self.dforce_obs = (self.force_obs - previous) / self.dt
         true = force_world - self.tare
         self.force_true = np.stack([true[0], self.mirror.vector_to_master(true[1])])
-
-    def _patient_torques(self) -> None:
-        """Apply the patient's joint torques for the next neural period (patient.PatientModel)."""
-        idx = self.idx
-        self.patient.apply(self.data, idx.all_arm_qpos, idx.all_arm_dof, idx.hand_site, idx.arm_chain, self._arm_root,
-                           self._readouts)
 
     # ------------------------------------------------------------------------------ outputs
     def _signals(self) -> dict[str, np.ndarray]:

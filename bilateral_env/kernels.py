@@ -14,10 +14,15 @@ arrays are float64 and written in place where an ``out`` is given.
 
 from __future__ import annotations
 
+import ctypes
 import math
+from pathlib import Path
 
+import mujoco
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 # Dofs of the arm (arm.py order) where spasticity acts: shoulder abduction, flexion, elbow.
 SPASTIC_DOFS = (0, 1, 3)
@@ -527,3 +532,193 @@ def inverse_task_inertia(J, Minv_upper, R, out):
                     m = Minv_upper[i, j] if i <= j else Minv_upper[j, i]
                     s += Jw[a, i] * m * Jw[b, j]
             out[a, b] = s
+
+
+# ----------------------------------------------------------------------------- the period's substeps
+def _mujoco_function_address(name: str) -> int:
+    """Address of a function of the MuJoCo library that the Python bindings have loaded (the same
+    shared object, so the same global state)."""
+    folder = Path(mujoco.__file__).parent
+    candidates = sorted(folder.glob("libmujoco.so*")) + sorted(folder.glob("libmujoco*.dylib")) \
+        + sorted(folder.glob("mujoco*.dll"))
+    if not candidates:
+        raise ImportError(f"no MuJoCo shared library next to the bindings in {folder}; the compiled substep "
+                          "loop (kernels.simulate_period) calls mj_step from it")
+    return ctypes.cast(getattr(ctypes.CDLL(str(candidates[0])), name), ctypes.c_void_p).value
+
+
+MJ_STEP = _mujoco_function_address("mj_step")
+
+
+@intrinsic
+def _call_model_data(typingctx, function, model, data):
+    """Call ``void f(const mjModel*, mjData*)`` at address ``function`` (addresses as integers): a plain
+    C call, so the compiled function caches (a ctypes global would not)."""
+    sig = types.void(types.uintp, types.uintp, types.uintp)
+
+    def codegen(context, builder, signature, args):
+        ptr = ir.IntType(8).as_pointer()
+        fn_type = ir.FunctionType(ir.VoidType(), [ptr, ptr])
+        fn = builder.inttoptr(args[0], fn_type.as_pointer())
+        builder.call(fn, [builder.inttoptr(args[1], ptr), builder.inttoptr(args[2], ptr)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@njit(cache=True)
+def ramp_position(start, target, t0, duration, t, out):
+    """servo.py's command ramp at time t: start + (target - start) max((t - t0) / duration, 0), which
+    keeps the ramp's velocity past its goal until the next command arrives."""
+    s = max((t - t0) / duration, 0.0)
+    for j in range(start.shape[0]):
+        out[j] = start[j] + (target[j] - start[j]) * s
+
+
+@njit(cache=True)
+def _servo_tick(i, t, arrivals, q_new, ramp_start, ramp_target, ramp_t0, duration, held, act, ctrl, act_adr,
+                ctrl_idx):
+    """At substep i: commands arriving now restart their robot's ramp from where its target is (servoj);
+    at 500 Hz the arriving robot's actuators take the ramp (activation = target, control = rate), at
+    125 Hz both robots' targets are set and held (zero rate)."""
+    here = np.empty(6)
+    for r in range(2):
+        if arrivals[r] != i:
+            continue
+        ramp_position(ramp_start[r], ramp_target[r], ramp_t0[r], duration, t, here)
+        ramp_start[r] = here
+        ramp_target[r] = q_new[6 * r:6 * r + 6]
+        ramp_t0[r] = t
+        if not held:
+            for j in range(6):
+                act[act_adr[6 * r + j]] = ramp_start[r, j]
+                ctrl[ctrl_idx[6 * r + j]] = (ramp_target[r, j] - ramp_start[r, j]) / duration
+    if held:
+        for r in range(2):
+            ramp_position(ramp_start[r], ramp_target[r], ramp_t0[r], duration, t, here)
+            for j in range(6):
+                act[act_adr[6 * r + j]] = here[j]
+                ctrl[ctrl_idx[6 * r + j]] = 0.0
+
+
+@njit(cache=True)
+def simulate_period(step_address, model_address, data_address, n_substeps, h, t0, neural_hold, servo_hold, servo_phase,
+                    arrivals, q_new, ramp_start, ramp_target, ramp_t0, duration, act, ctrl, act_adr, ctrl_idx,
+                    sensordata, sens_buf, tick, neural_h, qpos, qvel, site_xpos, xpos, cdof, subtree_com,
+                    qfrc_applied, arm_qpos, arm_dof, hand_site, chain_body, root_body, hands, q, qd, jac, joints,
+                    jac_upper, stiffness, postural, relax, q_rest, swivel_stiffness, spastic_gain,
+                    spastic_threshold, strength, tremor_amp, tremor_omega, tremor_phase, tremor_dir, vol_gains,
+                    force_noise, voluntary_mask, reaction_lag, reflex_lag, intended, intended_vel,
+                    q_eq, hand_hist, hand_vel_hist, qd_hist, swivel_rest, tau):
+    """One loop period of physics: ``n_substeps`` calls of mj_step (at ``step_address``, MJ_STEP: an
+    argument, since a compiled constant would outlive the process that loaded the library), with the
+    patient's neural ticks (patient_tick, every ``neural_hold`` substeps from the first), the robots'
+    command arrivals at substeps ``arrivals`` and, at 125 Hz, the servo's ticks (every ``servo_hold``
+    from ``servo_phase``); each substep's sensordata goes to ``sens_buf``. Returns the neural ticks done.
+
+    The MjData arrays are NumPy views of the same memory mj_step writes. mj_step is MuJoCo's own; a
+    MuJoCo error inside it (only an arena overflow, which a scene without contacts cannot reach after
+    its first step) would end the process instead of raising.
+    """
+    held = servo_hold > 1
+    ticks = 0
+    for i in range(n_substeps):
+        if i % neural_hold == 0:
+            patient_tick(tick + ticks, neural_h, qpos, qvel, site_xpos, xpos, cdof, subtree_com, qfrc_applied,
+                         arm_qpos, arm_dof, hand_site, chain_body, root_body, hands, q, qd, jac, joints, jac_upper,
+                         stiffness, postural, relax, q_rest, swivel_stiffness, spastic_gain, spastic_threshold,
+                         strength, tremor_amp, tremor_omega, tremor_phase, tremor_dir, vol_gains, force_noise,
+                         voluntary_mask, reaction_lag, reflex_lag, intended, intended_vel,
+                         q_eq, hand_hist, hand_vel_hist, qd_hist, swivel_rest, tau)
+            ticks += 1
+        servo_tick = held and i >= servo_phase and (i - servo_phase) % servo_hold == 0
+        if servo_tick or i == arrivals[0] or i == arrivals[1]:
+            _servo_tick(i, t0 + i * h, arrivals, q_new, ramp_start, ramp_target, ramp_t0, duration, held, act,
+                        ctrl, act_adr, ctrl_idx)
+        _call_model_data(step_address, model_address, data_address)
+        sens_buf[i] = sensordata
+    return ticks
+
+
+# ----------------------------------------------------------------------------- the robots' per-step IK
+@njit(cache=True)
+def _axis_rotation(axis, angle, out):
+    """Rotation matrix of ``angle`` about the unit ``axis`` (Rodrigues)."""
+    c, s = math.cos(angle), math.sin(angle)
+    x, y, z = axis[0], axis[1], axis[2]
+    v = 1.0 - c
+    out[0, 0], out[0, 1], out[0, 2] = c + x * x * v, x * y * v - z * s, x * z * v + y * s
+    out[1, 0], out[1, 1], out[1, 2] = y * x * v + z * s, c + y * y * v, y * z * v - x * s
+    out[2, 0], out[2, 1], out[2, 2] = z * x * v - y * s, z * y * v + x * s, c + z * z * v
+
+
+@njit(cache=True)
+def serial_chain_pose(q, joint_R, joint_p, axes, frame_R, frame_p, base_R, base_p, R_out, p_out, joint_pos,
+                      joint_axis):
+    """Forward kinematics of a serial chain of revolute joints, world frame: the frame's rotation and
+    position, and each joint's origin and axis (for the Jacobian). The chain is pinocchio's model of
+    the robot (robots.py): joint i sits at placement (joint_R[i], joint_p[i]) in joint i-1 and turns
+    about its local ``axes[i]``; the frame is fixed to the last joint."""
+    R = base_R.copy()
+    p = base_p.copy()
+    Rj, tmp = np.empty((3, 3)), np.empty((3, 3))
+    for i in range(q.shape[0]):
+        _matvec_add(R, joint_p[i], p, p)
+        _matmul(R, joint_R[i], tmp)
+        _axis_rotation(axes[i], q[i], Rj)
+        _matmul(tmp, Rj, R)
+        joint_pos[i] = p
+        _matvec_add(R, axes[i], np.zeros(3), joint_axis[i])
+    _matvec_add(R, frame_p, p, p_out)
+    _matmul(R, frame_R, R_out)
+
+
+@njit(cache=True)
+def _matvec_add(A, x, b, out):
+    """out = b + A x for 3 x 3 A (out may be b)."""
+    y0 = b[0] + A[0, 0] * x[0] + A[0, 1] * x[1] + A[0, 2] * x[2]
+    y1 = b[1] + A[1, 0] * x[0] + A[1, 1] * x[1] + A[1, 2] * x[2]
+    y2 = b[2] + A[2, 0] * x[0] + A[2, 1] * x[1] + A[2, 2] * x[2]
+    out[0], out[1], out[2] = y0, y1, y2
+
+
+@njit(cache=True)
+def _pose_error(R, p, R_des, p_des, err):
+    """World-frame pose error [p_des - p; log3(R_des R^T)] (rotation vector of the remaining turn)."""
+    for a in range(3):
+        err[a] = p_des[a] - p[a]
+    E = np.empty((3, 3))
+    _matmul(R_des, R.T, E)
+    cos_angle = min(max((E[0, 0] + E[1, 1] + E[2, 2] - 1.0) / 2.0, -1.0), 1.0)
+    angle = math.acos(cos_angle)
+    wx, wy, wz = E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]
+    scale = 0.5 if angle < 1e-8 else angle / (2.0 * math.sin(angle))   # small angles: log3 -> (E - E^T)/2
+    err[3], err[4], err[5] = scale * wx, scale * wy, scale * wz
+
+
+@njit(cache=True)
+def serial_chain_ik(q_seed, R_des, p_des, joint_R, joint_p, axes, frame_R, frame_p, base_R, base_p, iters, tol,
+                    damping, max_step):
+    """Damped least-squares IK for the frame's full pose from a nearby seed: Newton steps on the
+    world-frame pose error with the world-aligned Jacobian (column i: [a_i x (p - o_i); a_i]).
+    Returns (q, error norm before the last step taken)."""
+    n = q_seed.shape[0]
+    q = q_seed.copy()
+    R, p = np.empty((3, 3)), np.empty(3)
+    joint_pos, joint_axis = np.empty((n, 3)), np.empty((n, 3))
+    err, J = np.empty(6), np.empty((6, n))
+    err_norm = np.inf
+    for _ in range(iters):
+        serial_chain_pose(q, joint_R, joint_p, axes, frame_R, frame_p, base_R, base_p, R, p, joint_pos, joint_axis)
+        _pose_error(R, p, R_des, p_des, err)
+        err_norm = math.sqrt(np.sum(err * err))
+        if err_norm < tol:
+            break
+        for i in range(n):
+            a, o = joint_axis[i], joint_pos[i]
+            J[0, i] = a[1] * (p[2] - o[2]) - a[2] * (p[1] - o[1])
+            J[1, i] = a[2] * (p[0] - o[0]) - a[0] * (p[2] - o[2])
+            J[2, i] = a[0] * (p[1] - o[1]) - a[1] * (p[0] - o[0])
+            J[3, i], J[4, i], J[5, i] = a[0], a[1], a[2]
+        q += damped_step(J, err, damping, max_step)
+    return q, err_norm

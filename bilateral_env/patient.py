@@ -25,7 +25,7 @@ import numpy as np
 
 from .arm import dof_parameters
 from .config import ConfigError, bounds, config_path, from_mapping, load_yaml
-from .kernels import patient_tick, patient_torques
+from .kernels import patient_torques
 
 
 @dataclass(frozen=True)
@@ -226,7 +226,7 @@ class PatientModel:
         self._vol_gains = np.array([self.voluntary.hand_stiffness, vol.hand_damping, vol.max_force])
         self._tau = np.zeros((2, 7))
 
-    def _arrays(self) -> tuple:
+    def arrays(self) -> tuple:
         """Parameters and state in the order of kernels.patient_torques (after the readouts)."""
         return (self.stiffness, self.postural, self.relax, self.q_rest, self.swivel_stiffness, self.spastic_gain,
                 self.spastic_threshold, self.strength, self.tremor_amp, self.tremor_omega, self.tremor_phase,
@@ -243,15 +243,6 @@ class PatientModel:
         (2, 2, 3) and ``jac_upper`` the upper arms' rotational Jacobians (2, 3, 7). The returned array
         is reused by the next call.
         """
-        patient_torques(self.tick, self.h, hands, q, qd, jac, joints, jac_upper, *self._arrays())
+        patient_torques(self.tick, self.h, hands, q, qd, jac, joints, jac_upper, *self.arrays())
         self.tick += 1
         return self._tau
-
-    def apply(self, data, arm_qpos: np.ndarray, arm_dof: np.ndarray, hand_site: np.ndarray, chain_body: np.ndarray,
-              root_body: np.ndarray, readouts: tuple) -> None:
-        """One tick read from and written to MjData (qfrc_applied at the arm dofs): the env's path,
-        the same arithmetic as ``torques`` in one compiled call (kernels.patient_tick)."""
-        patient_tick(self.tick, self.h, data.qpos, data.qvel, data.site_xpos, data.xpos, data.cdof, data.subtree_com,
-                     data.qfrc_applied, arm_qpos, arm_dof, hand_site, chain_body, root_body, *readouts,
-                     *self._arrays())
-        self.tick += 1

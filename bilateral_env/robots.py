@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from .config import bounds, config_path, from_mapping, load_yaml
-from .kernels import damped_step, inverse_task_inertia
+from .kernels import damped_step, inverse_task_inertia, serial_chain_ik, serial_chain_pose
 
 URDF_NAMES = {"ur5": "ur5_robot.urdf", "ur10": "ur10_robot.urdf"}
 JOINT_NAMES = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
@@ -112,6 +112,9 @@ def handle_parts(handle: HandleSpec) -> list[tuple[float, np.ndarray, np.ndarray
     return [(ms, sensor_c, sensor_i), (mh, grip_c, grip_i)]
 
 
+REVOLUTE_AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
+
+
 class RobotKinematics:
     """Pinocchio model of one UR arm with its handle, in the robot's base frame.
 
@@ -128,6 +131,27 @@ class RobotKinematics:
         self.base_rot = np.asarray(base_rot, dtype=float).copy()
         self.handle_frame = self.model.getFrameId("handle")
         self.sensor_frame = self.model.getFrameId("sensor")
+        self._chain = self._serial_chain()
+
+    def _serial_chain(self) -> tuple[np.ndarray, ...]:
+        """The model as kernels.serial_chain_pose takes it: joint placements and axes, the handle frame's
+        placement on the last joint, the base in the world. Only for a serial chain of 1-dof revolute
+        joints about a local axis (every UR is)."""
+        model = self.model
+        axes = []
+        for i in range(1, model.njoints):
+            kind = model.joints[i].shortname()
+            if model.parents[i] != i - 1 or kind not in REVOLUTE_AXES:
+                raise ValueError(f"{self.name}: joint {model.names[i]} ({kind}) is not a revolute joint of a serial "
+                                 "chain; the compiled per-step IK (kernels.serial_chain_ik) needs one")
+            axes.append(REVOLUTE_AXES[kind])
+        frame = model.frames[self.handle_frame]
+        if frame.parentJoint != model.njoints - 1:
+            raise ValueError(f"{self.name}: the handle frame is not on the last joint")
+        placements = [model.jointPlacements[i] for i in range(1, model.njoints)]
+        return (np.array([m.rotation for m in placements]), np.array([m.translation for m in placements]),
+                np.array(axes, dtype=float), frame.placement.rotation.copy(), frame.placement.translation.copy(),
+                self.base_rot, self.base_pos)
 
     def _add_handle(self, handle: HandleSpec) -> None:
         model = self.model
@@ -175,6 +199,19 @@ class RobotKinematics:
     def apparent_mass(self, q: np.ndarray) -> np.ndarray:
         """Translational apparent mass at the handle, (J_v M_q^-1 J_v^T)^-1, world axes (000 eq. 5)."""
         return np.linalg.inv(self.inverse_apparent_mass(q))
+
+    def handle_pose_compiled(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """handle_pose by kernels.serial_chain_pose (tests hold the two equal)."""
+        R, p, n = np.empty((3, 3)), np.empty(3), len(q)
+        serial_chain_pose(np.asarray(q, dtype=float), *self._chain, R, p, np.empty((n, 3)), np.empty((n, 3)))
+        return p, R
+
+    def track(self, p_world: np.ndarray, R_world: np.ndarray, q_seed: np.ndarray, *, iters: int = 6,
+              tol: float = 1e-9, damping: float = 1e-6, max_step: float = 0.3) -> tuple[np.ndarray, float]:
+        """IK from a nearby seed, compiled (kernels.serial_chain_ik): the env's per-step solve for a
+        handle target a few millimetres from the last one. Returns (q, final error norm), as ``ik``."""
+        return serial_chain_ik(np.asarray(q_seed, dtype=float), np.asarray(R_world, dtype=float),
+                               np.asarray(p_world, dtype=float), *self._chain, iters, tol, damping, max_step)
 
     def ik(self, p_world: np.ndarray, R_world: np.ndarray, q_seed: np.ndarray, *, iters: int = 50,
            tol: float = 1e-10, damping: float = 1e-6, max_step: float = 0.3) -> tuple[np.ndarray, float]:

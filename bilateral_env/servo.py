@@ -9,8 +9,9 @@ until then (servoj's lookahead smooths the same gap) rather than stopping dead, 
 strapped arm. The slave's command passes through the master, so its latency adds the Modbus hop.
 
 The ramp runs inside MuJoCo's integrated-velocity actuators (activation = target, control = its
-rate), so a 500 Hz servo costs no Python per substep; the 125 Hz (CB3 servoj) option holds each target
-for 8 ms instead.
+rate), so a 500 Hz servo needs nothing per substep; the 125 Hz (CB3 servoj) option holds each target
+for 8 ms instead. The ramp's arithmetic is kernels.ramp_position, applied in the compiled substep loop
+(kernels.simulate_period).
 """
 
 from __future__ import annotations
@@ -30,28 +31,6 @@ class LinkTiming:
     slave_extra_latency: float = field(metadata=bounds(0.0, 0.05))
     hiccup_probability: float = field(metadata=bounds(0.0, 1.0))
     hiccup_max: float = field(metadata=bounds(0.0, 0.08))
-
-
-class CommandRamp:
-    """The servo target of one robot: a ramp from ``start`` (at ``t0``) to ``target`` over ``duration``."""
-
-    def __init__(self, q: np.ndarray, duration: float):
-        self.start = q.copy()
-        self.target = q.copy()
-        self.t0 = 0.0
-        self.duration = duration
-
-    def position(self, t: float) -> np.ndarray:
-        return self.start + (self.target - self.start) * max((t - self.t0) / self.duration, 0.0)
-
-    def rate(self) -> np.ndarray:
-        return (self.target - self.start) / self.duration
-
-    def arrive(self, t: float, target: np.ndarray) -> None:
-        """A new command at time t: ramp from the current target to the new one (servoj semantics)."""
-        self.start = self.position(t)
-        self.target = target.copy()
-        self.t0 = t
 
 
 def draw_latencies(timing: LinkTiming, rng: np.random.Generator) -> tuple[float, float]:

@@ -135,3 +135,34 @@ def test_quaternion_helpers_agree_with_rotation_matrices():
     for side in (-1.0, 1.0):
         back = shoulder_angles(shoulder_quat(angles[:, 0], angles[:, 1], angles[:, 2], side), side)
         np.testing.assert_allclose(back, angles, atol=1e-12)
+
+
+def test_compiled_serial_chain_equals_pinocchio(world):
+    """kernels.serial_chain_pose (the per-step IK's kinematics) against pinocchio's FK on the same model."""
+    kin = world[3]
+    rng = np.random.default_rng(11)
+    for role in ("master", "slave"):
+        for _ in range(20):
+            q = rng.uniform(-np.pi, np.pi, 6)
+            p_pin, R_pin = kin[role].handle_pose(q)
+            p, R = kin[role].handle_pose_compiled(q)
+            np.testing.assert_allclose(p, p_pin, atol=1e-12)
+            np.testing.assert_allclose(R, R_pin, atol=1e-12)
+
+
+def test_compiled_tracking_ik_reaches_the_pose_pinocchio_measures(world):
+    kin = world[3]
+    rng = np.random.default_rng(12)
+    for role in ("master", "slave"):
+        k = kin[role]
+        q0 = np.array(default_configs().robots.robot(k.name).home_q)
+        p0, _ = k.handle_pose(q0)
+        for _ in range(10):
+            target = p0 + rng.normal(0, 0.01, 3)
+            q, err = k.track(target, HANDLE_ROT_WORLD, q0)
+            p, R = k.handle_pose(q)            # pinocchio, independently
+            assert err < 1e-9
+            np.testing.assert_allclose(p, target, atol=1e-9)
+            np.testing.assert_allclose(R, HANDLE_ROT_WORLD, atol=1e-9)
+            q_pin, _ = k.ik(target, HANDLE_ROT_WORLD, q0, iters=50, tol=1e-12)
+            np.testing.assert_allclose(q, q_pin, atol=1e-7)   # the same solution branch as pinocchio's IK
