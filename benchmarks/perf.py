@@ -84,6 +84,7 @@ def measure_env(env_id: str, steps: int, repeats: int, block: int = 10) -> dict:
     env = gym.make(env_id)
     u = env.unwrapped
     steps = min(steps, env.spec.max_episode_steps)
+    _time_interleaved(env, min(steps, 2 * block), block)   # warm-up: first calls load the compiled kernels
     runs = [_time_interleaved(env, steps, block) for _ in range(repeats)]
     env_times, floor_times, static_times = ([r[i] for r in runs] for i in range(3))
     ratios = [e / f for e, f, _ in runs]

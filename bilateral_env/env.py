@@ -322,9 +322,10 @@ class BilateralRehabEnv(gym.Env):
         self._draw_episode_randomness()
         self._settle_and_tare()
         self._reset_controller_state()
-        obs = self._observation()
+        signals = self._signals()
+        obs = self._observation(signals)
         self._last_obs = obs.copy()
-        return obs, self._info(self._signals(), stopped=None, terms=None)
+        return obs, self._info(signals, stopped=None, terms=None)
 
     def _draw_episode_randomness(self) -> None:
         rng = self.np_random
@@ -353,6 +354,7 @@ class BilateralRehabEnv(gym.Env):
             sq = self.configs.exercises.square
             p_master = p_slave = p_master + square_path(t, sq, side_sign("master"))
         self.intended = np.stack([p_master, self.mirror.to_slave(p_slave)], axis=1)
+        self._intended_master_frame = np.stack([p_master, p_slave], axis=1)   # (n, 2, 3), the info's view
         self.neural_t = t
         self.voluntary = self.protocol.patient_mode != "passive"
 
@@ -432,7 +434,7 @@ class BilateralRehabEnv(gym.Env):
             obs = self._last_obs.copy()
         else:
             terms = self._reward_terms(signals, stopped=stop is not None)
-            obs = self._observation()
+            obs = self._observation(signals)
         reward = float(sum(terms.values()))
         self._last_obs = obs.copy()
         info = self._info(signals, stopped=stop, terms=terms)
@@ -494,13 +496,14 @@ class BilateralRehabEnv(gym.Env):
         positions = self._pos_buf
         positions[0] = self._handle_prev
         noise = self.np_random.normal(0.0, self.patient_cfg.sensor.noise_std, (len(sens), 2, 3))
-        f, substep, check, value = kernels.measure_period(
+        measured, self.force_true, substep, check, value = kernels.measure_period(
             sens, idx.sens_force, idx.sens_ft_quat, idx.sens_grip_pos, idx.sens_robot_q, idx.sens_robot_qd,
             idx.sens_arm_posture[1], self.tare, self.sensor_bias, noise, self._filter_alpha, self._filter_state,
-            self._force_buf, positions, *self._watchdog_args)
+            self._force_buf, positions, self.mirror.R, *self._watchdog_args)
+        self.dforce_obs = (measured - self.force_obs) / self.dt
+        self.force_obs = measured
         self._handle_prev = positions[-1].copy()
         self._handle_vel = sens[-1, idx.sens_grip_vel]
-        self._update_force_readings(f, self._force_buf[-1])
         reason = instability(data.qpos, data.qvel, data.warning.number, self.configs.safety.stop_on_mujoco_warning)
         return reason or describe_violation(substep, check, value)
 
@@ -514,25 +517,16 @@ class BilateralRehabEnv(gym.Env):
         kernels.handle_forces(self.data.sensordata[None], self.idx.sens_force, self.idx.sens_ft_quat, out)
         return out[0]
 
-    def _update_force_readings(self, filtered: np.ndarray, force_world: np.ndarray) -> None:
-        """The loop's sample of the filtered reading (and its rate), and the true force, in the master's frame."""
-        previous = self.force_obs
-        self.force_obs = np.stack([filtered[0], self.mirror.vector_to_master(filtered[1])])
-        self.dforce_obs = (self.force_obs - previous) / self.dt
-        true = force_world - self.tare
-        self.force_true = np.stack([true[0], self.mirror.vector_to_master(true[1])])
-
     # ------------------------------------------------------------------------------ outputs
     def _signals(self) -> dict[str, np.ndarray]:
+        """The step's readouts for reward, observation and info (master's frame where named so)."""
         handles = self.handle_positions()
-        slave_mapped = self.mirror.to_master(handles[1])
         k = min(self.patient.tick, len(self.intended) - 1)
-        intended = self.intended[k]
-        intended_master_frame = np.stack([intended[0], self.mirror.to_master(intended[1])])
-        velocity = np.stack([self._handle_vel[0], self.mirror.vector_to_master(self._handle_vel[1])])
-        force = self.force_true.copy()
-        return {"master": handles[0], "slave": handles[1], "slave_mapped": slave_mapped,
-                "intended": intended_master_frame, "velocity": velocity, "force": force}
+        velocity = self._handle_vel.copy()
+        velocity[1] = self.mirror.vector_to_master(velocity[1])
+        return {"master": handles[0], "slave": handles[1], "slave_mapped": self.mirror.to_master(handles[1]),
+                "intended": self._intended_master_frame[k].copy(), "velocity": velocity,
+                "force": self.force_true.copy()}
 
     def _reward_terms(self, s: dict[str, np.ndarray], stopped: bool) -> dict[str, float]:
         sig = metrics.sample_signals(desired=self.desired, master=s["master"], slave_mapped=s["slave_mapped"],
@@ -543,10 +537,9 @@ class BilateralRehabEnv(gym.Env):
         return metrics.step_reward_terms(self.score_cfg, n_nominal=self.n_nominal, jerk=jerk, stopped=stopped,
                                          **scalars)
 
-    def _observation(self) -> np.ndarray:
+    def _observation(self, signals: dict[str, np.ndarray]) -> np.ndarray:
         """The layout.py observation, written field by field into a fresh float32 array (a copy)."""
-        handles = self.data.site_xpos[self.idx.grip_site]
-        measured = np.stack([handles[0], self.mirror.to_master(handles[1])])
+        measured = np.stack([signals["master"], signals["slave_mapped"]])
         obs = np.empty(layout.OBS_SIZE, np.float32)
         per_arm = obs[:layout.PHASE_SLICE.start].reshape(2, -1)   # (2, 21) in layout.ARM_FIELDS order
         for j, field in enumerate((self.force_obs, self.dforce_obs, self.dp, self.dv, self.desired[None] - measured,

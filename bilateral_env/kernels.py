@@ -355,7 +355,7 @@ def watchdog_scan(force, handle_pos, shoulders, robot_q, robot_qd, affected_post
 
 @njit(cache=True)
 def measure_period(sens, force_idx, quat_idx, grip_idx, robot_q_idx, robot_qd_idx, posture_idx,
-                   tare, bias, noise, alpha, filter_state, force_world, positions,
+                   tare, bias, noise, alpha, filter_state, force_world, positions, mirror_R,
                    shoulders, affected_side, dt, force_limit, speed_limit, dist_lo, dist_hi, q_lo, q_hi,
                    qd_limit, rom_lo, rom_hi):
     """One loop period's sensing in one call: the handle forces of every substep (``force_world``),
@@ -363,7 +363,9 @@ def measure_period(sens, force_idx, quat_idx, grip_idx, robot_q_idx, robot_qd_id
 
     ``sens`` (n, nsensordata) holds every substep's sensordata; ``positions`` (n + 1, 2, 3) comes with
     its row 0 set to the previous period's last handle position and is filled from the buffer.
-    Returns (filtered force (2, 3), substep, check, value) with substep -1 when no limit is broken.
+    Returns (measured force, true force, substep, check, value): the forces (2, 3) at the period's end
+    in the master's frame (the slave's through the mirror rotation ``mirror_R``: v R^T), the measured
+    one filtered, the true one tared; substep is -1 when no limit is broken.
     """
     n = sens.shape[0]
     handle_forces(sens, force_idx, quat_idx, force_world)
@@ -386,7 +388,11 @@ def measure_period(sens, force_idx, quat_idx, grip_idx, robot_q_idx, robot_qd_id
     substep, check, value = watchdog_scan(tared, positions, shoulders, robot_q, robot_qd, posture, affected_side,
                                           dt, force_limit, speed_limit, dist_lo, dist_hi, q_lo, q_hi, qd_limit,
                                           rom_lo, rom_hi)
-    return filtered, substep, check, value
+    measured, true = np.empty((2, 3)), np.empty((2, 3))
+    measured[0], true[0] = filtered[0], tared[n - 1, 0]
+    _matvec_add(mirror_R, filtered[1], np.zeros(3), measured[1])
+    _matvec_add(mirror_R, tared[n - 1, 1], np.zeros(3), true[1])
+    return measured, true, substep, check, value
 
 
 # ----------------------------------------------------------------------------- admittance
@@ -429,26 +435,60 @@ def expm(A, terms):
 
 
 @njit(cache=True)
+def zoh_transition(A, G, terms):
+    """(Phi, Gamma) = the top rows of exp([[A, G], [0, 0]]) for a 6 x 6 A and 6 x 3 G, already scaled
+    by the period: the zero-order-hold transition and input matrices. The same scaling-and-squaring
+    Taylor series as expm, using the block structure: the k-th power's top rows are [A^k, A^(k-1) G],
+    and [Phi, Gamma]^2 = [Phi^2, Phi Gamma + Gamma]."""
+    norm = 0.0
+    for i in range(6):
+        row = 0.0
+        for j in range(6):
+            row += abs(A[i, j])
+        for j in range(3):
+            row += abs(G[i, j])
+        norm = max(norm, row)
+    squarings = max(0, int(math.ceil(math.log2(norm / 0.25)))) if norm > 0.25 else 0
+    scale = 2.0 ** squarings
+    As, Gs = A / scale, G / scale
+    Phi, Gamma = np.eye(6) + As, Gs.copy()
+    term_A, next_A, next_G = As.copy(), np.empty((6, 6)), np.empty((6, 3))
+    for k in range(2, terms + 1):
+        _matmul(term_A, As, next_A)
+        _matmul(term_A, Gs, next_G)
+        for i in range(6):
+            for j in range(6):
+                term_A[i, j] = next_A[i, j] / k
+                Phi[i, j] += term_A[i, j]
+            for j in range(3):
+                Gamma[i, j] += next_G[i, j] / k
+    for _ in range(squarings):
+        _matmul(Phi, Gamma, next_G)
+        _matmul(Phi, Phi, next_A)
+        Phi[:, :] = next_A
+        Gamma += next_G
+    return Phi, Gamma
+
+
+@njit(cache=True)
 def zoh_step(dp, dv, force, Minv, B, K, h, terms):
     """admittance.zoh_step for a batch of arms (n, 3) given the inverse mass Minv (n, 3, 3):
     x' = A x + G f with A = [[0, I], [-M^-1 K, -M^-1 B]], G = [0; M^-1], exact over h."""
     n = dp.shape[0]
-    dp_new = np.empty_like(dp)
-    dv_new = np.empty_like(dv)
-    aug = np.zeros((9, 9))
+    dp_new, dv_new = np.empty_like(dp), np.empty_like(dv)
+    A, G = np.zeros((6, 6)), np.zeros((6, 3))
     for r in range(n):
-        aug[:, :] = 0.0
         for i in range(3):
-            aug[i, 3 + i] = h
+            A[i, 3 + i] = h
             for j in range(3):
-                aug[3 + i, j] = -Minv[r, i, j] * K[r, j] * h
-                aug[3 + i, 3 + j] = -Minv[r, i, j] * B[r, j] * h
-                aug[3 + i, 6 + j] = Minv[r, i, j] * h
-        E = expm(aug, terms)
+                A[3 + i, j] = -Minv[r, i, j] * K[r, j] * h
+                A[3 + i, 3 + j] = -Minv[r, i, j] * B[r, j] * h
+                G[3 + i, j] = Minv[r, i, j] * h
+        Phi, Gamma = zoh_transition(A, G, terms)
         for i in range(6):
             s = 0.0
             for j in range(3):
-                s += E[i, j] * dp[r, j] + E[i, 3 + j] * dv[r, j] + E[i, 6 + j] * force[r, j]
+                s += Phi[i, j] * dp[r, j] + Phi[i, 3 + j] * dv[r, j] + Gamma[i, j] * force[r, j]
             if i < 3:
                 dp_new[r, i] = s
             else:

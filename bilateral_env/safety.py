@@ -81,6 +81,6 @@ def instability(qpos: np.ndarray, qvel: np.ndarray, warnings: np.ndarray, stop_o
     """Simulator instability: non-finite state, or any MuJoCo warning counter raised this period."""
     if not all_finite(qpos, qvel):
         return "simulator_instability (non-finite state)"
-    if stop_on_warning and np.any(warnings > 0):
+    if stop_on_warning and warnings.any():   # counters, never negative
         return f"simulator_instability (MuJoCo warnings {np.flatnonzero(warnings).tolist()})"
     return None

@@ -73,3 +73,18 @@ def test_shipped_gain_range_keeps_b_positive_and_k_nonnegative():
     cfg = AdmittanceConfig.load()
     b, k = cfg.gains(np.full(3, -1.0), np.full(3, -1.0))
     assert np.all(b >= cfg.damping_min) and cfg.damping_min > 0 and np.all(k >= 0)
+
+
+def test_block_transition_equals_the_augmented_exponential():
+    """kernels.zoh_transition (block structure) against scipy's expm of the full 9 x 9 augmented matrix."""
+    from bilateral_env.kernels import zoh_transition
+
+    rng = np.random.default_rng(3)
+    for scale in (1e-3, 0.5, 8.0, 60.0):
+        A, G = rng.normal(size=(6, 6)) * scale, rng.normal(size=(6, 3)) * scale
+        aug = np.zeros((9, 9))
+        aug[:6, :6], aug[:6, 6:] = A, G
+        E = expm(aug)
+        Phi, Gamma = zoh_transition(A, G, 12)
+        np.testing.assert_allclose(Phi, E[:6, :6], rtol=1e-10, atol=1e-11 * np.abs(E).max())
+        np.testing.assert_allclose(Gamma, E[:6, 6:], rtol=1e-10, atol=1e-11 * np.abs(E).max())
