@@ -27,6 +27,7 @@ if [ ! -f "$STAMP" ]; then
   # no dependency pulls a CUDA build.
   .venv/bin/python -m pip install -q "torch==2.13.0"
   .venv/bin/python -m pip install -q -e ".[rl,viz,test]"
+  .venv/bin/python scripts/compile_kernels.py >&2
   rm -f .venv/.installed-*
   touch "$STAMP"
 fi

@@ -1,0 +1,16 @@
+"""Compile the env's numba kernels once (bilateral_env/kernels.py caches them on disk), so that no
+later run pays the compilation (about 20 s and 400 MB of peak memory once, against 0.1 s to load)."""
+
+import gymnasium as gym
+import numpy as np
+
+import bilateral_env  # noqa: F401
+
+for env_id in ("BilateralPassive-v0", "BilateralActive-v0", "BilateralSelfCooperative-v0"):
+    for servo_rate in (500.0, 125.0):
+        env = gym.make(env_id, servo_rate=servo_rate)
+        env.reset(seed=0)
+        for _ in range(3):
+            env.step(np.zeros(env.action_space.shape, np.float32))
+        env.close()
+print("bilateral_env kernels compiled and cached")
