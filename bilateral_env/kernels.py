@@ -1,12 +1,13 @@
-"""Compiled inner loops (numba): the work done at the patient's neural rate and over each loop
-period's physics substeps.
+"""Compiled inner loops (numba): everything the env does around MuJoCo's substeps.
 
-The env spends its time in 50 MuJoCo substeps per 10 Hz step; what runs between them must cost a
-fraction of the physics (issue 2 section 10). NumPy on arrays of 2 x 7 spends microseconds per call
-on dispatch, so the per-tick patient model, the sensor model and the watchdog scan are written here
-as plain loops, compiled once and cached on disk. Each kernel is the same equation as the readable
-NumPy functions it replaces (patient.py, arm.py, safety.py, admittance.py cite the papers); tests
-hold the two to 1e-12.
+The env spends its time in 50 MuJoCo substeps per 10 Hz step; what runs between and around them must
+cost a fraction of the physics (issue 2 section 10). NumPy on arrays of 2 x 7 spends microseconds per
+call on dispatch, so these are plain loops, compiled once and cached on disk: the substep loop itself
+(mj_step called from compiled code, the patient's ticks, the servo's command arrivals), the patient
+model, the F/T sensor model and the watchdog scan, the admittance's exact ZOH, and the robots'
+per-step IK. The modules that own each model (patient.py, arm.py, safety.py, admittance.py, servo.py,
+robots.py) describe and cite it; tests hold every kernel to an independent implementation (NumPy,
+scipy, MuJoCo's own Jacobians, pinocchio's kinematics) to 1e-12 or better where exact.
 
 Conventions: MuJoCo's quaternions are (w, x, y, z); ``cdof`` rows are (angular, linear) motion axes;
 arrays are float64 and written in place where an ``out`` is given.
@@ -103,6 +104,15 @@ def _quat_rotate(q, v, out):
     out[0] = v[0] + w * tx + (y * tz - z * ty)
     out[1] = v[1] + w * ty + (z * tx - x * tz)
     out[2] = v[2] + w * tz + (x * ty - y * tx)
+
+
+@njit(cache=True)
+def arm_angles(postures, sides, out):
+    """arm.posture_to_angles for both arms: 002 Table 1 angles (2, 7) of postures (2, 8)."""
+    for r in range(postures.shape[0]):
+        shoulder_angles(postures[r, :4], sides[r], out[r, :3])
+        for i in range(4):
+            out[r, 3 + i] = postures[r, 4 + i]
 
 
 # ----------------------------------------------------------------------------- arm readouts
@@ -354,6 +364,18 @@ def watchdog_scan(force, handle_pos, shoulders, robot_q, robot_qd, affected_post
 
 
 @njit(cache=True)
+def all_finite(a, b):
+    """Whether every entry of both arrays is finite (the watchdog's instability check)."""
+    for x in a:
+        if not math.isfinite(x):
+            return False
+    for x in b:  # noqa: SIM110 - numba compiles this loop, not a generator in all()
+        if not math.isfinite(x):
+            return False
+    return True
+
+
+@njit(cache=True)
 def measure_period(sens, force_idx, quat_idx, grip_idx, robot_q_idx, robot_qd_idx, posture_idx,
                    tare, bias, noise, alpha, filter_state, force_world, positions, mirror_R,
                    shoulders, affected_side, dt, force_limit, speed_limit, dist_lo, dist_hi, q_lo, q_hi,
@@ -496,6 +518,27 @@ def zoh_step(dp, dv, force, Minv, B, K, h, terms):
     return dp_new, dv_new
 
 
+@njit(cache=True)
+def inverse_task_inertia(J, Minv_upper, R, out):
+    """out = (R J_v) M_q^-1 (R J_v)^T: the inverse of the apparent mass at a point (000 eq. 5) from its
+    6 x n frame Jacobian J (linear rows first), the upper triangle of M_q^-1 (as pinocchio's
+    computeMinverse fills it) and the base rotation R to world axes."""
+    n = J.shape[1]
+    Jw = np.zeros((3, n))
+    for a in range(3):
+        for b in range(3):
+            for j in range(n):
+                Jw[a, j] += R[a, b] * J[b, j]
+    for a in range(3):
+        for b in range(3):
+            s = 0.0
+            for i in range(n):
+                for j in range(n):
+                    m = Minv_upper[i, j] if i <= j else Minv_upper[j, i]
+                    s += Jw[a, i] * m * Jw[b, j]
+            out[a, b] = s
+
+
 # ----------------------------------------------------------------------------- inverse kinematics
 @njit(cache=True)
 def damped_step(J, err, damping, max_step):
@@ -530,48 +573,6 @@ def damped_step(J, err, damping, max_step):
             dq[k] += J[i, k] * y[i]
     norm = math.sqrt(np.sum(dq * dq))
     return dq * min(1.0, max_step / max(norm, 1e-12))
-
-
-@njit(cache=True)
-def arm_angles(postures, sides, out):
-    """arm.posture_to_angles for both arms: 002 Table 1 angles (2, 7) of postures (2, 8)."""
-    for r in range(postures.shape[0]):
-        shoulder_angles(postures[r, :4], sides[r], out[r, :3])
-        for i in range(4):
-            out[r, 3 + i] = postures[r, 4 + i]
-
-
-@njit(cache=True)
-def all_finite(a, b):
-    """Whether every entry of both arrays is finite (the watchdog's instability check)."""
-    for x in a:
-        if not math.isfinite(x):
-            return False
-    for x in b:  # noqa: SIM110 - numba compiles this loop, not a generator in all()
-        if not math.isfinite(x):
-            return False
-    return True
-
-
-@njit(cache=True)
-def inverse_task_inertia(J, Minv_upper, R, out):
-    """out = (R J_v) M_q^-1 (R J_v)^T: the inverse of the apparent mass at a point (000 eq. 5) from its
-    6 x n frame Jacobian J (linear rows first), the upper triangle of M_q^-1 (as pinocchio's
-    computeMinverse fills it) and the base rotation R to world axes."""
-    n = J.shape[1]
-    Jw = np.zeros((3, n))
-    for a in range(3):
-        for b in range(3):
-            for j in range(n):
-                Jw[a, j] += R[a, b] * J[b, j]
-    for a in range(3):
-        for b in range(3):
-            s = 0.0
-            for i in range(n):
-                for j in range(n):
-                    m = Minv_upper[i, j] if i <= j else Minv_upper[j, i]
-                    s += Jw[a, i] * m * Jw[b, j]
-            out[a, b] = s
 
 
 # ----------------------------------------------------------------------------- the period's substeps
