@@ -199,7 +199,8 @@ class BilateralRehabEnv(gym.Env):
         self._pos_buf = np.empty((n + 1, 2, 3))
         cutoff, h = self.patient_cfg.sensor.filter_cutoff, self.configs.physics.timestep
         self._filter_alpha = 1.0 - math.exp(-2 * math.pi * cutoff * h)   # first-order low-pass at the servo rate
-        self._minv_buf = np.empty((2, 3, 3))
+        self._jac_buf, self._minv_q_buf = np.empty((2, 6, 6)), np.empty((2, 6, 6))
+        self._base_rots = np.stack([self.kin[r].base_rot for r in ROLES])
         self._angles_buf = np.empty((2, 7))
         self._readouts = (np.empty((2, 3)), np.empty((2, 8)), np.empty((2, 7)), np.empty((2, 3, 7)),
                           np.empty((2, 2, 3)), np.empty((2, 3, 7)))   # hands, q, qd, jac, joints, jac_upper
@@ -444,13 +445,13 @@ class BilateralRehabEnv(gym.Env):
 
     def _admittance_update(self) -> None:
         """Integrate each arm's admittance over one period on the loop's force sample (000 eq. 2)."""
-        Minv = self._minv_buf
+        J, Minv_q = self._jac_buf, self._minv_q_buf
         for r, role in enumerate(ROLES):
-            self.kin[role].inverse_apparent_mass(self.data.qpos[self.idx.robot_qpos[role]], out=Minv[r])
-        Minv[1] = self.mirror.R @ Minv[1] @ self.mirror.R.T  # the slave's, in the master's frame
-        Minv /= self.configs.admittance.mass_scale
-        self.dp, self.dv = kernels.zoh_step(self.dp, self.dv, self.force_obs, Minv, self.damping, self.stiffness,
-                                            self.dt, EXPM_TERMS)
+            J[r], Minv_q[r] = self.kin[role].inertia_terms(self.data.qpos[self.idx.robot_qpos[role]])
+        self.dp, self.dv = kernels.admittance_period(J, Minv_q, self._base_rots, self.mirror.R,
+                                                     self.configs.admittance.mass_scale, self.dp, self.dv,
+                                                     self.force_obs, self.damping, self.stiffness, self.dt,
+                                                     EXPM_TERMS)
 
     def _robot_targets(self, desired: np.ndarray) -> np.ndarray:
         """IK for the master at DT and the slave at DT through the mirror map (warm-started)."""

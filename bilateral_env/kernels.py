@@ -539,6 +539,26 @@ def inverse_task_inertia(J, Minv_upper, R, out):
             out[a, b] = s
 
 
+@njit(cache=True)
+def admittance_period(J, Minv_q, base_R, mirror_R, mass_scale, dp, dv, force, B, K, h, terms):
+    """Both arms' admittance over one period: each robot's inverse apparent mass at its handle from its
+    frame Jacobian J[r] (6 x n) and the upper triangle of M_q^-1 (inverse_task_inertia, world axes),
+    the slave's rotated into the master's frame (R Minv R^T with the mirror rotation), divided by the
+    mass scale, then zoh_step. Returns (dp, dv) (2, 3)."""
+    Minv = np.empty((2, 3, 3))
+    inverse_task_inertia(J[0], Minv_q[0], base_R[0], Minv[0])
+    world = np.empty((3, 3))
+    inverse_task_inertia(J[1], Minv_q[1], base_R[1], world)
+    tmp = np.empty((3, 3))
+    _matmul(mirror_R, world, tmp)
+    _matmul(tmp, mirror_R.T, Minv[1])
+    for r in range(2):
+        for i in range(3):
+            for j in range(3):
+                Minv[r, i, j] /= mass_scale
+    return zoh_step(dp, dv, force, Minv, B, K, h, terms)
+
+
 # ----------------------------------------------------------------------------- inverse kinematics
 @njit(cache=True)
 def damped_step(J, err, damping, max_step):

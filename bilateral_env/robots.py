@@ -188,12 +188,17 @@ class RobotKinematics:
         M = pin.crba(self.model, self.data, q)
         return np.triu(M) + np.triu(M, 1).T
 
-    def inverse_apparent_mass(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """J_v M_q^-1 J_v^T at the handle, world axes: the inverse of the apparent mass (000 eq. 5), which
-        the admittance's state matrix uses directly. M_q^-1 from pinocchio's computeMinverse."""
+    def inertia_terms(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The handle's frame Jacobian (6 x 6, LOCAL_WORLD_ALIGNED in the base frame) and M_q^-1 (upper
+        triangle, pinocchio's computeMinverse): what kernels.inverse_task_inertia combines."""
         J = pin.computeFrameJacobian(self.model, self.data, q, self.handle_frame, pin.LOCAL_WORLD_ALIGNED)
-        out = np.empty((3, 3)) if out is None else out
-        inverse_task_inertia(J, pin.computeMinverse(self.model, self.data, q), self.base_rot, out)
+        return J, pin.computeMinverse(self.model, self.data, q)
+
+    def inverse_apparent_mass(self, q: np.ndarray) -> np.ndarray:
+        """J_v M_q^-1 J_v^T at the handle, world axes: the inverse of the apparent mass (000 eq. 5), which
+        the admittance's state matrix uses directly."""
+        out = np.empty((3, 3))
+        inverse_task_inertia(*self.inertia_terms(q), self.base_rot, out)
         return out
 
     def apparent_mass(self, q: np.ndarray) -> np.ndarray:

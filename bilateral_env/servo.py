@@ -36,7 +36,8 @@ class LinkTiming:
 def draw_latencies(timing: LinkTiming, rng: np.random.Generator) -> tuple[float, float]:
     """(master, slave) latencies of this period's commands, each below ``master_latency`` +
     ``slave_extra_latency`` + 2 ``hiccup_max``."""
-    hiccup = rng.random(2) < timing.hiccup_probability
-    extra = np.where(hiccup, rng.uniform(0.0, timing.hiccup_max, 2), 0.0)
+    hiccup = (rng.random(2) < timing.hiccup_probability).tolist()
+    size = rng.uniform(0.0, timing.hiccup_max, 2).tolist()
+    extra = [s if h else 0.0 for h, s in zip(hiccup, size)]
     master = timing.master_latency + extra[0]
     return master, master + timing.slave_extra_latency + extra[1]
