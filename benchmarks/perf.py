@@ -8,7 +8,8 @@ For each env, in one run and alternating every 10 env steps so that machine nois
 Medians over ``--repeats`` runs of ``--steps`` steps, and the median of their ratios (issue 2 section
 10: env <= 1.5 x floor, >= 50 x real time at the 500 Hz servo). Peak memory is the max RSS of a fresh
 process that imports only the env (no torch), makes one env and runs one episode. Then the fuzzy
-inference beside scikit-fuzzy (benchmarks/perf_fuzzy.py).
+inference beside scikit-fuzzy (benchmarks/perf_fuzzy.py), and the cost of recording
+(benchmarks/perf_recording.py).
 """
 
 from __future__ import annotations
@@ -121,6 +122,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", type=int, default=300, help="env steps per timing block (default 300)")
     parser.add_argument("--repeats", type=int, default=5, help="timing blocks; medians are reported")
     parser.add_argument("--no-fuzzy", action="store_true", help="skip the fuzzy-inference benchmark")
+    parser.add_argument("--no-recording", action="store_true", help="skip the recording-overhead benchmark")
     parser.add_argument("--json", help="also write the figures to this JSON file")
 
 
@@ -139,6 +141,13 @@ def main(args: argparse.Namespace) -> int:
         print()
         print(format_fuzzy_perf(fuzzy))
         result["fuzzy"] = fuzzy
+    if not args.no_recording:
+        from benchmarks.perf_recording import format_recording_perf, run_recording_perf
+
+        recording = run_recording_perf()
+        print()
+        print(format_recording_perf(recording))
+        result["recording"] = recording
     if args.json:
         from benchmarks.runner import atomic_write_bytes
 

@@ -170,11 +170,12 @@ class RerunRecorder(gym.Wrapper):
     - ``spawn``: open a rerun viewer and stream to it (needs a display; RuntimeError otherwise).
       With neither ``path`` nor ``spawn`` the recording stays in memory (``recorder.memory``).
     - ``application_id``: rerun's application id.
-    - ``flush_every``: steps buffered between sends to rerun; also the period of the path updates.
+    - ``flush_every``: steps buffered between sends to rerun (100: 10 s of simulation, a fraction of a
+      second of wall time); also the period of the path updates.
     """
 
     def __init__(self, env: gym.Env, path: str | Path | None = None, spawn: bool = False,
-                 application_id: str = "bilateral-rehab", flush_every: int = 50):
+                 application_id: str = "bilateral-rehab", flush_every: int = 100):
         super().__init__(env)
         import rerun as rr
 
