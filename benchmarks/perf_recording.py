@@ -2,7 +2,8 @@
 
 Issue 6's target: recording at the 10 Hz loop adds at most 30 % to an episode's wall time. Each pair
 runs one whole BilateralActive-v0 episode under the fuzzy scheduler bare, then the same episode
-recorded to an .rrd file in a temporary folder; medians over the pairs and their ratio.
+recorded to an .rrd file in a temporary folder, each timed up to the end of ``close`` (which sends
+what the recorder still holds); medians over the pairs and their ratio.
 """
 
 from __future__ import annotations
@@ -16,14 +17,16 @@ ENV_ID = "BilateralActive-v0"
 
 
 def _episode_seconds(env, policy, seed: int) -> float:
+    """Wall time of one whole episode and the env's close (where a recorder sends what it holds)."""
     from benchmarks.episodes import _rollout
 
     start = time.perf_counter()
     _rollout(env, policy, seed)
+    env.close()
     return time.perf_counter() - start
 
 
-def run_recording_perf(pairs: int = 3) -> dict:
+def run_recording_perf(pairs: int = 5) -> dict:
     import gymnasium as gym
 
     import bilateral_env  # noqa: F401
@@ -34,12 +37,9 @@ def run_recording_perf(pairs: int = 3) -> dict:
     bare_s, recorded_s = [], []
     with tempfile.TemporaryDirectory() as folder:
         for k in range(pairs):
-            bare = gym.make(ENV_ID)
-            bare_s.append(_episode_seconds(bare, policy, seed=k))
-            bare.close()
+            bare_s.append(_episode_seconds(gym.make(ENV_ID), policy, seed=k))
             recorded = RerunRecorder(gym.make(ENV_ID), path=Path(folder) / f"episode{k}.rrd")
             recorded_s.append(_episode_seconds(recorded, policy, seed=k))
-            recorded.close()
     bare_median, recorded_median = statistics.median(bare_s), statistics.median(recorded_s)
     return {"env_id": ENV_ID, "pairs": pairs, "bare_s": bare_s, "recorded_s": recorded_s,
             "bare_median_s": bare_median, "recorded_median_s": recorded_median,

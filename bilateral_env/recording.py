@@ -170,12 +170,13 @@ class RerunRecorder(gym.Wrapper):
     - ``spawn``: open a rerun viewer and stream to it (needs a display; RuntimeError otherwise).
       With neither ``path`` nor ``spawn`` the recording stays in memory (``recorder.memory``).
     - ``application_id``: rerun's application id.
-    - ``flush_every``: steps buffered between sends to rerun (100: 10 s of simulation, a fraction of a
-      second of wall time); also the period of the path updates.
+    - ``flush_every``: steps buffered between sends to rerun, also the period of the path updates
+      (250: 25 s of simulation, under half a second of wall time; each send costs ~15 ms, so a live
+      viewer's refresh is traded against the overhead that benchmarks/perf_recording.py measures).
     """
 
     def __init__(self, env: gym.Env, path: str | Path | None = None, spawn: bool = False,
-                 application_id: str = "bilateral-rehab", flush_every: int = 100):
+                 application_id: str = "bilateral-rehab", flush_every: int = 250):
         super().__init__(env)
         import rerun as rr
 
