@@ -35,6 +35,7 @@ from .world import (
 SERVO_RATES = (500.0, 125.0)  # Hz: e-Series RTDE, CB3 servoj (REFERENCE.md)
 SETTLE_TIME = 0.3             # s of physics at reset before the sensors are tared
 IK_ITERS, IK_TOL = 6, 1e-9    # per-step IK: a few warm-started Newton steps to 1e-9 (m, rad) of pose error
+IK_DAMPING, IK_MAX_STEP = 1e-6, 0.3   # as RobotKinematics.ik (pinocchio's example)
 EXPM_TERMS = 12               # Taylor terms of the admittance's matrix exponential (admittance.small_expm)
 PLANE_AXES = {"sagittal": (0, 2), "horizontal": (0, 1), "frontal": (1, 2)}
 
@@ -454,15 +455,10 @@ class BilateralRehabEnv(gym.Env):
                                                      EXPM_TERMS)
 
     def _robot_targets(self, desired: np.ndarray) -> np.ndarray:
-        """IK for the master at DT and the slave at DT through the mirror map (warm-started)."""
-        targets = (desired, self.mirror.to_slave(desired))
-        q_new = np.empty(12)
-        seeds = 2 * self.q_target - self._q_target_prev   # DT is smooth: extrapolate the last two solutions
-        for r, role in enumerate(ROLES):
-            q, _ = self.kin[role].track(targets[r], HANDLE_ROT_WORLD, seeds[6 * r:6 * r + 6], iters=IK_ITERS,
-                                        tol=IK_TOL)
-            q_new[6 * r:6 * r + 6] = q
-        return q_new
+        """IK for the master at DT and the slave at DT through the mirror map (kernels.robot_targets)."""
+        return kernels.robot_targets(desired, self.mirror.R, self.mirror.t, HANDLE_ROT_WORLD, self.q_target,
+                                     self._q_target_prev, self.kin["master"].chain, self.kin["slave"].chain,
+                                     IK_ITERS, IK_TOL, IK_DAMPING, IK_MAX_STEP)
 
     def _simulate(self, q_new: np.ndarray) -> str | None:
         """The physics substeps of one loop period; returns the watchdog's stop reason or None.

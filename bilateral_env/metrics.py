@@ -441,15 +441,18 @@ def sample_signals(*, desired: Any, master: Any, slave_mapped: Any, force: Any, 
     """
     desired, master, slave_mapped = (np.asarray(x, dtype=np.float64) for x in (desired, master, slave_mapped))
     force, intended, velocity = (np.asarray(x, dtype=np.float64) for x in (force, intended, velocity))
-    force_magnitude = _norm(force)
-    intention_err = _norm(intended[..., MASTER, :] - master) + _norm(intended[..., SLAVE, :] - slave_mapped)
+    handles = np.stack([master, slave_mapped], axis=-2)
+    # All seven vectors whose lengths the signals are, normed in one go (the env calls this every step).
+    vectors = np.concatenate([(desired - master)[..., None, :], (master - slave_mapped)[..., None, :],
+                              intended - handles, force, velocity[..., SLAVE:SLAVE + 1, :]], axis=-2)
+    lengths = _norm(vectors)   # (..., 7)
     return {
-        "master_err": _norm(desired - master),
-        "ms_err": _norm(master - slave_mapped),
-        "intention_err": intention_err / 2,
-        "force_mean": (force_magnitude[..., MASTER] + force_magnitude[..., SLAVE]) / 2,
-        "force_peak": np.maximum(force_magnitude[..., MASTER], force_magnitude[..., SLAVE]),
-        "affected_speed": _norm(velocity[..., SLAVE, :]),
+        "master_err": lengths[..., 0],
+        "ms_err": lengths[..., 1],
+        "intention_err": (lengths[..., 2] + lengths[..., 3]) / 2,
+        "force_mean": (lengths[..., 4] + lengths[..., 5]) / 2,
+        "force_peak": np.maximum(lengths[..., 4], lengths[..., 5]),
+        "affected_speed": lengths[..., 6],
     }
 
 

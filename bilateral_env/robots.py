@@ -131,7 +131,7 @@ class RobotKinematics:
         self.base_rot = np.asarray(base_rot, dtype=float).copy()
         self.handle_frame = self.model.getFrameId("handle")
         self.sensor_frame = self.model.getFrameId("sensor")
-        self._chain = self._serial_chain()
+        self.chain = self._serial_chain()
 
     def _serial_chain(self) -> tuple[np.ndarray, ...]:
         """The model as kernels.serial_chain_pose takes it: joint placements and axes, the handle frame's
@@ -208,7 +208,7 @@ class RobotKinematics:
     def handle_pose_compiled(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """handle_pose by kernels.serial_chain_pose (tests hold the two equal)."""
         R, p, n = np.empty((3, 3)), np.empty(3), len(q)
-        serial_chain_pose(np.asarray(q, dtype=float), *self._chain, R, p, np.empty((n, 3)), np.empty((n, 3)))
+        serial_chain_pose(np.asarray(q, dtype=float), *self.chain, R, p, np.empty((n, 3)), np.empty((n, 3)))
         return p, R
 
     def track(self, p_world: np.ndarray, R_world: np.ndarray, q_seed: np.ndarray, *, iters: int = 6,
@@ -216,7 +216,7 @@ class RobotKinematics:
         """IK from a nearby seed, compiled (kernels.serial_chain_ik): the env's per-step solve for a
         handle target a few millimetres from the last one. Returns (q, final error norm), as ``ik``."""
         return serial_chain_ik(np.asarray(q_seed, dtype=float), np.asarray(R_world, dtype=float),
-                               np.asarray(p_world, dtype=float), *self._chain, iters, tol, damping, max_step)
+                               np.asarray(p_world, dtype=float), *self.chain, iters, tol, damping, max_step)
 
     def ik(self, p_world: np.ndarray, R_world: np.ndarray, q_seed: np.ndarray, *, iters: int = 50,
            tol: float = 1e-10, damping: float = 1e-6, max_step: float = 0.3) -> tuple[np.ndarray, float]:
