@@ -461,48 +461,43 @@ class BilateralRehabEnv(gym.Env):
                                      IK_ITERS, IK_TOL, IK_DAMPING, IK_MAX_STEP)
 
     def _simulate(self, q_new: np.ndarray) -> str | None:
-        """The physics substeps of one loop period; returns the watchdog's stop reason or None.
+        """The physics substeps of one loop period and their sensing; returns the watchdog's stop reason.
 
         Each robot's new target arrives after its link latency (servo.py) and is ramped servoj-style;
         the patient acts at its neural rate; all sensors of every substep are recorded in one buffer for
-        the sensor model and the watchdog. The substeps run compiled (kernels.simulate_period).
+        the sensor model and the watchdog (safety.py). One compiled call (kernels.simulate_period).
         """
         model, data, idx, patient = self.model, self.data, self.idx, self.patient
-        h = model.opt.timestep
-        ticks = kernels.simulate_period(
-            kernels.MJ_STEP, model._address, data._address, self.n_substeps, h, self.step_count * self.dt,
-            self.neural_hold, self.servo_hold, (-self.step_count * self.n_substeps) % self.servo_hold,
-            self._arrivals(), q_new, *self._ramps, self.dt, data.act, data.ctrl, self._act_adr, idx.actuators,
-            data.sensordata, self._sens_buf, patient.tick, patient.h, data.qpos, data.qvel, data.site_xpos,
-            data.xpos, data.cdof, data.subtree_com, data.qfrc_applied, idx.all_arm_qpos, idx.all_arm_dof,
-            idx.hand_site, idx.arm_chain, self._arm_root, *self._readouts, *patient.arrays())
+        arrivals = self._arrivals()
+        noise = self.np_random.normal(0.0, self.patient_cfg.sensor.noise_std, (self.n_substeps, 2, 3))
+        positions = self._pos_buf
+        positions[0] = self._handle_prev
+        period = (self.n_substeps, model.opt.timestep, self.step_count * self.dt, self.neural_hold, self.servo_hold,
+                  (-self.step_count * self.n_substeps) % self.servo_hold)
+        servo = (arrivals, q_new, *self._ramps, self.dt, data.act, data.ctrl, self._act_adr, idx.actuators)
+        patient_args = (patient.h, data.qpos, data.qvel, data.site_xpos, data.xpos, data.cdof, data.subtree_com,
+                        data.qfrc_applied, idx.all_arm_qpos, idx.all_arm_dof, idx.hand_site, idx.arm_chain,
+                        self._arm_root, *self._readouts, *patient.arrays())
+        measure = (idx.sens_force, idx.sens_ft_quat, idx.sens_grip_pos, idx.sens_robot_q, idx.sens_robot_qd,
+                   idx.sens_arm_posture[1], self.tare, self.sensor_bias, noise, self._filter_alpha,
+                   self._filter_state, self._force_buf, positions, self.mirror.R, *self._watchdog_args)
+        ticks, measured, self.force_true, substep, check, value = kernels.simulate_period(
+            (kernels.MJ_STEP, model._address, data._address, data.sensordata, self._sens_buf), period, servo,
+            patient.tick, patient_args, measure)
         patient.tick += ticks
         self._q_target_prev, self.q_target = self.q_target, q_new
-        return self._measure_and_check(self._sens_buf)
+        self.dforce_obs = (measured - self.force_obs) / self.dt
+        self.force_obs = measured
+        self._handle_prev = positions[-1].copy()
+        self._handle_vel = self._sens_buf[-1, idx.sens_grip_vel]
+        reason = instability(data.qpos, data.qvel, data.warning.number, self.configs.safety.stop_on_mujoco_warning)
+        return reason or describe_violation(substep, check, value)
 
     def _arrivals(self) -> np.ndarray:
         """Substep at which each robot's command of this period arrives (its link latency, servo.py)."""
         h = self.configs.physics.timestep
         latencies = draw_latencies(self.configs.physics.link, self.np_random)
         return np.array([min(int(math.ceil(latency / h - 1e-9)), self.n_substeps - 1) for latency in latencies])
-
-    def _measure_and_check(self, sens: np.ndarray) -> str | None:
-        """Sensor model and watchdog over the period's substeps, in one compiled call (kernels.measure_period,
-        safety.py); then the simulator's own health."""
-        idx, data = self.idx, self.data
-        positions = self._pos_buf
-        positions[0] = self._handle_prev
-        noise = self.np_random.normal(0.0, self.patient_cfg.sensor.noise_std, (len(sens), 2, 3))
-        measured, self.force_true, substep, check, value = kernels.measure_period(
-            sens, idx.sens_force, idx.sens_ft_quat, idx.sens_grip_pos, idx.sens_robot_q, idx.sens_robot_qd,
-            idx.sens_arm_posture[1], self.tare, self.sensor_bias, noise, self._filter_alpha, self._filter_state,
-            self._force_buf, positions, self.mirror.R, *self._watchdog_args)
-        self.dforce_obs = (measured - self.force_obs) / self.dt
-        self.force_obs = measured
-        self._handle_prev = positions[-1].copy()
-        self._handle_vel = sens[-1, idx.sens_grip_vel]
-        reason = instability(data.qpos, data.qvel, data.warning.number, self.configs.safety.stop_on_mujoco_warning)
-        return reason or describe_violation(substep, check, value)
 
     def _raw_handle_force(self) -> np.ndarray:
         """Patient force on each handle now, world frame (2, 3), untared (kernels.handle_forces).

@@ -637,8 +637,8 @@ def ramp_position(start, target, t0, duration, t, out):
 
 
 @njit(cache=True)
-def _servo_tick(i, t, arrivals, q_new, ramp_start, ramp_target, ramp_t0, duration, held, act, ctrl, act_adr,
-                ctrl_idx):
+def _servo_tick(i, t, arrivals, q_new, ramp_start, ramp_target, ramp_t0, duration, act, ctrl, act_adr, ctrl_idx,
+                held):
     """At substep i: commands arriving now restart their robot's ramp from where its target is (servoj);
     at 500 Hz the arriving robot's actuators take the ramp (activation = target, control = rate), at
     125 Hz both robots' targets are set and held (zero rate)."""
@@ -663,42 +663,42 @@ def _servo_tick(i, t, arrivals, q_new, ramp_start, ramp_target, ramp_t0, duratio
 
 
 @njit(cache=True)
-def simulate_period(step_address, model_address, data_address, n_substeps, h, t0, neural_hold, servo_hold, servo_phase,
-                    arrivals, q_new, ramp_start, ramp_target, ramp_t0, duration, act, ctrl, act_adr, ctrl_idx,
-                    sensordata, sens_buf, tick, neural_h, qpos, qvel, site_xpos, xpos, cdof, subtree_com,
-                    qfrc_applied, arm_qpos, arm_dof, hand_site, chain_body, root_body, hands, q, qd, jac, joints,
-                    jac_upper, stiffness, postural, relax, q_rest, swivel_stiffness, spastic_gain,
-                    spastic_threshold, strength, tremor_amp, tremor_omega, tremor_phase, tremor_dir, vol_gains,
-                    force_noise, voluntary_mask, reaction_lag, reflex_lag, intended, intended_vel,
-                    q_eq, hand_hist, hand_vel_hist, qd_hist, swivel_rest, tau):
-    """One loop period of physics: ``n_substeps`` calls of mj_step (at ``step_address``, MJ_STEP: an
-    argument, since a compiled constant would outlive the process that loaded the library), with the
+def simulate_period(mujoco_args, period, servo, tick, patient, measure):
+    """One loop period of physics and sensing in one call: ``n_substeps`` calls of mj_step, with the
     patient's neural ticks (patient_tick, every ``neural_hold`` substeps from the first), the robots'
-    command arrivals at substeps ``arrivals`` and, at 125 Hz, the servo's ticks (every ``servo_hold``
-    from ``servo_phase``); each substep's sensordata goes to ``sens_buf``. Returns the neural ticks done.
+    command arrivals and, at 125 Hz, the servo's ticks (every ``servo_hold`` from ``servo_phase``);
+    each substep's sensordata goes to ``sens_buf``; then measure_period over the buffer.
 
-    The MjData arrays are NumPy views of the same memory mj_step writes. mj_step is MuJoCo's own; a
-    MuJoCo error inside it (only an arena overflow, which a scene without contacts cannot reach after
-    its first step) would end the process instead of raising.
+    Arguments are grouped (the env builds the tuples):
+    - mujoco_args = (step_address, model_address, data_address, sensordata, sens_buf): mj_step's
+      address (MJ_STEP; an argument, since a compiled constant would outlive the process that loaded
+      the library), the structs' addresses, and the NumPy view of MjData.sensordata;
+    - period = (n_substeps, h, t0, neural_hold, servo_hold, servo_phase);
+    - servo = _servo_tick's arguments after (i, t);
+    - tick: the patient's next tick; patient = patient_tick's arguments after (tick, ...) ;
+    - measure = measure_period's arguments after the buffer.
+    Returns (neural ticks done, then measure_period's results).
+
+    The MjData arrays are NumPy views of the memory mj_step writes. mj_step is MuJoCo's own; a MuJoCo
+    error inside it (only an arena overflow, which a scene without contacts cannot reach after its
+    first step) would end the process instead of raising.
     """
+    step_address, model_address, data_address, sensordata, sens_buf = mujoco_args
+    n_substeps, h, t0, neural_hold, servo_hold, servo_phase = period
+    arrivals = servo[0]
     held = servo_hold > 1
     ticks = 0
     for i in range(n_substeps):
         if i % neural_hold == 0:
-            patient_tick(tick + ticks, neural_h, qpos, qvel, site_xpos, xpos, cdof, subtree_com, qfrc_applied,
-                         arm_qpos, arm_dof, hand_site, chain_body, root_body, hands, q, qd, jac, joints, jac_upper,
-                         stiffness, postural, relax, q_rest, swivel_stiffness, spastic_gain, spastic_threshold,
-                         strength, tremor_amp, tremor_omega, tremor_phase, tremor_dir, vol_gains, force_noise,
-                         voluntary_mask, reaction_lag, reflex_lag, intended, intended_vel,
-                         q_eq, hand_hist, hand_vel_hist, qd_hist, swivel_rest, tau)
+            patient_tick(tick + ticks, *patient)
             ticks += 1
         servo_tick = held and i >= servo_phase and (i - servo_phase) % servo_hold == 0
         if servo_tick or i == arrivals[0] or i == arrivals[1]:
-            _servo_tick(i, t0 + i * h, arrivals, q_new, ramp_start, ramp_target, ramp_t0, duration, held, act,
-                        ctrl, act_adr, ctrl_idx)
+            _servo_tick(i, t0 + i * h, *servo, held)
         _call_model_data(step_address, model_address, data_address)
         sens_buf[i] = sensordata
-    return ticks
+    measured, true, substep, check, value = measure_period(sens_buf, *measure)
+    return ticks, measured, true, substep, check, value
 
 
 # ----------------------------------------------------------------------------- the robots' per-step IK
