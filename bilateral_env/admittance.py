@@ -6,7 +6,11 @@ M dp'' + B dp' + K dp = f_human (DESIGN.md), and M as the robot's apparent mass 
 
 The force is held constant over the period (zero-order hold, as the 10 Hz loop of 000 II.C samples
 it) and the linear ODE is solved exactly with a matrix exponential, so the integration is stable for
-any gains: no numerical damping or blow-up whatever a policy chooses.
+any gains: no numerical damping or blow-up whatever a policy chooses. State x = [dp, dv],
+x' = A x + G f with A = [[0, I], [-M^-1 K, -M^-1 B]], G = [0; M^-1]; the augmented exponential
+expm([[A, G], [0, 0]] h) gives the transition and the input matrix (kernels.zoh_step and
+zoh_transition: a scaling-and-squaring Taylor series, 12 terms at norm <= 0.25, which beats
+scipy.linalg.expm's BLAS-threaded Pade path on 9 x 9 matrices; tests hold it to scipy's expm).
 """
 
 from __future__ import annotations
@@ -17,35 +21,6 @@ from pathlib import Path
 import numpy as np
 
 from .config import ConfigError, bounds, config_path, from_mapping, load_yaml
-from .kernels import expm
-from .kernels import zoh_step as kernels_zoh_step
-
-
-def small_expm(A: np.ndarray, terms: int = 12) -> np.ndarray:
-    """exp(A) of a small matrix by scaling and squaring with a Taylor series (kernels.expm).
-
-    For the 9x9 admittance matrices a dozen tiny products beat scipy.linalg.expm, whose Pade path
-    goes through BLAS threads that stall when other processes hold the cores. Scaled to norm <= 0.25,
-    12 Taylor terms leave a truncation error below 1e-16 relative; tests hold it to scipy's expm.
-    """
-    return expm(np.ascontiguousarray(A, dtype=np.float64), terms)
-
-
-def zoh_step(dp: np.ndarray, dv: np.ndarray, force: np.ndarray, M: np.ndarray, B: np.ndarray,
-             K: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """Advance (dp, dv) by ``h`` under constant ``force``; M is 3x3, B and K per-axis (3,) diagonals.
-    Any leading batch axes (e.g. the two arms) broadcast: dp (..., 3), M (..., 3, 3).
-
-    State x = [dp, dv], x' = A x + G f with A = [[0, I], [-M^-1 K, -M^-1 B]], G = [0; M^-1].
-    The augmented exponential expm([[A, G], [0, 0]] h) gives both the transition and the input matrix
-    (kernels.zoh_step, which the env calls with M^-1 directly).
-    """
-    dp, dv, force, B, K = np.broadcast_arrays(*(np.asarray(x, dtype=np.float64) for x in (dp, dv, force, B, K)))
-    Minv = np.broadcast_to(np.linalg.inv(np.asarray(M, dtype=np.float64)), dp.shape + (3,))
-    flat = [np.ascontiguousarray(x.reshape(-1, 3)) for x in (dp, dv, force)]
-    p, v = kernels_zoh_step(*flat, np.ascontiguousarray(Minv.reshape(-1, 3, 3)),
-                            np.ascontiguousarray(B.reshape(-1, 3)), np.ascontiguousarray(K.reshape(-1, 3)), h, 12)
-    return p.reshape(dp.shape), v.reshape(dv.shape)
 
 
 @dataclass(frozen=True)

@@ -93,22 +93,6 @@ def posture_difference(posture: np.ndarray, reference: np.ndarray) -> np.ndarray
     return np.concatenate([quat_log(rel), posture[..., 4:] - reference[..., 4:]], axis=-1)
 
 
-def relax_posture(reference: np.ndarray, posture: np.ndarray, fraction: float,
-                  difference: np.ndarray | None = None) -> np.ndarray:
-    """Move ``reference`` a ``fraction`` of the way toward ``posture`` (slerp for the shoulder), given
-    ``difference`` = posture_difference(posture, reference) if it is already known."""
-    if difference is None:
-        difference = posture_difference(posture, reference)
-    step = difference * fraction
-    rv = step[..., :3]
-    angle = np.linalg.norm(rv, axis=-1, keepdims=True)
-    axis = np.where(angle > 1e-12, rv / np.maximum(angle, 1e-300), 0.0)
-    dq = np.concatenate([np.cos(angle / 2), np.sin(angle / 2) * axis], axis=-1)
-    quat = quat_mul(reference[..., :4], dq)
-    quat /= np.linalg.norm(quat, axis=-1, keepdims=True)
-    return np.concatenate([quat, reference[..., 4:] + step[..., 3:]], axis=-1)
-
-
 def dof_parameters(per_angle: np.ndarray) -> np.ndarray:
     """Per-angle parameters (7, 002 order) rearranged to the dof order (ball local x, y, z, hinges)."""
     per_angle = np.asarray(per_angle, float)

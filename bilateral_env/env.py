@@ -36,7 +36,7 @@ SERVO_RATES = (500.0, 125.0)  # Hz: e-Series RTDE, CB3 servoj (REFERENCE.md)
 SETTLE_TIME = 0.3             # s of physics at reset before the sensors are tared
 IK_ITERS, IK_TOL = 6, 1e-9    # per-step IK: a few warm-started Newton steps to 1e-9 (m, rad) of pose error
 IK_DAMPING, IK_MAX_STEP = 1e-6, 0.3   # as RobotKinematics.ik (pinocchio's example)
-EXPM_TERMS = 12               # Taylor terms of the admittance's matrix exponential (admittance.small_expm)
+EXPM_TERMS = 12               # Taylor terms of the admittance's matrix exponential (kernels.zoh_transition)
 PLANE_AXES = {"sagittal": (0, 2), "horizontal": (0, 1), "frontal": (1, 2)}
 
 

@@ -430,37 +430,11 @@ def _matmul(a, b, out):
 
 
 @njit(cache=True)
-def expm(A, terms):
-    """exp(A) of a small square matrix by scaling and squaring a Taylor series (admittance.small_expm)."""
-    n = A.shape[0]
-    norm = 0.0
-    for i in range(n):
-        row = 0.0
-        for j in range(n):
-            row += abs(A[i, j])
-        norm = max(norm, row)
-    squarings = max(0, int(math.ceil(math.log2(norm / 0.25)))) if norm > 0.25 else 0
-    X = A / (2.0 ** squarings)
-    result = np.eye(n) + X
-    term = X.copy()
-    scratch = np.empty((n, n))
-    for k in range(2, terms + 1):
-        _matmul(term, X, scratch)
-        for i in range(n):
-            for j in range(n):
-                term[i, j] = scratch[i, j] / k
-                result[i, j] += term[i, j]
-    for _ in range(squarings):
-        _matmul(result, result, scratch)
-        result[:, :] = scratch
-    return result
-
-
-@njit(cache=True)
 def zoh_transition(A, G, terms):
     """(Phi, Gamma) = the top rows of exp([[A, G], [0, 0]]) for a 6 x 6 A and 6 x 3 G, already scaled
-    by the period: the zero-order-hold transition and input matrices. The same scaling-and-squaring
-    Taylor series as expm, using the block structure: the k-th power's top rows are [A^k, A^(k-1) G],
+    by the period: the zero-order-hold transition and input matrices. A scaling-and-squaring Taylor
+    series (scaled to norm <= 0.25, where ``terms`` = 12 leave a relative truncation error below
+    1e-16), using the block structure: the k-th power's top rows are [A^k, A^(k-1) G],
     and [Phi, Gamma]^2 = [Phi^2, Phi Gamma + Gamma]."""
     norm = 0.0
     for i in range(6):
@@ -598,14 +572,19 @@ def damped_step(J, err, damping, max_step):
 # ----------------------------------------------------------------------------- the period's substeps
 def _mujoco_function_address(name: str) -> int:
     """Address of a function of the MuJoCo library that the Python bindings have loaded (the same
-    shared object, so the same global state)."""
+    shared object, so the same global state; checked by asking it its version)."""
     folder = Path(mujoco.__file__).parent
     candidates = sorted(folder.glob("libmujoco.so*")) + sorted(folder.glob("libmujoco*.dylib")) \
         + sorted(folder.glob("mujoco*.dll"))
     if not candidates:
         raise ImportError(f"no MuJoCo shared library next to the bindings in {folder}; the compiled substep "
                           "loop (kernels.simulate_period) calls mj_step from it")
-    return ctypes.cast(getattr(ctypes.CDLL(str(candidates[0])), name), ctypes.c_void_p).value
+    library = ctypes.CDLL(str(candidates[0]))
+    library.mj_version.restype = ctypes.c_int
+    if library.mj_version() != mujoco.mj_version():
+        raise ImportError(f"{candidates[0]} is MuJoCo {library.mj_version()}, the bindings are "
+                          f"{mujoco.mj_version()}: the compiled substep loop would call the wrong library")
+    return ctypes.cast(getattr(library, name), ctypes.c_void_p).value
 
 
 MJ_STEP = _mujoco_function_address("mj_step")
@@ -614,7 +593,9 @@ MJ_STEP = _mujoco_function_address("mj_step")
 @intrinsic
 def _call_model_data(typingctx, function, model, data):
     """Call ``void f(const mjModel*, mjData*)`` at address ``function`` (addresses as integers): a plain
-    C call, so the compiled function caches (a ctypes global would not)."""
+    C call, so the compiled function caches (a ctypes global would not). The callee writes MjData
+    arrays that the caller holds as NumPy views; that is sound because numba treats the call as opaque
+    and does not mark array arguments noalias (do not compile these kernels with no_alias)."""
     sig = types.void(types.uintp, types.uintp, types.uintp)
 
     def codegen(context, builder, signature, args):

@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from .config import bounds, config_path, from_mapping, load_yaml
-from .kernels import damped_step, inverse_task_inertia, serial_chain_ik, serial_chain_pose
+from .kernels import damped_step, inverse_task_inertia
 
 URDF_NAMES = {"ur5": "ur5_robot.urdf", "ur10": "ur10_robot.urdf"}
 JOINT_NAMES = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
@@ -204,19 +204,6 @@ class RobotKinematics:
     def apparent_mass(self, q: np.ndarray) -> np.ndarray:
         """Translational apparent mass at the handle, (J_v M_q^-1 J_v^T)^-1, world axes (000 eq. 5)."""
         return np.linalg.inv(self.inverse_apparent_mass(q))
-
-    def handle_pose_compiled(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """handle_pose by kernels.serial_chain_pose (tests hold the two equal)."""
-        R, p, n = np.empty((3, 3)), np.empty(3), len(q)
-        serial_chain_pose(np.asarray(q, dtype=float), *self.chain, R, p, np.empty((n, 3)), np.empty((n, 3)))
-        return p, R
-
-    def track(self, p_world: np.ndarray, R_world: np.ndarray, q_seed: np.ndarray, *, iters: int = 6,
-              tol: float = 1e-9, damping: float = 1e-6, max_step: float = 0.3) -> tuple[np.ndarray, float]:
-        """IK from a nearby seed, compiled (kernels.serial_chain_ik): the env's per-step solve for a
-        handle target a few millimetres from the last one. Returns (q, final error norm), as ``ik``."""
-        return serial_chain_ik(np.asarray(q_seed, dtype=float), np.asarray(R_world, dtype=float),
-                               np.asarray(p_world, dtype=float), *self.chain, iters, tol, damping, max_step)
 
     def ik(self, p_world: np.ndarray, R_world: np.ndarray, q_seed: np.ndarray, *, iters: int = 50,
            tol: float = 1e-10, damping: float = 1e-6, max_step: float = 0.3) -> tuple[np.ndarray, float]:

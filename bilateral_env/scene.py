@@ -280,17 +280,3 @@ def build_scene(spec_in: SceneSpec, home_inertia: dict[str, np.ndarray]) -> mujo
         weld.data[10] = spec_in.physics.strap_torquescale
     _add_furniture(spec, spec_in)
     return spec.compile()
-
-
-def quat_rotate(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate vectors ``v`` (..., 3) by unit quaternions ``quat`` (..., 4, MuJoCo's w, x, y, z order):
-    v + 2 w (u x v) + 2 u x (u x v), with the cross products written out (np.cross is slow on small
-    arrays)."""
-    w, x, y, z = quat[..., 0], quat[..., 1], quat[..., 2], quat[..., 3]
-    vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
-    tx, ty, tz = 2 * (y * vz - z * vy), 2 * (z * vx - x * vz), 2 * (x * vy - y * vx)
-    out = np.empty(np.broadcast_shapes(quat.shape[:-1], v.shape[:-1]) + (3,))
-    out[..., 0] = vx + w * tx + (y * tz - z * ty)
-    out[..., 1] = vy + w * ty + (z * tx - x * tz)
-    out[..., 2] = vz + w * tz + (x * ty - y * tx)
-    return out

@@ -4,6 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from bilateral_env.kernels import serial_chain_ik, serial_chain_pose
 from bilateral_env.robots import RobotsConfig
 from bilateral_env.scene import HANDLE_ROT_WORLD, ROLES
 from bilateral_env.world import Indices, build_world, default_configs, subject_arm
@@ -121,16 +122,13 @@ def test_servo_torques_respect_ur_limits(world):
 
 def test_quaternion_helpers_agree_with_rotation_matrices():
     from bilateral_env.arm import quat_to_matrix, shoulder_angles, shoulder_quat
-    from bilateral_env.scene import quat_rotate
 
     rng = np.random.default_rng(0)
     q = rng.normal(size=(50, 2, 4))
     q /= np.linalg.norm(q, axis=-1, keepdims=True)
-    v = rng.normal(size=(50, 2, 3))
     mj = np.empty(9)
     mujoco.mju_quat2Mat(mj, q[0, 0])
     np.testing.assert_allclose(quat_to_matrix(q[0, 0]), mj.reshape(3, 3), atol=1e-12)    # MuJoCo's convention
-    np.testing.assert_allclose(quat_rotate(q, v), np.einsum("...ij,...j->...i", quat_to_matrix(q), v), atol=1e-12)
     angles = rng.uniform(-1.2, 1.2, (100, 3))
     for side in (-1.0, 1.0):
         back = shoulder_angles(shoulder_quat(angles[:, 0], angles[:, 1], angles[:, 2], side), side)
@@ -145,7 +143,8 @@ def test_compiled_serial_chain_equals_pinocchio(world):
         for _ in range(20):
             q = rng.uniform(-np.pi, np.pi, 6)
             p_pin, R_pin = kin[role].handle_pose(q)
-            p, R = kin[role].handle_pose_compiled(q)
+            R, p = np.empty((3, 3)), np.empty(3)
+            serial_chain_pose(q, *kin[role].chain, R, p, np.empty((6, 3)), np.empty((6, 3)))
             np.testing.assert_allclose(p, p_pin, atol=1e-12)
             np.testing.assert_allclose(R, R_pin, atol=1e-12)
 
@@ -159,7 +158,7 @@ def test_compiled_tracking_ik_reaches_the_pose_pinocchio_measures(world):
         p0, _ = k.handle_pose(q0)
         for _ in range(10):
             target = p0 + rng.normal(0, 0.01, 3)
-            q, err = k.track(target, HANDLE_ROT_WORLD, q0)
+            q, err = serial_chain_ik(q0, HANDLE_ROT_WORLD, target, *k.chain, 6, 1e-9, 1e-6, 0.3)
             p, R = k.handle_pose(q)            # pinocchio, independently
             assert err < 1e-9
             np.testing.assert_allclose(p, target, atol=1e-9)

@@ -60,8 +60,12 @@ def _reference_first_violation(limits, *, force, handle_pos, shoulders, robot_q,
     hits = [fnorm > limits.force, speed > limits.speed, ((dist < dlo) | (dist > dhi)).any(axis=1),
             ((robot_q < qlo) | (robot_q > qhi)).any(axis=1), (np.abs(robot_qd) > limits.robot_qd).any(axis=1),
             ((angles < alo) | (angles > ahi)).any(axis=1)]
+    values = [fnorm, speed, dist.max(axis=1)]   # what the reason reports for the first three checks
     first = [(int(np.flatnonzero(h)[0]), c) for c, h in enumerate(hits) if h.any()]
-    return min(first) if first else None
+    if not first:
+        return None
+    substep, check = min(first)
+    return substep, check, values[check][substep] if check < len(values) else None
 
 
 def test_compiled_watchdog_agrees_with_a_numpy_scan_on_random_buffers():
@@ -81,8 +85,9 @@ def test_compiled_watchdog_agrees_with_a_numpy_scan_on_random_buffers():
         if expected is None:
             assert reason is None
         else:
-            substep, check = expected
-            assert reason.startswith(names[check]) and reason.endswith(f"substep {substep}"), (reason, expected)
+            substep, check, value = expected
+            detail = f" ({value:.3g})" if value is not None else ""
+            assert reason == f"{names[check]}{detail} at substep {substep}", (reason, expected)
             seen.add(check)
     assert seen == set(range(6))   # every check was the first to trip somewhere
 
