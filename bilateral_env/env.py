@@ -92,7 +92,9 @@ class BilateralRehabEnv(gym.Env):
     only by the safety watchdog, with the reason in ``info["safety_stop"]``.
 
     ## Version History
-    - v0: initial release.
+    - v0: initial release. Later in v0, the same model compiled (bilateral_env/kernels.py): rollouts
+      move at the IK tolerance (episode scores by < 1e-8), and a workspace stop's reason names the
+      substep it tripped at (it named the next one); no episode ends at another step.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
