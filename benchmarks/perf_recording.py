@@ -18,10 +18,10 @@ ENV_ID = "BilateralActive-v0"
 
 def _episode_seconds(env, policy, seed: int) -> float:
     """Wall time of one whole episode and the env's close (where a recorder sends what it holds)."""
-    from benchmarks.episodes import _rollout
+    from benchmarks.record import run_episode
 
     start = time.perf_counter()
-    _rollout(env, policy, seed)
+    run_episode(env, policy, seed, frames=None)
     env.close()
     return time.perf_counter() - start
 

@@ -7,7 +7,7 @@ call on dispatch, so these are plain loops, compiled once and cached on disk: th
 model, the F/T sensor model and the watchdog scan, the admittance's exact ZOH, and the robots'
 per-step IK. The modules that own each model (patient.py, arm.py, safety.py, admittance.py, servo.py,
 robots.py) describe and cite it; tests hold every kernel to an independent implementation (NumPy,
-scipy, MuJoCo's own Jacobians, pinocchio's kinematics) to 1e-12 or better where exact.
+scipy, MuJoCo's own Jacobians and mj_step loop, pinocchio's kinematics and IK).
 
 Conventions: MuJoCo's quaternions are (w, x, y, z); ``cdof`` rows are (angular, linear) motion axes;
 arrays are float64 and written in place where an ``out`` is given.

@@ -171,8 +171,9 @@ class RerunRecorder(gym.Wrapper):
       With neither ``path`` nor ``spawn`` the recording stays in memory (``recorder.memory``).
     - ``application_id``: rerun's application id.
     - ``flush_every``: steps buffered between sends to rerun, also the period of the path updates
-      (250: 25 s of simulation, under half a second of wall time; each send costs ~15 ms, so a live
-      viewer's refresh is traded against the overhead that benchmarks/perf_recording.py measures).
+      (250: 25 s of simulation, under half a second of wall time; each send has a fixed cost per
+      entity, so a live viewer's refresh is traded against the overhead benchmarks/perf_recording.py
+      measures).
     """
 
     def __init__(self, env: gym.Env, path: str | Path | None = None, spawn: bool = False,

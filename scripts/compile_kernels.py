@@ -1,5 +1,6 @@
 """Compile the env's numba kernels once (bilateral_env/kernels.py caches them on disk), so that no
-later run pays the compilation (about 20 s and 400 MB of peak memory once, against 0.1 s to load)."""
+later run pays the compilation (about 20 s and a 417 MB peak once; a warm start, import to three
+steps, takes about 1 s)."""
 
 import gymnasium as gym
 import numpy as np

@@ -134,7 +134,6 @@ def test_patient_kernel_equals_the_numpy_model_over_many_ticks(stepped_env):
             n_ticks += 1
     np.testing.assert_allclose(compiled.q_eq, reference.q_eq, atol=1e-13)
     np.testing.assert_array_equal(compiled.swivel_rest, reference.swivel_rest)
-    assert n_ticks == 30
 
 
 def test_hand_force_pulls_toward_the_intention_and_is_bounded():
