@@ -8,18 +8,15 @@ the benchmark's composite score (bilateral_env.metrics).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any
 
-import gymnasium as gym
 import numpy as np
 
 from .config import AgentConfig
 from .population import PatientVariant, out_of_range_variants
 
-
-class Policy(Protocol):
-    def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]: ...
+if TYPE_CHECKING:
+    from benchmarks.rollout import Policy, Rollout
 
 
 @dataclass(frozen=True)
@@ -27,13 +24,6 @@ class EpisodeSpec:
     env_id: str
     variant: PatientVariant
     seed: int
-
-
-@dataclass(frozen=True)
-class EpisodeResult:
-    score: float
-    steps: int
-    safety_stop: str | None
 
 
 def heldout_episodes(config: AgentConfig) -> list[EpisodeSpec]:
@@ -48,26 +38,14 @@ def out_of_range_episodes(config: AgentConfig) -> list[EpisodeSpec]:
     return [EpisodeSpec(env_id, variant, ev.seeds[0]) for env_id in config.env_ids for variant in variants]
 
 
-def run_episode(policy: Policy, spec: EpisodeSpec, max_steps: int | None = None) -> EpisodeResult:
-    env = gym.make(spec.env_id, **spec.variant.env_kwargs())
-    try:
-        obs, _ = env.reset(seed=spec.seed)
-        score, steps, stop = 0.0, 0, None
-        done = False
-        while not done and (max_steps is None or steps < max_steps):
-            action, _ = policy.predict(obs, deterministic=True)
-            obs, reward, terminated, truncated, info = env.step(action)
-            score += float(reward)
-            steps += 1
-            done = terminated or truncated
-            if terminated:
-                stop = str(info.get("safety_stop"))
-        return EpisodeResult(score, steps, stop)
-    finally:
-        env.close()
+def rollout_spec(policy: Policy, spec: EpisodeSpec, max_steps: int | None = None) -> Rollout:
+    """The episode of ``spec`` (its first ``max_steps`` steps when given) under ``policy``."""
+    from benchmarks.rollout import rollout_by_id
+
+    return rollout_by_id(spec.env_id, policy, spec.seed, max_steps=max_steps, **spec.variant.env_kwargs())
 
 
-def _summary(results: list[EpisodeResult]) -> dict[str, Any]:
+def _summary(results: list[Rollout]) -> dict[str, Any]:
     scores = np.array([r.score for r in results])
     return {"mean_score": float(scores.mean()), "sd_score": float(scores.std(ddof=1)) if len(scores) > 1 else 0.0,
             "safety_stops": sum(r.safety_stop is not None for r in results), "scores": scores.tolist()}
@@ -78,8 +56,8 @@ def compare_with_fuzzy(policy: Policy, specs: list[EpisodeSpec], max_steps: int 
     from controllers.baselines import make_policy
 
     fuzzy = make_policy("fuzzy")
-    learned = [run_episode(policy, s, max_steps) for s in specs]
-    baseline = [run_episode(fuzzy, s, max_steps) for s in specs]
+    learned = [rollout_spec(policy, s, max_steps) for s in specs]
+    baseline = [rollout_spec(fuzzy, s, max_steps) for s in specs]
     return {"episodes": [{"env_id": s.env_id, "subject": s.variant.subject, "stage": s.variant.stage,
                           "variant": s.variant.name, "seed": s.seed} for s in specs],
             "learned": _summary(learned), "fuzzy": _summary(baseline),

@@ -1,13 +1,15 @@
-"""A saved agent as a policy with the baselines' ``predict`` protocol (controllers/baselines.py).
+"""A saved agent as a policy with the baselines' ``predict`` protocol (benchmarks.rollout.Policy).
 
 An agent is one SB3 ``.zip``. Beside SB3's own entries it holds ``bilateral_agent.json``: the layout
 fingerprint it was trained for, the algorithm, the VecNormalize observation statistics and the
 residual scale. SB3's loader ignores entries it does not know, so the file stays a plain SB3 model.
-SB3 and torch are imported only when a model is loaded.
+SB3 and torch are imported only when a model is loaded. Load agents (and baselines) with
+``benchmarks.rollout.load_policy``, the one entry point; :func:`load_agent` is its reader of ``.zip`` files.
 """
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import zipfile
@@ -105,22 +107,19 @@ class LearnedPolicy:
         return action, state
 
 
-def write_agent_entry(model_path: Path, record: dict[str, Any]) -> None:
-    """Add the agent record to a saved SB3 zip."""
-    with zipfile.ZipFile(model_path, "a") as archive:
-        archive.writestr(AGENT_ENTRY, json.dumps(record, indent=1))
-
-
 def save_agent(model: Any, path: Path, algorithm: str, obs_norm: ObsNormalization | None,
                residual_scale: float | None, config: dict[str, Any] | None = None) -> None:
     """Save ``model`` with its agent record, atomically (a reader never sees half a file)."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp.zip")
-    model.save(tmp)
-    write_agent_entry(tmp, {"format": FORMAT_VERSION, "layout": layout_fingerprint(), "algorithm": algorithm,
-                            "obs_normalization": None if obs_norm is None else obs_norm.to_json(),
-                            "residual_scale": residual_scale, "config": config})
-    os.replace(tmp, path)
+    from benchmarks.atomic import atomic_write_bytes
+
+    buffer = io.BytesIO()
+    model.save(buffer)
+    record = {"format": FORMAT_VERSION, "layout": layout_fingerprint(), "algorithm": algorithm,
+              "obs_normalization": None if obs_norm is None else obs_norm.to_json(),
+              "residual_scale": residual_scale, "config": config}
+    with zipfile.ZipFile(buffer, "a") as archive:
+        archive.writestr(AGENT_ENTRY, json.dumps(record, indent=1))
+    atomic_write_bytes(Path(path), buffer.getvalue())
 
 
 def _read_archive(path: Path) -> tuple[list[str], dict[str, Any] | None]:
@@ -157,11 +156,9 @@ def _check_record(path: Path, record: dict[str, Any] | None) -> None:
         raise ValueError(f"{path} was trained for another observation/action layout: {details}")
 
 
-def load_policy(path: str | os.PathLike) -> LearnedPolicy:
+def load_agent(path: str | os.PathLike) -> LearnedPolicy:
     """Load an agent saved by agents.train as a policy; refuses files that are not such an agent."""
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no saved model at {path}")
     _, record = _read_archive(path)
     sb3 = import_sb3()
     from stable_baselines3.common.save_util import load_from_zip_file

@@ -8,7 +8,7 @@ the training population every episode, agents/population.py), the model, checkpo
 final evaluation on held-out subjects against the fuzzy baseline, and the records.
 
 The run directory holds ``model.zip`` (the agent, with its VecNormalize statistics and layout record;
-``agents.load_policy`` loads it), ``vecnormalize.pkl``, ``checkpoints/``, ``tb/`` (TensorBoard),
+``benchmarks.rollout.load_policy`` loads it), ``vecnormalize.pkl``, ``checkpoints/``, ``tb/`` (TensorBoard),
 ``learning_curve.csv``, ``evaluation.json``, ``config.json`` and ``metadata.json``. Every file is written
 to a temporary name and renamed, so a reader or a crash never leaves half a file.
 
@@ -43,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from benchmarks.atomic import atomic_directory, atomic_write_bytes
 from bilateral_env.config import ConfigError, to_plain
 
 from .config import AgentConfig
@@ -109,14 +110,13 @@ class RunPaths:
         return self.root / name
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+def write_json(path: Path, data: Any) -> None:
+    atomic_write_bytes(path, (json.dumps(data, indent=1, sort_keys=True) + "\n").encode())
 
 
-def atomic_write_json(path: Path, data: Any) -> None:
-    atomic_write_text(path, json.dumps(data, indent=1, sort_keys=True) + "\n")
+def save_vec_normalize(venv: Any, path: Path) -> None:
+    """The VecNormalize statistics as ``VecNormalize.save`` pickles them, written atomically."""
+    atomic_write_bytes(path, pickle.dumps(venv))
 
 
 # ------------------------------------------------------------------------------------ training envs
@@ -223,20 +223,15 @@ def save_checkpoint(paths: RunPaths, model: Any, config: AgentConfig, curve: Any
     """Write into a temporary directory, rename it, then point latest.json at it."""
     paths.checkpoints.mkdir(parents=True, exist_ok=True)
     final = paths.checkpoint(timesteps)
-    tmp = final.with_name(f".{final.name}.tmp")
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir()
-    save_model(model, config, tmp / "model.zip")
-    if model.get_vec_normalize_env() is not None:
-        model.get_vec_normalize_env().save(str(tmp / "vecnormalize.pkl"))
-    if config.algorithm == "sac":
-        model.save_replay_buffer(tmp / "replay_buffer.pkl")
-    with (tmp / "rng.pkl").open("wb") as f:
-        pickle.dump(rng_state(model), f)
-    atomic_write_json(tmp / "state.json", {"timesteps": timesteps, "elapsed_s": elapsed_s, "curve": curve.to_json()})
-    shutil.rmtree(final, ignore_errors=True)
-    os.replace(tmp, final)
-    atomic_write_json(paths.latest, {"timesteps": timesteps, "dir": final.name})
+    with atomic_directory(final) as tmp:
+        save_model(model, config, tmp / "model.zip")
+        if model.get_vec_normalize_env() is not None:
+            save_vec_normalize(model.get_vec_normalize_env(), tmp / "vecnormalize.pkl")
+        if config.algorithm == "sac":
+            model.save_replay_buffer(tmp / "replay_buffer.pkl")
+        atomic_write_bytes(tmp / "rng.pkl", pickle.dumps(rng_state(model)))
+        write_json(tmp / "state.json", {"timesteps": timesteps, "elapsed_s": elapsed_s, "curve": curve.to_json()})
+    write_json(paths.latest, {"timesteps": timesteps, "dir": final.name})
     complete = sorted(p for p in paths.checkpoints.iterdir() if p.is_dir() and not p.name.startswith("."))
     for old in complete[:-KEEP_CHECKPOINTS]:
         shutil.rmtree(old)
@@ -300,7 +295,7 @@ def start_or_resume(paths: RunPaths, config: AgentConfig, resume: bool) -> tuple
     if paths.latest.is_file():
         raise FileExistsError(f"{paths.root} already holds a run; pass --resume or another --out")
     paths.root.mkdir(parents=True, exist_ok=True)
-    atomic_write_json(paths.file("config.json"), to_plain(config))
+    write_json(paths.file("config.json"), to_plain(config))
     model = make_model(config, normalized(config, make_vec_env(config)), paths.file("tb"))
     return model, LearningCurve(config.curve_every), 0, 0.0
 
@@ -334,10 +329,10 @@ def train(config: AgentConfig, run_dir: str | Path, resume: bool = False, comman
         learn_s = time.perf_counter() - learn_start
         save_model(model, config, paths.model)
         if model.get_vec_normalize_env() is not None:
-            model.get_vec_normalize_env().save(str(paths.file("vecnormalize.pkl")))
+            save_vec_normalize(model.get_vec_normalize_env(), paths.file("vecnormalize.pkl"))
     finally:
         model.get_env().close()
-    atomic_write_text(paths.file("learning_curve.csv"), curve.to_csv())
+    atomic_write_bytes(paths.file("learning_curve.csv"), curve.to_csv().encode())
     summary = {"run_dir": str(paths.root), "timesteps": int(model.num_timesteps),
                "resumed_from": start_t if resume else None,
                "train_wall_s": learn_s, "steps_per_s": (model.num_timesteps - start_t) / max(learn_s, 1e-9),
@@ -345,20 +340,21 @@ def train(config: AgentConfig, run_dir: str | Path, resume: bool = False, comman
     if config.evaluation.enabled:
         summary["evaluation"] = final_evaluation(paths, config)
     summary.update(metadata(config, command, elapsed_before + time.perf_counter() - wall_start))
-    atomic_write_json(paths.file("metadata.json"), summary)
+    write_json(paths.file("metadata.json"), summary)
     return summary
 
 
 # ------------------------------------------------------------------------------------ evaluation, records
 def final_evaluation(paths: RunPaths, config: AgentConfig) -> dict[str, Any]:
     """The saved agent (loaded back, as the evaluation runner will) vs fuzzy on held-out episodes."""
-    from . import load_policy
+    from benchmarks.rollout import load_policy
+
     from .evaluation import evaluate
 
     start = time.perf_counter()
     report = evaluate(load_policy(paths.model), config)
     report["wall_s"] = time.perf_counter() - start
-    atomic_write_json(paths.file("evaluation.json"), report)
+    write_json(paths.file("evaluation.json"), report)
     return report
 
 

@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from agents.config import FAMILIES
+from benchmarks.rollout import BASELINE_NAMES, load_policy
 from benchmarks.runner import (
     ALL_EXERCISES,
     BadInputError,
@@ -51,7 +52,7 @@ from bilateral_env import ENV_IDS
 from bilateral_env.metrics import TERMS
 
 HELD_OUT_SUBJECTS = ("S8", "S9", "S10")  # issue 5: S1-S7 train, S8-S10 evaluate
-BASELINES = ("fuzzy", "fixed", "stiff")
+BASELINES = BASELINE_NAMES
 REFERENCE = "fuzzy"
 DEFAULT_SEEDS = tuple(range(5))
 ALPHA = 0.05
@@ -419,8 +420,8 @@ def report_markdown(comparison: Comparison, agents: Sequence[Agent], out_dir: Pa
 
 
 def write_report(comparison: Comparison, agents: Sequence[Agent], out_dir: Path) -> Comparison:
+    from benchmarks.atomic import atomic_write_bytes
     from benchmarks.report import html_document
-    from benchmarks.runner import atomic_write_bytes
 
     text = report_markdown(comparison, agents, out_dir)
     md_path = out_dir / "report.md"
@@ -451,8 +452,6 @@ def resolve_families(agents: Sequence[Agent], families: Sequence[str] | None) ->
 
 
 def _check_agents(agents: Sequence[Agent], subjects: Sequence[str]) -> None:
-    from benchmarks import episodes
-
     labels = [a.label for a in agents]
     clashes = sorted({lb for lb in labels if labels.count(lb) > 1 or lb in BASELINES})
     if clashes:
@@ -464,8 +463,8 @@ def _check_agents(agents: Sequence[Agent], subjects: Sequence[str]) -> None:
             raise BadInputError(f"agent {agent.run_dir} was trained on subject(s) {trained_on}: they are not "
                                 "held out")
         try:
-            episodes.load_policy(str(agent.model))
-        except (ValueError, FileNotFoundError, RuntimeError, ImportError) as exc:
+            load_policy(agent.model)
+        except (ValueError, FileNotFoundError, ImportError) as exc:
             raise BadInputError(f"agent {agent.run_dir}: {exc}") from exc
 
 

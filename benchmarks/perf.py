@@ -33,14 +33,26 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
 """
 
 
+def replay_period(model, data, state, spec, n_sub: int) -> None:
+    """The floor's period: ``data`` set to ``state`` (of kind ``spec``), then ``n_sub`` bare ``mj_step``."""
+    import mujoco
+
+    mujoco.mj_setState(model, data, state, spec)
+    for _ in range(n_sub):
+        mujoco.mj_step(model, data)
+
+
 def _time_interleaved(env, steps: int, block: int) -> tuple[float, float, float]:
     """Wall time of ``steps`` env steps and of the physics floor, alternating in blocks of ``block`` env
     steps so that both see the same machine load. Returns (env, floor, static floor) seconds.
 
-    The floor is a bare loop of ``mj_step``, ``n_substeps`` per env step, on the same MjModel and the
-    same motion: before each env step its full integration state (positions, velocities, actuator
+    The floor is a bare loop of ``mj_step``, ``n_substeps`` per env step, on the same MjModel from the
+    env's own states: before each env step its full integration state (positions, velocities, actuator
     states, solver warm start, controls and applied forces; mjSTATE_INTEGRATION) is recorded, and the
-    floor replays each period from it with those inputs held. The static floor steps a copy of the
+    floor replays each period from it with those inputs held (:func:`replay_period`). The env changes
+    the servo commands and the patient's torques inside a period, so a replayed period does not end in
+    the env's next state; each period restarts from the env's, so the floor never drifts away from the
+    env's motion (tests/test_perf.py holds both). The static floor steps a copy of the
     reset state instead, where nothing moves and the constraint solver has no work (kept for
     reference: it is cheaper than the same scene in motion).
     """
@@ -48,7 +60,7 @@ def _time_interleaved(env, steps: int, block: int) -> tuple[float, float, float]
     import numpy as np
 
     u = env.unwrapped
-    model, n_sub = u.model, u.n_substeps
+    model, n_sub = u.model, substeps(env)
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     action = np.zeros(env.action_space.shape, np.float32)
     env.reset(seed=0)
@@ -65,9 +77,7 @@ def _time_interleaved(env, steps: int, block: int) -> tuple[float, float, float]
             env_s += time.perf_counter() - t0
         t0 = time.perf_counter()
         for k in range(n):
-            mujoco.mj_setState(model, replay, states[k], spec)
-            for _ in range(n_sub):
-                mujoco.mj_step(model, replay)
+            replay_period(model, replay, states[k], spec, n_sub)
         t1 = time.perf_counter()
         for _ in range(n * n_sub):
             mujoco.mj_step(model, static)
@@ -75,6 +85,16 @@ def _time_interleaved(env, steps: int, block: int) -> tuple[float, float, float]
         floor_s += t1 - t0
         static_s += t2 - t1
     return env_s, floor_s, static_s
+
+
+def substeps(env) -> int:
+    """Physics steps per env step, from the control period and the MuJoCo timestep."""
+    u = env.unwrapped
+    n = round(u.dt / u.model.opt.timestep)
+    if n < 1 or abs(n * u.model.opt.timestep - u.dt) > 1e-9 * u.dt:
+        raise ValueError(f"the control period {u.dt} s is not a whole number of physics steps "
+                         f"({u.model.opt.timestep} s)")
+    return n
 
 
 def measure_env(env_id: str, steps: int, repeats: int, block: int = 10) -> dict:
@@ -92,7 +112,7 @@ def measure_env(env_id: str, steps: int, repeats: int, block: int = 10) -> dict:
     env_s, floor_s = statistics.median(env_times), statistics.median(floor_times)
     static_s = statistics.median(static_times)
     sim_s = steps * u.dt
-    return {"env_id": env_id, "steps": steps, "substeps": u.n_substeps, "env_wall_s": env_s,
+    return {"env_id": env_id, "steps": steps, "substeps": substeps(env), "env_wall_s": env_s,
             "floor_wall_s": floor_s, "static_floor_wall_s": static_s, "env_steps_per_s": steps / env_s,
             "env_realtime": sim_s / env_s, "floor_steps_per_s": steps / floor_s, "floor_realtime": sim_s / floor_s,
             "static_floor_realtime": sim_s / static_s, "ratio": statistics.median(ratios), "ratios": ratios,
@@ -149,7 +169,7 @@ def main(args: argparse.Namespace) -> int:
         print(format_recording_perf(recording))
         result["recording"] = recording
     if args.json:
-        from benchmarks.runner import atomic_write_bytes
+        from benchmarks.atomic import atomic_write_bytes
 
         atomic_write_bytes(Path(args.json), json.dumps(result, indent=2, default=float).encode())
     return 0

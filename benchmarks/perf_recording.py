@@ -18,10 +18,10 @@ ENV_ID = "BilateralActive-v0"
 
 def _episode_seconds(env, policy, seed: int) -> float:
     """Wall time of one whole episode and the env's close (where a recorder sends what it holds)."""
-    from benchmarks.record import run_episode
+    from benchmarks.rollout import rollout
 
     start = time.perf_counter()
-    run_episode(env, policy, seed, frames=None)
+    rollout(env, policy, seed)
     env.close()
     return time.perf_counter() - start
 

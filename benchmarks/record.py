@@ -1,7 +1,7 @@
 """``bilateral-bench record``: one episode to a rerun recording (.rrd), the rerun viewer, or an mp4 video.
 
     bilateral-bench record --protocol active --exercise flexion --subject S5 --policy fuzzy --seed 0 \\
-        --out episode.rrd [--spawn] [--video episode.mp4]
+        --out episode.rrd [--spawn] [--video episode.mp4] [--max-steps N]
 
 Heavy modules (gymnasium envs, rerun, imageio) are imported inside the functions, so that the CLI's
 parser stays fast to build.
@@ -12,9 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
 
-BASELINES = ("fuzzy", "fixed", "stiff")
 VIDEO_FPS = 10  # the control loop's rate: one frame per step plays the episode in real time
 
 
@@ -25,11 +23,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="flexion or abduction (passive, active), square (self); default: the protocol's first")
     parser.add_argument("--subject", default="S5", help="subject id of configs/subjects.yaml (default: S5)")
     parser.add_argument("--policy", default="fuzzy",
-                        help=f"a baseline ({', '.join(BASELINES)}) or a trained agent's PATH.zip (default: fuzzy)")
+                        help="a baseline (fuzzy, fixed, stiff) or a trained agent's PATH.zip (default: fuzzy)")
     parser.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
     parser.add_argument("--out", type=Path, default=None, help="write the rerun recording to this .rrd file")
     parser.add_argument("--spawn", action="store_true", help="open the rerun viewer (needs a display)")
     parser.add_argument("--video", type=Path, default=None, help="write an mp4 of the episode (10 fps)")
+    parser.add_argument("--max-steps", type=int, default=None,
+                        help="end the episode (a time-limit truncation) after N steps (default: the whole exercise)")
 
 
 def env_id_for(protocol: str, exercise: str | None) -> str:
@@ -43,38 +43,6 @@ def env_id_for(protocol: str, exercise: str | None) -> str:
     return matches[0]
 
 
-def load_policy(name: str) -> Any:
-    """A baseline by name, or a trained agent from a .zip through ``agents.load_policy``."""
-    if name in BASELINES:
-        from controllers.baselines import make_policy
-
-        return make_policy(name)
-    if not name.endswith(".zip"):
-        raise ValueError(f"policy must be one of {BASELINES} or a PATH.zip of a trained agent, got {name!r}")
-    if not Path(name).is_file():
-        raise FileNotFoundError(f"policy file {name} does not exist")
-    try:
-        from agents import load_policy as load_agent
-    except ImportError as exc:
-        raise RuntimeError("loading a trained agent needs agents.load_policy, which this version lacks") from exc
-    return load_agent(name)
-
-
-def run_episode(env: Any, policy: Any, seed: int, frames: list | None) -> dict[str, Any]:
-    """One episode; the rgb_array frame after reset and after each step go to ``frames`` if given."""
-    obs, info = env.reset(seed=seed)
-    if frames is not None:
-        frames.append(env.render())
-    steps, total, done = 0, 0.0, False
-    while not done:
-        action, _ = policy.predict(obs, deterministic=True)
-        obs, reward, terminated, truncated, info = env.step(action)
-        steps, total, done = steps + 1, total + reward, terminated or truncated
-        if frames is not None:
-            frames.append(env.render())
-    return {"steps": steps, "return": total, "safety_stop": info["safety_stop"]}
-
-
 def write_video(path: Path, frames: list) -> None:
     import imageio.v2 as imageio
 
@@ -85,6 +53,8 @@ def write_video(path: Path, frames: list) -> None:
 
 
 def _check_outputs(args: argparse.Namespace) -> str | None:
+    if args.max_steps is not None and args.max_steps < 1:
+        return f"--max-steps must be at least 1, got {args.max_steps}"
     if args.out is None and not args.spawn and args.video is None:
         return "nothing to write: give --out FILE.rrd, --spawn or --video FILE.mp4"
     if args.spawn:
@@ -104,28 +74,32 @@ def main(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
     import bilateral_env  # noqa: F401  (registers the env ids)
+    from benchmarks.rollout import load_policy, rollout
 
     try:
         env_id = env_id_for(args.protocol, args.exercise)
         policy = load_policy(args.policy)
-    except (ValueError, FileNotFoundError, RuntimeError) as exc:
+    except (ValueError, FileNotFoundError, ImportError) as exc:
         print(f"bilateral-bench record: {exc}", file=sys.stderr)
         return 2
-    env = gym.make(env_id, subject=args.subject, render_mode="rgb_array" if args.video else None)
+    limit = {} if args.max_steps is None else {"max_episode_steps": args.max_steps}
+    env = gym.make(env_id, subject=args.subject, render_mode="rgb_array" if args.video else None, **limit)
     if args.out is not None or args.spawn:
         from bilateral_env.recording import RerunRecorder
 
         if args.out is not None:
             args.out.parent.mkdir(parents=True, exist_ok=True)
         env = RerunRecorder(env, path=args.out, spawn=args.spawn)
-    frames = [] if args.video else None
+    frames = []
+    # One rgb_array frame after the reset and after each step.
+    on_step = (lambda _k, _info: frames.append(env.render())) if args.video else None
     try:
-        summary = run_episode(env, policy, args.seed, frames)
+        episode = rollout(env, policy, args.seed, on_step=on_step)
     finally:
         env.close()
-    if frames is not None:
+    if args.video:
         write_video(args.video, frames)
     written = [str(p) for p in (args.out, args.video) if p is not None]
-    print(f"{env_id} {args.subject} {args.policy} seed {args.seed}: {summary['steps']} steps, return "
-          f"{summary['return']:.3f}, safety stop: {summary['safety_stop']}; wrote {', '.join(written) or 'nothing'}")
+    print(f"{env_id} {args.subject} {args.policy} seed {args.seed}: {episode.steps} steps, return "
+          f"{episode.score:.3f}, safety stop: {episode.safety_stop}; wrote {', '.join(written) or 'nothing'}")
     return 0

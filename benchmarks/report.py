@@ -335,7 +335,8 @@ def html_document(markdown_text: str, title: str) -> str | None:
 
 def write_report(results_dir: str | Path, out_dir: str | Path) -> Report:
     """Write report.md (and report.html) with its figures; return the paths and the factor-2 summary."""
-    from benchmarks.runner import atomic_write_bytes, load_results
+    from benchmarks.atomic import atomic_write_bytes
+    from benchmarks.runner import load_results
 
     results_dir, out_dir = Path(results_dir), Path(out_dir)
     frame = load_results(results_dir)

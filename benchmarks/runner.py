@@ -7,7 +7,7 @@ config never reuses a result computed with the old one. Per episode the run writ
     <out>/episodes/<key>.json   config, metrics (bilateral_env.metrics.episode_metrics), series digest
     <out>/series/<key>.npz      the time series (benchmarks.episodes.SERIES_KEYS), compressed
 
-each atomically (temporary file + ``os.replace``), the npz first and the JSON last, so a JSON file is
+each atomically (benchmarks/atomic.py), the npz first and the JSON last, so a JSON file is
 the mark of a finished episode. A rerun skips the episodes whose files are valid; a corrupt or partial
 one (unparsable, another key or config, missing or altered npz) is reported and redone. At the end
 ``episodes.csv`` (and ``episodes.parquet`` when pyarrow is importable) is rebuilt from the per-episode
@@ -20,14 +20,11 @@ an unknown protocol or exercise) raises :class:`BadInputError` before any episod
 from __future__ import annotations
 
 import argparse
-import contextlib
 import dataclasses
 import hashlib
 import io
 import json
-import os
 import sys
-import tempfile
 import time
 from collections.abc import Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -38,6 +35,8 @@ from typing import Any
 import numpy as np
 
 from benchmarks import episodes
+from benchmarks.atomic import atomic_write_bytes
+from benchmarks.rollout import Policy, load_policy
 from bilateral_env import ENV_IDS
 from bilateral_env.config import CONFIG_DIR
 from bilateral_env.protocols import PROTOCOLS
@@ -162,23 +161,6 @@ def file_sha256(path: Path) -> str:
 
 # ------------------------------------------------------------------------------------- storage
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that ``path`` holds either its old content or all of ``data``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.fchmod(fd, 0o644)  # mkstemp's 0600 would hide results from other users
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-
-
 def episode_json_path(out_dir: Path, key: str) -> Path:
     return Path(out_dir) / "episodes" / f"{key}.json"
 
@@ -281,12 +263,12 @@ def load_results(results_dir: str | Path):
 
 # Per process, so that a worker loads each policy once; keyed by the model file's digest too, so that
 # a model file rewritten between two evaluations in one process is loaded again.
-_POLICY_CACHE: dict[tuple[str, str], episodes.Policy] = {}
+_POLICY_CACHE: dict[tuple[str, str], Policy] = {}
 
 
-def _policy(spec: str, sha256: str) -> episodes.Policy:
+def _policy(spec: str, sha256: str) -> Policy:
     if (spec, sha256) not in _POLICY_CACHE:
-        _POLICY_CACHE[(spec, sha256)] = episodes.load_policy(spec)
+        _POLICY_CACHE[(spec, sha256)] = load_policy(spec)
     return _POLICY_CACHE[(spec, sha256)]
 
 
@@ -304,8 +286,8 @@ def run_and_store(out_dir: str, key: str, config: EpisodeConfig) -> str:
 
 def _check_policy(policy_spec: str) -> None:
     try:
-        episodes.load_policy(policy_spec)
-    except (ValueError, FileNotFoundError, RuntimeError) as exc:
+        load_policy(policy_spec)
+    except (ValueError, FileNotFoundError, ImportError) as exc:
         raise BadInputError(f"policy {policy_spec!r}: {exc}") from exc
 
 

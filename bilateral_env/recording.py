@@ -198,6 +198,7 @@ class RerunRecorder(gym.Wrapper):
         self._global_step = 0
         self._step_now = 0
         self._episode = 0
+        self._episode_steps = 0
         self._log_static_scene()
 
     # ------------------------------------------------------------------------------ set-up
@@ -251,6 +252,7 @@ class RerunRecorder(gym.Wrapper):
         self._flush()
         obs, info = self.env.reset(seed=seed, options=options)
         self._episode += 1
+        self._episode_steps = 0
         self._path_joins = {}  # a new episode's paths start afresh
         self._record_poses(info)
         self._event(info["time"], f"episode {self._episode} starts (seed {seed})", "INFO")
@@ -260,13 +262,14 @@ class RerunRecorder(gym.Wrapper):
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
+        self._episode_steps += 1
         self._record_step(action, reward, info)
         if info["safety_stop"] is not None:
             self._event(info["time"], f"safety stop: {info['safety_stop']}", "WARN")
         if terminated or truncated:
             self._flush()
             end = "terminated by the watchdog" if terminated else "truncated at the exercise's end"
-            self._event(info["time"], f"episode {self._episode} {end} after {self.unwrapped.step_count} steps", "INFO")
+            self._event(info["time"], f"episode {self._episode} {end} after {self._episode_steps} steps", "INFO")
         elif len(self._buffer) >= self.flush_every:
             self._flush()
         return obs, reward, terminated, truncated, info

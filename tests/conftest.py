@@ -26,3 +26,28 @@ def make_env():
     yield _make
     for env in made:
         env.close()
+
+
+class ObservingPolicy:
+    """A policy that keeps every observation it is asked about and answers with ``policy``'s action."""
+
+    def __init__(self, policy):
+        self.policy, self.observations = policy, []
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        self.observations.append(obs)
+        return self.policy.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
+
+
+class UniformRandomPolicy:
+    """Actions drawn uniformly in [-1, 1] from its own seeded generator."""
+
+    def __init__(self, seed: int):
+        import numpy as np
+
+        self.rng = np.random.default_rng(seed)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        from bilateral_env import layout
+
+        return self.rng.uniform(-1, 1, layout.ACTION_SIZE).astype("float32"), state

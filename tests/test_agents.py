@@ -10,10 +10,11 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import ObservingPolicy
 
-from agents import load_policy
 from agents.config import AGENT_CONFIG_DIR, FAMILIES, AgentConfig
 from agents.population import PopulationEnv, out_of_range_variants
+from benchmarks.rollout import load_policy
 from bilateral_env import layout
 from bilateral_env.config import ConfigError, load_yaml
 from bilateral_env.patient import PatientConfig
@@ -57,17 +58,12 @@ def policy_params(model_path):
 
 def heldout_obs(n=40, seed=5):
     """Real observations of a held-out patient under the fuzzy baseline."""
+    from benchmarks.rollout import rollout_by_id
     from controllers.baselines import make_policy
 
-    env = gym.make("BilateralActiveAbduction-v0", subject="S9", stage=5)
-    fuzzy = make_policy("fuzzy")
-    obs, _ = env.reset(seed=seed)
-    out = []
-    for _ in range(n):
-        out.append(obs)
-        obs, *_ = env.step(fuzzy.predict(obs)[0])
-    env.close()
-    return np.array(out)
+    observer = ObservingPolicy(make_policy("fuzzy"))
+    rollout_by_id("BilateralActiveAbduction-v0", observer, seed, max_steps=n, subject="S9", stage=5)
+    return np.array(observer.observations)
 
 
 # ------------------------------------------------------------------------------------ configs
@@ -219,6 +215,7 @@ def test_same_seed_gives_the_same_first_update(tmp_path):
     assert all(np.array_equal(a[k], initial[k]) for k in a)  # the final model is the checkpoint's
 
 
+@pytest.mark.slow
 def test_resume_matches_an_uninterrupted_run(tmp_path):
     """Two SubprocVecEnv workers; interrupted at the 256-step boundary (mid-episode: 560 steps)."""
     config = tiny(total_timesteps=512, checkpoint_every=256, n_envs=2)
@@ -249,7 +246,7 @@ def test_resume_refuses_a_changed_config_and_a_missing_checkpoint(trained, tmp_p
 
 
 def test_cli_trains_and_evaluates_against_fuzzy_on_the_same_episodes(tmp_path):
-    from agents.evaluation import heldout_episodes, run_episode
+    from agents.evaluation import heldout_episodes, rollout_spec
     from benchmarks.cli import main
     from controllers.baselines import make_policy
 
@@ -262,8 +259,8 @@ def test_cli_trains_and_evaluates_against_fuzzy_on_the_same_episodes(tmp_path):
     assert meta["command"].startswith("bilateral-bench train --config") and meta["seed"] == 3
     specs = heldout_episodes(AgentConfig.from_dict(data))
     assert [e["subject"] for e in report["heldout"]["episodes"]] == [s.variant.subject for s in specs] == ["S8"]
-    fuzzy = [run_episode(make_policy("fuzzy"), s, 15).score for s in specs]
-    learned = [run_episode(load_policy(tmp_path / "r" / "model.zip"), s, 15).score for s in specs]
+    fuzzy = [rollout_spec(make_policy("fuzzy"), s, 15).score for s in specs]
+    learned = [rollout_spec(load_policy(tmp_path / "r" / "model.zip"), s, 15).score for s in specs]
     assert report["heldout"]["fuzzy"]["scores"] == pytest.approx(fuzzy, rel=1e-12)
     assert report["heldout"]["learned"]["scores"] == pytest.approx(learned, rel=1e-12)
     assert 0 < fuzzy[0] < 1
@@ -344,6 +341,7 @@ def test_sac_trains_checkpoints_its_buffer_and_loads(tmp_path):
     assert actions.shape == (5, layout.ACTION_SIZE) and np.all(np.abs(actions) <= 1.0)
 
 
+@pytest.mark.slow
 def test_sac_resume_matches_an_uninterrupted_run(tmp_path):
     from stable_baselines3 import SAC
 
@@ -358,7 +356,6 @@ def test_sac_resume_matches_an_uninterrupted_run(tmp_path):
 
 def test_saved_model_through_the_runner_gives_the_in_process_metrics(trained, tmp_path):
     """Issue 5: `evaluate --policy PATH.zip` scores a saved agent exactly as running it here does."""
-    from agents import load_policy
     from benchmarks.episodes import run_episode
     from benchmarks.runner import Design, evaluate
     from bilateral_env.metrics import episode_metrics

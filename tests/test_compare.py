@@ -183,6 +183,7 @@ def tiny_agent(tmp_path_factory):
     return run_dir
 
 
+@pytest.mark.slow
 def test_compare_runs_baselines_and_agent_through_the_runner(tiny_agent, tmp_path, frozen_configs_digest):
     out = tmp_path / "compare"
     comparison = cmp.compare([tiny_agent], ["active"], [0], out, workers=1, subjects=["S8"],

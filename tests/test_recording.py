@@ -9,7 +9,9 @@ from collections import defaultdict
 import mujoco
 import numpy as np
 import pytest
+from conftest import ObservingPolicy, UniformRandomPolicy
 
+from benchmarks.rollout import rollout
 from bilateral_env import layout, metrics
 from bilateral_env.recording import RerunRecorder
 from bilateral_env.world import default_configs
@@ -46,18 +48,9 @@ def read_rrd(path) -> dict[str, dict[str, list]]:
 def record_episode(make_env, path, n_steps=N_STEPS, **env_kwargs):
     env = RerunRecorder(make_env("BilateralActive-v0", max_episode_steps=n_steps, **env_kwargs), path=path,
                         flush_every=10)
-    policy = make_policy("fuzzy")
-    obs, info = env.reset(seed=0)
-    infos, actions = [], []
-    for _ in range(n_steps):
-        action, _ = policy.predict(obs)
-        obs, _, terminated, truncated, info = env.step(action)
-        infos.append(info)
-        actions.append(action)
-        if terminated or truncated:
-            break
+    episode = rollout(env, make_policy("fuzzy"), seed=0)
     env.close()
-    return read_rrd(path), infos, np.array(actions)
+    return read_rrd(path), episode.infos, episode.actions
 
 
 @pytest.fixture(scope="module")
@@ -147,23 +140,16 @@ def test_rgb_array_frame_shows_the_robots(make_env):
     assert changed.mean() < 0.6  # and the camera sees more than robots: the patient and furniture
 
 
-def rollout(env, n_steps, render):
-    rng = np.random.default_rng(3)
-    obs, _ = env.reset(seed=7)
-    observations, rewards, masters = [obs], [], []
-    for _ in range(n_steps):
-        obs, reward, _, _, info = env.step(rng.uniform(-1, 1, layout.ACTION_SIZE).astype(np.float32))
-        if render:
-            env.render()
-        observations.append(obs)
-        rewards.append(reward)
-        masters.append(info["master"])
-    return np.array(observations), np.array(rewards), np.array(masters)
+def random_rollout(env, n_steps, render):
+    observer = ObservingPolicy(UniformRandomPolicy(3))
+    episode = rollout(env, observer, seed=7, max_steps=n_steps,
+                      on_step=(lambda _k, _info: env.render()) if render else None)
+    return (np.array(observer.observations), episode.rewards, np.array([i["master"] for i in episode.infos]))
 
 
 def test_rendering_and_recording_change_nothing(make_env, tmp_path):
-    plain = rollout(make_env("BilateralActive-v0"), 15, render=False)
-    watched = rollout(RerunRecorder(make_env("BilateralActive-v0", render_mode="rgb_array"),
+    plain = random_rollout(make_env("BilateralActive-v0"), 15, render=False)
+    watched = random_rollout(RerunRecorder(make_env("BilateralActive-v0", render_mode="rgb_array"),
                                     path=tmp_path / "watched.rrd", flush_every=4), 15, render=True)
     for a, b in zip(plain, watched, strict=True):
         np.testing.assert_array_equal(a, b)

@@ -7,6 +7,7 @@ import pandas as pd
 import pytest
 
 from benchmarks import report, runner
+from benchmarks.atomic import atomic_write_bytes
 from benchmarks.paper_values import SUBJECTS, TABLE_4, TABLE_5, TABLE_6, TABLE_7
 from bilateral_env import ENV_IDS
 
@@ -129,7 +130,7 @@ def synthetic_series(n: int = 50, has_reference: bool = True) -> dict[str, np.nd
 def test_write_report_writes_markdown_html_and_figures(tmp_path):
     frame = synthetic_frame([(TABLE_6, paper_row_times(1.5))])
     example = frame[frame["subject"] == "S7"].iloc[0]  # the subject of 000 Figs. 8-9
-    runner.atomic_write_bytes(runner.series_path(tmp_path, example["hash"]), runner.series_bytes(synthetic_series()))
+    atomic_write_bytes(runner.series_path(tmp_path, example["hash"]), runner.series_bytes(synthetic_series()))
     runner.write_tables(frame, tmp_path)
     result = report.write_report(tmp_path, tmp_path / "report")
     text = result.markdown_path.read_text()

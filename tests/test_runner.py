@@ -12,6 +12,8 @@ import pandas as pd
 import pytest
 
 from benchmarks import cli, episodes, runner
+from benchmarks.atomic import atomic_write_bytes
+from benchmarks.rollout import load_policy
 from bilateral_env import episode_steps
 from bilateral_env.metrics import TERMS, episode_metrics
 
@@ -100,7 +102,7 @@ def test_csv_and_parquet_hold_the_same_rows(evaluated):
 
 
 def test_passive_episode_series_intended_is_the_reference_and_rewards_sum():
-    record, series = episodes.run_episode("BilateralPassiveAbduction-v0", episodes.load_policy("fixed"), seed=0,
+    record, series = episodes.run_episode("BilateralPassiveAbduction-v0", load_policy("fixed"), seed=0,
                                           subject="S1")
     assert record["protocol"] == "passive"
     np.testing.assert_allclose(record["intended"][:, 0], record["reference"], rtol=0, atol=1e-12)
@@ -110,14 +112,13 @@ def test_passive_episode_series_intended_is_the_reference_and_rewards_sum():
     np.testing.assert_array_equal(series["reward"], sum(series[f"reward_{t}"] for t in TERMS))
 
 
-def test_two_workers_give_the_same_result_as_one(tmp_path):
+@pytest.mark.slow
+def test_two_workers_give_the_same_result_as_one(evaluated, tmp_path):
     design = runner.Design(subjects=("S1", "S5"), protocols=("active",), exercises=("abduction",), seeds=(0,))
     parallel = runner.evaluate("fuzzy", design, tmp_path, workers=2, progress=False)
     assert parallel["subject"].tolist() == ["S1", "S5"]
     assert parallel.attrs["episodes_run"] == 2
-    record, _ = episodes.run_episode("BilateralActiveAbduction-v0", episodes.load_policy("fuzzy"), 0, subject="S1",
-                                     stage=6, master="ur10")
-    in_process = episode_metrics(record)
+    in_process = evaluated[1].iloc[0]  # S1's episode run in this process (workers=1)
     s1 = parallel[parallel["subject"] == "S1"].iloc[0]
     for name in ("master_rms_mm", "ms_rms_mm", "score"):
         assert s1[name] == in_process[name]  # bit-identical episodes in a spawned worker
@@ -199,7 +200,7 @@ def test_failed_replace_leaves_the_old_file_and_no_temporary(tmp_path, monkeypat
 
     monkeypatch.setattr(os, "replace", failing_replace)
     with pytest.raises(OSError, match="disk full"):
-        runner.atomic_write_bytes(target, b"new content")
+        atomic_write_bytes(target, b"new content")
     assert target.read_bytes() == b"old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["episodes.csv"]
 
@@ -217,7 +218,7 @@ def test_a_write_failing_midway_leaves_the_old_file_and_no_temporary(tmp_path):
     target = tmp_path / "abc.json"
     target.write_bytes(b"old")
     with pytest.raises(TypeError):
-        runner.atomic_write_bytes(target, "text, not bytes")  # fails inside the temporary file's write
+        atomic_write_bytes(target, "text, not bytes")  # fails inside the temporary file's write
     assert target.read_bytes() == b"old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["abc.json"]
 
@@ -260,11 +261,11 @@ def test_cli_reports_bad_input_with_exit_code_2(tmp_path, capsys, replay):
 def test_load_policy_maps_names_to_baselines():
     from controllers.baselines import FixedGainAdmittance, FuzzyGainScheduler, StiffPositionControl
 
-    assert isinstance(episodes.load_policy("fuzzy"), FuzzyGainScheduler)
-    assert isinstance(episodes.load_policy("fixed"), FixedGainAdmittance)
-    assert isinstance(episodes.load_policy("stiff"), StiffPositionControl)
+    assert isinstance(load_policy("fuzzy"), FuzzyGainScheduler)
+    assert isinstance(load_policy("fixed"), FixedGainAdmittance)
+    assert isinstance(load_policy("stiff"), StiffPositionControl)
     with pytest.raises(ValueError, match="unknown policy 'ppo'"):
-        episodes.load_policy("ppo")
+        load_policy("ppo")
 
 
 @pytest.mark.parametrize(("text", "seeds"), [(["3"], (0, 1, 2)), (["4", "7"], (4, 7)), (["4,7"], (4, 7)),

@@ -1,0 +1,109 @@
+"""The one rollout loop and the one policy loader, used by every caller.
+
+Evaluation (benchmarks/episodes.py, the runner), training's held-out evaluation (agents/evaluation.py),
+recording (benchmarks/record.py) and the recording benchmark (benchmarks/perf_recording.py) all run
+episodes through :func:`rollout`, as SB3's ``evaluate_policy`` serves both scripts and ``EvalCallback``.
+Policies come from :func:`load_policy`: a baseline by name or a trained agent's ``.zip``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, NamedTuple, Protocol
+
+import numpy as np
+
+from controllers.baselines import POLICIES
+
+BASELINE_NAMES = tuple(POLICIES)  # "fuzzy", "fixed", "stiff"
+
+
+class Policy(Protocol):
+    """The ``predict`` of a loaded Stable-Baselines3 model, which the baselines and agents share."""
+
+    def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]: ...
+
+
+def load_policy(spec: str | os.PathLike) -> Policy:
+    """A policy from a spec: a baseline name (``BASELINE_NAMES``) or the path of an agent's ``.zip``.
+
+    Raises ValueError for any other spec, FileNotFoundError for a missing model file; a model file is
+    read by ``agents.policy.load_agent``, which names what is wrong with it (not an SB3 model, an
+    observation layout that does not match) and needs the 'rl' extra (ImportError with the hint).
+    """
+    text = os.fspath(spec)
+    if text in BASELINE_NAMES:
+        from controllers.baselines import make_policy
+
+        return make_policy(text)
+    if not text.endswith(".zip"):
+        raise ValueError(f"unknown policy {text!r}: expected one of {list(BASELINE_NAMES)} or a path to a "
+                         "Stable-Baselines3 model ending in .zip")
+    if not Path(text).is_file():
+        raise FileNotFoundError(f"policy model file not found: {text}")
+    from agents.policy import load_agent  # torch and SB3 only when a model file is loaded
+
+    return load_agent(Path(text))
+
+
+class Rollout(NamedTuple):
+    """One episode under a policy: the post-step ``info`` of every step and what the policy did."""
+
+    infos: list[dict[str, Any]]
+    actions: np.ndarray          # (steps, ACTION_SIZE) float64, the actions as the policy returned them
+    rewards: np.ndarray          # (steps,) the env's rewards
+    score: float                 # their sum, added step by step: the episode's composite score
+    steps: int
+    safety_stop: str | None      # the watchdog's reason if it ended the episode
+    protocol: str
+
+
+StepCallback = Callable[[int, dict[str, Any]], None]
+
+
+def rollout(env: Any, policy: Policy, seed: int, *, max_steps: int | None = None,
+            on_step: StepCallback | None = None) -> Rollout:
+    """Reset ``env`` with ``seed`` and step it with ``policy``'s deterministic actions to the episode's end.
+
+    ``max_steps`` stops earlier (not a truncation: the env is not told). ``on_step(k, info)`` is called
+    with ``k = 0`` and the reset's info after the reset, then with ``k`` and the post-step info after
+    the k-th step: the hook for rendering frames.
+    """
+    obs, info = env.reset(seed=seed)
+    if on_step is not None:
+        on_step(0, info)
+    state, episode_start = None, np.ones(1, dtype=bool)
+    infos, actions, rewards = [], [], []
+    score, terminated = 0.0, False
+    while max_steps is None or len(infos) < max_steps:
+        action, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=True)
+        episode_start = np.zeros(1, dtype=bool)
+        obs, reward, terminated, truncated, info = env.step(action)
+        score += float(reward)
+        infos.append(info)
+        actions.append(np.asarray(action, dtype=np.float64).copy())
+        rewards.append(reward)
+        if on_step is not None:
+            on_step(len(infos), info)
+        if terminated or truncated:
+            break
+    stop = infos[-1]["safety_stop"] if terminated else None
+    return Rollout(infos, np.array(actions), np.array(rewards, dtype=np.float64), score, len(infos), stop,
+                   env.unwrapped.protocol.name)
+
+
+def rollout_by_id(env_id: str, policy: Policy, seed: int, *, max_steps: int | None = None,
+                  **env_kwargs: Any) -> Rollout:
+    """:func:`rollout` on a fresh ``gym.make(env_id, **env_kwargs)``, closed afterwards."""
+    import gymnasium as gym
+
+    import bilateral_env  # noqa: F401  (registers the env ids)
+
+    env = gym.make(env_id, **env_kwargs)
+    try:
+        return rollout(env, policy, seed, max_steps=max_steps)
+    finally:
+        env.close()
