@@ -6,12 +6,11 @@ pinocchio) is imported until an env is made.
 
 from __future__ import annotations
 
-import math
-
 from gymnasium.envs.registration import register, registry
 
+from . import trajectories
 from .protocols import PROTOCOLS
-from .trajectories import ExercisesConfig, arc_duration, square_duration
+from .trajectories import ExercisesConfig
 
 ENTRY_POINT = "bilateral_env.env:BilateralRehabEnv"
 CONTROL_RATE = 10.0  # Hz, paper 000's high-level loop
@@ -30,10 +29,7 @@ ENV_IDS = {
 
 def episode_steps(exercise: str, control_rate: float = CONTROL_RATE, exercises: ExercisesConfig | None = None) -> int:
     """Number of control steps of an exercise (the registered ``max_episode_steps``)."""
-    cfg = exercises or ExercisesConfig.load()
-    duration = square_duration(cfg.square) if exercise == "square" else arc_duration(cfg.arc(exercise),
-                                                                                     cfg.turnaround_time)
-    return int(math.ceil(duration * control_rate - 1e-9))
+    return trajectories.episode_steps(exercises or ExercisesConfig.load(), exercise, control_rate)
 
 
 def _register_all() -> None:

@@ -8,19 +8,25 @@ The force is held constant over the period (zero-order hold, as the 10 Hz loop o
 it) and the linear ODE is solved exactly with a matrix exponential, so the integration is stable for
 any gains: no numerical damping or blow-up whatever a policy chooses. State x = [dp, dv],
 x' = A x + G f with A = [[0, I], [-M^-1 K, -M^-1 B]], G = [0; M^-1]; the augmented exponential
-expm([[A, G], [0, 0]] h) gives the transition and the input matrix (kernels.zoh_step and
-zoh_transition: a scaling-and-squaring Taylor series, 12 terms at norm <= 0.25, which beats
+expm([[A, G], [0, 0]] h) gives the transition and the input matrix (zoh_step and zoh_transition,
+compiled: a scaling-and-squaring Taylor series, 12 terms at norm <= 0.25, which beats
 scipy.linalg.expm's BLAS-threaded Pade path on 9 x 9 matrices; tests hold it to scipy's expm).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
+from .algebra import matmul
 from .config import ConfigError, bounds, config_path, from_mapping, load_yaml
+from .robots import inverse_task_inertia
+
+EXPM_TERMS = 12   # Taylor terms of the exponential (zoh_transition): below 1e-16 at norm <= 0.25
 
 
 @dataclass(frozen=True)
@@ -50,3 +56,104 @@ class AdmittanceConfig:
         """Denormalise U in [-1, 1] into B and K (delta B, delta K as changes to B0, K0; DESIGN.md)."""
         return (self.damping_nominal + self.damping_scale * u_damping,
                 self.stiffness_nominal + self.stiffness_scale * u_stiffness)
+
+
+class AdmittanceState:
+    """Both arms' admittance displacement dp and its rate dv (2, 3), the slave's in the master's frame."""
+
+    def __init__(self) -> None:
+        self.dp = np.zeros((2, 3))
+        self.dv = np.zeros((2, 3))
+
+    def reset(self) -> None:
+        self.dp = np.zeros((2, 3))
+        self.dv = np.zeros((2, 3))
+
+    def advance(self, J: np.ndarray, Minv_q: np.ndarray, base_R: np.ndarray, mirror_R: np.ndarray,
+                mass_scale: float, force: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, h: float) -> None:
+        """Integrate one period on the loop's force sample (000 eq. 2), held over the period."""
+        self.dp, self.dv = admittance_period(J, Minv_q, base_R, mirror_R, mass_scale, self.dp, self.dv, force,
+                                             damping, stiffness, h, EXPM_TERMS)
+
+
+@njit(cache=True)
+def zoh_transition(A, G, terms):
+    """(Phi, Gamma) = the top rows of exp([[A, G], [0, 0]]) for a 6 x 6 A and 6 x 3 G, already scaled
+    by the period: the zero-order-hold transition and input matrices. A scaling-and-squaring Taylor
+    series (scaled to norm <= 0.25, where ``terms`` = 12 leave a relative truncation error below
+    1e-16), using the block structure: the k-th power's top rows are [A^k, A^(k-1) G],
+    and [Phi, Gamma]^2 = [Phi^2, Phi Gamma + Gamma]."""
+    norm = 0.0
+    for i in range(6):
+        row = 0.0
+        for j in range(6):
+            row += abs(A[i, j])
+        for j in range(3):
+            row += abs(G[i, j])
+        norm = max(norm, row)
+    squarings = max(0, int(math.ceil(math.log2(norm / 0.25)))) if norm > 0.25 else 0
+    scale = 2.0 ** squarings
+    As, Gs = A / scale, G / scale
+    Phi, Gamma = np.eye(6) + As, Gs.copy()
+    term_A, next_A, next_G = As.copy(), np.empty((6, 6)), np.empty((6, 3))
+    for k in range(2, terms + 1):
+        matmul(term_A, As, next_A)
+        matmul(term_A, Gs, next_G)
+        for i in range(6):
+            for j in range(6):
+                term_A[i, j] = next_A[i, j] / k
+                Phi[i, j] += term_A[i, j]
+            for j in range(3):
+                Gamma[i, j] += next_G[i, j] / k
+    for _ in range(squarings):
+        matmul(Phi, Gamma, next_G)
+        matmul(Phi, Phi, next_A)
+        Phi[:, :] = next_A
+        Gamma += next_G
+    return Phi, Gamma
+
+
+@njit(cache=True)
+def zoh_step(dp, dv, force, Minv, B, K, h, terms):
+    """The exact ZOH step of a batch of arms (n, 3) given the inverse mass Minv (n, 3, 3):
+    x' = A x + G f with A = [[0, I], [-M^-1 K, -M^-1 B]], G = [0; M^-1], exact over h."""
+    n = dp.shape[0]
+    dp_new, dv_new = np.empty_like(dp), np.empty_like(dv)
+    A, G = np.zeros((6, 6)), np.zeros((6, 3))
+    for r in range(n):
+        for i in range(3):
+            A[i, 3 + i] = h
+            for j in range(3):
+                A[3 + i, j] = -Minv[r, i, j] * K[r, j] * h
+                A[3 + i, 3 + j] = -Minv[r, i, j] * B[r, j] * h
+                G[3 + i, j] = Minv[r, i, j] * h
+        Phi, Gamma = zoh_transition(A, G, terms)
+        for i in range(6):
+            s = 0.0
+            for j in range(3):
+                s += Phi[i, j] * dp[r, j] + Phi[i, 3 + j] * dv[r, j] + Gamma[i, j] * force[r, j]
+            if i < 3:
+                dp_new[r, i] = s
+            else:
+                dv_new[r, i - 3] = s
+    return dp_new, dv_new
+
+
+@njit(cache=True)
+def admittance_period(J, Minv_q, base_R, mirror_R, mass_scale, dp, dv, force, B, K, h, terms):
+    """Both arms' admittance over one period: each robot's inverse apparent mass at its handle from its
+    frame Jacobian J[r] (6 x n) and the upper triangle of M_q^-1 (inverse_task_inertia, world axes),
+    the slave's rotated into the master's frame (R Minv R^T with the mirror rotation), divided by the
+    mass scale, then zoh_step. Returns (dp, dv) (2, 3)."""
+    Minv = np.empty((2, 3, 3))
+    inverse_task_inertia(J[0], Minv_q[0], base_R[0], Minv[0])
+    world = np.empty((3, 3))
+    inverse_task_inertia(J[1], Minv_q[1], base_R[1], world)
+    tmp = np.empty((3, 3))
+    matmul(mirror_R, world, tmp)
+    matmul(tmp, mirror_R.T, Minv[1])
+    for r in range(2):
+        for i in range(3):
+            for j in range(3):
+                Minv[r, i, j] /= mass_scale
+    return zoh_step(dp, dv, force, Minv, B, K, h, terms)

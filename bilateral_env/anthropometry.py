@@ -9,8 +9,11 @@ with a radius of 1/6 of the segment length (a stated assumption; the papers give
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import numpy as np
 
 from .config import ConfigError, bounds, config_path, from_mapping, load_yaml
 
@@ -82,3 +85,9 @@ def cylinder_inertia(segment: Segment) -> tuple[float, float, float]:
     r = segment.length / 6
     transverse = segment.mass * (3 * r**2 + segment.length**2) / 12
     return transverse, transverse, segment.mass * r**2 / 2
+
+
+def subject_rng(subject_id: str) -> np.random.Generator:
+    """A generator fixed by the subject id alone: subject-specific traits that no episode seed changes."""
+    digest = hashlib.sha256(subject_id.encode()).digest()
+    return np.random.default_rng(int.from_bytes(digest[:8], "little"))

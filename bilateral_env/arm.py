@@ -8,11 +8,18 @@ R = Ry(-flex) Rx(s abd) Rz(s rot), s = -1 on the right (master) side, +1 on the 
 singular only at 90 deg of abduction, and only as a *report*; the dynamics never use them.
 
 An arm "posture" is the arm's 8 qpos values: shoulder quaternion (w, x, y, z), then the 4 hinges.
+The per-tick functions are compiled (numba) for one arm; their NumPy references are in
+tests/reference_models.py.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
+
+from .algebra import quat_conj_mul, quat_log
 
 # Angles: sh_flex, sh_abd, sh_rot, elbow, pronation, wrist_flex, wrist_dev (7); qpos: quaternion +
 # 4 hinges (8); dofs: the ball's angular velocity (local x, y, z) + 4 hinges (7).
@@ -34,30 +41,9 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def quat_conj(q: np.ndarray) -> np.ndarray:
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
-
-
 def quat_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     angle = np.asarray(angle, float)[..., None]
     return np.concatenate([np.cos(angle / 2), np.sin(angle / 2) * np.asarray(axis, float)], axis=-1)
-
-
-def quat_log(q: np.ndarray) -> np.ndarray:
-    """Rotation vector (axis * angle, angle in [0, pi]) of unit quaternions (..., 4)."""
-    q = np.where(q[..., :1] < 0, -q, q)           # the short way round
-    v = q[..., 1:]
-    s = np.linalg.norm(v, axis=-1, keepdims=True)
-    angle = 2 * np.arctan2(s, q[..., :1])
-    return np.where(s > 1e-12, v / np.maximum(s, 1e-300) * angle, 2 * v)
-
-
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
 
 
 def shoulder_quat(flex: np.ndarray, abd: np.ndarray, rot: np.ndarray, side: float) -> np.ndarray:
@@ -68,29 +54,9 @@ def shoulder_quat(flex: np.ndarray, abd: np.ndarray, rot: np.ndarray, side: floa
     return quat_mul(quat_mul(qy, qx), qz)
 
 
-def shoulder_angles(q: np.ndarray, side: float) -> np.ndarray:
-    """(flex, abd, rot) of shoulder quaternions (..., 4): the YXZ decomposition of R (quat_to_matrix),
-    from the five matrix entries it needs."""
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    r12 = 2 * (y * z - w * x)
-    r10 = 2 * (x * y + w * z)
-    r11 = 1 - 2 * (x * x + z * z)
-    r02 = 2 * (x * z + w * y)
-    r22 = 1 - 2 * (x * x + y * y)
-    theta = np.arcsin(np.clip(-r12, -1.0, 1.0))
-    return np.stack([-np.arctan2(r02, r22), side * theta, side * np.arctan2(r10, r11)], axis=-1)
-
-
 def angles_to_posture(angles: np.ndarray, side: float) -> np.ndarray:
-    """7 angles (002 Table 1 order) -> 8 qpos values for one arm (kernels.arm_angles goes back)."""
+    """7 angles (002 Table 1 order) -> 8 qpos values for one arm (arm_angles goes back)."""
     return np.concatenate([shoulder_quat(angles[0], angles[1], angles[2], side), angles[3:]])
-
-
-def posture_difference(posture: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """Generalised displacement (..., 7) of ``posture`` from ``reference`` in dof coordinates: the
-    shoulder's rotation vector in its local frame, then the hinge angle differences."""
-    rel = quat_mul(quat_conj(reference[..., :4]), posture[..., :4])
-    return np.concatenate([quat_log(rel), posture[..., 4:] - reference[..., 4:]], axis=-1)
 
 
 def dof_parameters(per_angle: np.ndarray) -> np.ndarray:
@@ -100,3 +66,58 @@ def dof_parameters(per_angle: np.ndarray) -> np.ndarray:
     for angle_index, local in enumerate(LOCAL_AXIS_OF_ANGLE):
         shoulder[local] = per_angle[angle_index]
     return np.concatenate([shoulder, per_angle[3:]])
+
+
+@njit(cache=True)
+def shoulder_angles(q, side, out):
+    """(flex, abd, rot) of one shoulder quaternion: the YXZ decomposition of R = Ry(-flex) Rx(s abd)
+    Rz(s rot), from the five matrix entries it needs."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    r12 = 2 * (y * z - w * x)
+    r10 = 2 * (x * y + w * z)
+    r11 = 1 - 2 * (x * x + z * z)
+    r02 = 2 * (x * z + w * y)
+    r22 = 1 - 2 * (x * x + y * y)
+    out[0] = -math.atan2(r02, r22)
+    out[1] = side * math.asin(min(max(-r12, -1.0), 1.0))
+    out[2] = side * math.atan2(r10, r11)
+
+
+@njit(cache=True)
+def arm_angles(postures, sides, out):
+    """002 Table 1 angles (n, 7) of postures (n, 8), one side sign per row."""
+    for r in range(postures.shape[0]):
+        shoulder_angles(postures[r, :4], sides[r], out[r, :3])
+        for i in range(4):
+            out[r, 3 + i] = postures[r, 4 + i]
+
+
+@njit(cache=True)
+def posture_difference(posture, reference, out):
+    """Generalised displacement (7,) of one arm's ``posture`` from ``reference`` in dof coordinates:
+    the shoulder's rotation vector in its local frame, then the hinge angle differences."""
+    rel = np.empty(4)
+    quat_conj_mul(reference, posture, rel)
+    quat_log(rel, out)
+    for i in range(4):
+        out[3 + i] = posture[4 + i] - reference[4 + i]
+
+
+@njit(cache=True)
+def relax_posture(reference, difference, fraction):
+    """Move one arm's ``reference`` posture, in place, a ``fraction`` of the way along ``difference``
+    (posture_difference of the target from it; slerp for the shoulder quaternion)."""
+    rx, ry, rz = difference[0] * fraction, difference[1] * fraction, difference[2] * fraction
+    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
+    c = math.cos(angle / 2)
+    s = math.sin(angle / 2) / angle if angle > 1e-12 else 0.0
+    w2, x2, y2, z2 = c, s * rx, s * ry, s * rz
+    w1, x1, y1, z1 = reference[0], reference[1], reference[2], reference[3]
+    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    x = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
+    y = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
+    z = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    reference[0], reference[1], reference[2], reference[3] = w / norm, x / norm, y / norm, z / norm
+    for i in range(4):
+        reference[4 + i] += difference[3 + i] * fraction

@@ -24,7 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
-ARMS = ("master", "slave")
+ROLES = ("master", "slave")   # the robots' roles; the patient's arms are unaffected / affected
+ARMS = ROLES
 AXES = ("x", "y", "z")
 GAINS = ("damping", "stiffness")
 
@@ -75,3 +76,8 @@ def gains_from_action(action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError(f"action has {action.shape[-1]} values, the layout has {ACTION_SIZE}")
     a = action.reshape(*action.shape[:-1], N_ARMS, len(GAINS), N_AXES)
     return a[..., 0, :], a[..., 1, :]
+
+
+def side_sign(role: str) -> float:
+    """-1 for the master's (right) side, +1 for the slave's (left) side (the world's y axis points left)."""
+    return -1.0 if role == "master" else 1.0

@@ -13,19 +13,30 @@ The affected arm (slave) has its stage's strength, spasticity and tremor.
 
 The voluntary hand force F becomes joint torques J_hand^T F (004 eq. 6 in reverse). All of this is
 updated at ``neural_rate``; the physics in between holds the torques (muscles are low-pass).
+
+The per-tick model is compiled (numba: arm_readouts, patient_torques, patient_tick) and reads named
+records (PatientParams, PatientState, ArmReadouts, ArmIndices); its NumPy reference is in
+tests/reference_models.py.
 """
 
 from __future__ import annotations
 
-import hashlib
-from dataclasses import dataclass, field, replace
+import math
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
-from .arm import dof_parameters
+from .anthropometry import subject_rng
+from .arm import dof_parameters, posture_difference, relax_posture
 from .config import ConfigError, bounds, config_path, from_mapping, load_yaml
-from .kernels import patient_torques
+from .sensors import SensorModel
+
+# Dofs of the arm (arm.py order) where spasticity acts: shoulder abduction, flexion, elbow.
+SPASTIC_DOFS = (0, 1, 3)
+N_BALL_DOF = 3   # the shoulder ball's angular velocity; the hinges follow
 
 
 @dataclass(frozen=True)
@@ -66,13 +77,6 @@ class ActiveIntention:
 
 
 @dataclass(frozen=True)
-class SensorModel:
-    noise_std: float = field(metadata=bounds(0.0, 20.0))
-    bias_std: float = field(metadata=bounds(0.0, 20.0))
-    filter_cutoff: float = field(metadata=bounds(0.1, 250.0))
-
-
-@dataclass(frozen=True)
 class ArmProfile:
     strength: float = field(metadata=bounds(0.0, 2.0))
     gravity_support: float = field(metadata=bounds(0.0, 1.0))
@@ -107,12 +111,6 @@ class PatientConfig:
         return self.stages[str(stage)]
 
 
-def subject_rng(subject_id: str) -> np.random.Generator:
-    """A generator fixed by the subject id alone: subject-specific traits that no episode seed changes."""
-    digest = hashlib.sha256(subject_id.encode()).digest()
-    return np.random.default_rng(int.from_bytes(digest[:8], "little"))
-
-
 def subject_traits(variation: SubjectVariation, subject_id: str) -> dict[str, float]:
     """Subject-specific factors, uniform within each configured range, fixed by the subject id."""
     rng = subject_rng(subject_id + "/traits")
@@ -133,116 +131,239 @@ def motor_noise(n: int, cv: float, correlation_time: float, dt: float, rng: np.r
     return out
 
 
-def raised_cosine_bumps(t: np.ndarray, onsets: np.ndarray, durations: np.ndarray,
-                        directions: np.ndarray) -> np.ndarray:
-    """Sum of bumps (1 - cos)/2 over [onset, onset + duration], each along a 3-D direction; (T, 3)."""
-    s = (t[:, None] - onsets[None, :]) / durations[None, :]
-    inside = (s >= 0) & (s <= 1)
-    shape = np.where(inside, 0.5 * (1 - np.cos(2 * np.pi * np.clip(s, 0, 1))), 0.0)
-    return shape @ directions
+class PatientParams(NamedTuple):
+    """One episode's patient parameters, both arms (unaffected, affected), as the compiled tick reads them."""
+
+    h: float                      # s, the neural period
+    stiffness: np.ndarray         # (2, 7) passive stiffness per dof (004 Table V)
+    postural: np.ndarray          # (2, 7) postural tone about the starting posture
+    relax: float                  # fraction of the way the rest posture relaxes per tick
+    q_rest: np.ndarray            # (2, 8) the starting postures
+    swivel_stiffness: float       # N m/rad about the shoulder-hand axis
+    spastic_gain: np.ndarray      # (2,)
+    spastic_threshold: np.ndarray # (2,) rad/s
+    strength: np.ndarray          # (2,)
+    tremor_amp: np.ndarray        # (2,) N
+    tremor_omega: np.ndarray      # (2,) rad/s
+    tremor_phase: np.ndarray      # (2,)
+    tremor_dir: np.ndarray        # (2, 3) unit
+    hand_stiffness: float         # N/m, voluntary
+    hand_damping: float           # N s/m
+    max_force: float              # N, the comfortable force
+    force_noise: np.ndarray       # (n_ticks, 2) relative, signal-dependent
+    voluntary_mask: np.ndarray    # (7,) bool, dofs the voluntary force acts through
+    reaction_lag: int             # ticks
+    reflex_lag: int               # ticks
+    intended: np.ndarray          # (n, 2, 3) world; length 0 for no voluntary effort
+    intended_vel: np.ndarray      # (n, 2, 3)
 
 
-def active_deviation(t: np.ndarray, cfg: ActiveIntention, amplitude: float, plane_axes: tuple[int, int],
-                     rng: np.random.Generator) -> np.ndarray:
-    """The active protocol's departure from the reference: smooth, bounded by ``amplitude`` (m)."""
-    duration = float(t[-1]) if len(t) else 0.0
-    n = max(1, int(round(cfg.bumps_per_minute * duration / 60.0)))
-    lo, hi = cfg.bump_duration_range
-    widths = rng.uniform(lo, hi, n)
-    # Bumps are spread over the exercise without overlapping, so the sum stays within the amplitude.
-    slots = np.linspace(0.0, max(duration - hi, 0.0), n + 1)
-    onsets = slots[:-1] + rng.uniform(0, 1, n) * np.maximum(np.diff(slots) - widths + (hi - lo), 0.0)
-    onsets = np.minimum(onsets, np.maximum(duration - widths, 0.0))
-    directions = np.zeros((n, 3))
-    angle = rng.uniform(0, 2 * np.pi, n)
-    directions[:, plane_axes[0]] = np.cos(angle)
-    directions[:, plane_axes[1]] = np.sin(angle)
-    normal = 3 - plane_axes[0] - plane_axes[1]
-    directions[:, normal] = cfg.out_of_plane_fraction * rng.uniform(-1, 1, n)
-    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
-    bumps = raised_cosine_bumps(t, onsets, widths, directions * amplitude * rng.uniform(0.5, 1.0, n)[:, None])
-    return bumps + wobble(t, cfg.wobble_rms, cfg.wobble_frequency, plane_axes, rng)
+class PatientState(NamedTuple):
+    """The patient's state arrays, written in place by the compiled tick."""
+
+    q_eq: np.ndarray              # (2, 8) the relaxing rest posture
+    hand_hist: np.ndarray         # (n_ticks, 2, 3) hand positions seen
+    hand_vel_hist: np.ndarray     # (n_ticks, 2, 3)
+    qd_hist: np.ndarray           # (n_ticks, 2, 7) dof velocities (the reflex's delayed input)
+    swivel_rest: np.ndarray       # (2,) rad, NaN until the first tick
+    tau: np.ndarray               # (2, 7) the last torques
 
 
-def wobble(t: np.ndarray, rms: float, frequency: float, plane_axes: tuple[int, int], rng: np.random.Generator,
-           n_components: int = 6) -> np.ndarray:
-    """A continuous smooth departure in the exercise plane: sums of sinusoids with random phases and
-    frequencies in [0.5, 1.5] x ``frequency``, of total RMS ``rms`` per axis (the patient keeps
-    pushing, 000 II.C.2, rather than only now and then). Faded in over 2 s so the episode starts at rest."""
-    out = np.zeros((len(t), 3))
-    for axis in plane_axes:
-        f = rng.uniform(0.5, 1.5, n_components) * frequency
-        phase = rng.uniform(0, 2 * np.pi, n_components)
-        waves = np.sin(2 * np.pi * f[None] * t[:, None] + phase[None])
-        out[:, axis] = rms * np.sqrt(2.0 / n_components) * waves.sum(axis=1)
-    ramp = np.clip(t / 2.0, 0.0, 1.0)[:, None]  # fade in over 2 s
-    return out * ramp
+class ArmReadouts(NamedTuple):
+    """What the patient reads from MjData each tick, both arms (arm_readouts fills it)."""
+
+    hands: np.ndarray             # (2, 3) hand-site positions
+    q: np.ndarray                 # (2, 8) postures
+    qd: np.ndarray                # (2, 7) dof velocities
+    jac: np.ndarray               # (2, 3, 7) the hands' translational Jacobians over the arm dofs
+    joints: np.ndarray            # (2, 2, 3) shoulder and elbow centres
+    jac_upper: np.ndarray         # (2, 3, 7) the upper arms' rotational Jacobians
+
+    @staticmethod
+    def empty() -> ArmReadouts:
+        return ArmReadouts(np.empty((2, 3)), np.empty((2, 8)), np.empty((2, 7)), np.empty((2, 3, 7)),
+                           np.empty((2, 2, 3)), np.empty((2, 3, 7)))
+
+
+class ArmIndices(NamedTuple):
+    """Addresses of the patient's arms in MjModel (physics.Indices builds them)."""
+
+    qpos: np.ndarray              # (2, 8)
+    dof: np.ndarray               # (2, 7)
+    hand_site: np.ndarray         # (2,)
+    chain_body: np.ndarray        # (2, 2) upper and lower arm bodies
+    root_body: np.ndarray         # (2,) the body each arm hangs from
 
 
 class PatientModel:
-    """One episode's patient: constant arrays precomputed, torques from physics readouts only.
-
-    ``torques`` is called at the neural rate with the hands' positions, the arm postures and dof
-    velocities, the hand Jacobians, the shoulder and elbow centres and the upper arms' rotational
-    Jacobians of the two arms (unaffected, affected); kernels.arm_readouts gathers them from MjData.
-    The arithmetic is compiled (kernels.patient_torques).
-    """
+    """One episode's patient: its parameters and state as named records, and its clock (``tick``)."""
 
     def __init__(self, cfg: PatientConfig, profiles: tuple[ArmProfile, ArmProfile], neural_dt: float,
                  q_rest: np.ndarray, intended: np.ndarray | None, rng: np.random.Generator, n_ticks: int,
                  subject_id: str):
-        self.h = neural_dt
         traits = subject_traits(cfg.subject_variation, subject_id)
-        # Stiffnesses are given per 002 angle (configs/patient.yaml); the torques act on the dofs.
-        self.stiffness = dof_parameters(cfg.passive.stiffness)[None].repeat(2, 0)
-        self.postural = dof_parameters(cfg.passive.postural_stiffness)[None].repeat(2, 0)
-        self.relax = float(1.0 - np.exp(-neural_dt / (cfg.passive.relax_time * traits["relax_time_factor"])))
-        self.q_rest = np.array(q_rest, dtype=float)
-        self.q_eq = self.q_rest.copy()
-        self.spastic_gain = np.array([p.spasticity_gain for p in profiles])
-        self.spastic_threshold = np.array([p.spasticity_threshold for p in profiles])
-        self.strength = np.array([p.strength for p in profiles])
-        self.tremor_amp = np.array([p.tremor_amplitude for p in profiles])
-        self.tremor_omega = 2 * np.pi * np.array([p.tremor_frequency for p in profiles])
-        self.tremor_phase = rng.uniform(0, 2 * np.pi, 2)
-        direction = rng.normal(size=(2, 3))
-        self.tremor_dir = direction / np.linalg.norm(direction, axis=1, keepdims=True)
         vol = cfg.voluntary
-        self.voluntary = replace(vol, hand_stiffness=vol.hand_stiffness * traits["hand_stiffness_factor"])
-        self.force_noise = motor_noise(n_ticks, vol.force_noise_cv * traits["force_noise_factor"],
-                                       vol.force_noise_time, neural_dt, rng)
-        self.voluntary_mask = np.isin(np.arange(7), cfg.voluntary_joints)
-        self.reaction_lag = int(round(cfg.reaction_delay / neural_dt))
-        self.reflex_lag = int(round(cfg.reflex_delay / neural_dt))
-        self.intended = np.zeros((0, 2, 3)) if intended is None else np.ascontiguousarray(intended, dtype=float)
-        self.intended_vel = np.gradient(self.intended, neural_dt, axis=0) if len(self.intended) > 1 \
-            else np.zeros_like(self.intended)
-        self.hand_hist = np.zeros((n_ticks, 2, 3))
-        self.hand_vel_hist = np.zeros((n_ticks, 2, 3))
-        self.qd_hist = np.zeros((n_ticks, 2, 7))
+        tremor_phase = rng.uniform(0, 2 * np.pi, 2)
+        direction = rng.normal(size=(2, 3))
+        force_noise = motor_noise(n_ticks, vol.force_noise_cv * traits["force_noise_factor"], vol.force_noise_time,
+                                  neural_dt, rng)
+        intended = np.zeros((0, 2, 3)) if intended is None else np.ascontiguousarray(intended, dtype=float)
+        intended_vel = np.gradient(intended, neural_dt, axis=0) if len(intended) > 1 else np.zeros_like(intended)
+        q_rest = np.array(q_rest, dtype=float)
+        # Stiffnesses are given per 002 angle (configs/patient.yaml); the torques act on the dofs.
+        self.params = PatientParams(
+            h=neural_dt, stiffness=dof_parameters(cfg.passive.stiffness)[None].repeat(2, 0),
+            postural=dof_parameters(cfg.passive.postural_stiffness)[None].repeat(2, 0),
+            relax=float(1.0 - np.exp(-neural_dt / (cfg.passive.relax_time * traits["relax_time_factor"]))),
+            q_rest=q_rest, swivel_stiffness=cfg.passive.swivel_stiffness,
+            spastic_gain=np.array([p.spasticity_gain for p in profiles]),
+            spastic_threshold=np.array([p.spasticity_threshold for p in profiles]),
+            strength=np.array([p.strength for p in profiles]),
+            tremor_amp=np.array([p.tremor_amplitude for p in profiles]),
+            tremor_omega=2 * np.pi * np.array([p.tremor_frequency for p in profiles]), tremor_phase=tremor_phase,
+            tremor_dir=direction / np.linalg.norm(direction, axis=1, keepdims=True),
+            hand_stiffness=float(vol.hand_stiffness * traits["hand_stiffness_factor"]),
+            hand_damping=float(vol.hand_damping), max_force=float(vol.max_force), force_noise=force_noise,
+            voluntary_mask=np.isin(np.arange(7), cfg.voluntary_joints),
+            reaction_lag=int(round(cfg.reaction_delay / neural_dt)),
+            reflex_lag=int(round(cfg.reflex_delay / neural_dt)),
+            intended=intended, intended_vel=intended_vel)
+        self.state = PatientState(q_eq=q_rest.copy(), hand_hist=np.zeros((n_ticks, 2, 3)),
+                                  hand_vel_hist=np.zeros((n_ticks, 2, 3)), qd_hist=np.zeros((n_ticks, 2, 7)),
+                                  swivel_rest=np.full(2, np.nan), tau=np.zeros((2, 7)))
         self.tick = 0
-        self.swivel_stiffness = cfg.passive.swivel_stiffness
-        self.swivel_rest = np.full(2, np.nan)   # set by the first tick
-        self._vol_gains = np.array([self.voluntary.hand_stiffness, vol.hand_damping, vol.max_force])
-        self._tau = np.zeros((2, 7))
 
-    def arrays(self) -> tuple:
-        """Parameters and state in the order of kernels.patient_torques (after the readouts)."""
-        return (self.stiffness, self.postural, self.relax, self.q_rest, self.swivel_stiffness, self.spastic_gain,
-                self.spastic_threshold, self.strength, self.tremor_amp, self.tremor_omega, self.tremor_phase,
-                self.tremor_dir, self._vol_gains, self.force_noise, self.voluntary_mask, self.reaction_lag,
-                self.reflex_lag, self.intended, self.intended_vel, self.q_eq, self.hand_hist, self.hand_vel_hist,
-                self.qd_hist, self.swivel_rest, self._tau)
+    def start(self, hands: np.ndarray) -> None:
+        """The hands seen before the first tick (the reaction delay looks back at them)."""
+        self.state.hand_hist[:] = hands[None]
 
-    def torques(self, hands: np.ndarray, q: np.ndarray, qd: np.ndarray, jac: np.ndarray, joints: np.ndarray,
-                jac_upper: np.ndarray) -> np.ndarray:
-        """Generalised forces (2, 7 dofs) for the next neural period; advances the patient's clock one tick.
 
-        ``q`` are the arms' postures (2, 8: shoulder quaternion, hinges), ``qd`` their dof velocities,
-        ``jac`` the hands' position Jacobians (2, 3, 7), ``joints`` the shoulder and elbow centres
-        (2, 2, 3) and ``jac_upper`` the upper arms' rotational Jacobians (2, 3, 7). The returned array
-        is reused by the next call.
-        """
-        patient_torques(self.tick, self.h, hands, q, qd, jac, joints, jac_upper, *self.arrays())
-        self.tick += 1
-        return self._tau
+# ----------------------------------------------------------------------------- the compiled tick
+@njit(cache=True)
+def arm_readouts(mj, arms, out):
+    """Everything the patient model reads from MjData (``mj``, substeps.MjViews), both arms, into
+    ``out`` (ArmReadouts). The Jacobians are mj_jac's formula (engine_support.c): column i = cdof_lin
+    + cdof_ang x (point - subtree_com[root]) over the dofs of the chain; the arm's chain is its 7
+    dofs (the torso is fixed, physics.Physics checks it), the upper arm's the ball's 3."""
+    for r in range(2):
+        for i in range(8):
+            out.q[r, i] = mj.qpos[arms.qpos[r, i]]
+        for i in range(7):
+            out.qd[r, i] = mj.qvel[arms.dof[r, i]]
+        for a in range(3):
+            out.hands[r, a] = mj.site_xpos[arms.hand_site[r], a]
+            out.joints[r, 0, a] = mj.xpos[arms.chain_body[r, 0], a]
+            out.joints[r, 1, a] = mj.xpos[arms.chain_body[r, 1], a]
+        com = mj.subtree_com[arms.root_body[r]]
+        ox, oy, oz = out.hands[r, 0] - com[0], out.hands[r, 1] - com[1], out.hands[r, 2] - com[2]
+        for i in range(7):
+            d = mj.cdof[arms.dof[r, i]]
+            out.jac[r, 0, i] = d[3] + (d[1] * oz - d[2] * oy)
+            out.jac[r, 1, i] = d[4] + (d[2] * ox - d[0] * oz)
+            out.jac[r, 2, i] = d[5] + (d[0] * oy - d[1] * ox)
+            for a in range(3):
+                out.jac_upper[r, a, i] = d[a] if i < N_BALL_DOF else 0.0
+
+
+@njit(cache=True)
+def swivel_angle(shoulder, elbow, hand, axis):
+    """Swivel angle of the elbow about the shoulder-hand axis (002 eq. 1) for one arm, measured from the
+    downward direction projected on the plane normal to that axis; writes the unit axis to ``axis``.
+
+    With u the axis, e the shoulder-to-elbow vector and d = (0, 0, -1): the angle between the parts of
+    d and e normal to u is atan2(u . (d x e), d . e - (d . u)(e . u)).
+    """
+    ax, ay, az = hand[0] - shoulder[0], hand[1] - shoulder[1], hand[2] - shoulder[2]
+    n = math.sqrt(ax * ax + ay * ay + az * az)
+    ax, ay, az = ax / n, ay / n, az / n
+    ex, ey, ez = elbow[0] - shoulder[0], elbow[1] - shoulder[1], elbow[2] - shoulder[2]
+    eu = ex * ax + ey * ay + ez * az
+    du = -az
+    axis[0], axis[1], axis[2] = ax, ay, az
+    return math.atan2(ax * ey - ay * ex, -ez - du * eu)   # u . (d x e) with d x e = (e_y, -e_x, 0)
+
+
+@njit(cache=True)
+def wrap_angle(a):
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+@njit(cache=True)
+def hand_force(p_int, v_int, p_hand, v_hand, stiffness, damping, max_force, strength, out):
+    """Voluntary hand force toward the intended path for one arm: an impedance (stiffness, damping)
+    scaled by the arm's strength, bounded in norm by strength x the comfortable force (000 II.C.2)."""
+    nn = 0.0
+    for a in range(3):
+        out[a] = (stiffness * (p_int[a] - p_hand[a]) + damping * (v_int[a] - v_hand[a])) * strength
+        nn += out[a] * out[a]
+    scale = min(1.0, max_force * strength / max(math.sqrt(nn), 1e-12))
+    for a in range(3):
+        out[a] *= scale
+
+
+@njit(cache=True)
+def spasticity(qd_delayed, gain, threshold, tau):
+    """Velocity-dependent resistance above a threshold speed (stretch reflex) on SPASTIC_DOFS:
+    T = -gain (|qd| - threshold) sign(qd), added to one arm's ``tau`` (7,)."""
+    for i in SPASTIC_DOFS:
+        v = qd_delayed[i]
+        tau[i] -= gain * max(abs(v) - threshold, 0.0) * np.sign(v)
+
+
+@njit(cache=True)
+def patient_torques(tick, sensed, p, s):
+    """The patient's joint torques ``s.tau`` (2, 7) for one neural tick from the readouts ``sensed``
+    (ArmReadouts), the parameters ``p`` (PatientParams); updates the state ``s`` (PatientState)."""
+    k = min(tick, s.hand_hist.shape[0] - 1)
+    to_eq, to_rest = np.empty(7), np.empty(7)
+    axis, f, f_vol = np.empty(3), np.empty(3), np.empty(3)
+    jr, js = max(k - p.reaction_lag, 0), max(k - p.reflex_lag, 0)
+    hands, tau = sensed.hands, s.tau
+    for r in range(2):
+        s.hand_hist[k, r] = hands[r]
+        s.qd_hist[k, r] = sensed.qd[r]
+        if k > 0:
+            s.hand_vel_hist[k, r] = (hands[r] - s.hand_hist[k - 1, r]) / p.h
+        # Passive stiffness toward a rest posture that relaxes toward the current one (slerp leaves
+        # exactly (1 - relax) of the displacement), and postural tone about the starting posture.
+        posture_difference(sensed.q[r], s.q_eq[r], to_eq)
+        relax_posture(s.q_eq[r], to_eq, p.relax)
+        posture_difference(sensed.q[r], p.q_rest[r], to_rest)
+        for i in range(7):
+            tau[r, i] = -p.stiffness[r, i] * (1.0 - p.relax) * to_eq[i] - p.postural[r, i] * to_rest[i]
+        # Tone holds the elbow's swivel about the shoulder-hand axis (002 eqs. 1-2, 51-55): a torque
+        # about that axis, applied to the upper arm.
+        swivel = swivel_angle(sensed.joints[r, 0], sensed.joints[r, 1], hands[r], axis)
+        if math.isnan(s.swivel_rest[r]):
+            s.swivel_rest[r] = swivel
+        m = -p.swivel_stiffness * wrap_angle(swivel - s.swivel_rest[r])
+        for i in range(7):
+            tau[r, i] += m * (sensed.jac_upper[r, 0, i] * axis[0] + sensed.jac_upper[r, 1, i] * axis[1]
+                              + sensed.jac_upper[r, 2, i] * axis[2])
+        spasticity(s.qd_hist[js, r], p.spastic_gain[r], p.spastic_threshold[r], tau[r])
+        # The hand force: tremor, plus the voluntary push toward the intention with the hand's state
+        # seen reaction_lag ticks ago and signal-dependent noise; joint torques J^T F.
+        amp = p.tremor_amp[r] * math.sin(p.tremor_omega[r] * k * p.h + p.tremor_phase[r])
+        for a in range(3):
+            f[a] = amp * p.tremor_dir[r, a]
+        if p.intended.shape[0] > 0:
+            ki = min(k, p.intended.shape[0] - 1)
+            hand_force(p.intended[ki, r], p.intended_vel[ki, r], s.hand_hist[jr, r], s.hand_vel_hist[jr, r],
+                       p.hand_stiffness, p.hand_damping, p.max_force, p.strength[r], f_vol)
+            for a in range(3):
+                f[a] += f_vol[a] * (1.0 + p.force_noise[k, r])
+        jac = sensed.jac
+        for i in range(7):
+            if p.voluntary_mask[i]:
+                tau[r, i] += jac[r, 0, i] * f[0] + jac[r, 1, i] * f[1] + jac[r, 2, i] * f[2]
+
+
+@njit(cache=True)
+def patient_tick(tick, mj, arms, sensed, p, s):
+    """One neural tick straight from MjData: arm_readouts, patient_torques, and the torques written
+    into ``qfrc_applied``."""
+    arm_readouts(mj, arms, sensed)
+    patient_torques(tick, sensed, p, s)
+    for r in range(2):
+        for i in range(7):
+            mj.qfrc_applied[arms.dof[r, i]] = s.tau[r, i]

@@ -1,4 +1,8 @@
-"""The bilateral training protocols of paper 000 II.C and their mirror maps.
+"""The bilateral training protocols of paper 000 II.C: one task class per protocol.
+
+A protocol owns what differs between them (dm_control's Task): the exercise's reference (RT) and
+length, the patient's intended hand paths, the stiffness the admittance can use, and the mirror map.
+The env asks; it never branches on the protocol.
 
 Desired trajectory, 000 eq. (7): DT = RT + (MT change) + (ST change), where each change is that arm's
 admittance output; an arm with no force contributes a zero change, so eq. (7)'s four cases are one sum.
@@ -16,11 +20,20 @@ slave forces and paths map back into the master's frame with the same R.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .anthropometry import subject_rng
+from .intention import active_deviation
+from .layout import side_sign
+from .trajectories import ExercisesConfig, arc_angle, arc_point, square_path
+
+if TYPE_CHECKING:
+    from .patient import PatientConfig
+
 SAGITTAL_REFLECTION = np.diag([1.0, -1.0, 1.0])
+PLANE_AXES = {"sagittal": (0, 2), "horizontal": (0, 1), "frontal": (1, 2)}
 
 
 @dataclass(frozen=True)
@@ -41,21 +54,98 @@ class MirrorMap:
     vector_to_slave = vector_to_master  # R is an involution
 
 
+def desired_trajectory(reference: np.ndarray, dp_master: np.ndarray, dp_slave_in_master: np.ndarray) -> np.ndarray:
+    """000 eq. (7): DT = RT + MT change + ST change (all in the master's frame)."""
+    return reference + dp_master + dp_slave_in_master
+
+
 @dataclass(frozen=True)
 class Protocol:
+    """A protocol of 000 II.C. Subclasses say what the patient intends and whether there is a reference."""
+
     name: str
-    patient_mode: Literal["passive", "active", "self"]
-    has_reference: bool
-    mirror: Literal["reflection", "translation"]
     default_stage: int          # Brunnstrom stage the protocol is designed for (000 Table 2)
     exercises: tuple[str, ...]
+    has_reference = True
+    voluntary = True            # the patient pushes toward an intention of its own
+
+    def mirror_map(self, shoulder_master: np.ndarray, shoulder_slave: np.ndarray) -> MirrorMap:
+        """Reflection across the patient's mid-sagittal plane (y = 0 of the patient frame)."""
+        return MirrorMap(SAGITTAL_REFLECTION.copy(), np.zeros(3))
+
+    def plane(self, cfg: ExercisesConfig, exercise: str) -> str:
+        return cfg.arc(exercise).plane
+
+    def reference_at(self, t: np.ndarray, cfg: ExercisesConfig, exercise: str,
+                     shoulder_master: np.ndarray) -> np.ndarray:
+        """RT for the master hand (world), (n, 3): the arc about the shoulder (000 III.B)."""
+        arc = cfg.arc(exercise)
+        angle = arc_angle(t, arc, cfg.turnaround_time)
+        return shoulder_master + arc_point(angle, arc.plane, cfg.arc_radius, side_sign("master"))
+
+    def effective_stiffness(self, k: np.ndarray | float) -> np.ndarray:
+        return np.asarray(k, float)
+
+    def intended_paths(self, t: np.ndarray, reference: np.ndarray, cfg: ExercisesConfig, exercise: str,
+                       patient: PatientConfig, subject: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """Each hand's intended path (master hand, slave hand), both in the master's frame, (n, 3) each."""
+        return reference, reference
 
 
-PROTOCOLS = {
-    "passive": Protocol("passive", "passive", True, "reflection", 5, ("flexion", "abduction")),
-    "active": Protocol("active", "active", True, "reflection", 6, ("flexion", "abduction")),
-    "self_mimic": Protocol("self_mimic", "self", False, "translation", 7, ("square",)),
-    "self_cooperative": Protocol("self_cooperative", "self", False, "reflection", 7, ("square",)),
+@dataclass(frozen=True)
+class PassiveProtocol(Protocol):
+    """000 II.C.1: the robot moves the arm along the reference; the patient intends nothing (the
+    intended path is the reference, for the metrics)."""
+
+    voluntary = False
+
+
+@dataclass(frozen=True)
+class ActiveProtocol(Protocol):
+    """000 II.C.2: the patient pushes; each hand departs from the reference on its own (the two arms do
+    not push in unison), with the subject's comfortable amplitude."""
+
+    def intended_paths(self, t, reference, cfg, exercise, patient, subject, rng):
+        ia = patient.active_intention
+        amplitude = subject_rng(subject).uniform(*ia.amplitude_range)
+        axes = PLANE_AXES[self.plane(cfg, exercise)]
+        return (reference + active_deviation(t, ia, amplitude, axes, rng),
+                reference + active_deviation(t, ia, amplitude, axes, rng))
+
+
+@dataclass(frozen=True)
+class SelfProtocol(Protocol):
+    """000 II.C.3: the patient leads with both hands (the square, 000 III.B); no reference, so no spring
+    back to one (DESIGN.md): K has no effect. ``translation``: mimic; else the sagittal reflection."""
+
+    translation: bool = False
+    has_reference = False
+
+    def mirror_map(self, shoulder_master, shoulder_slave):
+        if self.translation:
+            return MirrorMap(np.eye(3), np.asarray(shoulder_slave, float) - np.asarray(shoulder_master, float))
+        return super().mirror_map(shoulder_master, shoulder_slave)
+
+    def plane(self, cfg, exercise):
+        return "frontal"
+
+    def reference_at(self, t, cfg, exercise, shoulder_master):
+        """No reference: the fixed start point in front of the shoulder, (n, 3)."""
+        return shoulder_master + arc_point(np.zeros_like(t), "sagittal", cfg.arc_radius, side_sign("master"))
+
+    def effective_stiffness(self, k):
+        return np.zeros_like(np.asarray(k, float))
+
+    def intended_paths(self, t, reference, cfg, exercise, patient, subject, rng):
+        path = reference + square_path(t, cfg.square, side_sign("master"))
+        return path, path
+
+
+PROTOCOLS: dict[str, Protocol] = {
+    "passive": PassiveProtocol("passive", 5, ("flexion", "abduction")),
+    "active": ActiveProtocol("active", 6, ("flexion", "abduction")),
+    "self_mimic": SelfProtocol("self_mimic", 7, ("square",), translation=True),
+    "self_cooperative": SelfProtocol("self_cooperative", 7, ("square",)),
 }
 
 
@@ -63,15 +153,3 @@ def get_protocol(name: str) -> Protocol:
     if name not in PROTOCOLS:
         raise ValueError(f"unknown protocol {name!r}; valid protocols are {sorted(PROTOCOLS)}")
     return PROTOCOLS[name]
-
-
-def mirror_map(protocol: Protocol, shoulder_master: np.ndarray, shoulder_slave: np.ndarray) -> MirrorMap:
-    if protocol.mirror == "translation":
-        return MirrorMap(np.eye(3), np.asarray(shoulder_slave, float) - np.asarray(shoulder_master, float))
-    # Reflection across the patient's mid-sagittal plane (y = 0 of the patient frame).
-    return MirrorMap(SAGITTAL_REFLECTION.copy(), np.zeros(3))
-
-
-def desired_trajectory(reference: np.ndarray, dp_master: np.ndarray, dp_slave_in_master: np.ndarray) -> np.ndarray:
-    """000 eq. (7): DT = RT + MT change + ST change (all in the master's frame)."""
-    return reference + dp_master + dp_slave_in_master

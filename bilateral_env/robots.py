@@ -20,17 +20,22 @@ import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
+from .algebra import axis_rotation, matmul, matvec_add
 from .config import bounds, config_path, from_mapping, load_yaml
-from .kernels import damped_step, inverse_task_inertia
 
 URDF_NAMES = {"ur5": "ur5_robot.urdf", "ur10": "ur10_robot.urdf"}
 JOINT_NAMES = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
                "wrist_1_joint", "wrist_2_joint", "wrist_3_joint")
 FLANGE_LINK = "wrist_3_link"
+# Per-step IK (robot_targets): a few Newton steps warm-started from the last targets' extrapolation,
+# to 1e-9 (m, rad) of pose error; damping and step cap as pinocchio's IK example.
+IK_ITERS, IK_TOL, IK_DAMPING, IK_MAX_STEP = 6, 1e-9, 1e-6, 0.3
 
 
 @dataclass(frozen=True)
@@ -112,6 +117,20 @@ def handle_parts(handle: HandleSpec) -> list[tuple[float, np.ndarray, np.ndarray
     return [(ms, sensor_c, sensor_i), (mh, grip_c, grip_i)]
 
 
+class SerialChain(NamedTuple):
+    """A serial chain of revolute joints as the compiled FK/IK read it (pinocchio's model of a UR):
+    joint i sits at placement (joint_R[i], joint_p[i]) in joint i-1 and turns about its local
+    ``axes[i]``; the frame (the handle) is fixed to the last joint; the base is placed in the world."""
+
+    joint_R: np.ndarray   # (n, 3, 3)
+    joint_p: np.ndarray   # (n, 3)
+    axes: np.ndarray      # (n, 3)
+    frame_R: np.ndarray   # (3, 3) in the last joint
+    frame_p: np.ndarray   # (3,)
+    base_R: np.ndarray    # (3, 3) world
+    base_p: np.ndarray    # (3,) world
+
+
 REVOLUTE_AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
 
 
@@ -133,8 +152,8 @@ class RobotKinematics:
         self.sensor_frame = self.model.getFrameId("sensor")
         self.chain = self._serial_chain()
 
-    def _serial_chain(self) -> tuple[np.ndarray, ...]:
-        """The model as kernels.serial_chain_pose takes it: joint placements and axes, the handle frame's
+    def _serial_chain(self) -> SerialChain:
+        """The model as serial_chain_pose takes it (a SerialChain): joint placements and axes, the handle frame's
         placement on the last joint, the base in the world. Only for a serial chain of 1-dof revolute
         joints about a local axis (every UR is)."""
         model = self.model
@@ -143,15 +162,16 @@ class RobotKinematics:
             kind = model.joints[i].shortname()
             if model.parents[i] != i - 1 or kind not in REVOLUTE_AXES:
                 raise ValueError(f"{self.name}: joint {model.names[i]} ({kind}) is not a revolute joint of a serial "
-                                 "chain; the compiled per-step IK (kernels.serial_chain_ik) needs one")
+                                 "chain; the compiled per-step IK (serial_chain_ik) needs one")
             axes.append(REVOLUTE_AXES[kind])
         frame = model.frames[self.handle_frame]
         if frame.parentJoint != model.njoints - 1:
             raise ValueError(f"{self.name}: the handle frame is not on the last joint")
         placements = [model.jointPlacements[i] for i in range(1, model.njoints)]
-        return (np.array([m.rotation for m in placements]), np.array([m.translation for m in placements]),
-                np.array(axes, dtype=float), frame.placement.rotation.copy(), frame.placement.translation.copy(),
-                self.base_rot, self.base_pos)
+        return SerialChain(joint_R=np.array([m.rotation for m in placements]),
+                           joint_p=np.array([m.translation for m in placements]), axes=np.array(axes, dtype=float),
+                           frame_R=frame.placement.rotation.copy(), frame_p=frame.placement.translation.copy(),
+                           base_R=self.base_rot, base_p=self.base_pos)
 
     def _add_handle(self, handle: HandleSpec) -> None:
         model = self.model
@@ -190,20 +210,9 @@ class RobotKinematics:
 
     def inertia_terms(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The handle's frame Jacobian (6 x 6, LOCAL_WORLD_ALIGNED in the base frame) and M_q^-1 (upper
-        triangle, pinocchio's computeMinverse): what kernels.inverse_task_inertia combines."""
+        triangle, pinocchio's computeMinverse): what inverse_task_inertia combines."""
         J = pin.computeFrameJacobian(self.model, self.data, q, self.handle_frame, pin.LOCAL_WORLD_ALIGNED)
         return J, pin.computeMinverse(self.model, self.data, q)
-
-    def inverse_apparent_mass(self, q: np.ndarray) -> np.ndarray:
-        """J_v M_q^-1 J_v^T at the handle, world axes: the inverse of the apparent mass (000 eq. 5), which
-        the admittance's state matrix uses directly."""
-        out = np.empty((3, 3))
-        inverse_task_inertia(*self.inertia_terms(q), self.base_rot, out)
-        return out
-
-    def apparent_mass(self, q: np.ndarray) -> np.ndarray:
-        """Translational apparent mass at the handle, (J_v M_q^-1 J_v^T)^-1, world axes (000 eq. 5)."""
-        return np.linalg.inv(self.inverse_apparent_mass(q))
 
     def ik(self, p_world: np.ndarray, R_world: np.ndarray, q_seed: np.ndarray, *, iters: int = 50,
            tol: float = 1e-10, damping: float = 1e-6, max_step: float = 0.3) -> tuple[np.ndarray, float]:
@@ -228,3 +237,138 @@ class RobotKinematics:
             # J here is d(err)/dq up to sign: err' = -Jlog6 J dq; no wild jumps near singularities.
             q = pin.integrate(model, q, damped_step(J, err, damping, max_step))
         return q, err_norm
+
+
+# -- compiled: the apparent mass's inverse and the per-step IK ------------------------------------
+@njit(cache=True)
+def inverse_task_inertia(J, Minv_upper, R, out):
+    """out = (R J_v) M_q^-1 (R J_v)^T: the inverse of the apparent mass at a point (000 eq. 5) from its
+    6 x n frame Jacobian J (linear rows first), the upper triangle of M_q^-1 (as pinocchio's
+    computeMinverse fills it) and the base rotation R to world axes."""
+    n = J.shape[1]
+    Jw = np.zeros((3, n))
+    for a in range(3):
+        for b in range(3):
+            for j in range(n):
+                Jw[a, j] += R[a, b] * J[b, j]
+    for a in range(3):
+        for b in range(3):
+            s = 0.0
+            for i in range(n):
+                for j in range(n):
+                    m = Minv_upper[i, j] if i <= j else Minv_upper[j, i]
+                    s += Jw[a, i] * m * Jw[b, j]
+            out[a, b] = s
+
+
+@njit(cache=True)
+def damped_step(J, err, damping, max_step):
+    """The damped least-squares step J^T (J J^T + damping I)^-1 err (pinocchio's IK example), its
+    norm capped at ``max_step``; J J^T + damping I is symmetric positive definite (Cholesky)."""
+    n, m = J.shape
+    A = np.empty((n, n))
+    matmul(J, J.T, A)
+    for i in range(n):
+        A[i, i] += damping
+    L = np.zeros((n, n))
+    for i in range(n):
+        for j in range(i + 1):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = math.sqrt(s) if i == j else s / L[j, j]
+    y = np.empty(n)
+    for i in range(n):
+        s = err[i]
+        for k in range(i):
+            s -= L[i, k] * y[k]
+        y[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):
+        s = y[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * y[k]
+        y[i] = s / L[i, i]
+    dq = np.zeros(m)
+    for k in range(m):
+        for i in range(n):
+            dq[k] += J[i, k] * y[i]
+    norm = math.sqrt(np.sum(dq * dq))
+    return dq * min(1.0, max_step / max(norm, 1e-12))
+
+
+@njit(cache=True)
+def serial_chain_pose(q, chain, R_out, p_out, joint_pos, joint_axis):
+    """Forward kinematics of a serial chain of revolute joints, world frame: the frame's rotation and
+    position, and each joint's origin and axis (for the Jacobian). The chain is pinocchio's model of
+    the robot (RobotKinematics.chain, a SerialChain)."""
+    R = chain.base_R.copy()
+    p = chain.base_p.copy()
+    Rj, tmp = np.empty((3, 3)), np.empty((3, 3))
+    for i in range(q.shape[0]):
+        matvec_add(R, chain.joint_p[i], p, p)
+        matmul(R, chain.joint_R[i], tmp)
+        axis_rotation(chain.axes[i], q[i], Rj)
+        matmul(tmp, Rj, R)
+        joint_pos[i] = p
+        matvec_add(R, chain.axes[i], np.zeros(3), joint_axis[i])
+    matvec_add(R, chain.frame_p, p, p_out)
+    matmul(R, chain.frame_R, R_out)
+
+
+@njit(cache=True)
+def _pose_error(R, p, R_des, p_des, err):
+    """World-frame pose error [p_des - p; log3(R_des R^T)] (rotation vector of the remaining turn)."""
+    for a in range(3):
+        err[a] = p_des[a] - p[a]
+    E = np.empty((3, 3))
+    matmul(R_des, R.T, E)
+    cos_angle = min(max((E[0, 0] + E[1, 1] + E[2, 2] - 1.0) / 2.0, -1.0), 1.0)
+    angle = math.acos(cos_angle)
+    wx, wy, wz = E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]
+    scale = 0.5 if angle < 1e-8 else angle / (2.0 * math.sin(angle))   # small angles: log3 -> (E - E^T)/2
+    err[3], err[4], err[5] = scale * wx, scale * wy, scale * wz
+
+
+@njit(cache=True)
+def serial_chain_ik(q_seed, R_des, p_des, chain, iters, tol, damping, max_step):
+    """Damped least-squares IK for the frame's full pose from a nearby seed: Newton steps on the
+    world-frame pose error with the world-aligned Jacobian (column i: [a_i x (p - o_i); a_i]).
+    Returns (q, error norm before the last step taken)."""
+    n = q_seed.shape[0]
+    q = q_seed.copy()
+    R, p = np.empty((3, 3)), np.empty(3)
+    joint_pos, joint_axis = np.empty((n, 3)), np.empty((n, 3))
+    err, J = np.empty(6), np.empty((6, n))
+    err_norm = np.inf
+    for _ in range(iters):
+        serial_chain_pose(q, chain, R, p, joint_pos, joint_axis)
+        _pose_error(R, p, R_des, p_des, err)
+        err_norm = math.sqrt(np.sum(err * err))
+        if err_norm < tol:
+            break
+        for i in range(n):
+            a, o = joint_axis[i], joint_pos[i]
+            J[0, i] = a[1] * (p[2] - o[2]) - a[2] * (p[1] - o[1])
+            J[1, i] = a[2] * (p[0] - o[0]) - a[0] * (p[2] - o[2])
+            J[2, i] = a[0] * (p[1] - o[1]) - a[1] * (p[0] - o[0])
+            J[3, i], J[4, i], J[5, i] = a[0], a[1], a[2]
+        q += damped_step(J, err, damping, max_step)
+    return q, err_norm
+
+
+@njit(cache=True)
+def robot_targets(desired, mirror_R, mirror_t, R_des, q_target, q_previous, master_chain, slave_chain, iters, tol,
+                  damping, max_step):
+    """Both robots' joint targets for one period (12,): the master's handle at DT, the slave's at DT
+    through the mirror map (R DT + t), each solved by serial_chain_ik from the extrapolation of its
+    last two targets (DT is smooth)."""
+    q_new = np.empty(12)
+    slave_target = np.empty(3)
+    matvec_add(mirror_R, desired, mirror_t, slave_target)
+    for r in range(2):
+        seed = 2.0 * q_target[6 * r:6 * r + 6] - q_previous[6 * r:6 * r + 6]
+        chain = master_chain if r == 0 else slave_chain
+        target = desired if r == 0 else slave_target
+        q, _ = serial_chain_ik(seed, R_des, target, chain, iters, tol, damping, max_step)
+        q_new[6 * r:6 * r + 6] = q
+    return q_new

@@ -30,10 +30,10 @@ import numpy as np
 
 from .anthropometry import ArmGeometry, cylinder_inertia
 from .config import bounds
+from .layout import ROLES, side_sign
 from .robots import JOINT_NAMES, HandleSpec, RobotSpec, handle_parts, robots_root
 from .servo import LinkTiming
 
-ROLES = ("master", "slave")
 # Patient arm joints, 002 Table 1 order (7 DoF).
 ARM_JOINTS = ("sh_flex", "sh_abd", "sh_rot", "elbow", "pronation", "wrist_flex", "wrist_dev")
 # Anatomical ranges of motion (AAOS norms) in 002 Table 1's angles. The shoulder is a ball joint, so its
@@ -72,11 +72,6 @@ class SceneSpec:
     robots: dict[str, RobotSpec]
     handle: HandleSpec
     physics: PhysicsConfig
-
-
-def side_sign(role: str) -> float:
-    """-1 for the master's (right) side, +1 for the slave's (left) side (y axis points left)."""
-    return -1.0 if role == "master" else 1.0
 
 
 def shoulder_position(arm: ArmGeometry, role: str) -> np.ndarray:

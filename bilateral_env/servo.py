@@ -10,15 +10,18 @@ strapped arm. The slave's command passes through the master, so its latency adds
 
 The ramp runs inside MuJoCo's integrated-velocity actuators (activation = target, control = its
 rate), so a 500 Hz servo needs nothing per substep; the 125 Hz (CB3 servoj) option holds each target
-for 8 ms instead. The ramp's arithmetic is kernels.ramp_position, applied in the compiled substep loop
-(kernels.simulate_period).
+for 8 ms instead. The ramp (ramp_position, servo_tick) is compiled and runs inside the compiled
+substep loop (substeps.simulate_period).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from .config import bounds
 
@@ -41,3 +44,59 @@ def draw_latencies(timing: LinkTiming, rng: np.random.Generator) -> tuple[float,
     extra = [s if h else 0.0 for h, s in zip(hiccup, size)]
     master = timing.master_latency + extra[0]
     return master, master + timing.slave_extra_latency + extra[1]
+
+
+def arrival_substeps(timing: LinkTiming, rng: np.random.Generator, timestep: float, n_substeps: int) -> np.ndarray:
+    """Substep at which each robot's command of this period arrives (2,), within the period."""
+    latencies = draw_latencies(timing, rng)
+    return np.array([min(int(math.ceil(latency / timestep - 1e-9)), n_substeps - 1) for latency in latencies])
+
+
+class ServoRamps(NamedTuple):
+    """Both robots' servoj ramps (written in place by servo_tick) and where they act in MuJoCo."""
+
+    start: np.ndarray      # (2, 6) rad, the ramp's start
+    target: np.ndarray     # (2, 6) rad, its goal
+    t0: np.ndarray         # (2,) s, its start time
+    duration: float        # s, one control period
+    act_adr: np.ndarray    # (12,) the position servos' activations (the integrated targets)
+    ctrl_idx: np.ndarray   # (12,) their controls (the targets' rates)
+
+    @staticmethod
+    def holding(q: np.ndarray, duration: float, act_adr: np.ndarray, ctrl_idx: np.ndarray) -> ServoRamps:
+        """Ramps at rest on the joint targets ``q`` (12,)."""
+        return ServoRamps(q.reshape(2, 6).copy(), q.reshape(2, 6).copy(), np.zeros(2), duration, act_adr, ctrl_idx)
+
+
+@njit(cache=True)
+def ramp_position(start, target, t0, duration, t, out):
+    """The command ramp at time t: start + (target - start) max((t - t0) / duration, 0), which keeps
+    the ramp's velocity past its goal until the next command arrives."""
+    s = max((t - t0) / duration, 0.0)
+    for j in range(start.shape[0]):
+        out[j] = start[j] + (target[j] - start[j]) * s
+
+
+@njit(cache=True)
+def servo_tick(i, t, arrivals, q_new, ramps, act, ctrl, held):
+    """At substep i: commands arriving now restart their robot's ramp from where its target is (servoj);
+    at 500 Hz the arriving robot's actuators take the ramp (activation = target, control = rate), at
+    125 Hz both robots' targets are set and held (zero rate)."""
+    here = np.empty(6)
+    for r in range(2):
+        if arrivals[r] != i:
+            continue
+        ramp_position(ramps.start[r], ramps.target[r], ramps.t0[r], ramps.duration, t, here)
+        ramps.start[r] = here
+        ramps.target[r] = q_new[6 * r:6 * r + 6]
+        ramps.t0[r] = t
+        if not held:
+            for j in range(6):
+                act[ramps.act_adr[6 * r + j]] = ramps.start[r, j]
+                ctrl[ramps.ctrl_idx[6 * r + j]] = (ramps.target[r, j] - ramps.start[r, j]) / ramps.duration
+    if held:
+        for r in range(2):
+            ramp_position(ramps.start[r], ramps.target[r], ramps.t0[r], ramps.duration, t, here)
+            for j in range(6):
+                act[ramps.act_adr[6 * r + j]] = here[j]
+                ctrl[ramps.ctrl_idx[6 * r + j]] = 0.0

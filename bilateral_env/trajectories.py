@@ -7,6 +7,7 @@ the turnarounds, so velocity and acceleration are continuous and jerk is bounded
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -146,3 +147,13 @@ def square_path(t: np.ndarray, sq: SquareExercise, side: float) -> np.ndarray:
 
 def path_length(points: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=-1)))
+
+
+def exercise_duration(cfg: ExercisesConfig, exercise: str) -> float:
+    """Nominal length of an exercise, s: the square's (self protocols) or an arc's."""
+    return square_duration(cfg.square) if exercise == "square" else arc_duration(cfg.arc(exercise), cfg.turnaround_time)
+
+
+def episode_steps(cfg: ExercisesConfig, exercise: str, control_rate: float) -> int:
+    """Control steps of an exercise: the registered ``max_episode_steps`` and the score's n_nominal."""
+    return int(math.ceil(exercise_duration(cfg, exercise) * control_rate - 1e-9))

@@ -1,4 +1,4 @@
-"""Compile the env's numba kernels once (bilateral_env/kernels.py caches them on disk), so that no
+"""Compile the env's numba kernels once (numba caches them on disk beside each model module), so that no
 later run pays the compilation (about 20 s and a 417 MB peak once; a warm start, import to three
 steps, takes about 1 s)."""
 

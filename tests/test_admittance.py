@@ -5,7 +5,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from bilateral_env import kernels
+from bilateral_env import admittance
 from bilateral_env.admittance import AdmittanceConfig
 from bilateral_env.config import ConfigError
 
@@ -15,8 +15,8 @@ K = np.array([400.0, 250.0, 0.0])
 
 
 def zoh_step(dp, dv, f, M, B, K, h):
-    """kernels.zoh_step for one arm with the mass matrix M (the env passes M^-1 for both arms)."""
-    p, v = kernels.zoh_step(np.atleast_2d(dp).astype(float), np.atleast_2d(dv).astype(float),
+    """admittance.zoh_step for one arm with the mass matrix M (the env passes M^-1 for both arms)."""
+    p, v = admittance.zoh_step(np.atleast_2d(dp).astype(float), np.atleast_2d(dv).astype(float),
                             np.atleast_2d(f).astype(float), np.linalg.inv(M)[None], np.atleast_2d(B).astype(float),
                             np.atleast_2d(K).astype(float), h, 12)
     return p[0], v[0]
@@ -78,13 +78,13 @@ def test_shipped_gain_range_keeps_b_positive_and_k_nonnegative():
 
 
 def test_block_transition_equals_the_augmented_exponential():
-    """kernels.zoh_transition (block structure) against scipy's expm of the full 9 x 9 augmented matrix."""
+    """admittance.zoh_transition (block structure) against scipy's expm of the full 9 x 9 augmented matrix."""
     rng = np.random.default_rng(3)
     for scale in (1e-3, 0.5, 8.0, 60.0):
         A, G = rng.normal(size=(6, 6)) * scale, rng.normal(size=(6, 3)) * scale
         aug = np.zeros((9, 9))
         aug[:6, :6], aug[:6, 6:] = A, G
         E = expm(aug)
-        Phi, Gamma = kernels.zoh_transition(A, G, 12)
+        Phi, Gamma = admittance.zoh_transition(A, G, 12)
         np.testing.assert_allclose(Phi, E[:6, :6], rtol=1e-10, atol=1e-11 * np.abs(E).max())
         np.testing.assert_allclose(Gamma, E[:6, 6:], rtol=1e-10, atol=1e-11 * np.abs(E).max())

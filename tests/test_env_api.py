@@ -137,7 +137,7 @@ def test_roles_swap_with_a_ur5_master(make_env):
     env = make_env("BilateralActive-v0", master="ur5")
     env.reset(seed=0)
     u = env.unwrapped
-    assert (u.kin["master"].name, u.kin["slave"].name) == ("ur5", "ur10")
+    assert (u.physics.kin["master"].name, u.physics.kin["slave"].name) == ("ur5", "ur10")
     assert u.model.body("master_upper_arm_link").mass[0] == pytest.approx(8.393)   # UR5 link 2
     for _ in range(100):
         _, _, terminated, _, info = env.step(np.zeros(layout.ACTION_SIZE, np.float32))

@@ -5,12 +5,9 @@ import numpy as np
 import pytest
 
 from bilateral_env import layout
-from bilateral_env.patient import (
-    ActiveIntention,
-    PatientConfig,
-    active_deviation,
-    subject_rng,
-)
+from bilateral_env.anthropometry import subject_rng
+from bilateral_env.intention import active_deviation
+from bilateral_env.patient import ActiveIntention, PatientConfig
 from bilateral_env.trajectories import ExercisesConfig, square_path
 
 ZERO = np.zeros(layout.ACTION_SIZE, np.float32)
@@ -43,7 +40,7 @@ def test_self_protocol_intention_is_the_square_and_is_reported():
     start = info0["desired"]
     for _ in range(35):
         info = env.step(ZERO)[-1]
-    t = u.patient.tick * u.neural_dt
+    t = u.patient.tick * u.physics.neural_dt
     expected = start + square_path(np.array([t]), sq, -1.0)[0]
     np.testing.assert_allclose(info["intended"][0], expected, atol=1e-9)
     np.testing.assert_allclose(info["intended"][1], expected, atol=1e-9)  # mimic: same path, master frame
@@ -54,7 +51,7 @@ def test_passive_patient_intends_the_reference():
     env.reset(seed=0)
     for _ in range(20):
         info = env.step(ZERO)[-1]
-    assert len(env.unwrapped.patient.intended) == 0  # no voluntary effort
+    assert len(env.unwrapped.patient.params.intended) == 0  # no voluntary effort
     np.testing.assert_allclose(info["intended"][0], info["reference"], atol=2e-3)
 
 
@@ -106,7 +103,7 @@ def test_subject_traits_stay_in_their_ranges():
 
 
 def test_wobble_has_its_rms_in_the_exercise_plane_and_starts_at_rest():
-    from bilateral_env.patient import wobble
+    from bilateral_env.intention import wobble
 
     t = np.arange(0, 400, 0.02)
     w = wobble(t, 0.006, 0.4, (0, 2), np.random.default_rng(3))

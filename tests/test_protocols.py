@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from bilateral_env import layout
-from bilateral_env.protocols import SAGITTAL_REFLECTION, MirrorMap, get_protocol, mirror_map
+from bilateral_env.protocols import PROTOCOLS, SAGITTAL_REFLECTION, get_protocol
 
 ZERO = np.zeros(layout.ACTION_SIZE, np.float32)
 
@@ -70,15 +70,37 @@ def test_slave_force_enters_dt_through_the_mirror_map():
 
 def test_mirror_maps_are_involutions():
     shoulders = np.array([[0, -0.2, 0], [0, 0.2, 0]])
-    reflect = mirror_map(get_protocol("active"), *shoulders)
+    reflect = get_protocol("active").mirror_map(*shoulders)
     p = np.array([0.3, -0.25, 0.1])
     np.testing.assert_allclose(reflect.to_slave(p), [0.3, 0.25, 0.1])
     np.testing.assert_allclose(reflect.to_master(reflect.to_slave(p)), p)
     np.testing.assert_allclose(reflect.R, SAGITTAL_REFLECTION)
-    translate = mirror_map(get_protocol("self_mimic"), *shoulders)
+    translate = get_protocol("self_mimic").mirror_map(*shoulders)
     np.testing.assert_allclose(translate.to_slave(p), [0.3, 0.15, 0.1])
     np.testing.assert_allclose(translate.vector_to_master(np.array([1.0, 2.0, 3.0])), [1.0, 2.0, 3.0])
-    assert isinstance(translate, MirrorMap)
+    for protocol in PROTOCOLS.values():   # every map is an involution: R R = I, and to_master undoes to_slave
+        m = protocol.mirror_map(*shoulders)
+        np.testing.assert_allclose(m.R @ m.R, np.eye(3), atol=1e-15)
+        np.testing.assert_allclose(m.to_master(m.to_slave(p)), p, atol=1e-15)
+        np.testing.assert_allclose(m.to_slave(shoulders[0]), shoulders[1], atol=1e-15)   # shoulder to shoulder
+
+
+def test_each_protocol_defines_its_stiffness_and_intention():
+    """Self protocols have no reference, so K has no effect (DESIGN.md); the passive patient intends the
+    reference; the active patient departs from it (000 II.C.2)."""
+    from bilateral_env.physics import default_configs
+
+    cfg = default_configs()
+    t = np.linspace(0.0, 60.0, 601)
+    ref = get_protocol("active").reference_at(t, cfg.exercises, "flexion", np.zeros(3))
+    np.testing.assert_array_equal(get_protocol("self_mimic").effective_stiffness(np.full(3, 500.0)), 0.0)
+    np.testing.assert_array_equal(get_protocol("active").effective_stiffness(np.full(3, 500.0)), 500.0)
+    rng = np.random.default_rng(0)
+    passive = get_protocol("passive").intended_paths(t, ref, cfg.exercises, "flexion", cfg.patient, "S1", rng)
+    np.testing.assert_array_equal(passive[0], ref)
+    active = get_protocol("active").intended_paths(t, ref, cfg.exercises, "flexion", cfg.patient, "S1", rng)
+    departure = np.linalg.norm(active[0] - ref, axis=1)
+    assert 0.01 < departure.max() <= cfg.patient.active_intention.amplitude_range[1] + 4 * 0.006
 
 
 def test_symmetric_exercises_start_with_mirrored_handles():

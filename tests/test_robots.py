@@ -4,10 +4,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from bilateral_env.kernels import serial_chain_ik, serial_chain_pose
-from bilateral_env.robots import RobotsConfig
-from bilateral_env.scene import HANDLE_ROT_WORLD, ROLES
-from bilateral_env.world import Indices, build_world, default_configs, subject_arm
+from bilateral_env.layout import ROLES
+from bilateral_env.physics import Indices, build_world, default_configs, subject_arm
+from bilateral_env.robots import RobotsConfig, inverse_task_inertia, serial_chain_ik, serial_chain_pose
+from bilateral_env.scene import HANDLE_ROT_WORLD
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +62,9 @@ def test_apparent_mass_is_the_operational_space_inertia(world):
     from MuJoCo's mass matrix and Jacobian (an independent implementation)."""
     model, data, idx, kin = world
     q = np.array(default_configs().robots.ur10.home_q)
-    lam = kin["master"].apparent_mass(q)
+    inv = np.empty((3, 3))
+    inverse_task_inertia(*kin["master"].inertia_terms(q), kin["master"].base_rot, inv)   # the env's path
+    lam = np.linalg.inv(inv)
     np.testing.assert_allclose(lam, lam.T, atol=1e-9)
     assert np.all(np.linalg.eigvalsh(lam) > 0)
     _set_robot_q(model, data, idx, "master", q)
@@ -121,7 +123,9 @@ def test_servo_torques_respect_ur_limits(world):
 
 
 def test_quaternion_helpers_agree_with_rotation_matrices():
-    from bilateral_env.arm import quat_to_matrix, shoulder_angles, shoulder_quat
+    from reference_models import quat_to_matrix
+
+    from bilateral_env.arm import shoulder_angles, shoulder_quat
 
     rng = np.random.default_rng(0)
     q = rng.normal(size=(50, 2, 4))
@@ -131,12 +135,15 @@ def test_quaternion_helpers_agree_with_rotation_matrices():
     np.testing.assert_allclose(quat_to_matrix(q[0, 0]), mj.reshape(3, 3), atol=1e-12)    # MuJoCo's convention
     angles = rng.uniform(-1.2, 1.2, (100, 3))
     for side in (-1.0, 1.0):
-        back = shoulder_angles(shoulder_quat(angles[:, 0], angles[:, 1], angles[:, 2], side), side)
-        np.testing.assert_allclose(back, angles, atol=1e-12)
+        quats = shoulder_quat(angles[:, 0], angles[:, 1], angles[:, 2], side)
+        back = np.empty(3)
+        for quat, expected in zip(quats, angles):
+            shoulder_angles(quat, side, back)   # the compiled decomposition
+            np.testing.assert_allclose(back, expected, atol=1e-12)
 
 
 def test_compiled_serial_chain_equals_pinocchio(world):
-    """kernels.serial_chain_pose (the per-step IK's kinematics) against pinocchio's FK on the same model."""
+    """robots.serial_chain_pose (the per-step IK's kinematics) against pinocchio's FK on the same model."""
     kin = world[3]
     rng = np.random.default_rng(11)
     for role in ("master", "slave"):
@@ -144,7 +151,7 @@ def test_compiled_serial_chain_equals_pinocchio(world):
             q = rng.uniform(-np.pi, np.pi, 6)
             p_pin, R_pin = kin[role].handle_pose(q)
             R, p = np.empty((3, 3)), np.empty(3)
-            serial_chain_pose(q, *kin[role].chain, R, p, np.empty((6, 3)), np.empty((6, 3)))
+            serial_chain_pose(q, kin[role].chain, R, p, np.empty((6, 3)), np.empty((6, 3)))
             np.testing.assert_allclose(p, p_pin, atol=1e-12)
             np.testing.assert_allclose(R, R_pin, atol=1e-12)
 
@@ -158,7 +165,7 @@ def test_compiled_tracking_ik_reaches_the_pose_pinocchio_measures(world):
         p0, _ = k.handle_pose(q0)
         for _ in range(10):
             target = p0 + rng.normal(0, 0.01, 3)
-            q, err = serial_chain_ik(q0, HANDLE_ROT_WORLD, target, *k.chain, 6, 1e-9, 1e-6, 0.3)
+            q, err = serial_chain_ik(q0, HANDLE_ROT_WORLD, target, k.chain, 6, 1e-9, 1e-6, 0.3)
             p, R = k.handle_pose(q)            # pinocchio, independently
             assert err < 1e-9
             np.testing.assert_allclose(p, target, atol=1e-9)

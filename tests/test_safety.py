@@ -3,27 +3,36 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+from reference_models import shoulder_angles
 
 from bilateral_env import layout
-from bilateral_env.arm import angles_to_posture, shoulder_angles
-from bilateral_env.safety import Limits, first_violation, instability
+from bilateral_env.arm import angles_to_posture
+from bilateral_env.safety import Limits, describe_violation, instability, watchdog_scan
 
 ZERO = np.zeros(layout.ACTION_SIZE, np.float32)
 IDENTITY_POSTURE = np.array([1.0, 0, 0, 0, 0, 0, 0, 0])   # arm hanging, all 002 angles zero
 
 
+SHOULDERS = np.array([[0, -0.2, 0], [0, 0.2, 0]], dtype=float)
+
+
 def _limits():
-    return Limits(force=140.0, speed=0.25, hand_distance=(np.full(2, 0.12), np.full(2, 0.7)),
-                  robot_q=(np.full(12, -6.0), np.full(12, 6.0)), robot_qd=np.full(12, 2.0),
-                  affected_q=(np.full(7, -1.0), np.full(7, 1.0)))
+    return Limits(force=140.0, speed=0.25, hand_distance_lo=np.full(2, 0.12), hand_distance_hi=np.full(2, 0.7),
+                  robot_q_lo=np.full(12, -6.0), robot_q_hi=np.full(12, 6.0), robot_qd=np.full(12, 2.0),
+                  affected_q_lo=np.full(7, -1.0), affected_q_hi=np.full(7, 1.0), shoulders=SHOULDERS,
+                  affected_side=1.0, dt=0.002)
 
 
 def _buffers(n=10):
-    shoulders = np.array([[0, -0.2, 0], [0, 0.2, 0]])
-    pos = np.repeat((shoulders + [0.27, 0, 0])[None], n + 1, axis=0)
-    return dict(force=np.zeros((n, 2, 3)), handle_pos=pos, shoulders=shoulders, robot_q=np.zeros((n, 12)),
-                robot_qd=np.zeros((n, 12)), affected_posture=np.tile(IDENTITY_POSTURE, (n, 1)), affected_side=1.0,
-                dt=0.002)
+    pos = np.repeat((SHOULDERS + [0.27, 0, 0])[None], n + 1, axis=0)
+    return dict(force=np.zeros((n, 2, 3)), handle_pos=pos, robot_q=np.zeros((n, 12)), robot_qd=np.zeros((n, 12)),
+                affected_posture=np.tile(IDENTITY_POSTURE, (n, 1)))
+
+
+def first_violation(limits, **buffers):
+    """The compiled scan's first violation as the env reports it."""
+    return describe_violation(*watchdog_scan(buffers["force"], buffers["handle_pos"], buffers["robot_q"],
+                                             buffers["robot_qd"], buffers["affected_posture"], limits))
 
 
 def test_quiet_buffers_pass():
@@ -49,14 +58,15 @@ def test_each_limit_trips_at_its_substep(name, substep, mutate):
     assert reason is not None and reason.startswith(name) and reason.endswith(f"substep {substep}")
 
 
-def _reference_first_violation(limits, *, force, handle_pos, shoulders, robot_q, robot_qd, affected_posture,
-                               affected_side, dt):
+def _reference_first_violation(limits, *, force, handle_pos, robot_q, robot_qd, affected_posture):
     """The watchdog written with NumPy over the whole buffer: an independent implementation."""
-    angles = np.concatenate([shoulder_angles(affected_posture[:, :4], affected_side), affected_posture[:, 4:]], 1)
+    angles = np.concatenate([shoulder_angles(affected_posture[:, :4], limits.affected_side),
+                             affected_posture[:, 4:]], 1)
     fnorm = np.linalg.norm(force, axis=-1).max(axis=1)
-    speed = np.linalg.norm(np.diff(handle_pos, axis=0), axis=-1).max(axis=1) / dt
-    dist = np.linalg.norm(handle_pos[1:] - shoulders[None], axis=-1)
-    (dlo, dhi), (qlo, qhi), (alo, ahi) = limits.hand_distance, limits.robot_q, limits.affected_q
+    speed = np.linalg.norm(np.diff(handle_pos, axis=0), axis=-1).max(axis=1) / limits.dt
+    dist = np.linalg.norm(handle_pos[1:] - limits.shoulders[None], axis=-1)
+    dlo, dhi, qlo, qhi = limits.hand_distance_lo, limits.hand_distance_hi, limits.robot_q_lo, limits.robot_q_hi
+    alo, ahi = limits.affected_q_lo, limits.affected_q_hi
     hits = [fnorm > limits.force, speed > limits.speed, ((dist < dlo) | (dist > dhi)).any(axis=1),
             ((robot_q < qlo) | (robot_q > qhi)).any(axis=1), (np.abs(robot_qd) > limits.robot_qd).any(axis=1),
             ((angles < alo) | (angles > ahi)).any(axis=1)]
@@ -125,7 +135,7 @@ def test_watchdog_stops_a_simulator_blow_up():
     env = gym.make("BilateralActive-v0")
     env.reset(seed=0)
     u = env.unwrapped
-    u.data.qvel[u.idx.arm_dof["slave"][0]] = np.inf
+    u.data.qvel[u.physics.idx.arm_dof["slave"][0]] = np.inf
     _, _, terminated, _, info = env.step(ZERO)
     assert terminated and info["safety_stop"].startswith("simulator_instability")
 
