@@ -1,5 +1,7 @@
 import os
+from collections import defaultdict
 
+import numpy as np
 import pytest
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
@@ -43,11 +45,25 @@ class UniformRandomPolicy:
     """Actions drawn uniformly in [-1, 1] from its own seeded generator."""
 
     def __init__(self, seed: int):
-        import numpy as np
-
         self.rng = np.random.default_rng(seed)
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         from bilateral_env import layout
 
         return self.rng.uniform(-1, 1, layout.ACTION_SIZE).astype("float32"), state
+
+
+def read_rrd(path) -> dict[str, dict[str, list]]:
+    """entity -> column -> values of the temporal rows in sim_time order; static rows under 'static:'."""
+    from rerun.chunk import RrdReader
+
+    rows: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
+    for chunk in RrdReader(path).stream():
+        table = chunk.to_record_batch().to_pydict()
+        order = np.argsort(table["sim_time"], kind="stable") if "sim_time" in table else range(chunk.num_rows)
+        prefix = "static:" if chunk.is_static else ""
+        for column, values in table.items():
+            if ":" in column and not column.startswith("rerun."):
+                rows[chunk.entity_path.lstrip("/")][prefix + column] += [values[i] for i in order
+                                                                          if values[i] is not None]
+    return rows

@@ -4,17 +4,16 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-from collections import defaultdict
 
 import mujoco
 import numpy as np
 import pytest
-from conftest import ObservingPolicy, UniformRandomPolicy
+from conftest import ObservingPolicy, UniformRandomPolicy, read_rrd
 
 from benchmarks.rollout import rollout
 from bilateral_env import layout, metrics
+from bilateral_env.physics import default_configs
 from bilateral_env.recording import RerunRecorder
-from bilateral_env.world import default_configs
 from controllers.baselines import make_policy
 
 N_STEPS = 25
@@ -27,22 +26,6 @@ SCALAR_ENTITIES = (
 BODIES = [f"{role}_{part}" for role in layout.ARMS
           for part in ("base_link", "wrist_3_link", "handle", "arm_upper", "arm_lower", "arm_hand")]
 PATHS = ["reference", "desired_master", "desired_slave", "master", "slave", "intended_master", "intended_slave"]
-
-
-def read_rrd(path) -> dict[str, dict[str, list]]:
-    """entity -> column -> values of the temporal rows in sim_time order; static rows under 'static:'."""
-    from rerun.chunk import RrdReader
-
-    rows: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
-    for chunk in RrdReader(path).stream():
-        table = chunk.to_record_batch().to_pydict()
-        order = np.argsort(table["sim_time"], kind="stable") if "sim_time" in table else range(chunk.num_rows)
-        prefix = "static:" if chunk.is_static else ""
-        for column, values in table.items():
-            if ":" in column and not column.startswith("rerun."):
-                rows[chunk.entity_path.lstrip("/")][prefix + column] += [values[i] for i in order
-                                                                          if values[i] is not None]
-    return rows
 
 
 def record_episode(make_env, path, n_steps=N_STEPS, **env_kwargs):
