@@ -93,7 +93,7 @@ class PopulationEnv(gym.Wrapper):
                  base_patient: PatientConfig | None = None) -> None:
         if not env_ids:
             raise ValueError("PopulationEnv needs at least one env id")
-        from bilateral_env.world import default_configs  # heavy (MuJoCo) only once an env is built
+        from bilateral_env.physics import default_configs  # heavy (MuJoCo) only once an env is built
 
         self.env_ids = tuple(env_ids)
         self.population = population
