@@ -14,14 +14,22 @@ from numba import njit
 
 
 @njit(cache=True)
-def quat_conj_mul(a, b, out):
-    """out = conj(a) * b (Hamilton product, w first)."""
-    w1, x1, y1, z1 = a[0], -a[1], -a[2], -a[3]
+def quat_mul(a, b, out):
+    """out = a * b (Hamilton product, w first); out must not be a or b."""
+    w1, x1, y1, z1 = a[0], a[1], a[2], a[3]
     w2, x2, y2, z2 = b[0], b[1], b[2], b[3]
     out[0] = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
     out[1] = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
     out[2] = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
     out[3] = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
+
+
+@njit(cache=True)
+def quat_conj_mul(a, b, out):
+    """out = conj(a) * b."""
+    conj = np.empty(4)
+    conj[0], conj[1], conj[2], conj[3] = a[0], -a[1], -a[2], -a[3]
+    quat_mul(conj, b, out)
 
 
 @njit(cache=True)

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .algebra import quat_conj_mul, quat_log
+from .algebra import quat_conj_mul, quat_log, quat_mul
 
 # Angles: sh_flex, sh_abd, sh_rot, elbow, pronation, wrist_flex, wrist_dev (7); qpos: quaternion +
 # 4 hinges (8); dofs: the ball's angular velocity (local x, y, z) + 4 hinges (7).
@@ -28,30 +28,19 @@ from .algebra import quat_conj_mul, quat_log
 LOCAL_AXIS_OF_ANGLE = (1, 0, 2)   # flex -> local y, abd -> local x, rot -> local z
 
 
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of quaternions (..., 4), w first (MuJoCo's order)."""
-    a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
-    out = np.empty(a.shape)
-    w1, x1, y1, z1 = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    w2, x2, y2, z2 = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    out[..., 0] = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
-    out[..., 1] = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
-    out[..., 2] = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
-    out[..., 3] = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
-    return out
+def axis_quat(axis: int, angle: float) -> np.ndarray:
+    """Quaternion of a rotation by ``angle`` about the coordinate axis ``axis`` (0, 1, 2 = x, y, z)."""
+    q = np.zeros(4)
+    q[0], q[1 + axis] = np.cos(angle / 2), np.sin(angle / 2)
+    return q
 
 
-def quat_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    angle = np.asarray(angle, float)[..., None]
-    return np.concatenate([np.cos(angle / 2), np.sin(angle / 2) * np.asarray(axis, float)], axis=-1)
-
-
-def shoulder_quat(flex: np.ndarray, abd: np.ndarray, rot: np.ndarray, side: float) -> np.ndarray:
+def shoulder_quat(flex: float, abd: float, rot: float, side: float) -> np.ndarray:
     """Quaternion of R = Ry(-flex) Rx(s abd) Rz(s rot)."""
-    qy = quat_axis_angle(np.array([0.0, 1.0, 0.0]), -np.asarray(flex))
-    qx = quat_axis_angle(np.array([1.0, 0.0, 0.0]), side * np.asarray(abd))
-    qz = quat_axis_angle(np.array([0.0, 0.0, 1.0]), side * np.asarray(rot))
-    return quat_mul(quat_mul(qy, qx), qz)
+    qyx, q = np.empty(4), np.empty(4)
+    quat_mul(axis_quat(1, -flex), axis_quat(0, side * abd), qyx)
+    quat_mul(qyx, axis_quat(2, side * rot), q)
+    return q
 
 
 def angles_to_posture(angles: np.ndarray, side: float) -> np.ndarray:

@@ -16,8 +16,9 @@ import mujoco
 import numpy as np
 
 from .admittance import AdmittanceConfig
+from .algebra import quat_mul
 from .anthropometry import ArmGeometry, SubjectsConfig, arm_geometry
-from .arm import angles_to_posture, arm_angles, posture_difference, quat_mul
+from .arm import angles_to_posture, arm_angles, posture_difference
 from .config import config_path, from_mapping, load_yaml
 from .layout import ROLES, side_sign
 from .patient import ArmIndices, ArmProfile, ArmReadouts, PatientConfig, PatientModel
@@ -30,6 +31,7 @@ from .robots import (
     RobotKinematics,
     RobotsConfig,
     robot_targets,
+    serial_chain_ik,
 )
 from .safety import Limits, SafetyConfig, describe_violation, instability, scene_limits
 from .scene import (
@@ -50,6 +52,7 @@ from .trajectories import ExercisesConfig
 
 SERVO_RATES = (500.0, 125.0)  # Hz: e-Series RTDE, CB3 servoj (REFERENCE.md)
 SETTLE_TIME = 0.3             # s of physics at reset before the sensors are tared
+RESET_IK_ITERS, RESET_IK_TOL = 200, 1e-10   # the start pose from the robot's home posture
 
 
 @dataclass(frozen=True)
@@ -167,7 +170,8 @@ def _integrate_posture(q: np.ndarray, dq: np.ndarray, lo: np.ndarray, hi: np.nda
     """Posture + dof displacement: the shoulder rotates by dq[:3] in its local frame; hinges clipped."""
     angle = np.linalg.norm(dq[:3])
     axis = dq[:3] / angle if angle > 1e-12 else np.zeros(3)
-    quat = quat_mul(q[:4], np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis]))
+    quat = np.empty(4)
+    quat_mul(q[:4], np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis]), quat)
     return np.concatenate([quat / np.linalg.norm(quat), np.clip(q[4:] + dq[3:], lo, hi)])
 
 
@@ -282,7 +286,8 @@ class Physics:
         self.q_robot0 = {}
         for role in ROLES:
             robot_cfg = self.configs.robots.robot(self.kin[role].name)
-            q, err = self.kin[role].ik(targets[role], HANDLE_ROT_WORLD, np.array(robot_cfg.home_q), iters=200)
+            q, err = serial_chain_ik(np.array(robot_cfg.home_q), HANDLE_ROT_WORLD, targets[role], self.kin[role].chain,
+                                     RESET_IK_ITERS, RESET_IK_TOL, IK_DAMPING, IK_MAX_STEP)
             if err > 1e-8:
                 raise ValueError(f"the {role} robot ({self.kin[role].name}) cannot reach the exercise start "
                                  f"{np.round(targets[role], 3)} (IK error {err:.2e})")

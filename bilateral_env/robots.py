@@ -214,30 +214,6 @@ class RobotKinematics:
         J = pin.computeFrameJacobian(self.model, self.data, q, self.handle_frame, pin.LOCAL_WORLD_ALIGNED)
         return J, pin.computeMinverse(self.model, self.data, q)
 
-    def ik(self, p_world: np.ndarray, R_world: np.ndarray, q_seed: np.ndarray, *, iters: int = 50,
-           tol: float = 1e-10, damping: float = 1e-6, max_step: float = 0.3) -> tuple[np.ndarray, float]:
-        """Damped least-squares IK for the full handle pose; returns (q, final error norm).
-
-        Follows pinocchio's examples/inverse-kinematics.py (log6 error in the local frame); only the
-        handle's frame is placed each iteration, and the 6x6 damped step is a compiled solve.
-        """
-        model, data, frame = self.model, self.data, self.handle_frame
-        p_base = self.base_rot.T @ (np.asarray(p_world) - self.base_pos)
-        oMdes = pin.SE3(self.base_rot.T @ R_world, p_base)
-        q = np.array(q_seed, dtype=float)
-        err_norm = np.inf
-        for _ in range(iters):
-            pin.forwardKinematics(model, data, q)
-            iMd = pin.updateFramePlacement(model, data, frame).actInv(oMdes)
-            err = pin.log6(iMd).vector
-            err_norm = math.sqrt(err @ err)
-            if err_norm < tol:
-                break
-            J = pin.Jlog6(iMd.inverse()) @ pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL)
-            # J here is d(err)/dq up to sign: err' = -Jlog6 J dq; no wild jumps near singularities.
-            q = pin.integrate(model, q, damped_step(J, err, damping, max_step))
-        return q, err_norm
-
 
 # -- compiled: the apparent mass's inverse and the per-step IK ------------------------------------
 @njit(cache=True)

@@ -4,7 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from bilateral_env.arm import quat_mul
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of quaternions (..., 4), w first (MuJoCo's order)."""
+    a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
+    w1, x1, y1, z1 = np.moveaxis(a, -1, 0)
+    w2, x2, y2, z2 = np.moveaxis(b, -1, 0)
+    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], axis=-1)
 
 
 def quat_conj(q: np.ndarray) -> np.ndarray:
@@ -57,3 +64,27 @@ def relax_posture(reference: np.ndarray, posture: np.ndarray, fraction: float,
     quat = quat_mul(reference[..., :4], dq)
     quat /= np.linalg.norm(quat, axis=-1, keepdims=True)
     return np.concatenate([quat, reference[..., 4:] + step[..., 3:]], axis=-1)
+
+
+def pinocchio_ik(kin, p_world: np.ndarray, R_world: np.ndarray, q_seed: np.ndarray, *, iters: int = 50,
+                 tol: float = 1e-10, damping: float = 1e-6, max_step: float = 0.3) -> tuple[np.ndarray, float]:
+    """Damped least-squares IK for the full handle pose with pinocchio's own algebra, as its
+    examples/inverse-kinematics.py (log6 error in the local frame): the reference for the compiled
+    serial-chain IK of robots.py. ``kin`` is a robots.RobotKinematics; returns (q, final error norm)."""
+    import pinocchio as pin
+
+    model, data, frame = kin.model, kin.data, kin.handle_frame
+    oMdes = pin.SE3(kin.base_rot.T @ R_world, kin.base_rot.T @ (np.asarray(p_world) - kin.base_pos))
+    q = np.array(q_seed, dtype=float)
+    err_norm = np.inf
+    for _ in range(iters):
+        pin.forwardKinematics(model, data, q)
+        iMd = pin.updateFramePlacement(model, data, frame).actInv(oMdes)
+        err = pin.log6(iMd).vector
+        err_norm = float(np.sqrt(err @ err))
+        if err_norm < tol:
+            break
+        J = pin.Jlog6(iMd.inverse()) @ pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL)
+        dq = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(6), err)
+        q = pin.integrate(model, q, dq * min(1.0, max_step / max(np.linalg.norm(dq), 1e-12)))
+    return q, err_norm

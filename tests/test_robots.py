@@ -3,9 +3,10 @@
 import mujoco
 import numpy as np
 import pytest
+from reference_models import pinocchio_ik
 
 from bilateral_env.layout import ROLES
-from bilateral_env.physics import Indices, build_world, default_configs, subject_arm
+from bilateral_env.physics import RESET_IK_ITERS, RESET_IK_TOL, Indices, build_world, default_configs, subject_arm
 from bilateral_env.robots import RobotsConfig, inverse_task_inertia, serial_chain_ik, serial_chain_pose
 from bilateral_env.scene import HANDLE_ROT_WORLD
 
@@ -86,12 +87,15 @@ def test_ik_reaches_a_pose(world, robot):
     k = kin[role]
     q0 = np.array(default_configs().robots.robot(robot).home_q)
     p0, _ = k.handle_pose(q0)
-    target = p0 + np.array([0.03, -0.02, 0.05])
-    q, err = k.ik(target, HANDLE_ROT_WORLD, q0, iters=100)
-    p, R = k.handle_pose(q)
+    target = p0 + np.array([0.10, -0.08, 0.15])   # far from the seed, as the reset's start pose is
+    q, err = serial_chain_ik(q0, HANDLE_ROT_WORLD, target, k.chain, RESET_IK_ITERS, RESET_IK_TOL, 1e-6, 0.3)
+    p, R = k.handle_pose(q)   # pinocchio's FK
     assert err < 1e-9
     np.testing.assert_allclose(p, target, atol=1e-9)
     np.testing.assert_allclose(R, HANDLE_ROT_WORLD, atol=1e-9)
+    q_pin, err_pin = pinocchio_ik(k, target, HANDLE_ROT_WORLD, q0, iters=RESET_IK_ITERS)
+    assert err_pin < 1e-9
+    np.testing.assert_allclose(q, q_pin, atol=1e-7)   # pinocchio's own IK lands on the same solution
 
 
 def test_robot_limits_are_the_datasheet_values():
@@ -122,6 +126,18 @@ def test_servo_torques_respect_ur_limits(world):
             np.testing.assert_allclose(model.jnt_actfrcrange[model.joint(f"{role}_{name}").id], [-limit, limit])
 
 
+def _rotation(angles, side):
+    """Ry(-flex) Rx(s abd) Rz(s rot) from elementary matrices (arm.py's convention)."""
+    def rot(axis, a):
+        c, s = np.cos(a), np.sin(a)
+        i, j = [k for k in range(3) if k != axis]
+        R = np.eye(3)
+        R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
+        return R if axis != 1 else R.T   # about y the sine's sign is the other way round
+    flex, abd, r = angles
+    return rot(1, -flex) @ rot(0, side * abd) @ rot(2, side * r)
+
+
 def test_quaternion_helpers_agree_with_rotation_matrices():
     from reference_models import quat_to_matrix
 
@@ -135,9 +151,10 @@ def test_quaternion_helpers_agree_with_rotation_matrices():
     np.testing.assert_allclose(quat_to_matrix(q[0, 0]), mj.reshape(3, 3), atol=1e-12)    # MuJoCo's convention
     angles = rng.uniform(-1.2, 1.2, (100, 3))
     for side in (-1.0, 1.0):
-        quats = shoulder_quat(angles[:, 0], angles[:, 1], angles[:, 2], side)
         back = np.empty(3)
-        for quat, expected in zip(quats, angles):
+        for expected in angles:
+            quat = shoulder_quat(*expected, side)
+            np.testing.assert_allclose(quat_to_matrix(quat), _rotation(expected, side), atol=1e-12)
             shoulder_angles(quat, side, back)   # the compiled decomposition
             np.testing.assert_allclose(back, expected, atol=1e-12)
 
@@ -170,5 +187,5 @@ def test_compiled_tracking_ik_reaches_the_pose_pinocchio_measures(world):
             assert err < 1e-9
             np.testing.assert_allclose(p, target, atol=1e-9)
             np.testing.assert_allclose(R, HANDLE_ROT_WORLD, atol=1e-9)
-            q_pin, _ = k.ik(target, HANDLE_ROT_WORLD, q0, iters=50, tol=1e-12)
+            q_pin, _ = pinocchio_ik(k, target, HANDLE_ROT_WORLD, q0, iters=50, tol=1e-12)
             np.testing.assert_allclose(q, q_pin, atol=1e-7)   # the same solution branch as pinocchio's IK
