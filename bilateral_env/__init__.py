@@ -26,6 +26,19 @@ ENV_IDS = {
     "BilateralSelfCooperative-v0": ("self_cooperative", "square"),
 }
 
+BRUNNSTROM_STAGES = (5, 6, 7)   # 000 Table 2
+
+
+def _stage_variant(env_id: str, stage: int) -> str:
+    name, version = env_id.rsplit("-", 1)
+    return f"{name}-Stage{stage}-{version}"
+
+
+# Patient variants are registered ids (as MyoSuite registers its impairments): every protocol and
+# exercise with the affected arm at each Brunnstrom stage, e.g. "BilateralActive-Stage5-v0".
+STAGE_VARIANT_IDS = {_stage_variant(env_id, stage): (protocol, exercise, stage)
+                     for env_id, (protocol, exercise) in ENV_IDS.items() for stage in BRUNNSTROM_STAGES}
+
 
 def episode_steps(exercise: str, control_rate: float = CONTROL_RATE, exercises: ExercisesConfig | None = None) -> int:
     """Number of control steps of an exercise (the registered ``max_episode_steps``)."""
@@ -34,12 +47,14 @@ def episode_steps(exercise: str, control_rate: float = CONTROL_RATE, exercises: 
 
 def _register_all() -> None:
     cfg = ExercisesConfig.load()
-    for env_id, (protocol, exercise) in ENV_IDS.items():
-        assert protocol in PROTOCOLS
-        if env_id in registry:
-            continue
-        register(id=env_id, entry_point=ENTRY_POINT, max_episode_steps=episode_steps(exercise, exercises=cfg),
-                 kwargs={"protocol": protocol, "exercise": exercise})
+    variants = {env_id: {"protocol": p, "exercise": e} for env_id, (p, e) in ENV_IDS.items()}
+    variants |= {env_id: {"protocol": p, "exercise": e, "stage": s} for env_id, (p, e, s) in STAGE_VARIANT_IDS.items()}
+    for env_id, kwargs in variants.items():
+        if kwargs["protocol"] not in PROTOCOLS:
+            raise KeyError(f"{env_id}: unknown protocol {kwargs['protocol']!r}")
+        if env_id not in registry:
+            register(id=env_id, entry_point=ENTRY_POINT, kwargs=kwargs,
+                     max_episode_steps=episode_steps(kwargs["exercise"], exercises=cfg))
 
 
 _register_all()

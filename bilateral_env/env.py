@@ -21,7 +21,7 @@ from .admittance import AdmittanceState
 from .config import ConfigError, replace_checked
 from .patient import PatientConfig, PatientModel
 from .physics import Configs, Physics, default_configs
-from .protocols import desired_trajectory, get_protocol
+from .protocols import Protocol, desired_trajectory, get_protocol
 from .trajectories import episode_steps, exercise_duration
 
 
@@ -36,6 +36,22 @@ class EnvOptions:
     master: str
     control_rate: float
     servo_rate: float
+
+    @staticmethod
+    def validated(protocol: Protocol, exercise, subject, stage, master, control_rate, servo_rate) -> EnvOptions:
+        exercise = exercise or protocol.exercises[0]
+        if exercise not in protocol.exercises:
+            raise ValueError(f"exercise {exercise!r} is not part of the {protocol.name} protocol; "
+                             f"valid exercises are {list(protocol.exercises)}")
+        stage = protocol.default_stage if stage is None else stage
+        if stage not in (5, 6, 7):
+            raise ValueError(f"stage must be a Brunnstrom stage 5, 6 or 7 (000 Table 2), got {stage!r}")
+        if master not in ("ur10", "ur5"):
+            raise ValueError(f"master must be 'ur10' or 'ur5', got {master!r}")
+        if not (isinstance(control_rate, int | float) and 0 < control_rate <= 100):
+            raise ValueError(f"control_rate must be in (0, 100] Hz, got {control_rate!r}")
+        return EnvOptions(protocol.name, exercise, subject, int(stage), master, float(control_rate),
+                          float(servo_rate))
 
 
 class BilateralRehabEnv(gym.Env):
@@ -89,8 +105,8 @@ class BilateralRehabEnv(gym.Env):
                  control_rate: float = 10.0, servo_rate: float = 500.0, render_mode: str | None = None,
                  configs: Configs | None = None):
         self.protocol = get_protocol(protocol)
-        self.options = opts = self._validated_options(protocol, exercise, subject, stage, master, control_rate,
-                                                      servo_rate)
+        self.options = opts = EnvOptions.validated(self.protocol, exercise, subject, stage, master, control_rate,
+                                                   servo_rate)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode {render_mode!r} is not one of {self.metadata['render_modes']}")
         self.render_mode = render_mode
@@ -118,20 +134,6 @@ class BilateralRehabEnv(gym.Env):
     @property
     def data(self):
         return self.physics.data
-
-    def _validated_options(self, protocol, exercise, subject, stage, master, control_rate, servo_rate):
-        exercise = exercise or self.protocol.exercises[0]
-        if exercise not in self.protocol.exercises:
-            raise ValueError(f"exercise {exercise!r} is not part of the {protocol} protocol; "
-                             f"valid exercises are {list(self.protocol.exercises)}")
-        stage = self.protocol.default_stage if stage is None else stage
-        if stage not in (5, 6, 7):
-            raise ValueError(f"stage must be a Brunnstrom stage 5, 6 or 7 (000 Table 2), got {stage!r}")
-        if master not in ("ur10", "ur5"):
-            raise ValueError(f"master must be 'ur10' or 'ur5', got {master!r}")
-        if not (isinstance(control_rate, int | float) and 0 < control_rate <= 100):
-            raise ValueError(f"control_rate must be in (0, 100] Hz, got {control_rate!r}")
-        return EnvOptions(protocol, exercise, subject, int(stage), master, float(control_rate), float(servo_rate))
 
     def _reference_at(self, t: np.ndarray) -> np.ndarray:
         return self.protocol.reference_at(t, self.configs.exercises, self.options.exercise, self.physics.shoulders[0])
@@ -184,24 +186,12 @@ class BilateralRehabEnv(gym.Env):
         self.physics.start_servo(self.q_target)
 
     # ------------------------------------------------------------------------------ step
-    def _validated_action(self, action: Any) -> np.ndarray:
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (layout.ACTION_SIZE,):
-            raise ValueError(f"action must have shape ({layout.ACTION_SIZE},), got {a.shape}")
-        if not np.abs(a).max() <= 1.0 + 1e-6:   # also False for NaN
-            if not np.all(np.isfinite(a)):
-                bad = np.flatnonzero(~np.isfinite(a)).tolist()
-                raise ValueError(f"action has NaN or inf at indices {bad}")
-            bad = np.flatnonzero(np.abs(a) > 1.0 + 1e-6).tolist()
-            raise ValueError(f"action must lie in [-1, 1]; indices {bad} are outside: {a[bad]}")
-        return a
-
     def step(self, action):
         if self.step_count >= self.n_nominal:
             raise ValueError(f"the {self.options.exercise!r} exercise is over after {self.n_nominal} steps; make "
                              f"this env with max_episode_steps={self.n_nominal} (the id registered for the "
                              "exercise does) and reset it")
-        a = self._validated_action(action)
+        a = layout.validated_action(action)
         damping, stiffness = self.configs.admittance.gains(*layout.gains_from_action(a))
         self.damping, self.stiffness = damping, self.protocol.effective_stiffness(stiffness)
         physics = self.physics
@@ -261,7 +251,7 @@ class BilateralRehabEnv(gym.Env):
         """The layout.py observation, written field by field into a fresh float32 array (a copy)."""
         measured = np.stack([signals["master"], signals["slave_mapped"]])
         obs = np.empty(layout.OBS_SIZE, np.float32)
-        per_role = obs[:layout.PHASE_SLICE.start].reshape(2, -1)   # (2, 21) in layout.ARM_FIELDS order
+        per_role = obs[:layout.PHASE_SLICE.start].reshape(2, -1)   # (2, 21) in layout.ROLE_FIELDS order
         fields = (self.force_obs, self.dforce_obs, self.admittance.dp, self.admittance.dv,
                   self.desired[None] - measured, self.damping, self.stiffness)
         for j, field in enumerate(fields):

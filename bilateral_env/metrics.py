@@ -65,7 +65,7 @@ from bilateral_env.config import ConfigError, bounds, config_path, from_mapping,
 
 MM_PER_M = 1000.0
 DEG_PER_RAD = 180.0 / math.pi
-MASTER, SLAVE = 0, 1  # arm index in (T, 2, 3) series, as bilateral_env.layout.ARMS
+MASTER, SLAVE = 0, 1  # arm index in (T, 2, 3) series, as bilateral_env.layout.ROLES
 TERMS = ("tracking", "master_slave", "intention", "effort", "smoothness", "safety")
 PAPER_CRITERIA = ("master_rms_mm", "ms_rms_mm", "deviation_rms_mm")  # 000 Table 10's rows/columns
 RECORD_KEYS = ("t", "reference", "desired", "master", "slave_mapped", "force", "intended", "velocity",

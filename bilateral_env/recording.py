@@ -233,7 +233,7 @@ class RerunRecorder(gym.Wrapper):
         for name in PATH_NAMES:
             rec.log(f"world/paths/{name}", rr.LineStrips3D.from_fields(colors=[PATH_COLORS[name]], radii=[PATH_RADIUS]),
                     static=True)
-        for arm in layout.ARMS:
+        for arm in layout.ROLES:
             rec.log(f"world/forces/{arm}", rr.Arrows3D.from_fields(colors=[(220, 0, 120)], radii=[0.006]),
                     static=True)
         self._log_series_names()
@@ -242,10 +242,10 @@ class RerunRecorder(gym.Wrapper):
         import rerun as rr
 
         rec = self.stream
-        for arm in layout.ARMS:
+        for arm in layout.ROLES:
             for entity in (f"gains/B/{arm}", f"gains/K/{arm}", f"fuzzy_U/dB/{arm}", f"fuzzy_U/dK/{arm}"):
                 rec.log(entity, rr.SeriesLines(names=[f"{arm} {a}" for a in AXIS_NAMES]), static=True)
-        rec.log("errors/intention", rr.SeriesLines(names=[f"intention {arm}" for arm in layout.ARMS]), static=True)
+        rec.log("errors/intention", rr.SeriesLines(names=[f"intention {arm}" for arm in layout.ROLES]), static=True)
 
     # ------------------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -347,7 +347,7 @@ class RerunRecorder(gym.Wrapper):
 
         force = buf.stacked("force_world")
         handles = np.stack([buf.stacked("master"), buf.stacked("slave")], axis=1)
-        for r, arm in enumerate(layout.ARMS):
+        for r, arm in enumerate(layout.ROLES):
             self.stream.send_columns(f"world/forces/{arm}", indexes=index,
                                      columns=rr.Arrows3D.columns(origins=handles[:, r],
                                                                  vectors=force[:, r] * FORCE_ARROW_SCALE))
@@ -373,7 +373,7 @@ class RerunRecorder(gym.Wrapper):
     def _send_gains_and_actions(self, index: list, buf: _StepBuffer) -> None:
         damping, stiffness = buf.stacked("damping"), buf.stacked("stiffness")
         u_damping, u_stiffness = layout.gains_from_action(buf.stacked("action"))
-        for r, arm in enumerate(layout.ARMS):
+        for r, arm in enumerate(layout.ROLES):
             self._send_scalars(f"gains/B/{arm}", index, damping[:, r])
             self._send_scalars(f"gains/K/{arm}", index, stiffness[:, r])
             self._send_scalars(f"fuzzy_U/dB/{arm}", index, u_damping[:, r])

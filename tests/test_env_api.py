@@ -156,3 +156,22 @@ def test_cb3_servo_at_125_hz_tracks_worse_than_500_hz(make_env):
         errors[rate] = np.sqrt(np.mean(np.square(e)))
     assert errors[125.0] > errors[500.0]
     assert errors[125.0] < 0.005  # still tracks (mm-level)
+
+
+def test_stage_variants_are_registered_ids():
+    """Patient variants are ids (STYLE.md 8): each base id at each Brunnstrom stage, with the stage's
+    arm profile (configs/patient.yaml stages) and the base id's length."""
+    from bilateral_env import ENV_IDS, STAGE_VARIANT_IDS
+    from bilateral_env.physics import default_configs
+
+    assert len(STAGE_VARIANT_IDS) == 3 * len(ENV_IDS)
+    stages = default_configs().patient.stages
+    for env_id, stage in (("BilateralActive-Stage5-v0", 5), ("BilateralSelfMimic-Stage6-v0", 6)):
+        env = gym.make(env_id)
+        base = gym.spec(env_id.replace(f"-Stage{stage}", ""))
+        assert env.spec.max_episode_steps == base.max_episode_steps
+        u = env.unwrapped
+        assert u.options.stage == stage
+        env.reset(seed=0)
+        assert u.patient.params.spastic_gain[1] == stages[str(stage)].spasticity_gain
+        assert u.patient.params.strength[1] == stages[str(stage)].strength

@@ -41,11 +41,11 @@ def test_summary_names_the_episode_and_its_return(recorded):
 def test_rrd_holds_a_pose_per_state_and_a_sample_per_step(recorded):
     rows, _, bare = recorded
     bodies = [e for e in rows if e.startswith("world/bodies/") and "Transform3D:translation" in rows[e]]
-    assert {f"world/bodies/{role}_handle" for role in layout.ARMS} <= set(bodies)
+    assert {f"world/bodies/{role}_handle" for role in layout.ROLES} <= set(bodies)
     for body in bodies:
         assert len(rows[body]["Transform3D:translation"]) == STEPS + 1, body  # the reset and every step
     for entity in ("errors/master", "reward/total", *(f"reward/{t}" for t in metrics.TERMS),
-                   *(f"gains/K/{arm}" for arm in layout.ARMS)):
+                   *(f"gains/K/{arm}" for arm in layout.ROLES)):
         assert len(rows[entity]["Scalars:scalars"]) == STEPS, entity
     events = [text for (text,) in rows["events"]["TextLog:text"]]
     assert events[0] == "episode 1 starts (seed 0)"

@@ -21,9 +21,9 @@ SCALAR_ENTITIES = (
     ["errors/master", "errors/master_slave", "errors/deviation", "errors/intention", "reward/total",
      "safety/stopped"]
     + [f"reward/{term}" for term in metrics.TERMS]
-    + [f"{kind}/{arm}" for kind in ("gains/B", "gains/K", "fuzzy_U/dB", "fuzzy_U/dK") for arm in layout.ARMS]
+    + [f"{kind}/{arm}" for kind in ("gains/B", "gains/K", "fuzzy_U/dB", "fuzzy_U/dK") for arm in layout.ROLES]
 )
-BODIES = [f"{role}_{part}" for role in layout.ARMS
+BODIES = [f"{role}_{part}" for role in layout.ROLES
           for part in ("base_link", "wrist_3_link", "handle", "arm_upper", "arm_lower", "arm_hand")]
 PATHS = ["reference", "desired_master", "desired_slave", "master", "slave", "intended_master", "intended_slave"]
 
@@ -68,7 +68,7 @@ def test_recording_holds_paths_and_forces(recorded):
     np.testing.assert_allclose(final_master, infos[-1]["master"], atol=1e-6)
     pieces = [e for e in rows if e.startswith("world/paths/master/piece_")]
     assert len(pieces) == 3  # flushes after 10, 20 and 25 steps
-    for arm in layout.ARMS:
+    for arm in layout.ROLES:
         assert len(rows[f"world/forces/{arm}"]["Arrows3D:vectors"]) == N_STEPS
 
 
@@ -103,7 +103,7 @@ def test_a_safety_stop_is_logged_as_an_event(make_env, tmp_path):
 def robot_geoms(model: mujoco.MjModel) -> list[int]:
     """Geoms of the robot links, sensors and handles (not the patient, not the furniture)."""
     names = [model.body(model.geom_bodyid[g]).name for g in range(model.ngeom)]
-    patient = tuple(f"{role}_arm_" for role in layout.ARMS)
+    patient = tuple(f"{role}_arm_" for role in layout.ROLES)
     return [g for g, name in enumerate(names)
             if name.startswith(("master_", "slave_")) and not name.startswith(patient)]
 

@@ -51,7 +51,8 @@ def check_quick_report(out, stdout: str) -> None:
                     & (frame["exercise"] == ENV_EXERCISE[table.exercise])].iloc[0]
         column = table.columns[0]
         paper = table.rows["S5"][0]
-        assert f"| S5 | {row[column]:.2f} ({paper:.2f}) |" in block, table.source  # the stored metric beside the paper's
+        # the stored metric beside the paper's
+        assert f"| S5 | {row[column]:.2f} ({paper:.2f}) |" in block, table.source
         assert "Mean ± SD (paper rows S1, S5)" in block
     assert "## 000 Table 10" in text
     assert "of 32 means of Tables 4-8 within a factor 2 of paper 000's (32 simulated)" in stdout
