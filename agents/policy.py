@@ -29,8 +29,8 @@ INSTALL_HINT = "the learned agents need the 'rl' extra: pip install -e '.[rl]'"
 
 def layout_fingerprint() -> dict[str, Any]:
     """What a trained policy's inputs and outputs mean; any change makes old models refuse to load."""
-    return {"obs_size": layout.OBS_SIZE, "action_size": layout.ACTION_SIZE, "arms": list(layout.ARMS),
-            "axes": list(layout.AXES), "gains": list(layout.GAINS), "arm_fields": list(layout.ARM_FIELDS),
+    return {"obs_size": layout.OBS_SIZE, "action_size": layout.ACTION_SIZE, "arms": list(layout.ROLES),
+            "axes": list(layout.AXES), "gains": list(layout.GAINS), "arm_fields": list(layout.ROLE_FIELDS),
             "phase_fields": list(layout.PHASE_FIELDS)}
 
 

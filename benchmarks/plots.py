@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from bilateral_env.layout import ARMS, AXES
+from bilateral_env.layout import AXES, ROLES
 from bilateral_env.metrics import DEG_PER_RAD, MM_PER_M
 
 SHOULDER_FLEXION, ELBOW_FLEXION = 0, 3  # columns of arm_q (bilateral_env.scene.ARM_JOINTS)
@@ -55,7 +55,7 @@ def trajectories_figure(series: Mapping[str, Any], title: str):
 def forces_figure(series: Mapping[str, Any], title: str):
     """The patient's force on each handle per axis, true and as measured (000 Figs. 8-10 force panels)."""
     fig, axes = _figure(3, 2, width=11.0)
-    for col, arm in enumerate(ARMS):
+    for col, arm in enumerate(ROLES):
         for row, axis_name in enumerate(AXES):
             ax = axes[row, col]
             ax.plot(series["t"], series["force"][:, col, row], "k-", lw=1.0, label="true")
@@ -71,7 +71,7 @@ def forces_figure(series: Mapping[str, Any], title: str):
 def gains_figure(series: Mapping[str, Any], title: str):
     """Damping B and stiffness K of each arm and axis over time: the scheduler's output."""
     fig, axes = _figure(2, 2, height_per_row=2.4, width=11.0)
-    for col, arm in enumerate(ARMS):
+    for col, arm in enumerate(ROLES):
         for row, (key, unit) in enumerate((("damping", "B (N s/m)"), ("stiffness", "K (N/m)"))):
             ax = axes[row, col]
             for k, axis_name in enumerate(AXES):

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from bilateral_env.layout import ACTION_SIZE, ARMS, OBS_SIZE, action_from_gains, obs_field
+from bilateral_env.layout import ACTION_SIZE, OBS_SIZE, ROLES, action_from_gains, obs_field
 from controllers.fuzzy import FuzzyConfig, FuzzyInference, InputRanges
 
 
@@ -31,7 +31,7 @@ def scheduler_inputs(force: np.ndarray, dforce: np.ndarray,
     so that Table 1 acts on the magnitude of the push and on whether it grows (EC > 0) or is
     released (EC < 0), the same for a push in +x as in -x.
     """
-    arm_ranges = [getattr(ranges, arm) for arm in ARMS]
+    arm_ranges = [getattr(ranges, arm) for arm in ROLES]
     force_n = np.array([[r.force_n] for r in arm_ranges])  # (2 arms, 1)
     dforce_n_per_s = np.array([[r.dforce_n_per_s] for r in arm_ranges])
     e = np.abs(force) / force_n
