@@ -93,9 +93,12 @@ class BilateralRehabEnv(gym.Env):
     only by the safety watchdog, with the reason in ``info["safety_stop"]``.
 
     ## Version History
-    - v0: initial release. Later in v0, the same model compiled (bilateral_env/kernels.py): rollouts
-      move at the IK tolerance (episode scores by < 1e-8), and a workspace stop's reason names the
-      substep it tripped at (it named the next one); no episode ends at another step.
+    - v0: initial release. Later in v0, the same model compiled with numba: rollouts move at the IK
+      tolerance (episode scores by < 1e-8), and a workspace stop's reason names the substep it tripped
+      at (it named the next one); no episode ends at another step. Then restructured by concept
+      (physics.py, protocols.py, each compiled kernel beside its model): bit-identical, except that the
+      start pose now comes from the compiled IK and posture difference (episode scores by < 1e-10).
+    - Stage variants registered as ids (``BilateralActive-Stage5-v0``, ...).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
