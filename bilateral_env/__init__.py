@@ -26,6 +26,12 @@ ENV_IDS = {
     "BilateralSelfCooperative-v0": ("self_cooperative", "square"),
 }
 
+# The benchmark's episode families: one per protocol family of 000 II.C, each over its exercises.
+FAMILIES = {
+    "passive": ("BilateralPassive-v0", "BilateralPassiveAbduction-v0"),
+    "active": ("BilateralActive-v0", "BilateralActiveAbduction-v0"),
+    "self": ("BilateralSelfMimic-v0", "BilateralSelfCooperative-v0"),
+}
 BRUNNSTROM_STAGES = (5, 6, 7)   # 000 Table 2
 
 
