@@ -18,6 +18,7 @@ SUBCOMMANDS = {
     "record": ("benchmarks.record", "record an episode to a rerun .rrd file or an mp4 video"),
     "train": ("agents.train", "train a learned gain scheduler with Stable-Baselines3"),
     "compare": ("benchmarks.compare", "compare baselines and trained agents on held-out subjects"),
+    "benchmark": ("benchmarks.benchmark", "reference policies and agents on held-out patients: normalised scores"),
 }
 
 

@@ -153,3 +153,31 @@ def learning_curves_figure(curves: Mapping[str, Mapping[str, np.ndarray]], basel
     ax.set(xlabel="timesteps", ylabel="episode score", title=title)
     ax.legend(loc="lower right", fontsize="small")
     return fig
+
+
+def benchmark_figure(scores: Mapping[str, Mapping[str, tuple[float, tuple[float, float]]]],
+                     normalised: Mapping[str, bool], title: str):
+    """Each policy's mean score with its CI bar, one panel per family (family -> policy -> (mean, (lo, hi))).
+
+    A normalised family's panel marks 0 (the worse of limp and stiff) and 1 (the oracle); a family
+    without a normaliser shows raw scores and says so on its axis.
+    """
+    from matplotlib.figure import Figure
+
+    n = max(len(scores), 1)
+    fig = Figure(figsize=(4.2 * n, 4.0), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, n, squeeze=False)).ravel()
+    for ax, (family, by_policy) in zip(axes, scores.items()):
+        names = list(by_policy)
+        means = np.array([by_policy[p][0] for p in names], dtype=float)
+        ci = np.array([by_policy[p][1] for p in names], dtype=float).reshape(-1, 2)
+        x = np.arange(len(names))
+        ax.errorbar(x, means, yerr=np.abs(np.stack([means - ci[:, 0], ci[:, 1] - means])), fmt="o", capsize=4)
+        is_normalised = normalised.get(family, False)
+        if is_normalised:
+            for level in (0.0, 1.0):
+                ax.axhline(level, color="0.6", ls="--", lw=0.8)
+        ax.set_xticks(x, names, rotation=30, ha="right")
+        ax.set(title=family, ylabel="normalised score" if is_normalised else "raw score (no normaliser)")
+    fig.suptitle(title)
+    return fig

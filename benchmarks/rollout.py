@@ -3,7 +3,8 @@
 Evaluation (benchmarks/episodes.py, the runner), training's held-out evaluation (agents/evaluation.py),
 recording (benchmarks/record.py) and the recording benchmark (benchmarks/perf_recording.py) all run
 episodes through :func:`rollout`, as SB3's ``evaluate_policy`` serves both scripts and ``EvalCallback``.
-Policies come from :func:`load_policy`: a baseline by name or a trained agent's ``.zip``.
+Policies come from :func:`load_policy`: a baseline or a benchmark reference by name, or a trained agent's
+``.zip``.
 """
 
 from __future__ import annotations
@@ -18,6 +19,10 @@ import numpy as np
 from controllers.baselines import POLICIES
 
 BASELINE_NAMES = tuple(POLICIES)  # "fuzzy", "fixed", "stiff"
+# The benchmark's reference policies (issue 11): constant actions, and the two found per episode family.
+CONSTANT_REFERENCES = {"limp": -1.0, "nominal": 0.0, "stiff": 1.0}
+FAMILY_REFERENCES = ("best_fixed", "oracle")
+REFERENCE_NAMES = (*CONSTANT_REFERENCES, *FAMILY_REFERENCES)
 
 
 class Policy(Protocol):
@@ -27,26 +32,50 @@ class Policy(Protocol):
                 deterministic: bool = True) -> tuple[np.ndarray, Any]: ...
 
 
-def load_policy(spec: str | os.PathLike) -> Policy:
-    """A policy from a spec: a baseline name (``BASELINE_NAMES``) or the path of an agent's ``.zip``.
+def load_policy(spec: str | os.PathLike, family: str | None = None) -> Policy:
+    """A policy from a spec: a baseline name (``BASELINE_NAMES``), a benchmark reference
+    (``REFERENCE_NAMES``) or the path of an agent's ``.zip``.
 
-    Raises ValueError for any other spec, FileNotFoundError for a missing model file; a model file is
-    read by ``agents.policy.load_agent``, which names what is wrong with it (not an SB3 model, an
-    observation layout that does not match) and needs the 'rl' extra (ImportError with the hint).
+    The references come from ``controllers.references.make_reference(name, family)``; "best_fixed" and
+    "oracle" are per episode family (``bilateral_env.FAMILIES``) and need ``family``. Raises ValueError
+    for any other spec, a family-specific reference without a family or a reference its module does not
+    provide, FileNotFoundError for a missing model file; a model file is read by
+    ``agents.policy.load_agent``, which names what is wrong with it (not an SB3 model, an observation
+    layout that does not match) and needs the 'rl' extra (ImportError with the hint).
     """
     text = os.fspath(spec)
+    if text in REFERENCE_NAMES and (text not in BASELINE_NAMES or family is not None):
+        return _reference(text, family)
     if text in BASELINE_NAMES:
         from controllers.baselines import make_policy
 
         return make_policy(text)
     if not text.endswith(".zip"):
-        raise ValueError(f"unknown policy {text!r}: expected one of {list(BASELINE_NAMES)} or a path to a "
-                         "Stable-Baselines3 model ending in .zip")
+        raise ValueError(f"unknown policy {text!r}: expected one of {sorted({*BASELINE_NAMES, *REFERENCE_NAMES})} "
+                         "or a path to a Stable-Baselines3 model ending in .zip")
     if not Path(text).is_file():
         raise FileNotFoundError(f"policy model file not found: {text}")
     from agents.policy import load_agent  # torch and SB3 only when a model file is loaded
 
     return load_agent(Path(text))
+
+
+def _reference(name: str, family: str | None) -> Policy:
+    if name in FAMILY_REFERENCES and family is None:
+        raise ValueError(f"reference policy {name!r} is per episode family: give family= (one of the "
+                         "bilateral_env.FAMILIES)")
+    try:
+        from controllers.references import make_reference
+    except ModuleNotFoundError as exc:
+        if exc.name != "controllers.references":
+            raise
+        if name in CONSTANT_REFERENCES:  # until controllers/references.py exists: the same constant actions
+            from controllers.baselines import ConstantActionPolicy
+
+            return ConstantActionPolicy(CONSTANT_REFERENCES[name])
+        raise ValueError(f"reference policy {name!r} needs controllers/references.py (make_reference), which "
+                         "this checkout does not have") from exc
+    return make_reference(name, family)
 
 
 class Rollout(NamedTuple):
@@ -70,9 +99,14 @@ def rollout(env: Any, policy: Policy, seed: int, *, max_steps: int | None = None
 
     ``max_steps`` stops earlier (not a truncation: the env is not told). ``on_step(k, info)`` is called
     with ``k = 0`` and the reset's info after the reset, then with ``k`` and the post-step info after
-    the k-th step: the hook for rendering frames.
+    the k-th step: the hook for rendering frames. A privileged policy (``policy.privileged`` true, the
+    benchmark's oracle) reads the patient's ground truth: ``policy.observe(info)`` is called with the
+    reset's info and with each step's info, before the next ``predict``.
     """
+    observe = policy.observe if getattr(policy, "privileged", False) else None
     obs, info = env.reset(seed=seed)
+    if observe is not None:
+        observe(info)
     if on_step is not None:
         on_step(0, info)
     state, episode_start = None, np.ones(1, dtype=bool)
@@ -86,6 +120,8 @@ def rollout(env: Any, policy: Policy, seed: int, *, max_steps: int | None = None
         infos.append(info)
         actions.append(np.asarray(action, dtype=np.float64).copy())
         rewards.append(reward)
+        if observe is not None:
+            observe(info)
         if on_step is not None:
             on_step(len(infos), info)
         if terminated or truncated:

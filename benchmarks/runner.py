@@ -26,7 +26,7 @@ import io
 import json
 import sys
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -199,15 +199,19 @@ def store_episode(out_dir: Path, key: str, config: EpisodeConfig, metrics: dict[
 
 def read_stored_episode(out_dir: Path, key: str, config: EpisodeConfig) -> tuple[dict[str, Any] | None, str]:
     """(the stored episode document, "") if its files are complete and match; else (None, why not)."""
-    path = episode_json_path(out_dir, key)
+    document, problem = read_result_json(episode_json_path(out_dir, key))
+    problem = problem or _document_problem(document, key, config, series_path(out_dir, key))
+    return (None, problem) if problem else (document, "")
+
+
+def read_result_json(path: Path) -> tuple[Any, str]:
+    """(the parsed JSON of a result file, "") or (None, "not run" if it is absent, else why it is unreadable)."""
     if not path.is_file():
         return None, "not run"
     try:
-        document = json.loads(path.read_text())
+        return json.loads(path.read_text()), ""
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         return None, f"unreadable result file ({exc})"
-    problem = _document_problem(document, key, config, series_path(out_dir, key))
-    return (None, problem) if problem else (document, "")
 
 
 def _document_problem(document: Any, key: str, config: EpisodeConfig, npz_path: Path) -> str:
@@ -263,13 +267,19 @@ def load_results(results_dir: str | Path):
 
 # Per process, so that a worker loads each policy once; keyed by the model file's digest too, so that
 # a model file rewritten between two evaluations in one process is loaded again.
-_POLICY_CACHE: dict[tuple[str, str], Policy] = {}
+_POLICY_CACHE: dict[tuple[str, str, str | None], Policy] = {}
 
 
-def _policy(spec: str, sha256: str) -> Policy:
-    if (spec, sha256) not in _POLICY_CACHE:
-        _POLICY_CACHE[(spec, sha256)] = load_policy(spec)
-    return _POLICY_CACHE[(spec, sha256)]
+def cached_policy(spec: str, sha256: str, family: str | None = None) -> Policy:
+    """``load_policy(spec, family)``, loaded once per process. A privileged policy (the oracle) is not
+    kept: it holds what it observed of an episode, and no result may depend on the episodes before."""
+    key = (spec, sha256, family)
+    if key in _POLICY_CACHE:
+        return _POLICY_CACHE[key]
+    policy = load_policy(spec, family)
+    if not getattr(policy, "privileged", False):
+        _POLICY_CACHE[key] = policy
+    return policy
 
 
 def run_and_store(out_dir: str, key: str, config: EpisodeConfig) -> str:
@@ -277,7 +287,7 @@ def run_and_store(out_dir: str, key: str, config: EpisodeConfig) -> str:
     from bilateral_env.metrics import episode_metrics
 
     start = time.perf_counter()
-    policy = _policy(config.policy, config.policy_sha256)
+    policy = cached_policy(config.policy, config.policy_sha256)
     record, series = episodes.run_episode(config.env_id, policy, config.seed,
                                           **config.env_kwargs())
     store_episode(Path(out_dir), key, config, episode_metrics(record), series, time.perf_counter() - start)
@@ -305,8 +315,8 @@ def evaluate(policy_spec: str, design: Design, out_dir: str | Path, workers: int
     out_dir = Path(out_dir)
     digest = configs_digest()
     keyed = {episode_key(c, digest): c for c in episode_configs(policy_spec, design)}
-    todo = _episodes_to_run(out_dir, keyed)
-    _run_all(out_dir, todo, workers, total=len(keyed), progress=progress)
+    todo = episodes_to_run(out_dir, keyed)
+    run_all(out_dir, todo, workers, total=len(keyed), progress=progress)
     if todo and configs_digest() != digest:
         print("warning: a file under configs/ changed during the run; the episodes just run may mix the old "
               "and new configs: delete their files or rerun after the change settles", file=sys.stderr)
@@ -322,10 +332,13 @@ def evaluate(policy_spec: str, design: Design, out_dir: str | Path, workers: int
     return frame
 
 
-def _episodes_to_run(out_dir: Path, keyed: dict[str, EpisodeConfig]) -> dict[str, EpisodeConfig]:
+def episodes_to_run(out_dir: Path, keyed: dict[str, Any], read: Callable[[Path, str, Any], tuple[Any, str]] =
+                    read_stored_episode) -> dict[str, Any]:
+    """The episodes of ``keyed`` whose stored result ``read(out_dir, key, config)`` does not accept; each
+    one that is there but not accepted (corrupt, partial, another config) is reported on stderr."""
     todo = {}
     for key, config in keyed.items():
-        document, problem = read_stored_episode(out_dir, key, config)
+        document, problem = read(out_dir, key, config)
         if document is None:
             if problem != "not run":
                 print(f"redoing episode {key} ({config.env_id}, {config.subject}, seed {config.seed}): {problem}",
@@ -334,13 +347,17 @@ def _episodes_to_run(out_dir: Path, keyed: dict[str, EpisodeConfig]) -> dict[str
     return todo
 
 
-def _run_all(out_dir: Path, todo: dict[str, EpisodeConfig], workers: int, total: int, progress: bool) -> None:
+def run_all(out_dir: Path, todo: dict[str, Any], workers: int, total: int, progress: bool,
+            job: Callable[[str, str, Any], str] = run_and_store) -> None:
+    """``job(str(out_dir), key, config)`` for every episode of ``todo`` (key -> config), in a process pool
+    of ``workers`` spawned processes (in-process for one worker or one episode), with a progress bar
+    that starts at the ``total - len(todo)`` episodes already done. ``job`` must be a top-level function."""
     from tqdm import tqdm
 
     with tqdm(total=total, initial=total - len(todo), desc="episodes", unit="ep", disable=not progress) as bar:
         if workers == 1 or len(todo) <= 1:
             for key, config in todo.items():
-                run_and_store(str(out_dir), key, config)
+                job(str(out_dir), key, config)
                 bar.update()
             return
         import multiprocessing
@@ -348,7 +365,7 @@ def _run_all(out_dir: Path, todo: dict[str, EpisodeConfig], workers: int, total:
         # spawn: a fresh interpreter per worker, safe with MuJoCo's and OpenMP's threads.
         with ProcessPoolExecutor(max_workers=min(workers, len(todo)),
                                  mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = [pool.submit(run_and_store, str(out_dir), key, config) for key, config in todo.items()]
+            futures = [pool.submit(job, str(out_dir), key, config) for key, config in todo.items()]
             try:
                 for future in as_completed(futures):
                     future.result()

@@ -1,0 +1,462 @@
+"""``bilateral-bench benchmark``: the reference policies and any agents on held-out patients, per episode family.
+
+    bilateral-bench benchmark [--quick] [--policies NAME|PATH.zip ...] [--families passive active self]
+                              --out DIR [--workers 2]
+
+The design (issue 11, item 5). An episode of a family (``bilateral_env.FAMILIES``) is (env id, subject,
+Brunnstrom stage, seed): the held-out subjects S8, S9, S10 x stages 5, 6, 7 x seeds 0-9, the family's
+two env ids alternating by seed (even seeds the first id, odd seeds the second): 90 episodes per family
+and policy. ``--quick``: S8, stages 5 and 7, seeds 0 and 1 (4 per family and policy).
+
+Per episode: the raw score is the sum of the env's rewards (``Rollout.score``); each info key
+``metric_<name>`` (a float per step, in the unit its name gives) enters as its mean over the steps the
+episode ran; ``stopped`` says whether the watchdog's ``safety_stop`` ended it, with the reason.
+
+Normalised score, per family, as D4RL does it: with the mean raw scores over the family's episodes of
+the references, ``worst`` = the lower of limp's and stiff's and ``oracle`` = the oracle's, each episode's
+``norm = (raw - worst) / (oracle - worst)``: 0 is the worse constant extreme, 1 the privileged oracle.
+A family whose run lacks limp, stiff or oracle (or whose oracle is not above worst) is reported in raw scores only,
+and the report says why. Per policy: the mean over its episodes with a 95 % percentile bootstrap CI
+(resampling episodes, :data:`N_RESAMPLES` resamples, fixed seed). Paired comparisons resample the
+differences of the same episodes (same env id, subject, stage and seed).
+
+Outputs under ``--out``: ``episodes/<key>.json`` (one per policy x episode, written atomically; the key
+is the runner's hash of the episode's config and of every file under configs/, so a rerun reuses what
+is valid and reruns only what is missing, corrupt or stale), ``episodes.csv`` (one row per policy x
+episode), ``summary.json`` (:func:`summary_document`), ``report.md`` and ``figures/benchmark.png``.
+An unknown policy or family, or a missing model file, is refused before any episode runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import io
+import json
+import math
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from benchmarks import runner
+from benchmarks.atomic import atomic_write_bytes
+from benchmarks.rollout import FAMILY_REFERENCES, REFERENCE_NAMES, Rollout, load_policy, rollout_by_id
+from benchmarks.runner import BadInputError, file_sha256, policy_name
+from bilateral_env import BRUNNSTROM_STAGES, FAMILIES
+
+HELD_OUT_SUBJECTS = ("S8", "S9", "S10")  # issue 5: S1-S7 train, S8-S10 evaluate
+REFERENCE_POLICIES = ("limp", "nominal", "stiff", "best_fixed", "fuzzy", "oracle")
+METRIC_PREFIX = "metric_"
+N_RESAMPLES = 10_000
+BOOTSTRAP_SEED = 0
+CI_LEVEL = 0.95
+# The pairs the report compares (a - b), issue 11's "what it must show"; "best of" resolves per family.
+BEST_OF_SCHEDULERS = ("fuzzy", "best_fixed")
+COMPARISONS = (("fuzzy", "best_fixed"), ("oracle", BEST_OF_SCHEDULERS), ("limp", "fuzzy"), ("stiff", "fuzzy"))
+UNIT_SUFFIXES = {"mm": "mm", "m": "m", "n": "N", "s": "s", "deg": "deg", "rad": "rad", "j": "J", "w": "W",
+                 "pct": "%", "percent": "%", "frac": "fraction"}
+FIGURE_NAME = "benchmark.png"
+
+
+# ------------------------------------------------------------------------------------- the design
+
+@dataclass(frozen=True)
+class BenchmarkDesign:
+    """The patients and seeds of every family's episodes; ``max_steps`` cuts episodes (tests only)."""
+
+    subjects: tuple[str, ...] = HELD_OUT_SUBJECTS
+    stages: tuple[int, ...] = BRUNNSTROM_STAGES
+    seeds: tuple[int, ...] = tuple(range(10))
+    max_steps: int | None = None
+
+
+FULL = BenchmarkDesign()
+QUICK = BenchmarkDesign(subjects=("S8",), stages=(5, 7), seeds=(0, 1))
+
+
+@dataclass(frozen=True)
+class BenchmarkEpisode:
+    """Everything that determines one episode's result (configs/ enters its key separately)."""
+
+    policy: str
+    policy_sha256: str  # of the model file; "" for a reference (its parameters live in code and configs/)
+    family: str
+    env_id: str
+    subject: str
+    stage: int
+    seed: int
+    max_steps: int | None
+
+
+PAIR_COLUMNS = ("env_id", "subject", "stage", "seed")  # an episode of a family, the same for every policy
+
+
+def family_episodes(policy_spec: str, family: str, design: BenchmarkDesign, policy_sha256: str = "") -> list[
+        BenchmarkEpisode]:
+    """The family's episodes under one policy: subjects x stages x seeds, env ids alternating by seed."""
+    env_ids = FAMILIES[family]
+    return [BenchmarkEpisode(policy_spec, policy_sha256, family, env_ids[seed % len(env_ids)], subject, stage, seed,
+                             design.max_steps)
+            for subject in design.subjects for stage in design.stages for seed in design.seeds]
+
+
+def validate(policies: Sequence[str], families: Sequence[str], design: BenchmarkDesign) -> None:
+    """BadInputError naming the first wrong input; loads each policy once (per family where it differs)."""
+    if not families:
+        raise BadInputError("no family given")
+    unknown = [f for f in families if f not in FAMILIES]
+    if unknown:
+        raise BadInputError(f"unknown family(ies) {unknown}: valid are {list(FAMILIES)}")
+    if not policies:
+        raise BadInputError("no policy given")
+    names = [policy_name(p) for p in policies]
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise BadInputError(f"policy names must be distinct, {repeated} given more than once (a model file's "
+                            "name is its stem)")
+    runner.validate_design(runner.Design(subjects=design.subjects, seeds=design.seeds))
+    bad_stages = [s for s in design.stages if s not in BRUNNSTROM_STAGES]
+    if not design.stages or bad_stages:
+        raise BadInputError(f"stages must be Brunnstrom stages {BRUNNSTROM_STAGES}, got {list(design.stages)}")
+    if design.max_steps is not None and design.max_steps < 1:
+        raise BadInputError(f"max_steps must be at least 1, got {design.max_steps}")
+    for spec in policies:
+        for family in families if spec in FAMILY_REFERENCES else families[:1]:
+            try:
+                load_policy(spec, family)
+            except (ValueError, FileNotFoundError, ImportError) as exc:
+                raise BadInputError(f"policy {spec!r}: {exc}") from exc
+
+
+# ------------------------------------------------------------------------------------- one episode
+
+def metric_means(infos: Sequence[Mapping[str, Any]]) -> dict[str, float]:
+    """Each ``metric_<name>`` info key, by ``<name>``, averaged over the steps whose info holds it."""
+    names = sorted({key for info in infos for key in info if key.startswith(METRIC_PREFIX)})
+    return {key.removeprefix(METRIC_PREFIX): float(np.mean([float(info[key]) for info in infos if key in info]))
+            for key in names}
+
+
+def episode_result(episode: Rollout) -> dict[str, Any]:
+    """What the benchmark keeps of an episode: raw score, step count, the stop and the metric means."""
+    return {"raw": float(episode.score), "steps": int(episode.steps), "stopped": episode.safety_stop is not None,
+            "stop_reason": episode.safety_stop or "", "metrics": metric_means(episode.infos)}
+
+
+def result_path(out_dir: Path, key: str) -> Path:
+    return Path(out_dir) / "episodes" / f"{key}.json"
+
+
+def run_and_store(out_dir: str, key: str, config: BenchmarkEpisode) -> str:
+    """Run one episode and write its result file; a top-level function so that spawned workers can run it."""
+    start = time.perf_counter()
+    policy = runner.cached_policy(config.policy, config.policy_sha256, config.family)
+    episode = rollout_by_id(config.env_id, policy, config.seed, max_steps=config.max_steps,
+                            subject=config.subject, stage=config.stage)
+    document = {"hash": key, "config": dataclasses.asdict(config), "result": episode_result(episode),
+                "wall_s": time.perf_counter() - start}
+    atomic_write_bytes(result_path(Path(out_dir), key), json.dumps(document).encode())
+    return key
+
+
+def read_result(out_dir: Path, key: str, config: BenchmarkEpisode) -> tuple[dict[str, Any] | None, str]:
+    """(the stored result document, "") if its file is there and belongs to ``config``; else (None, why not)."""
+    document, problem = runner.read_result_json(result_path(out_dir, key))
+    if problem:
+        return None, problem
+    if not isinstance(document, dict) or not isinstance(document.get("result"), dict):
+        return None, "not a benchmark result file"
+    if document.get("hash") != key or document.get("config") != dataclasses.asdict(config):
+        return None, "result file belongs to another episode config"
+    return document, ""
+
+
+# ------------------------------------------------------------------------------------- statistics
+
+def bootstrap_ci(values: Sequence[float], n_resamples: int = N_RESAMPLES, level: float = CI_LEVEL,
+                 seed: int = BOOTSTRAP_SEED) -> tuple[float, float]:
+    """Percentile bootstrap CI of the mean: ``n_resamples`` resamples of the values with replacement."""
+    values = np.asarray(values, dtype=np.float64)
+    if values.size == 0:
+        return math.nan, math.nan
+    rng = np.random.default_rng(seed)
+    means = values[rng.integers(0, values.size, size=(n_resamples, values.size))].mean(axis=1)
+    alpha = (1.0 - level) / 2.0
+    lo, hi = np.percentile(means, [100.0 * alpha, 100.0 * (1.0 - alpha)])
+    return float(lo), float(hi)
+
+
+class Normaliser(NamedTuple):
+    """D4RL's normalisation of one family: ``worst`` -> 0, ``oracle`` -> 1 (family mean raw scores)."""
+
+    worst: float
+    oracle: float
+    worst_policy: str
+
+    def __call__(self, raw: np.ndarray | float) -> np.ndarray | float:
+        return (raw - self.worst) / (self.oracle - self.worst)
+
+
+def family_normaliser(raw_means: Mapping[str, float]) -> Normaliser | str:
+    """The family's normaliser from the policies' mean raw scores, or the reason there is none."""
+    missing = [name for name in ("limp", "stiff", "oracle") if name not in raw_means]
+    if missing:
+        return f"{' and '.join(missing)} not in the run: raw scores only"
+    worst_policy = min(("limp", "stiff"), key=lambda name: raw_means[name])
+    worst, oracle = raw_means[worst_policy], raw_means["oracle"]
+    if not oracle > worst:  # also NaN: a scale that inverts or vanishes would mislead
+        return (f"the oracle's mean raw score {oracle:.6g} is not above {worst_policy}'s {worst:.6g}: no scale, "
+                "raw scores only")
+    return Normaliser(float(worst), float(oracle), worst_policy)
+
+
+def normalise_frame(frame):
+    """Add the ``normalised`` column (NaN where a family has no normaliser); return (frame, normalisers)."""
+    frame = frame.copy()
+    frame["normalised"] = np.nan
+    normalisers: dict[str, Normaliser | str] = {}
+    for family, rows in frame.groupby("family", sort=False):
+        normaliser = family_normaliser(rows.groupby("policy")["raw"].mean().to_dict())
+        normalisers[family] = normaliser
+        if isinstance(normaliser, Normaliser):
+            frame.loc[rows.index, "normalised"] = normaliser(rows["raw"].to_numpy())
+    return frame, normalisers
+
+
+class PolicyStats(NamedTuple):
+    mean: float          # of the normalised score where the family has a normaliser, else of the raw score
+    ci: tuple[float, float]
+    raw_mean: float
+    metrics: dict[str, float]
+    stops: int
+    episodes: int
+
+
+def score_column(normaliser: Normaliser | str) -> str:
+    return "normalised" if isinstance(normaliser, Normaliser) else "raw"
+
+
+def policy_stats(rows, column: str, metric_names: Sequence[str]) -> PolicyStats:
+    values = rows[column].to_numpy(dtype=np.float64)
+    return PolicyStats(float(values.mean()), bootstrap_ci(values), float(rows["raw"].mean()),
+                       {m: float(rows[m].mean()) for m in metric_names}, int(rows["stopped"].sum()), len(rows))
+
+
+class Comparison(NamedTuple):
+    a: str
+    b: str
+    mean: float          # of a - b over the paired episodes
+    ci: tuple[float, float]
+    pairs: int
+
+
+def paired_difference(rows, a: str, b: str, column: str) -> Comparison:
+    """a - b over the episodes both ran (paired by env id, subject, stage and seed), with its bootstrap CI."""
+    left = rows[rows["policy"] == a].set_index(list(PAIR_COLUMNS))[column]
+    right = rows[rows["policy"] == b].set_index(list(PAIR_COLUMNS))[column]
+    diff = (left - right).dropna().to_numpy(dtype=np.float64)
+    mean = float(diff.mean()) if diff.size else math.nan
+    return Comparison(a, b, mean, bootstrap_ci(diff), int(diff.size))
+
+
+def family_comparisons(rows, stats: Mapping[str, PolicyStats], column: str) -> tuple[list[Comparison], list[str]]:
+    """The report's comparisons that the run allows, and a note for each it does not."""
+    done, notes = [], []
+    for a, b in COMPARISONS:
+        if isinstance(b, tuple):
+            present = [name for name in b if name in stats]
+            if not present:
+                notes.append(f"{a} vs the better of {' and '.join(b)}: neither in the run")
+                continue
+            b = max(present, key=lambda name: stats[name].mean)
+        if a in stats and b in stats:
+            done.append(paired_difference(rows, a, b, column))
+        else:
+            notes.append(f"{a} vs {b}: {' and '.join(n for n in (a, b) if n not in stats)} not in the run")
+    return done, notes
+
+
+# ------------------------------------------------------------------------------------- outputs
+
+def summary_document(stats: Mapping[str, Mapping[str, PolicyStats]]) -> dict[str, Any]:
+    """``{"families": {FAMILY: {POLICY: {"mean": x, "ci": [lo, hi], "stops": n, "episodes": n}}}}``."""
+    return {"families": {family: {policy: {"mean": s.mean, "ci": [s.ci[0], s.ci[1]], "stops": s.stops,
+                                           "episodes": s.episodes}
+                                  for policy, s in by_policy.items()}
+                         for family, by_policy in stats.items()}}
+
+
+def metric_label(name: str) -> str:
+    """A metric's column title: its name, with the unit its last word names (``ms_rms_mm`` -> mm)."""
+    unit = UNIT_SUFFIXES.get(name.rsplit("_", 1)[-1].lower())
+    return f"{name} ({unit})" if unit else name
+
+
+def _number(x: float, digits: int = 3) -> str:
+    return "n/a" if not np.isfinite(x) else f"{x:.{digits}f}"
+
+
+def _with_ci(mean: float, ci: tuple[float, float]) -> str:
+    return f"{_number(mean)} [{_number(ci[0])}, {_number(ci[1])}]"
+
+
+def report_markdown(stats, comparisons, notes, normalisers, metric_names, design: BenchmarkDesign,
+                    wall_s: float, episodes_run: int) -> str:
+    lines = ["# Benchmark: gain schedulers on held-out patients", "",
+             f"Design: subjects {', '.join(design.subjects)}; Brunnstrom stages "
+             f"{', '.join(map(str, design.stages))}; seeds {min(design.seeds)}-{max(design.seeds)} "
+             f"({len(design.seeds)}), each family's two env ids alternating by seed"
+             + (f"; episodes cut at {design.max_steps} steps (not comparable with full episodes)"
+                if design.max_steps else "") + ".",
+             f"Normalised score: 0 = the worse of limp's and stiff's mean raw score, 1 = the oracle's (per family); "
+             f"means with {CI_LEVEL:.0%} percentile bootstrap CIs ({N_RESAMPLES} resamples of the episodes, "
+             f"seed {BOOTSTRAP_SEED}). Metrics: the per-episode mean of the env's `metric_*` info keys, "
+             "averaged over episodes. Stops: episodes ended by the safety watchdog.",
+             f"This run computed {episodes_run} episodes in {wall_s:.0f} s (the rest were reused).", ""]
+    for family, by_policy in stats.items():
+        normaliser = normalisers[family]
+        lines += [f"## {family} ({', '.join(FAMILIES[family])})", ""]
+        if isinstance(normaliser, Normaliser):
+            lines += [f"Scale: 0 = {normaliser.worst_policy} ({normaliser.worst:.4f} raw), "
+                      f"1 = oracle ({normaliser.oracle:.4f} raw).", ""]
+            score_title = "normalised [95 % CI]"
+        else:
+            lines += [f"No normalised score: {normaliser}.", ""]
+            score_title = "raw [95 % CI]"
+        names = metric_names[family]
+        header = ["policy", score_title, "raw mean", *map(metric_label, names), "stops / episodes"]
+        lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        for policy, s in sorted(by_policy.items(), key=lambda item: -item[1].mean):
+            cells = [policy, _with_ci(s.mean, s.ci), _number(s.raw_mean, 4),
+                     *(_number(s.metrics[m]) for m in names), f"{s.stops} / {s.episodes}"]
+            lines.append("| " + " | ".join(cells) + " |")
+        if not names:
+            lines += ["", "The env reports no `metric_*` info keys."]
+        lines += ["", f"Paired differences ({score_title.split(' ')[0]}, a - b over the same episodes):", ""]
+        if comparisons[family]:
+            lines += ["| a - b | mean [95 % CI] | pairs | CI excludes 0 |", "|---|---|---|---|"]
+            for c in comparisons[family]:
+                excludes = "yes" if c.ci[0] > 0 or c.ci[1] < 0 else "no"
+                lines.append(f"| {c.a} - {c.b} | {_with_ci(c.mean, c.ci)} | {c.pairs} | {excludes} |")
+        lines += [f"- not compared: {note}" for note in notes[family]]
+        lines.append("")
+    lines += [f"![normalised score per policy and family](figures/{FIGURE_NAME})", ""]
+    return "\n".join(lines)
+
+
+def _figure_bytes(stats, normalisers) -> bytes:
+    from benchmarks.plots import benchmark_figure
+
+    fig = benchmark_figure({f: {p: (s.mean, s.ci) for p, s in by_policy.items()} for f, by_policy in stats.items()},
+                           {f: isinstance(n, Normaliser) for f, n in normalisers.items()},
+                           "Benchmark: score per policy and family (95 % bootstrap CI)")
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110)
+    return buffer.getvalue()
+
+
+# ------------------------------------------------------------------------------------- running
+
+class BenchmarkResult(NamedTuple):
+    frame: Any                                   # pandas DataFrame of episodes.csv
+    stats: dict[str, dict[str, PolicyStats]]     # family -> policy -> stats
+    summary: dict[str, Any]                      # summary.json's document
+    episodes_run: int
+    episodes_reused: int
+
+
+def benchmark(policies: Sequence[str] = REFERENCE_POLICIES, families: Sequence[str] = tuple(FAMILIES),
+              design: BenchmarkDesign = FULL, out_dir: str | Path = "results/benchmark", workers: int = 2,
+              progress: bool = True) -> BenchmarkResult:
+    """Run (or reuse) every policy x family episode and write the outputs (module docstring)."""
+    policies, families = list(policies), list(families)
+    validate(policies, families, design)
+    if workers < 1:
+        raise BadInputError(f"workers must be at least 1, got {workers}")
+    out_dir = Path(out_dir)
+    start = time.perf_counter()
+    digest = runner.configs_digest()
+    keyed = {}
+    for spec in policies:
+        sha = file_sha256(Path(spec)) if spec.endswith(".zip") else ""
+        for family in families:
+            keyed |= {runner.episode_key(c, digest): c for c in family_episodes(spec, family, design, sha)}
+    todo = runner.episodes_to_run(out_dir, keyed, read=read_result)
+    runner.run_all(out_dir, todo, workers, total=len(keyed), progress=progress, job=run_and_store)
+    if todo and runner.configs_digest() != digest:
+        print("warning: a file under configs/ changed during the run; the episodes just run may mix the old "
+              "and new configs: rerun after the change settles", file=sys.stderr)
+    frame, stats, summary = _write_outputs(_episodes_frame(out_dir, keyed), design, out_dir,
+                                           time.perf_counter() - start, len(todo))
+    return BenchmarkResult(frame, stats, summary, len(todo), len(keyed) - len(todo))
+
+
+def _episodes_frame(out_dir: Path, keyed: Mapping[str, BenchmarkEpisode]):
+    import pandas as pd
+
+    rows = []
+    for key, config in keyed.items():
+        document, problem = read_result(out_dir, key, config)
+        if document is None:
+            raise RuntimeError(f"episode {key} ({config}) has no valid result after the run: {problem}")
+        result = document["result"]
+        rows.append({"family": config.family, "policy": policy_name(config.policy), "env_id": config.env_id,
+                     "subject": config.subject, "stage": config.stage, "seed": config.seed, "hash": key,
+                     "raw": result["raw"], **{m: v for m, v in result["metrics"].items()},
+                     "steps": result["steps"], "stopped": result["stopped"], "stop_reason": result["stop_reason"]})
+    return pd.DataFrame(rows)
+
+
+def _write_outputs(frame, design: BenchmarkDesign, out_dir: Path, wall_s: float, episodes_run: int):
+    frame, normalisers = normalise_frame(frame)
+    fixed = ["family", "policy", "env_id", "subject", "stage", "seed", "hash", "raw", "normalised"]
+    tail = ["steps", "stopped", "stop_reason"]
+    metric_columns = [c for c in frame.columns if c not in fixed and c not in tail]
+    frame = frame[fixed + metric_columns + tail]
+    stats, comparisons, notes, metric_names = {}, {}, {}, {}
+    for family, rows in frame.groupby("family", sort=False):
+        column = score_column(normalisers[family])
+        metric_names[family] = [m for m in metric_columns if rows[m].notna().any()]
+        stats[family] = {policy: policy_stats(policy_rows, column, metric_names[family])
+                         for policy, policy_rows in rows.groupby("policy", sort=False)}
+        comparisons[family], notes[family] = family_comparisons(rows, stats[family], column)
+    summary = summary_document(stats)
+    atomic_write_bytes(out_dir / "episodes.csv", frame.to_csv(index=False).encode())
+    atomic_write_bytes(out_dir / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
+    atomic_write_bytes(out_dir / "figures" / FIGURE_NAME, _figure_bytes(stats, normalisers))
+    report = report_markdown(stats, comparisons, notes, normalisers, metric_names, design, wall_s, episodes_run)
+    atomic_write_bytes(out_dir / "report.md", report.encode())
+    return frame, stats, summary
+
+
+# ------------------------------------------------------------------------------------- command line
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--quick", action="store_true", help="S8, stages 5 and 7, seeds 0-1 (a smoke run)")
+    parser.add_argument("--policies", nargs="+", default=list(REFERENCE_POLICIES),
+                        help=f"reference names {list(REFERENCE_NAMES) + ['fuzzy']} or agent .zip paths "
+                             "(default: every reference)")
+    parser.add_argument("--families", nargs="+", default=list(FAMILIES), help=f"of {list(FAMILIES)}")
+    parser.add_argument("--out", required=True, help="results folder (resumed if it holds a run)")
+    parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    parser.add_argument("--max-steps", type=int, default=None,
+                        help="cut every episode after N steps (for tests; scores not comparable)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def main(args: argparse.Namespace) -> int:
+    design = dataclasses.replace(QUICK if args.quick else FULL, max_steps=args.max_steps)
+    try:
+        result = benchmark(args.policies, args.families, design, args.out, args.workers,
+                           progress=not args.no_progress)
+    except BadInputError as exc:
+        print(f"bilateral-bench benchmark: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"{len(result.frame)} episodes ({result.episodes_run} run, {result.episodes_reused} reused) -> "
+          f"{Path(args.out) / 'report.md'}")
+    return 0
