@@ -24,38 +24,59 @@ from numba import njit
 
 from .algebra import matmul
 from .config import ConfigError, bounds, config_path, from_mapping, load_yaml
-from .robots import inverse_task_inertia
 
 EXPM_TERMS = 12   # Taylor terms of the exponential (zoh_transition): below 1e-16 at norm <= 0.25
 
 
 @dataclass(frozen=True)
 class AdmittanceConfig:
-    """configs/admittance.yaml: nominal gains and the action's denormalisation (000 Fig. 3)."""
+    """configs/admittance.yaml: the action's denormalisation into gains (gain authority) and B0, K0.
 
-    damping_nominal: float = field(metadata=bounds(0.0, 5000.0, open_lo=True))
-    damping_scale: float = field(metadata=bounds(0.0, 5000.0))
-    damping_min: float = field(metadata=bounds(0.0, 5000.0, open_lo=True))
-    stiffness_nominal: float = field(metadata=bounds(0.0, 50000.0))
-    stiffness_scale: float = field(metadata=bounds(0.0, 50000.0))
+    U in [-1, 1] maps geometrically onto each gain's range, B = B_min (B_max / B_min)^((U + 1) / 2),
+    so that equal steps of U are equal ratios of the gain: a scheduler has the same resolution on a
+    compliant 50 N s/m as on a stiff 2000 N s/m (variable-impedance control spans decades). The whole
+    range is positive: nothing is ever clamped.
+    """
+
+    damping_range: tuple[float, float] = field(metadata=bounds(0.0, 1e5, open_lo=True))     # N s/m
+    stiffness_range: tuple[float, float] = field(metadata=bounds(0.0, 1e6, open_lo=True))   # N/m
+    damping_nominal: float = field(metadata=bounds(0.0, 1e5, open_lo=True))    # B0 (000 II.B), reset gains
+    stiffness_nominal: float = field(metadata=bounds(0.0, 1e6, open_lo=True))  # K0
     mass_scale: float = field(metadata=bounds(0.0, 100.0, open_lo=True))
+
+    def __post_init__(self) -> None:
+        for name, (lo, hi), nominal in (("damping", self.damping_range, self.damping_nominal),
+                                        ("stiffness", self.stiffness_range, self.stiffness_nominal)):
+            if not lo < hi:
+                raise ConfigError(f"admittance.yaml: {name}_range must be increasing, got [{lo}, {hi}]")
+            if not lo <= nominal <= hi:
+                raise ConfigError(f"admittance.yaml: {name}_nominal {nominal} is outside {name}_range [{lo}, {hi}]")
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> AdmittanceConfig:
-        cfg = from_mapping(cls, load_yaml(path or config_path("admittance.yaml")), "admittance.yaml")
-        # The whole action range must keep B >= B_min > 0 and K >= 0, so no gain is ever clamped.
-        if cfg.damping_nominal - cfg.damping_scale < cfg.damping_min:
-            raise ConfigError("admittance.yaml: damping_nominal - damping_scale must be >= damping_min "
-                              f"({cfg.damping_nominal} - {cfg.damping_scale} < {cfg.damping_min})")
-        if cfg.stiffness_nominal - cfg.stiffness_scale < 0:
-            raise ConfigError("admittance.yaml: stiffness_nominal - stiffness_scale must be >= 0 "
-                              f"({cfg.stiffness_nominal} - {cfg.stiffness_scale} < 0)")
-        return cfg
+        return from_mapping(cls, load_yaml(path or config_path("admittance.yaml")), "admittance.yaml")
 
     def gains(self, u_damping: np.ndarray, u_stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Denormalise U in [-1, 1] into B and K (delta B, delta K as changes to B0, K0; DESIGN.md)."""
-        return (self.damping_nominal + self.damping_scale * u_damping,
-                self.stiffness_nominal + self.stiffness_scale * u_stiffness)
+        """Denormalise U in [-1, 1] into B and K."""
+        return _geometric(u_damping, self.damping_range), _geometric(u_stiffness, self.stiffness_range)
+
+    def actions(self, damping: np.ndarray, stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The inverse of :meth:`gains`: (U_B, U_K) of gains B, K inside the ranges; ValueError outside."""
+        return (_geometric_inverse(damping, self.damping_range, "damping"),
+                _geometric_inverse(stiffness, self.stiffness_range, "stiffness"))
+
+
+def _geometric(u: np.ndarray, bounds_: tuple[float, float]) -> np.ndarray:
+    lo, hi = bounds_
+    return lo * (hi / lo) ** ((np.asarray(u, float) + 1.0) / 2.0)
+
+
+def _geometric_inverse(gain: np.ndarray, bounds_: tuple[float, float], name: str) -> np.ndarray:
+    lo, hi = bounds_
+    gain = np.asarray(gain, float)
+    if np.any(gain < lo * (1 - 1e-12)) or np.any(gain > hi * (1 + 1e-12)):
+        raise ValueError(f"{name} {gain} is outside the action's range [{lo}, {hi}]")
+    return 2.0 * np.log(gain / lo) / np.log(hi / lo) - 1.0
 
 
 class AdmittanceState:
@@ -69,11 +90,12 @@ class AdmittanceState:
         self.dp = np.zeros((2, 3))
         self.dv = np.zeros((2, 3))
 
-    def advance(self, J: np.ndarray, Minv_q: np.ndarray, base_R: np.ndarray, mirror_R: np.ndarray,
-                mass_scale: float, force: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, h: float) -> None:
-        """Integrate one period on the loop's force sample (000 eq. 2), held over the period."""
-        self.dp, self.dv = admittance_period(J, Minv_q, base_R, mirror_R, mass_scale, self.dp, self.dv, force,
-                                             damping, stiffness, h, EXPM_TERMS)
+    def advance(self, inverse_mass: np.ndarray, mirror_R: np.ndarray, mass_scale: float, force: np.ndarray,
+                damping: np.ndarray, stiffness: np.ndarray, h: float) -> None:
+        """Integrate one period on the loop's force sample (000 eq. 2), held over the period, with each
+        robot's inverse apparent mass at its handle (2, 3, 3), world axes (000 eq. 5)."""
+        self.dp, self.dv = admittance_period(inverse_mass, mirror_R, mass_scale, self.dp, self.dv, force, damping,
+                                             stiffness, h, EXPM_TERMS)
 
 
 @njit(cache=True)
@@ -140,17 +162,15 @@ def zoh_step(dp, dv, force, Minv, B, K, h, terms):
 
 
 @njit(cache=True)
-def admittance_period(J, Minv_q, base_R, mirror_R, mass_scale, dp, dv, force, B, K, h, terms):
-    """Both arms' admittance over one period: each robot's inverse apparent mass at its handle from its
-    frame Jacobian J[r] (6 x n) and the upper triangle of M_q^-1 (inverse_task_inertia, world axes),
-    the slave's rotated into the master's frame (R Minv R^T with the mirror rotation), divided by the
-    mass scale, then zoh_step. Returns (dp, dv) (2, 3)."""
+def admittance_period(Minv_world, mirror_R, mass_scale, dp, dv, force, B, K, h, terms):
+    """Both arms' admittance over one period from each robot's inverse apparent mass at its handle,
+    world axes (2, 3, 3; physics.Physics.inverse_apparent_masses): the slave's rotated into the
+    master's frame (R Minv R^T with the mirror rotation), divided by the mass scale, then zoh_step.
+    Returns (dp, dv) (2, 3)."""
     Minv = np.empty((2, 3, 3))
-    inverse_task_inertia(J[0], Minv_q[0], base_R[0], Minv[0])
-    world = np.empty((3, 3))
-    inverse_task_inertia(J[1], Minv_q[1], base_R[1], world)
+    Minv[0] = Minv_world[0]
     tmp = np.empty((3, 3))
-    matmul(mirror_R, world, tmp)
+    matmul(mirror_R, Minv_world[1], tmp)
     matmul(tmp, mirror_R.T, Minv[1])
     for r in range(2):
         for i in range(3):

@@ -199,9 +199,8 @@ class BilateralRehabEnv(gym.Env):
         self.damping, self.stiffness = damping, self.protocol.effective_stiffness(stiffness)
         physics = self.physics
         # 000 eq. 2 on the loop's force sample, with each robot's apparent mass (000 eq. 5).
-        self.admittance.advance(*physics.inertia_terms(), physics.base_rotations, self.mirror.R,
-                                self.configs.admittance.mass_scale, self.force_obs, self.damping, self.stiffness,
-                                self.dt)
+        self.admittance.advance(physics.inverse_apparent_masses(), self.mirror.R, self.configs.admittance.mass_scale,
+                                self.force_obs, self.damping, self.stiffness, self.dt)
         k = self.step_count + 1
         dp = self.admittance.dp
         self.desired = desired_trajectory(self.reference_path[min(k, self.n_nominal)], dp[0], dp[1])

@@ -30,6 +30,7 @@ from .robots import (
     JOINT_NAMES,
     RobotKinematics,
     RobotsConfig,
+    inverse_task_inertia,
     robot_targets,
     serial_chain_ik,
 )
@@ -364,12 +365,14 @@ class Physics:
                              self.kin["master"].chain, self.kin["slave"].chain, IK_ITERS, IK_TOL, IK_DAMPING,
                              IK_MAX_STEP)
 
-    def inertia_terms(self) -> tuple[np.ndarray, np.ndarray]:
-        """Each robot's handle Jacobian (2, 6, 6) and M_q^-1 upper triangle (2, 6, 6) now (pinocchio)."""
-        J, Minv_q = np.empty((2, 6, 6)), np.empty((2, 6, 6))
+    def inverse_apparent_masses(self) -> np.ndarray:
+        """Each robot's J_v M_q^-1 J_v^T at its handle now, world axes (2, 3, 3): the inverse of the
+        apparent mass (000 eq. 5) from pinocchio's Jacobian and M_q^-1."""
+        out = np.empty((2, 3, 3))
         for r, role in enumerate(ROLES):
-            J[r], Minv_q[r] = self.kin[role].inertia_terms(self.data.qpos[self.idx.robot_qpos[role]])
-        return J, Minv_q
+            J, Minv_q = self.kin[role].inertia_terms(self.data.qpos[self.idx.robot_qpos[role]])
+            inverse_task_inertia(J, Minv_q, self.base_rotations[r], out[r])
+        return out
 
     def simulate_period(self, q_new: np.ndarray, step: int, patient: PatientModel, mirror_R: np.ndarray,
                         rng: np.random.Generator) -> PeriodResult:

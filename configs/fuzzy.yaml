@@ -5,10 +5,11 @@
 #
 # Universe: E, EC and U are all normalised to [-1, 1]; inputs outside it are saturated to the edge.
 #
-# Output scales are NOT here: U in [-1, 1] is the env's action, and the env denormalises it into
-# delta B (N s/m) and delta K (N/m) with the keys damping_scale and stiffness_scale of
-# configs/admittance.yaml. Base gains B0, K0 and the mass M (000 eq. 5, from the robot model) are
-# the env's too.
+# Output: U in [-1, 1] is turned into delta B and delta K (000 Fig. 3) by the output scales below, about
+# the nominal B0, K0 of configs/admittance.yaml: B = B0 + U damping, K = K0 + U stiffness (the paper's
+# linear mapping; stated assumptions, calibrated against Tables 4-8). The scheduler then expresses
+# these gains in the env's action coordinates (admittance.yaml's geometric map), which must contain
+# B0 +- damping and K0 +- stiffness: checked when the scheduler is built.
 
 # Membership functions (Fig. 4(b) shows seven Gaussian curves per variable, without numbers).
 # Assumption: centres evenly spaced on [-1, 1] (NL = -1 ... PL = +1), and one width for all sets,
@@ -49,3 +50,7 @@ input_ranges:
   slave:
     force_n: 20.0
     dforce_n_per_s: 200.0
+# Output scales of delta B (N s/m) and delta K (N/m) at U = +-1.
+output_scales:
+  damping: 600.0
+  stiffness: 1700.0

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from bilateral_env.admittance import AdmittanceConfig
 from bilateral_env.layout import ACTION_SIZE, OBS_SIZE, ROLES, action_from_gains, obs_field
 from controllers.fuzzy import FuzzyConfig, FuzzyInference, InputRanges
 
@@ -47,16 +48,24 @@ class FuzzyGainScheduler:
     Input normalisation: :func:`scheduler_inputs`.
     """
 
-    def __init__(self, config: FuzzyConfig | None = None) -> None:
+    def __init__(self, config: FuzzyConfig | None = None, admittance: AdmittanceConfig | None = None) -> None:
         self.config = FuzzyConfig.load() if config is None else config
+        self.admittance = AdmittanceConfig.load() if admittance is None else admittance
         self.inference = FuzzyInference(self.config)
+        scales, adm = self.config.output_scales, self.admittance
+        for sign in (-1.0, 1.0):   # the paper's whole output range must be actions (ValueError if not)
+            adm.actions(adm.damping_nominal + sign * scales.damping, adm.stiffness_nominal + sign * scales.stiffness)
 
     def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
         obs = np.asarray(obs, dtype=np.float64)
         e, ec = scheduler_inputs(obs_field(obs, "force"), obs_field(obs, "dforce"), self.config.input_ranges)
         u = self.inference.infer(e, ec)
-        return np.clip(action_from_gains(u, u), -1.0, 1.0).astype(np.float32), state
+        scales, adm = self.config.output_scales, self.admittance
+        # 000 Fig. 3: delta B = U scale_B, delta K = U scale_K about B0, K0, then in the env's coordinates.
+        u_b, u_k = adm.actions(adm.damping_nominal + scales.damping * np.clip(u, -1.0, 1.0),
+                               adm.stiffness_nominal + scales.stiffness * np.clip(u, -1.0, 1.0))
+        return np.clip(action_from_gains(u_b, u_k), -1.0, 1.0).astype(np.float32), state
 
 
 class ConstantActionPolicy:
@@ -73,11 +82,18 @@ class ConstantActionPolicy:
         return np.full((*batch, ACTION_SIZE), self.value, dtype=np.float32), state
 
 
-class FixedGainAdmittance(ConstantActionPolicy):
-    """The non-adaptive admittance: U = 0 everywhere, i.e. constant nominal B0 and K0."""
+class FixedGainAdmittance:
+    """The non-adaptive admittance of the paper: constant nominal B0 and K0 (configs/admittance.yaml)."""
 
-    def __init__(self) -> None:
-        super().__init__(0.0)
+    def __init__(self, admittance: AdmittanceConfig | None = None) -> None:
+        adm = AdmittanceConfig.load() if admittance is None else admittance
+        u_b, u_k = adm.actions(np.full((2, 3), adm.damping_nominal), np.full((2, 3), adm.stiffness_nominal))
+        self.action = action_from_gains(u_b, u_k).astype(np.float32)
+
+    def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        batch = _batch_shape(np.asarray(obs))
+        return np.broadcast_to(self.action, (*batch, ACTION_SIZE)).copy(), state
 
 
 class StiffPositionControl(ConstantActionPolicy):
@@ -88,11 +104,27 @@ class StiffPositionControl(ConstantActionPolicy):
         super().__init__(1.0)
 
 
-POLICIES = {"fuzzy": FuzzyGainScheduler, "fixed": FixedGainAdmittance, "stiff": StiffPositionControl}
+class LimpAdmittance(ConstantActionPolicy):
+    """U = -1 everywhere: the lowest B and K of the action range (the robot yields to any push)."""
+
+    def __init__(self) -> None:
+        super().__init__(-1.0)
+
+
+class NominalAction(ConstantActionPolicy):
+    """U = 0 everywhere: the geometric middle of each gain range."""
+
+    def __init__(self) -> None:
+        super().__init__(0.0)
+
+
+POLICIES = {"fuzzy": FuzzyGainScheduler, "fixed": FixedGainAdmittance, "stiff": StiffPositionControl,
+            "limp": LimpAdmittance, "nominal": NominalAction}
 
 
 def make_policy(name: str) -> FuzzyGainScheduler | ConstantActionPolicy:
-    """A baseline policy by name: 'fuzzy' (with configs/fuzzy.yaml), 'fixed' or 'stiff'."""
+    """A baseline policy by name: 'fuzzy' (with configs/fuzzy.yaml), 'fixed' (B0, K0), or the constant
+    actions 'limp' (U = -1), 'nominal' (U = 0) and 'stiff' (U = +1)."""
     if name not in POLICIES:
         raise ValueError(f"unknown baseline policy {name!r}; valid names are {sorted(POLICIES)}")
     return POLICIES[name]()

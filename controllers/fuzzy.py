@@ -100,6 +100,14 @@ class InputRanges:
 
 
 @dataclass(frozen=True)
+class OutputScales:
+    """delta B (N s/m) and delta K (N/m) at U = +-1 (000 Fig. 3), about the nominal B0, K0."""
+
+    damping: float = field(metadata=bounds(0.0, 1e5))
+    stiffness: float = field(metadata=bounds(0.0, 1e6))
+
+
+@dataclass(frozen=True)
 class FuzzyConfig:
     """The fuzzy scheduler's assumptions, loaded from ``configs/fuzzy.yaml`` (the paper gives none)."""
 
@@ -110,6 +118,7 @@ class FuzzyConfig:
     centroid_resolution: int = field(metadata=bounds(3, 1_000_001))
     """Number of equally spaced points of the output universe used by ``centroid``."""
     input_ranges: InputRanges
+    output_scales: OutputScales
 
     def __post_init__(self) -> None:
         if self.defuzzification not in DEFUZZIFICATIONS:

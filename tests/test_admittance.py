@@ -59,22 +59,30 @@ def test_extreme_gains_stay_bounded():
         assert np.all(np.abs(dp) <= 0.05 + 1e-12)
 
 
-def test_config_refuses_a_range_that_would_need_clamping(tmp_path):
+def test_config_refuses_ranges_that_are_empty_or_miss_the_nominal_gains(tmp_path):
     path = tmp_path / "adm.yaml"
-    path.write_text("damping_nominal: 50\ndamping_scale: 45\ndamping_min: 10\nstiffness_nominal: 100\n"
-                    "stiffness_scale: 50\nmass_scale: 1\n")
-    with pytest.raises(ConfigError, match="damping_min"):
+    path.write_text("damping_range: [100, 50]\nstiffness_range: [10, 5000]\ndamping_nominal: 80\n"
+                    "stiffness_nominal: 100\nmass_scale: 1\n")
+    with pytest.raises(ConfigError, match="damping_range must be increasing"):
         AdmittanceConfig.load(path)
-    path.write_text("damping_nominal: 50\ndamping_scale: 10\ndamping_min: 10\nstiffness_nominal: 100\n"
-                    "stiffness_scale: 150\nmass_scale: 1\n")
-    with pytest.raises(ConfigError, match="stiffness_nominal - stiffness_scale"):
+    path.write_text("damping_range: [40, 3000]\nstiffness_range: [10, 5000]\ndamping_nominal: 800\n"
+                    "stiffness_nominal: 6000\nmass_scale: 1\n")
+    with pytest.raises(ConfigError, match="stiffness_nominal 6000.0 is outside"):
         AdmittanceConfig.load(path)
 
 
-def test_shipped_gain_range_keeps_b_positive_and_k_nonnegative():
+def test_action_maps_geometrically_onto_the_gain_ranges():
+    """U = -1, 0, +1 give the range's lower end, its geometric mean and its upper end; actions() inverts."""
     cfg = AdmittanceConfig.load()
-    b, k = cfg.gains(np.full(3, -1.0), np.full(3, -1.0))
-    assert np.all(b >= cfg.damping_min) and cfg.damping_min > 0 and np.all(k >= 0)
+    (b_lo, b_hi), (k_lo, k_hi) = cfg.damping_range, cfg.stiffness_range
+    b, k = cfg.gains(np.array([-1.0, 0.0, 1.0]), np.array([-1.0, 0.0, 1.0]))
+    np.testing.assert_allclose(b, [b_lo, np.sqrt(b_lo * b_hi), b_hi], rtol=1e-12)
+    np.testing.assert_allclose(k, [k_lo, np.sqrt(k_lo * k_hi), k_hi], rtol=1e-12)
+    u = np.linspace(-1, 1, 21)
+    np.testing.assert_allclose(cfg.actions(*cfg.gains(u, u)), [u, u], atol=1e-12)
+    assert np.all(b > 0) and np.all(k > 0)
+    with pytest.raises(ValueError, match="outside the action's range"):
+        cfg.actions(np.array([b_hi * 1.01]), np.array([k_lo]))
 
 
 def test_block_transition_equals_the_augmented_exponential():

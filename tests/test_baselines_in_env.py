@@ -33,10 +33,10 @@ def test_fuzzy_gains_stay_nominal_without_force_and_move_under_a_push():
     policy = FuzzyGainScheduler()
     obs[:] = 0.0  # an observation with no force and no force rate
     action = policy.predict(obs)[0]
-    np.testing.assert_array_equal(action, 0.0)
     info = env.step(action)[-1]
-    np.testing.assert_array_equal(info["damping"], adm.damping_nominal)
-    np.testing.assert_array_equal(info["stiffness"], adm.stiffness_nominal)
+    # U = 0 of Table 1 is the nominal B0, K0, expressed in the env's action coordinates (float32)
+    np.testing.assert_allclose(info["damping"], adm.damping_nominal, rtol=1e-5)
+    np.testing.assert_allclose(info["stiffness"], adm.stiffness_nominal, rtol=1e-5)
     u.data.xfrc_applied[u.model.body("master_handle").id, :3] = [0.0, 0.0, 20.0]
     for _ in range(5):
         obs, *_, info = env.step(policy.predict(obs)[0])

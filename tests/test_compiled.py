@@ -329,8 +329,7 @@ def test_admittance_period_equals_the_augmented_exponential_with_pinocchios_iner
     state = AdmittanceState()
     state.dp, state.dv = dp0.copy(), dv0.copy()
     mass_scale = u.configs.admittance.mass_scale
-    state.advance(*physics.inertia_terms(), physics.base_rotations, u.mirror.R, mass_scale, force, damping,
-                  stiffness, u.dt)
+    state.advance(physics.inverse_apparent_masses(), u.mirror.R, mass_scale, force, damping, stiffness, u.dt)
     for r, role in enumerate(("master", "slave")):
         kin = physics.kin[role]
         q = u.data.qpos[physics.idx.robot_qpos[role]]

@@ -105,8 +105,9 @@ def test_observation_layout_matches_env_state(make_env):
     np.testing.assert_allclose(layout.obs_field(obs, "damping"), info["damping"], rtol=1e-6)
     np.testing.assert_allclose(layout.obs_field(obs, "stiffness"), info["stiffness"], rtol=1e-6)
     adm = u.configs.admittance
-    np.testing.assert_allclose(info["damping"][1], adm.damping_nominal + 0.5 * adm.damping_scale)
-    np.testing.assert_allclose(info["stiffness"][0], adm.stiffness_nominal)
+    b_lo, b_hi = adm.damping_range
+    np.testing.assert_allclose(info["damping"][1], b_lo * (b_hi / b_lo) ** 0.75)   # U = 0.5: 3/4 of the log range
+    np.testing.assert_allclose(info["stiffness"][0], np.sqrt(np.prod(adm.stiffness_range)))   # U = 0
     np.testing.assert_allclose(layout.obs_field(obs, "track_err")[0], info["desired"] - info["master"], atol=1e-6)
 
 

@@ -43,6 +43,16 @@ TABLE_1_CELLS = [(ec, e, row.split()[1 + e_index])
                  for e_index, e in enumerate(LABELS)]
 
 CONFIG = FuzzyConfig.load()
+
+
+def paper_outputs(action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The fuzzy outputs U of an action, through 000 Fig. 3's linear map about B0, K0 (configs/fuzzy.yaml
+    output_scales) undone from the env's gains: (U for delta B, U for delta K), each (2, 3)."""
+    from bilateral_env.admittance import AdmittanceConfig
+
+    adm, scales = AdmittanceConfig.load(), CONFIG.output_scales
+    damping, stiffness = adm.gains(*gains_from_action(action))
+    return ((damping - adm.damping_nominal) / scales.damping, (stiffness - adm.stiffness_nominal) / scales.stiffness)
 CENTRES = np.array(CONFIG.u.centres)
 NARROW_SIGMA = 0.03  # neighbours at 1/3 then have membership exp(-61.7): each cell fires one rule
 
@@ -339,7 +349,7 @@ def observation(master_force=(0, 0, 0), master_dforce=(0, 0, 0), slave_force=(0,
 def test_fuzzy_scheduler_keeps_nominal_gains_without_force():
     action, state = FuzzyGainScheduler().predict(observation(), state="kept")
     assert action.dtype == np.float32 and action.shape == (ACTION_SIZE,)
-    np.testing.assert_array_equal(action, np.zeros(ACTION_SIZE))
+    np.testing.assert_allclose(np.concatenate(paper_outputs(action)), 0.0, atol=1e-5)   # B0 and K0
     assert state == "kept"
 
 
@@ -348,12 +358,12 @@ def test_fuzzy_scheduler_yields_to_a_steady_push_in_either_direction():
     push_x, _ = scheduler.predict(observation(master_force=(15.0, 0, 0)))
     push_minus_x, _ = scheduler.predict(observation(master_force=(-15.0, 0, 0)))
     np.testing.assert_array_equal(push_x, push_minus_x)
-    u_damping, u_stiffness = gains_from_action(push_x)
+    u_damping, u_stiffness = paper_outputs(push_x)
     expected = FuzzyInference(CONFIG).infer(15.0 / CONFIG.input_ranges.master.force_n, 0.0)
     assert expected < -0.3  # Table 1: E = PS..PM, EC = O gives NS..NM: the robot yields
-    np.testing.assert_allclose(u_damping[0], [expected, 0, 0], atol=1e-7)
-    np.testing.assert_array_equal(u_damping, u_stiffness)
-    np.testing.assert_array_equal(u_damping[1], 0.0)
+    np.testing.assert_allclose(u_damping[0], [expected, 0, 0], atol=1e-5)
+    np.testing.assert_allclose(u_damping, u_stiffness, atol=1e-5)
+    np.testing.assert_allclose(u_damping[1], 0.0, atol=1e-5)
 
 
 def test_fuzzy_scheduler_yields_more_to_a_growing_push_and_stiffens_on_release():
@@ -361,7 +371,7 @@ def test_fuzzy_scheduler_yields_more_to_a_growing_push_and_stiffens_on_release()
 
     def u_slave_y(force, dforce):
         action, _ = scheduler.predict(observation(slave_force=(0, force, 0), slave_dforce=(0, dforce, 0)))
-        return gains_from_action(action)[1][1, 1]
+        return paper_outputs(action)[1][1, 1]
 
     ranges = CONFIG.input_ranges.slave
     rate = 2.0 / 3.0 * ranges.dforce_n_per_s   # EC at PM / NM
@@ -369,7 +379,7 @@ def test_fuzzy_scheduler_yields_more_to_a_growing_push_and_stiffens_on_release()
     assert growing < steady < 0.0 < released
     # The slave uses its own ranges (configs/fuzzy.yaml input_ranges.slave).
     expected = FuzzyInference(CONFIG).infer(8.0 / ranges.force_n, rate / ranges.dforce_n_per_s)
-    assert growing == pytest.approx(expected, abs=1e-7)
+    assert growing == pytest.approx(expected, abs=1e-5)
 
 
 @pytest.mark.parametrize("name", ["fuzzy", "fixed", "stiff"])
@@ -384,8 +394,16 @@ def test_policies_batch_equals_rows_and_stays_in_bounds(name):
 
 
 def test_fixed_and_stiff_actions():
+    """'fixed' holds the paper's B0, K0 (configs/admittance.yaml) for every observation; 'stiff' is U = +1."""
+    from bilateral_env.admittance import AdmittanceConfig
+
+    adm = AdmittanceConfig.load()
     obs = np.zeros((3, OBS_SIZE))
-    np.testing.assert_array_equal(FixedGainAdmittance().predict(obs)[0], np.zeros((3, ACTION_SIZE)))
+    fixed = FixedGainAdmittance().predict(obs)[0]
+    assert fixed.shape == (3, ACTION_SIZE)
+    damping, stiffness = adm.gains(*gains_from_action(fixed))
+    np.testing.assert_allclose(damping, adm.damping_nominal, rtol=1e-5)
+    np.testing.assert_allclose(stiffness, adm.stiffness_nominal, rtol=1e-5)
     np.testing.assert_array_equal(StiffPositionControl().predict(obs[0])[0], np.ones(ACTION_SIZE))
 
 
@@ -397,5 +415,5 @@ def test_policies_refuse_a_wrong_observation_size(name):
 
 def test_make_policy_lists_valid_names():
     assert isinstance(make_policy("fuzzy"), FuzzyGainScheduler)
-    with pytest.raises(ValueError, match=r"'rigid'.*\['fixed', 'fuzzy', 'stiff'\]"):
+    with pytest.raises(ValueError, match=r"'rigid'.*\['fixed', 'fuzzy', 'limp', 'nominal', 'stiff'\]"):
         make_policy("rigid")

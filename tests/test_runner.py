@@ -107,7 +107,7 @@ def test_passive_episode_series_intended_is_the_reference_and_rewards_sum():
     assert record["protocol"] == "passive"
     np.testing.assert_allclose(record["intended"][:, 0], record["reference"], rtol=0, atol=1e-12)
     np.testing.assert_allclose(record["intended"][:, 1], record["reference"], rtol=0, atol=1e-12)
-    np.testing.assert_array_equal(series["action"], 0.0)  # the fixed baseline's U = 0
+    assert np.all(series["action"] == series["action"][0])  # the fixed baseline's constant B0, K0
     assert record["arm_q_affected"].shape == (len(series["t"]), 7)
     np.testing.assert_array_equal(series["reward"], sum(series[f"reward_{t}"] for t in TERMS))
 
