@@ -228,6 +228,12 @@ def test_privileged_policy_observes_the_reset_and_every_step_info_before_predict
     assert unprivileged.log == ["predict"] * 3
 
 
+def test_policy_labels():
+    assert bench.policy_label("fuzzy") == "fuzzy"
+    assert bench.policy_label("runs/ppo_active_seed0/model.zip") == "ppo_active_seed0"
+    assert bench.policy_label("agents/sac_best.zip") == "sac_best"
+
+
 def test_family_references_need_a_family():
     with pytest.raises(ValueError, match="per episode family"):
         load_policy("oracle")
@@ -327,3 +333,20 @@ def test_cli_reports_bad_input_and_exits_2(tmp_path, capsys, count_runs):
     code = cli.main(["benchmark", "--quick", "--policies", "nope", "--out", str(tmp_path / "out")])
     assert code == 2 and count_runs == []
     assert "bilateral-bench benchmark: error: policy 'nope': unknown policy 'nope'" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_quick_run_of_every_reference_takes_under_two_minutes(tmp_path):
+    import time
+
+    pytest.importorskip("controllers.references", reason="the reference policies are not written yet")
+    start = time.perf_counter()
+    result = bench.benchmark(bench.REFERENCE_POLICIES, tuple(FAMILIES), bench.QUICK, tmp_path, workers=2,
+                             progress=False)
+    assert time.perf_counter() - start < 120.0
+    assert result.episodes_run == len(bench.REFERENCE_POLICIES) * len(FAMILIES) * 4
+    for family in FAMILIES:
+        by_policy = result.summary["families"][family]
+        assert set(by_policy) == set(bench.REFERENCE_POLICIES)
+        assert all(entry["episodes"] == 4 for entry in by_policy.values())
+        assert by_policy["oracle"]["mean"] == pytest.approx(1.0)
