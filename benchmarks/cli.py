@@ -19,6 +19,7 @@ SUBCOMMANDS = {
     "train": ("agents.train", "train a learned gain scheduler with Stable-Baselines3"),
     "compare": ("benchmarks.compare", "compare baselines and trained agents on held-out subjects"),
     "benchmark": ("benchmarks.benchmark", "reference policies and agents on held-out patients: normalised scores"),
+    "search-references": ("benchmarks.search_references", "search the best fixed gains and the oracle's table"),
 }
 
 

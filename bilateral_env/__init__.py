@@ -26,11 +26,15 @@ ENV_IDS = {
     "BilateralSelfCooperative-v0": ("self_cooperative", "square"),
 }
 
+# v1: the same protocols with the adaptive patient (issue 11; configs/patient.yaml): it rests and moves,
+# holds, changes its target, has spasms and tires, so that no fixed gain suits it. The benchmark's ids.
+ADAPTIVE_IDS = {env_id.replace("-v0", "-v1"): combo for env_id, combo in ENV_IDS.items()}
+
 # The benchmark's episode families: one per protocol family of 000 II.C, each over its exercises.
 FAMILIES = {
-    "passive": ("BilateralPassive-v0", "BilateralPassiveAbduction-v0"),
-    "active": ("BilateralActive-v0", "BilateralActiveAbduction-v0"),
-    "self": ("BilateralSelfMimic-v0", "BilateralSelfCooperative-v0"),
+    "passive": ("BilateralPassive-v1", "BilateralPassiveAbduction-v1"),
+    "active": ("BilateralActive-v1", "BilateralActiveAbduction-v1"),
+    "self": ("BilateralSelfMimic-v1", "BilateralSelfCooperative-v1"),
 }
 BRUNNSTROM_STAGES = (5, 6, 7)   # 000 Table 2
 
@@ -43,7 +47,8 @@ def _stage_variant(env_id: str, stage: int) -> str:
 # Patient variants are registered ids (as MyoSuite registers its impairments): every protocol and
 # exercise with the affected arm at each Brunnstrom stage, e.g. "BilateralActive-Stage5-v0".
 STAGE_VARIANT_IDS = {_stage_variant(env_id, stage): (protocol, exercise, stage)
-                     for env_id, (protocol, exercise) in ENV_IDS.items() for stage in BRUNNSTROM_STAGES}
+                     for env_id, (protocol, exercise) in (ENV_IDS | ADAPTIVE_IDS).items()
+                     for stage in BRUNNSTROM_STAGES}
 
 
 def episode_steps(exercise: str, control_rate: float = CONTROL_RATE, exercises: ExercisesConfig | None = None) -> int:
@@ -54,7 +59,11 @@ def episode_steps(exercise: str, control_rate: float = CONTROL_RATE, exercises: 
 def _register_all() -> None:
     cfg = ExercisesConfig.load()
     variants = {env_id: {"protocol": p, "exercise": e} for env_id, (p, e) in ENV_IDS.items()}
+    variants |= {env_id: {"protocol": p, "exercise": e} for env_id, (p, e) in ADAPTIVE_IDS.items()}
     variants |= {env_id: {"protocol": p, "exercise": e, "stage": s} for env_id, (p, e, s) in STAGE_VARIANT_IDS.items()}
+    for env_id in variants:
+        if env_id.endswith("-v1"):
+            variants[env_id]["behaviour"] = "adaptive"
     for env_id, kwargs in variants.items():
         if kwargs["protocol"] not in PROTOCOLS:
             raise KeyError(f"{env_id}: unknown protocol {kwargs['protocol']!r}")

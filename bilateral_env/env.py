@@ -19,9 +19,10 @@ from gymnasium import spaces
 from . import layout, metrics
 from .admittance import AdmittanceState
 from .config import ConfigError, replace_checked
-from .patient import PatientConfig, PatientModel
+from .intention import fatigue_capacity, spasm_levels
+from .patient import Behaviour, PatientConfig, PatientModel, spasm_dofs
 from .physics import Configs, Physics, default_configs
-from .protocols import Protocol, desired_trajectory, get_protocol
+from .protocols import BEHAVIOURS, Protocol, desired_trajectory, get_protocol
 from .trajectories import episode_steps, exercise_duration
 
 
@@ -34,11 +35,13 @@ class EnvOptions:
     subject: str
     stage: int
     master: str
+    behaviour: str
     control_rate: float
     servo_rate: float
 
     @staticmethod
-    def validated(protocol: Protocol, exercise, subject, stage, master, control_rate, servo_rate) -> EnvOptions:
+    def validated(protocol: Protocol, exercise, subject, stage, master, behaviour, control_rate,
+                  servo_rate) -> EnvOptions:
         exercise = exercise or protocol.exercises[0]
         if exercise not in protocol.exercises:
             raise ValueError(f"exercise {exercise!r} is not part of the {protocol.name} protocol; "
@@ -48,9 +51,11 @@ class EnvOptions:
             raise ValueError(f"stage must be a Brunnstrom stage 5, 6 or 7 (000 Table 2), got {stage!r}")
         if master not in ("ur10", "ur5"):
             raise ValueError(f"master must be 'ur10' or 'ur5', got {master!r}")
+        if behaviour not in BEHAVIOURS:
+            raise ValueError(f"behaviour must be one of {BEHAVIOURS}, got {behaviour!r}")
         if not (isinstance(control_rate, int | float) and 0 < control_rate <= 100):
             raise ValueError(f"control_rate must be in (0, 100] Hz, got {control_rate!r}")
-        return EnvOptions(protocol.name, exercise, subject, int(stage), master, float(control_rate),
+        return EnvOptions(protocol.name, exercise, subject, int(stage), master, behaviour, float(control_rate),
                           float(servo_rate))
 
 
@@ -105,11 +110,11 @@ class BilateralRehabEnv(gym.Env):
 
     def __init__(self, protocol: str = "active", exercise: str | None = None, subject: str = "S5",
                  stage: int | None = None, master: str = "ur10", patient: dict[str, Any] | None = None,
-                 control_rate: float = 10.0, servo_rate: float = 500.0, render_mode: str | None = None,
-                 configs: Configs | None = None):
+                 behaviour: str = "paper", control_rate: float = 10.0, servo_rate: float = 500.0,
+                 render_mode: str | None = None, configs: Configs | None = None):
         self.protocol = get_protocol(protocol)
-        self.options = opts = EnvOptions.validated(self.protocol, exercise, subject, stage, master, control_rate,
-                                                   servo_rate)
+        self.options = opts = EnvOptions.validated(self.protocol, exercise, subject, stage, master, behaviour,
+                                                   control_rate, servo_rate)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode {render_mode!r} is not one of {self.metadata['render_modes']}")
         self.render_mode = render_mode
@@ -148,10 +153,11 @@ class BilateralRehabEnv(gym.Env):
         physics.reset()
         physics.sensors.draw_bias(rng)
         intended = self._draw_intention(rng)
+        self.behaviour = self._draw_behaviour(rng, len(intended) + 1)
         profiles = (self.patient_cfg.unaffected, self.patient_cfg.stage(self.options.stage))
         self.patient = PatientModel(self.patient_cfg, profiles, physics.neural_dt, physics.q_arm0,
                                     intended if self.protocol.voluntary else None, rng, len(intended) + 1,
-                                    self.options.subject)
+                                    self.options.subject, self.behaviour)
         physics.settle_and_tare()
         self._start_controller()
         signals = self._signals()
@@ -165,12 +171,28 @@ class BilateralRehabEnv(gym.Env):
         neural_dt = self.physics.neural_dt
         n = int(round(exercise_duration(self.configs.exercises, self.options.exercise) / neural_dt)) + 2
         t = np.arange(n) * neural_dt
-        p_master, p_slave = self.protocol.intended_paths(t, self._reference_at(t), self.configs.exercises,
-                                                         self.options.exercise, self.patient_cfg,
-                                                         self.options.subject, rng)
+        self.intention = self.protocol.intention(t, self._reference_at(t), self.configs.exercises,
+                                                 self.options.exercise, self.patient_cfg, self.options.subject,
+                                                 self.options.behaviour, rng)
+        p_master, p_slave = self.intention.master, self.intention.slave
         self._intended_master_frame = np.stack([p_master, p_slave], axis=1)
         self.intended = np.stack([p_master, self.mirror.to_slave(p_slave)], axis=1)
         return self.intended
+
+    def _draw_behaviour(self, rng: np.random.Generator, n_ticks: int) -> Behaviour:
+        """The patient's drive per neural tick: the intention's effort; for the adaptive patient also the
+        arms' fatigue and the affected arm's spasms (configs/patient.yaml); drawn after the intention."""
+        effort = np.concatenate([self.intention.effort, self.intention.effort[-1:]])   # (n_ticks, 2)
+        if self.options.behaviour == "paper":
+            return Behaviour.none(n_ticks)._replace(effort=effort)
+        t = np.arange(n_ticks) * self.physics.neural_dt
+        span = exercise_duration(self.configs.exercises, self.options.exercise)
+        profiles = (self.patient_cfg.unaffected, self.patient_cfg.stage(self.options.stage))
+        capacity = np.stack([fatigue_capacity(t, p.fatigue, span) for p in profiles], axis=1)
+        spasm = np.stack([spasm_levels(t, p.spasm_rate, self.patient_cfg.spasm.duration, rng) for p in profiles], 1)
+        dofs = np.stack([spasm_dofs(self.patient_cfg.spasm.pattern, p.spasm_torque, side)
+                         for p, side in zip(profiles, self.physics.sides)])
+        return Behaviour(effort, capacity, spasm, dofs)
 
     def _start_controller(self) -> None:
         nominal = self.configs.admittance
@@ -184,7 +206,7 @@ class BilateralRehabEnv(gym.Env):
         self.dforce_obs = np.zeros((2, 3))
         self.force_true = np.zeros((2, 3))
         self.desired = self.reference_path[0].copy()
-        self.desired_history = [self.desired.copy()] * 4
+        self.handle_history: list[np.ndarray] = []   # the last 4 post-step handle positions, master's frame
         self.patient.start(self.physics.hand_positions())
         self.physics.start_servo(self.q_target)
 
@@ -210,21 +232,24 @@ class BilateralRehabEnv(gym.Env):
         self.dforce_obs = (result.force_measured - self.force_obs) / self.dt
         self.force_obs, self.force_true, stop = result.force_measured, result.force_true, result.stop
         self.step_count = k
-        # The first post-step DT stands for the samples before it, as metrics.desired_jerk pads the
-        # episode's series, so the summed smoothness reward equals the episode score's term exactly.
-        history = [self.desired.copy()] * 3 if k == 1 else self.desired_history[1:]
-        self.desired_history = history + [self.desired.copy()]
         signals = self._signals()
+        # The first post-step sample stands for the ones before it, as metrics.backward_jerk pads the
+        # episode's series, so the summed jerk reward equals the episode score's term exactly.
+        handles = np.stack([signals["master"], signals["slave_mapped"]])
+        self.handle_history = ([handles] * 3 if k == 1 else self.handle_history[1:]) + [handles]
         if stop is not None and stop.startswith("simulator_instability"):
             # The state is not finite: no reward is earned and the last valid observation is returned.
-            terms = dict.fromkeys(metrics.TERMS, 0.0)
+            errors = dict.fromkeys(metrics.ERROR_TERMS, 0.0)
             obs = self._last_obs.copy()
         else:
-            terms = self._reward_terms(signals, stopped=stop is not None)
+            errors = self._errors(signals)
             obs = self._observation(signals)
+        terms = metrics.step_reward_terms(self.score_cfg, self.protocol.family, errors, n_nominal=self.n_nominal,
+                                          step=k, stopped=stop is not None)
         reward = float(sum(terms.values()))
         self._last_obs = obs.copy()
         info = self._info(signals, stopped=stop, terms=terms)
+        info.update({f"metric_{term}_{unit}": errors[term] for term, unit in metrics.ERROR_UNITS.items()})
         if self.render_mode == "human":
             self.render()
         return obs, reward, stop is not None, False, info
@@ -238,16 +263,16 @@ class BilateralRehabEnv(gym.Env):
         velocity[1] = self.mirror.vector_to_master(velocity[1])
         return {"master": handles[0], "slave": handles[1], "slave_mapped": self.mirror.to_master(handles[1]),
                 "intended": self._intended_master_frame[k].copy(), "velocity": velocity,
-                "force": self.force_true.copy()}
+                "force": self.force_true.copy(), "tick": k}
 
-    def _reward_terms(self, s: dict[str, np.ndarray], stopped: bool) -> dict[str, float]:
-        sig = metrics.sample_signals(desired=self.desired, master=s["master"], slave_mapped=s["slave_mapped"],
-                                     force=s["force"], intended=s["intended"], velocity=s["velocity"])
-        p_t3, p_t2, p_t1, p_t = self.desired_history
-        jerk = metrics.last_jerk(p_t, p_t1, p_t2, p_t3, self.dt)
-        scalars = {k: float(v) for k, v in sig.items()}
-        return metrics.step_reward_terms(self.score_cfg, n_nominal=self.n_nominal, jerk=jerk, stopped=stopped,
-                                         **scalars)
+    def _errors(self, s: dict[str, np.ndarray]) -> dict[str, float]:
+        """The score's errors of this step in physical units (metrics.step_errors)."""
+        p_t3, p_t2, p_t1, p_t = self.handle_history
+        jerk = [metrics.last_jerk(p_t[r], p_t1[r], p_t2[r], p_t3[r], self.dt) for r in range(2)]
+        reference = self.reference_path[min(self.step_count, self.n_nominal)] if self.protocol.has_reference else None
+        errors = metrics.step_errors(reference=reference, master=s["master"], slave_mapped=s["slave_mapped"],
+                                     intended=s["intended"], force=s["force"], jerk=jerk)
+        return {term: float(value) for term, value in errors.items()}
 
     def _observation(self, signals: dict[str, np.ndarray]) -> np.ndarray:
         """The layout.py observation, written field by field into a fresh float32 array (a copy)."""
@@ -273,6 +298,9 @@ class BilateralRehabEnv(gym.Env):
             "force": s["force"], "force_measured": self.force_obs.copy(), "intended": s["intended"],
             "velocity": s["velocity"], "damping": self.damping.copy(), "stiffness": self.stiffness.copy(),
             "arm_q": self.physics.arm_angles(), "safety_stop": stopped, "n_nominal": self.n_nominal,
+            # the patient's ground truth (intention.PHASES; effort, capacity and spasm level per arm)
+            "phase": self.intention.phase[s["tick"]].copy(), "effort": self.behaviour.effort[s["tick"]].copy(),
+            "capacity": self.behaviour.capacity[s["tick"]].copy(), "spasm": self.behaviour.spasm[s["tick"]].copy(),
         }
         if terms is not None:
             info.update({f"reward_{name}": value for name, value in terms.items()})

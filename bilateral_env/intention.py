@@ -1,18 +1,26 @@
 """The patient's intention: the hand paths a patient means to make (the ground truth of the metrics).
 
-Active protocol (000 II.C.2): each hand departs from the reference by smooth bounded pushes and a
-continuous wobble. Self protocols: the square itself (trajectories.square_path). Plain NumPy, drawn
-once per episode at reset from the env's generator.
+The paper's patient (v0 ids, the reproduction of 000's experiment): in the active protocol each hand
+departs from the reference by smooth bounded pushes and a continuous wobble (000 II.C.2); in the self
+protocols it draws the square itself (trajectories.square_path).
+
+The adaptive patient (v1 ids, the benchmark; issue 11) does what a fixed gain handles badly: it rests
+on the reference and then moves off it in minimum-jerk excursions with holds, sometimes changing its
+target part-way (active); it draws the square at its own, varying pace with hesitations (self); its
+affected arm has spasms and tires. Plain NumPy, drawn once per episode at reset from the env's
+generator; the phase and effort are the ground truth in ``info``.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from .trajectories import SquareExercise, minimum_jerk, square_corners
+
 if TYPE_CHECKING:
-    from .patient import ActiveIntention
+    from .patient import ActiveIntention, ActiveProgram, SelfProgram
 
 
 def raised_cosine_bumps(t: np.ndarray, onsets: np.ndarray, durations: np.ndarray,
@@ -59,3 +67,104 @@ def wobble(t: np.ndarray, rms: float, frequency: float, plane_axes: tuple[int, i
         out[:, axis] = rms * np.sqrt(2.0 / n_components) * waves.sum(axis=1)
     ramp = np.clip(t / 2.0, 0.0, 1.0)[:, None]  # fade in over 2 s
     return out * ramp
+
+
+# ------------------------------------------------------------------ the adaptive patient (issue 11)
+REST, MOVE, HOLD = 0, 1, 2
+PHASES = ("rest", "move", "hold")   # info["phase"] codes: resting on the reference, moving, holding still
+HESITATION_AT = (0.3, 0.7)          # fraction of a side at which a hesitation stops the hand
+
+
+class Movement(NamedTuple):
+    """One hand's intended movement relative to where it starts, sampled at times t (ground truth)."""
+
+    offset: np.ndarray   # (n, 3) m, the intended hand position relative to the exercise's path
+    phase: np.ndarray    # (n,) int, PHASES code
+    effort: np.ndarray   # (n,) voluntary drive in [0, 1]: 0 while the arm rests
+
+
+def minimum_jerk_moves(t: np.ndarray, moves: list[tuple[float, float, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+    """Superposed minimum-jerk moves (Flash & Hogan 1985), each (onset, duration, displacement): the
+    position (n, 3) and whether any move is under way (n,). A target changed part-way through a move is
+    a second move superposed on the first (Flash & Henis 1991's double-step model)."""
+    offset = np.zeros((len(t), 3))
+    moving = np.zeros(len(t), bool)
+    for onset, duration, delta in moves:
+        s = (t - onset) / duration
+        offset += minimum_jerk(np.clip(s, 0.0, 1.0))[:, None] * delta
+        moving |= (s >= 0.0) & (s < 1.0)
+    return offset, moving
+
+
+def _direction(rng: np.random.Generator, plane_axes: tuple[int, int], out_of_plane: float) -> np.ndarray:
+    d = np.zeros(3)
+    angle = rng.uniform(0, 2 * np.pi)
+    d[plane_axes[0]], d[plane_axes[1]] = np.cos(angle), np.sin(angle)
+    d[3 - plane_axes[0] - plane_axes[1]] = out_of_plane * rng.uniform(-1, 1)
+    return d / np.linalg.norm(d)
+
+
+def active_program(t: np.ndarray, cfg: ActiveProgram, amplitude: float, plane_axes: tuple[int, int],
+                   out_of_plane: float, rng: np.random.Generator) -> Movement:
+    """Rest on the reference, then excursions: a move to a target ``amplitude`` x U(0.5, 1) away in the
+    exercise plane (sometimes retargeted part-way), a hold, and a return; repeated to the exercise's end."""
+    moves, time, end = [], rng.uniform(*cfg.first_move), float(t[-1])
+    while time < end:
+        target = amplitude * rng.uniform(0.5, 1.0) * _direction(rng, plane_axes, out_of_plane)
+        duration = rng.uniform(*cfg.move_duration)
+        moves.append((time, duration, target))
+        arrival = time + duration
+        if rng.random() < cfg.retarget_probability:
+            switch = time + rng.uniform(*cfg.retarget_fraction) * duration
+            new_target = amplitude * rng.uniform(0.5, 1.0) * _direction(rng, plane_axes, out_of_plane)
+            second = rng.uniform(*cfg.move_duration)
+            moves.append((switch, second, new_target - target))
+            target, arrival = new_target, max(arrival, switch + second)
+        back = arrival + rng.uniform(*cfg.hold_duration)
+        duration = rng.uniform(*cfg.move_duration)
+        moves.append((back, duration, -target))
+        time = back + duration + rng.uniform(*cfg.rest_duration)
+    offset, moving = minimum_jerk_moves(t, moves)
+    away = np.linalg.norm(offset, axis=1) > 1e-9
+    phase = np.where(moving, MOVE, np.where(away, HOLD, REST))
+    return Movement(offset, phase, (phase != REST).astype(float))
+
+
+def self_program(t: np.ndarray, sq: SquareExercise, cfg: SelfProgram, side: float,
+                 rng: np.random.Generator) -> Movement:
+    """The square (trajectories.square_corners) with each side's pace, each corner's pause and the
+    hesitations drawn per episode; the patient drives throughout (effort 1)."""
+    corners = square_corners(sq, side)
+    moves, time, end, k = [], 0.0, float(t[-1]), 0
+    while time < end:
+        delta = corners[k % 4 + 1] - corners[k % 4]
+        duration = sq.side_time * rng.uniform(*cfg.side_time_factor)
+        if rng.random() < cfg.hesitation_probability:
+            part = rng.uniform(*HESITATION_AT)
+            moves.append((time, part * duration, part * delta))
+            time += part * duration + rng.uniform(*cfg.hesitation_duration)
+            moves.append((time, (1 - part) * duration, (1 - part) * delta))
+            time += (1 - part) * duration
+        else:
+            moves.append((time, duration, delta))
+            time += duration
+        time += rng.uniform(*cfg.corner_pause)
+        k += 1
+    offset, moving = minimum_jerk_moves(t, moves)
+    return Movement(offset, np.where(moving, MOVE, HOLD), np.ones(len(t)))
+
+
+def spasm_levels(t: np.ndarray, rate_per_minute: float, duration: tuple[float, float],
+                 rng: np.random.Generator) -> np.ndarray:
+    """Spasm level in [0, 1] at times t: Poisson events at ``rate_per_minute``, each a raised-cosine burst
+    of a duration drawn from ``duration``; overlapping bursts saturate at 1."""
+    span = float(t[-1]) if len(t) else 0.0
+    n = rng.poisson(rate_per_minute * span / 60.0)
+    onsets = rng.uniform(0.0, span, n)
+    widths = rng.uniform(*duration, n)
+    return np.minimum(raised_cosine_bumps(t, onsets, widths, np.ones((n, 1)))[:, 0], 1.0)
+
+
+def fatigue_capacity(t: np.ndarray, fatigue: float, span: float) -> np.ndarray:
+    """Fraction of the arm's strength left at times t: a linear loss of ``fatigue`` over ``span`` s."""
+    return 1.0 - fatigue * np.clip(t / span, 0.0, 1.0)

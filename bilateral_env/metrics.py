@@ -34,20 +34,18 @@ The episode record
 
 Other keys are ignored (a record may carry gains or rewards for plotting).
 
-The composite score
--------------------
-Per step t each term i has an error e_i,t >= 0 and a normalised score s_i,t = exp(-e_i,t / scale_i);
-the step reward is r_t = sum_i w_i s_i,t / n_nominal with sum_i w_i = 1, so an episode's score
-sum_t r_t lies in [0, 1], 1 for a perfect complete episode. A protective stop ends the episode: the
-steps it never reaches give nothing, and the stop step's safety score is 0. The env calls
+The benchmark's score (issue 11)
+--------------------------------
+Errors in physical units first, per step t: tracking (mm, handles vs the reference), intention (mm,
+handles vs the patient's intended paths), master_slave (mm), force (N, the patient's push on the
+handles), jerk (m/s^3, of the handles' paths); all means over the two handles. Each family (passive,
+active, self) weighs them (configs/score.yaml, with the reasons): the step's cost is
+c_t = sum_i w_i e_i,t / scale_i, linear, so no term saturates, and the step reward is
+r_t = -c_t / n_nominal. A protective stop also forfeits every step the episode does not reach, at
+``stop_cost`` each (the gate). An episode's score sum_t r_t <= 0 is minus its mean cost over the
+nominal length; 0 only for a perfect, complete episode. The env calls :func:`step_errors` and
 :func:`step_reward_terms` each step; :func:`episode_score` computes the same sums from whole-episode
-arrays. Weights and scales: ``configs/score.yaml``. Per step, the env does::
-
-    sig = sample_signals(desired=dt_now, master=p_m, slave_mapped=p_s_mapped, force=f, intended=x_int,
-                         velocity=v)                      # shapes (3,) and (2, 3) for one step
-    jerk = np.linalg.norm(desired_jerk(dt_history[-4:], dt)[-1])   # history of post-step DT samples
-    terms = step_reward_terms(cfg, n_nominal=n, jerk=jerk, stopped=stopped, **sig)
-    reward = sum(terms.values())                          # info["reward_<term>"] = terms[term]
+arrays. The benchmark normalises the family's scores between its references (benchmarks/benchmark.py).
 """
 
 from __future__ import annotations
@@ -66,7 +64,12 @@ from bilateral_env.config import ConfigError, bounds, config_path, from_mapping,
 MM_PER_M = 1000.0
 DEG_PER_RAD = 180.0 / math.pi
 MASTER, SLAVE = 0, 1  # arm index in (T, 2, 3) series, as bilateral_env.layout.ROLES
-TERMS = ("tracking", "master_slave", "intention", "effort", "smoothness", "safety")
+# The score's error terms and their units (configs/score.yaml), and the env's reward terms (the
+# errors' and the protective stop's forfeit): info["reward_<term>"] for TERMS, info["metric_<term>_<unit>"].
+ERROR_UNITS = {"tracking": "mm", "intention": "mm", "master_slave": "mm", "force": "n", "jerk": "m_s3"}
+ERROR_TERMS = tuple(ERROR_UNITS)
+TERMS = (*ERROR_TERMS, "stop")
+SAFE_SPEED_M_S = 0.15   # affected hand: spasticity-safe speed (002; ~30 deg/s on a 0.27-0.3 m arc)
 PAPER_CRITERIA = ("master_rms_mm", "ms_rms_mm", "deviation_rms_mm")  # 000 Table 10's rows/columns
 RECORD_KEYS = ("t", "reference", "desired", "master", "slave_mapped", "force", "intended", "velocity",
                "arm_q_affected", "arm_q_unaffected", "safety_stop", "protocol", "n_nominal")
@@ -101,7 +104,7 @@ def sample_period(t: Any) -> float:
     """Sample period of a uniformly spaced time series, s; ValueError if not uniform and increasing.
 
     A single sample has no period; 1.0 is returned then, and every finite difference of a one-sample
-    series is zero whatever the period (the series is padded at rest, see :func:`desired_jerk`).
+    series is zero whatever the period (the series is padded at rest, see :func:`backward_jerk`).
     """
     t = _series("t", t, ndim=1)
     if len(t) < 2:
@@ -243,8 +246,8 @@ def interaction_effort(force: Any, velocity: Any, dt: float) -> dict[str, float]
 
 # ---------------------------------------------------------------------- beyond the paper: smoothness
 
-def desired_jerk(desired: Any, dt: float) -> np.ndarray:
-    """Jerk vectors of the desired trajectory, (T, 3), m/s^3, from the backward 3rd difference.
+def backward_jerk(path: Any, dt: float) -> np.ndarray:
+    """Jerk vectors of a path (T, 3) (the desired trajectory, a hand's), m/s^3, from the backward 3rd difference.
 
     j_t = (p_t - 3 p_{t-1} + 3 p_{t-2} - p_{t-3}) / dt^3 uses only the last 4 samples, so the env can
     compute it causally each step (:func:`last_jerk`). It is exact for a cubic; for a general
@@ -252,14 +255,14 @@ def desired_jerk(desired: Any, dt: float) -> np.ndarray:
     taken at rest at its first value (the robots start at rest), so the first three samples are
     defined too.
     """
-    desired = _series("desired", desired, tail=(3,))
-    padded = np.concatenate([np.repeat(desired[:1], 3, axis=0), desired])
+    path = _series("path", path, tail=(3,))
+    padded = np.concatenate([np.repeat(path[:1], 3, axis=0), path])
     return _third_difference(padded[3:], padded[2:-1], padded[1:-2], padded[:-3], dt)
 
 
 def last_jerk(p_t: np.ndarray, p_t1: np.ndarray, p_t2: np.ndarray, p_t3: np.ndarray, dt: float) -> float:
-    """|j_t| of :func:`desired_jerk` from the last four samples p_t, p_{t-1}, p_{t-2}, p_{t-3} (the env's
-    per-step smoothness; before the start the samples repeat the first, as desired_jerk pads)."""
+    """|j_t| of :func:`backward_jerk` from the last four samples p_t, p_{t-1}, p_{t-2}, p_{t-3} (the env's
+    per-step jerk; before the start the samples repeat the first, as backward_jerk pads)."""
     return float(_norm(_third_difference(p_t, p_t1, p_t2, p_t3, dt)))
 
 
@@ -274,7 +277,7 @@ def _norm(x: np.ndarray) -> np.ndarray:
 
 def jerk_stats(desired: Any, dt: float) -> dict[str, float]:
     """RMS and peak of |jerk| of the desired trajectory, m/s^3."""
-    magnitude = np.linalg.norm(desired_jerk(desired, dt), axis=-1)
+    magnitude = np.linalg.norm(backward_jerk(desired, dt), axis=-1)
     return {"jerk_rms_m_s3": float(np.sqrt(np.mean(magnitude ** 2))),
             "jerk_peak_m_s3": float(magnitude.max())}
 
@@ -368,61 +371,57 @@ def _movement_training_flat(prefix: str, q: np.ndarray, dt: float) -> dict[str, 
     return out
 
 
-# ---------------------------------------------------------------------------- the composite score
+# ---------------------------------------------------------------------------- the benchmark's score
 
 _FRACTION = bounds(0.0, 1.0)
 _POSITIVE = bounds(0.0, open_lo=True)
 
-@dataclass(frozen=True)
-class ScoreWeights:
-    """Weight w_i of each term; they sum to 1 (checked by ScoreConfig)."""
-
-    tracking: float = field(metadata=_FRACTION)
-    master_slave: float = field(metadata=_FRACTION)
-    intention: float = field(metadata=_FRACTION)
-    effort: float = field(metadata=_FRACTION)
-    smoothness: float = field(metadata=_FRACTION)
-    safety: float = field(metadata=_FRACTION)
-
 
 @dataclass(frozen=True)
-class ScoreScales:
-    """The error at which a term's score s = exp(-e / scale) falls to 1/e."""
+class TermWeights:
+    """Weight w_i of each error term in one family's score; they sum to 1 (checked by ScoreConfig)."""
+
+    tracking: float = field(default=0.0, metadata=_FRACTION)
+    intention: float = field(default=0.0, metadata=_FRACTION)
+    master_slave: float = field(default=0.0, metadata=_FRACTION)
+    force: float = field(default=0.0, metadata=_FRACTION)
+    jerk: float = field(default=0.0, metadata=_FRACTION)
+
+
+@dataclass(frozen=True)
+class TermScales:
+    """The error that costs one unit (configs/score.yaml: what each is and why)."""
 
     tracking_mm: float = field(metadata=_POSITIVE)
-    master_slave_mm: float = field(metadata=_POSITIVE)
     intention_mm: float = field(metadata=_POSITIVE)
-    effort_n: float = field(metadata=_POSITIVE)
-    smoothness_m_s3: float = field(metadata=_POSITIVE)
-
-
-@dataclass(frozen=True)
-class SafetyMargins:
-    """Soft safety margins of the safety term (the watchdog's hard limits are the env's)."""
-
-    safe_speed_m_s: float = field(metadata=_POSITIVE)  # affected hand, paper 002
-    speed_excess_scale_m_s: float = field(metadata=_POSITIVE)
-    force_soft_limit_n: float = field(metadata=_POSITIVE)
-    force_excess_scale_n: float = field(metadata=_POSITIVE)
+    master_slave_mm: float = field(metadata=_POSITIVE)
+    force_n: float = field(metadata=_POSITIVE)
+    jerk_m_s3: float = field(metadata=_POSITIVE)
 
 
 @dataclass(frozen=True)
 class ScoreConfig:
-    """Weights, scales and safety margins of the composite score (configs/score.yaml)."""
+    """configs/score.yaml: per family the weights of the error terms, their scales, the stop's cost."""
 
-    weights: ScoreWeights
-    scales: ScoreScales
-    safety: SafetyMargins
+    families: dict[str, TermWeights]
+    scales: TermScales
+    stop_cost: float = field(metadata=_POSITIVE)
 
     def __post_init__(self) -> None:
-        total = sum(getattr(self.weights, term) for term in TERMS)
-        if not math.isclose(total, 1.0, abs_tol=1e-9):
-            raise ConfigError(f"ScoreConfig.weights: must sum to 1, got {total!r}")
+        for family, weights in self.families.items():
+            total = sum(getattr(weights, term) for term in ERROR_TERMS)
+            if not math.isclose(total, 1.0, abs_tol=1e-9):
+                raise ConfigError(f"score.yaml: the weights of family {family!r} must sum to 1, got {total!r}")
+
+    def weights(self, family: str) -> TermWeights:
+        if family not in self.families:
+            raise ConfigError(f"score.yaml: no weights for family {family!r}; families: {sorted(self.families)}")
+        return self.families[family]
 
 
 def load_score_config(path: str | Path | None = None) -> ScoreConfig:
     """ScoreConfig from ``path`` (default: the shipped configs/score.yaml)."""
-    return from_mapping(ScoreConfig, load_yaml(path or config_path("score.yaml")))
+    return from_mapping(ScoreConfig, load_yaml(path or config_path("score.yaml")), "score.yaml")
 
 
 @functools.lru_cache(maxsize=1)
@@ -430,72 +429,27 @@ def _default_score_config() -> ScoreConfig:
     return load_score_config()
 
 
-def sample_signals(*, desired: Any, master: Any, slave_mapped: Any, force: Any, intended: Any,
-                   velocity: Any) -> dict[str, np.ndarray]:
-    """The score's per-step signals (SI) from one sample or a series of samples.
+def step_errors(*, reference: Any | None, master: Any, slave_mapped: Any, intended: Any, force: Any,
+                jerk: Any) -> dict[str, Any]:
+    """The score's errors in physical units (ERROR_UNITS) of one step or of a series of steps.
 
-    Shapes: positions (..., 3); per-arm force, intended path and velocity (..., 2, 3). Works on a
-    single step (3,)/(2, 3) or a whole episode (T, 3)/(T, 2, 3). Returns master_err, ms_err (m),
-    intention_err (m, mean of both arms), force_mean, force_peak (N, mean and max over the two
-    handles) and affected_speed (m/s, the slave-side hand). The jerk comes from :func:`desired_jerk`.
+    Shapes: positions (..., 3), intended paths and forces per handle (..., 2, 3), the hands' jerk
+    magnitudes (..., 2) (:func:`backward_jerk` of each handle's path). ``reference`` None (the self
+    protocols) gives a tracking error of 0. Each error is the mean over the two handles, the slave's
+    mapped into the master's frame, except master_slave, which is their distance.
     """
-    desired, master, slave_mapped = (np.asarray(x, dtype=np.float64) for x in (desired, master, slave_mapped))
-    force, intended, velocity = (np.asarray(x, dtype=np.float64) for x in (force, intended, velocity))
+    master, slave_mapped = np.asarray(master, np.float64), np.asarray(slave_mapped, np.float64)
     handles = np.stack([master, slave_mapped], axis=-2)
-    # All seven vectors whose lengths the signals are, normed in one go (the env calls this every step).
-    vectors = np.concatenate([(desired - master)[..., None, :], (master - slave_mapped)[..., None, :],
-                              intended - handles, force, velocity[..., SLAVE:SLAVE + 1, :]], axis=-2)
-    lengths = _norm(vectors)   # (..., 7)
-    return {
-        "master_err": lengths[..., 0],
-        "ms_err": lengths[..., 1],
-        "intention_err": (lengths[..., 2] + lengths[..., 3]) / 2,
-        "force_mean": (lengths[..., 4] + lengths[..., 5]) / 2,
-        "force_peak": np.maximum(lengths[..., 4], lengths[..., 5]),
-        "affected_speed": lengths[..., 6],
-    }
-
-
-def _positive_part(x: Any) -> Any:
-    """max(x, 0) of a float (the env's step) or elementwise of an array (an episode)."""
-    return max(x, 0.0) if isinstance(x, float) else np.maximum(np.asarray(x, dtype=np.float64), 0.0)
-
-
-def _exp_neg(x: Any) -> Any:
-    return math.exp(-x) if isinstance(x, float) else np.exp(-np.asarray(x, dtype=np.float64))
-
-
-def safety_excess(cfg: ScoreConfig, affected_speed: Any, force_peak: Any) -> Any:
-    """Dimensionless excess over the soft safety margins (configs/score.yaml, safety)."""
-    s = cfg.safety
-    speed_over = _positive_part(affected_speed - s.safe_speed_m_s) / s.speed_excess_scale_m_s
-    force_over = _positive_part(force_peak - s.force_soft_limit_n) / s.force_excess_scale_n
-    return speed_over + force_over
-
-
-def term_scores(cfg: ScoreConfig, *, master_err: Any, ms_err: Any, intention_err: Any, force_mean: Any,
-                force_peak: Any, jerk: Any, affected_speed: Any, stopped: Any) -> dict[str, Any]:
-    """Normalised scores s_i = exp(-e_i / scale_i) in [0, 1] of each term, elementwise over steps.
-
-    Inputs in SI: errors in m, forces in N, jerk magnitude in m/s^3, speed in m/s; ``stopped`` is
-    True at a protective stop (its safety score is 0). Floats in, floats out (one step, plain math);
-    arrays in, arrays out (an episode).
-    """
-    sc = cfg.scales
-    errors_over_scale = {
-        "tracking": master_err * MM_PER_M / sc.tracking_mm,
-        "master_slave": ms_err * MM_PER_M / sc.master_slave_mm,
-        "intention": intention_err * MM_PER_M / sc.intention_mm,
-        "effort": force_mean / sc.effort_n,
-        "smoothness": jerk / sc.smoothness_m_s3,
-        "safety": safety_excess(cfg, affected_speed, force_peak),
-    }
-    scores = {term: _exp_neg(e) for term, e in errors_over_scale.items()}
-    if isinstance(stopped, bool):
-        scores["safety"] = 0.0 if stopped else scores["safety"]
-    else:
-        scores["safety"] = np.where(np.asarray(stopped, dtype=bool), 0.0, scores["safety"])
-    return scores
+    vectors = [np.asarray(intended, np.float64) - handles, np.asarray(force, np.float64),
+               (master - slave_mapped)[..., None, :]]
+    if reference is not None:
+        vectors.append(np.asarray(reference, np.float64)[..., None, :] - handles)
+    lengths = _norm(np.concatenate(vectors, axis=-2))   # (..., 5 or 7), normed in one go
+    tracking = (lengths[..., 5] + lengths[..., 6]) / 2 if reference is not None else np.zeros_like(lengths[..., 0])
+    jerk = np.asarray(jerk, np.float64)
+    return {"tracking": tracking * MM_PER_M, "intention": (lengths[..., 0] + lengths[..., 1]) / 2 * MM_PER_M,
+            "master_slave": lengths[..., 4] * MM_PER_M, "force": (lengths[..., 2] + lengths[..., 3]) / 2,
+            "jerk": (jerk[..., 0] + jerk[..., 1]) / 2}
 
 
 def _check_nominal(n_nominal: int) -> None:
@@ -503,47 +457,42 @@ def _check_nominal(n_nominal: int) -> None:
         raise ValueError(f"n_nominal: must be a positive integer number of steps, got {n_nominal!r}")
 
 
-def step_reward_terms(cfg: ScoreConfig, *, n_nominal: int, master_err: float, ms_err: float,
-                      intention_err: float, force_mean: float, force_peak: float, jerk: float,
-                      affected_speed: float, stopped: bool) -> dict[str, float]:
-    """One step's weighted contributions w_i s_i / n_nominal; their sum is the step reward.
+def _scale(cfg: ScoreConfig, term: str) -> float:
+    return getattr(cfg.scales, f"{term}_{ERROR_UNITS[term]}")
 
-    The signals are those of :func:`sample_signals` for this step, ``jerk`` = |desired_jerk(last
-    4 DT samples, dt)[-1]|, ``stopped`` whether the watchdog stopped this step.
-    """
+
+def step_reward_terms(cfg: ScoreConfig, family: str, errors: Mapping[str, float], *, n_nominal: int,
+                      step: int, stopped: bool) -> dict[str, float]:
+    """One step's reward terms -w_i e_i / (scale_i n_nominal), and at a protective stop the forfeit of
+    every step not reached, -stop_cost (n_nominal - step) / n_nominal; their sum is the step reward.
+    ``step`` counts from 1; ``errors`` are :func:`step_errors` of this step (floats)."""
     _check_nominal(n_nominal)
-    signals = {"master_err": master_err, "ms_err": ms_err, "intention_err": intention_err,
-               "force_mean": force_mean, "force_peak": force_peak, "jerk": jerk,
-               "affected_speed": affected_speed}
-    for name, value in signals.items():
+    weights = cfg.weights(family)
+    terms = {}
+    for term in ERROR_TERMS:
+        value = float(errors[term])
         if not math.isfinite(value):
-            raise ValueError(f"{name}: must be finite, got {value!r}")
-    scores = term_scores(cfg, stopped=bool(stopped), **{k: float(v) for k, v in signals.items()})
-    return {term: getattr(cfg.weights, term) * scores[term] / n_nominal for term in TERMS}
+            raise ValueError(f"{term} error: must be finite, got {value!r}")
+        terms[term] = -getattr(weights, term) * value / _scale(cfg, term) / n_nominal
+    terms["stop"] = -cfg.stop_cost * (n_nominal - step) / n_nominal if stopped else 0.0
+    return terms
 
 
-def episode_score(cfg: ScoreConfig, *, n_nominal: int, master_err: Any, ms_err: Any, intention_err: Any,
-                  force_mean: Any, force_peak: Any, jerk: Any, affected_speed: Any,
-                  stopped: Any) -> dict[str, float]:
-    """The episode's composite score and its per-term parts, from per-step arrays (T,).
-
-    Equals the sum of :func:`step_reward_terms` over the steps: ``score`` in [0, 1] and
-    ``score_<term>`` summing to it. An episode longer than ``n_nominal`` is refused (the score would
-    exceed 1).
-    """
+def episode_score(cfg: ScoreConfig, family: str, errors: Mapping[str, Any], *, n_nominal: int,
+                  stopped: bool) -> dict[str, float]:
+    """The episode's score and its parts from per-step error arrays (T,): the sum of
+    :func:`step_reward_terms` over its steps, ``score`` <= 0 and ``score_<term>`` summing to it.
+    ``stopped``: whether its last step was a protective stop. More than ``n_nominal`` steps is refused."""
     _check_nominal(n_nominal)
-    signals = {"master_err": master_err, "ms_err": ms_err, "intention_err": intention_err,
-               "force_mean": force_mean, "force_peak": force_peak, "jerk": jerk,
-               "affected_speed": affected_speed, "stopped": stopped}
-    arrays = {k: np.atleast_1d(np.asarray(v, dtype=np.float64)) for k, v in signals.items()}
-    for name, a in arrays.items():
-        _series(name, a, ndim=1)
+    arrays = {term: _series(term, np.atleast_1d(np.asarray(errors[term], np.float64)), ndim=1)
+              for term in ERROR_TERMS}
     n_steps = _same_length(**arrays)
     if n_steps > n_nominal:
         raise ValueError(f"episode has {n_steps} steps, more than n_nominal = {n_nominal}")
-    scores = term_scores(cfg, **arrays)
-    parts = {f"score_{term}": float(np.sum(getattr(cfg.weights, term) * scores[term] / n_nominal))
-             for term in TERMS}
+    weights = cfg.weights(family)
+    parts = {f"score_{term}": -float(np.sum(getattr(weights, term) * arrays[term] / _scale(cfg, term) / n_nominal))
+             for term in ERROR_TERMS}
+    parts["score_stop"] = -cfg.stop_cost * (n_nominal - n_steps) / n_nominal if stopped else 0.0
     return {"score": sum(parts.values()), **parts}
 
 
@@ -575,15 +524,12 @@ def _validated_record(record: Mapping[str, Any]) -> dict[str, Any]:
     return rec
 
 
-def record_step_signals(rec: Mapping[str, Any], dt: float) -> dict[str, np.ndarray]:
-    """Per-step score signals (T,) of a validated record, exactly as the env computes them per step."""
-    signals = sample_signals(desired=rec["desired"], master=rec["master"], slave_mapped=rec["slave_mapped"],
-                             force=rec["force"], intended=rec["intended"], velocity=rec["velocity"])
-    signals["jerk"] = np.linalg.norm(desired_jerk(rec["desired"], dt), axis=-1)
-    stopped = np.zeros(len(rec["t"]), dtype=bool)
-    stopped[-1] = rec["safety_stop"] is not None
-    signals["stopped"] = stopped
-    return signals
+def record_errors(rec: Mapping[str, Any], dt: float) -> dict[str, np.ndarray]:
+    """Per-step score errors (T,) of a validated record, exactly as the env computes them per step."""
+    jerk = np.stack([np.linalg.norm(backward_jerk(rec[key], dt), axis=-1) for key in ("master", "slave_mapped")],
+                    axis=-1)
+    return step_errors(reference=rec["reference"], master=rec["master"], slave_mapped=rec["slave_mapped"],
+                       intended=rec["intended"], force=rec["force"], jerk=jerk)
 
 
 def _named_stats(prefix: str, stats_mm: dict[str, float] | None) -> dict[str, float]:
@@ -604,7 +550,7 @@ def episode_metrics(record: Mapping[str, Any], cfg: ScoreConfig | None = None) -
     dt = sample_period(rec["t"])
     handles = np.stack([rec["master"], rec["slave_mapped"]], axis=1)
     intention = intention_error_norms(rec["intended"], handles)
-    speed = speed_stats(rec["velocity"][:, SLAVE], cfg.safety.safe_speed_m_s)
+    speed = speed_stats(rec["velocity"][:, SLAVE], SAFE_SPEED_M_S)
 
     out: dict[str, Any] = {"protocol": rec["protocol"], "n_steps": len(rec["t"]),
                            "duration_s": len(rec["t"]) * dt}
@@ -620,5 +566,15 @@ def episode_metrics(record: Mapping[str, Any], cfg: ScoreConfig | None = None) -
     out |= {"safety_stops": int(rec["safety_stop"] is not None), "safety_stop_reason": rec["safety_stop"]}
     out |= _movement_training_flat("affected", rec["arm_q_affected"], dt)
     out |= _movement_training_flat("unaffected", rec["arm_q_unaffected"], dt)
-    out |= episode_score(cfg, n_nominal=rec["n_nominal"], **record_step_signals(rec, dt))
+    errors = record_errors(rec, dt)
+    out |= {f"metric_{term}_{unit}": float(np.mean(errors[term])) for term, unit in ERROR_UNITS.items()}
+    out |= episode_score(cfg, family_of(rec["protocol"]), errors, n_nominal=rec["n_nominal"],
+                         stopped=rec["safety_stop"] is not None)
     return out
+
+
+def family_of(protocol: str) -> str:
+    """The benchmark family of a protocol name (protocols.Protocol.family)."""
+    from bilateral_env.protocols import get_protocol
+
+    return get_protocol(protocol).family

@@ -55,6 +55,7 @@ class Voluntary:
     max_force: float = field(metadata=bounds(0.0, 200.0, open_lo=True))
     force_noise_cv: float = field(metadata=bounds(0.0, 1.0))        # signal-dependent motor noise
     force_noise_time: float = field(metadata=bounds(0.001, 10.0))   # s, its correlation time
+    intrinsic_fraction: float = field(default=0.0, metadata=bounds(0.0, 1.0))   # undelayed share
 
 
 @dataclass(frozen=True)
@@ -84,6 +85,44 @@ class ArmProfile:
     tremor_frequency: float = field(metadata=bounds(0.1, 20.0))
     spasticity_gain: float = field(metadata=bounds(0.0, 20.0))
     spasticity_threshold: float = field(metadata=bounds(0.0, 10.0))
+    # Behaviours of the 'adaptive' patient (issue 11; the 'paper' patient has none of them):
+    spasm_rate: float = field(default=0.0, metadata=bounds(0.0, 20.0))     # involuntary spasms per minute
+    spasm_torque: float = field(default=0.0, metadata=bounds(0.0, 10.0))   # N m at the elbow, at their peak
+    fatigue: float = field(default=0.0, metadata=bounds(0.0, 0.9))         # strength lost by the exercise's end
+
+
+@dataclass(frozen=True)
+class ActiveProgram:
+    """The adaptive patient's active exercise (issue 11): rest on the reference, then voluntary excursions,
+    each a minimum-jerk move to a target off the reference, a hold there, and a minimum-jerk return."""
+
+    first_move: tuple[float, float] = field(metadata=bounds(0.0, 60.0))        # s, onset of the first
+    rest_duration: tuple[float, float] = field(metadata=bounds(0.0, 60.0))     # s between excursions
+    move_duration: tuple[float, float] = field(metadata=bounds(0.2, 10.0))     # s, each minimum-jerk move
+    hold_duration: tuple[float, float] = field(metadata=bounds(0.0, 30.0))     # s at the target
+    retarget_probability: float = field(metadata=bounds(0.0, 1.0))             # a move changes target
+    retarget_fraction: tuple[float, float] = field(metadata=bounds(0.05, 0.95))  # ... this far into it
+
+
+@dataclass(frozen=True)
+class SelfProgram:
+    """The adaptive patient's square (issue 11): each side's pace and each corner's pause drawn per
+    episode, and now and then a hesitation: a stop part-way along a side."""
+
+    side_time_factor: tuple[float, float] = field(metadata=bounds(0.2, 5.0))   # x the exercise's side time
+    corner_pause: tuple[float, float] = field(metadata=bounds(0.0, 10.0))      # s
+    hesitation_probability: float = field(metadata=bounds(0.0, 1.0))           # per side
+    hesitation_duration: tuple[float, float] = field(metadata=bounds(0.0, 10.0))  # s
+
+
+@dataclass(frozen=True)
+class SpasmModel:
+    """Involuntary spasms of the affected arm (adaptive patient): events at the stage's spasm_rate
+    (Poisson), each a raised-cosine torque burst in the flexor synergy (Brunnstrom; shoulder abduction,
+    elbow and wrist flexion), of the stage's spasm_torque at the elbow."""
+
+    duration: tuple[float, float] = field(metadata=bounds(0.1, 30.0))          # s
+    pattern: tuple[float, float, float, float, float, float, float] = field(metadata=bounds(-1.0, 1.0))
 
 
 @dataclass(frozen=True)
@@ -99,6 +138,9 @@ class PatientConfig:
     unaffected: ArmProfile
     stages: dict[str, ArmProfile]
     subject_variation: SubjectVariation
+    active_program: ActiveProgram
+    self_program: SelfProgram
+    spasm: SpasmModel
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> PatientConfig:
@@ -150,12 +192,17 @@ class PatientParams(NamedTuple):
     hand_stiffness: float         # N/m, voluntary
     hand_damping: float           # N s/m
     max_force: float              # N, the comfortable force
+    intrinsic: float              # share of the hand impedance without the reaction delay
     force_noise: np.ndarray       # (n_ticks, 2) relative, signal-dependent
     voluntary_mask: np.ndarray    # (7,) bool, dofs the voluntary force acts through
     reaction_lag: int             # ticks
     reflex_lag: int               # ticks
     intended: np.ndarray          # (n, 2, 3) world; length 0 for no voluntary effort
     intended_vel: np.ndarray      # (n, 2, 3)
+    effort: np.ndarray            # (n_ticks, 2) voluntary drive in [0, 1] (0: the arm rests)
+    capacity: np.ndarray          # (n_ticks, 2) fraction of strength left (fatigue)
+    spasm: np.ndarray             # (n_ticks, 2) spasm level in [0, 1]
+    spasm_dofs: np.ndarray        # (2, 7) N m per dof at spasm level 1
 
 
 class PatientState(NamedTuple):
@@ -195,12 +242,33 @@ class ArmIndices(NamedTuple):
     root_body: np.ndarray         # (2,) the body each arm hangs from
 
 
+def spasm_dofs(pattern: tuple[float, ...], torque: float, side: float) -> np.ndarray:
+    """A spasm's torques at level 1 on one arm's dofs (7,), from its pattern per 002 angle (arm.py: the
+    ball's local x is abduction times the side sign, y is minus flexion, z rotation times the side sign)."""
+    signs = np.array([-1.0, side, side, 1.0, 1.0, 1.0, 1.0])   # flex, abd, rot, then the hinges
+    return dof_parameters(np.asarray(pattern, float) * signs) * torque
+
+
+class Behaviour(NamedTuple):
+    """The patient's drive over an episode, at the neural rate (the adaptive patient's ground truth)."""
+
+    effort: np.ndarray       # (n_ticks, 2)
+    capacity: np.ndarray     # (n_ticks, 2)
+    spasm: np.ndarray        # (n_ticks, 2)
+    spasm_dofs: np.ndarray   # (2, 7)
+
+    @staticmethod
+    def none(n_ticks: int) -> Behaviour:
+        """The paper's patient: full effort and strength throughout, no spasms."""
+        return Behaviour(np.ones((n_ticks, 2)), np.ones((n_ticks, 2)), np.zeros((n_ticks, 2)), np.zeros((2, 7)))
+
+
 class PatientModel:
     """One episode's patient: its parameters and state as named records, and its clock (``tick``)."""
 
     def __init__(self, cfg: PatientConfig, profiles: tuple[ArmProfile, ArmProfile], neural_dt: float,
                  q_rest: np.ndarray, intended: np.ndarray | None, rng: np.random.Generator, n_ticks: int,
-                 subject_id: str):
+                 subject_id: str, behaviour: Behaviour | None = None):
         traits = subject_traits(cfg.subject_variation, subject_id)
         vol = cfg.voluntary
         tremor_phase = rng.uniform(0, 2 * np.pi, 2)
@@ -223,11 +291,12 @@ class PatientModel:
             tremor_omega=2 * np.pi * np.array([p.tremor_frequency for p in profiles]), tremor_phase=tremor_phase,
             tremor_dir=direction / np.linalg.norm(direction, axis=1, keepdims=True),
             hand_stiffness=float(vol.hand_stiffness * traits["hand_stiffness_factor"]),
-            hand_damping=float(vol.hand_damping), max_force=float(vol.max_force), force_noise=force_noise,
+            hand_damping=float(vol.hand_damping), max_force=float(vol.max_force),
+            intrinsic=float(vol.intrinsic_fraction), force_noise=force_noise,
             voluntary_mask=np.isin(np.arange(7), cfg.voluntary_joints),
             reaction_lag=int(round(cfg.reaction_delay / neural_dt)),
             reflex_lag=int(round(cfg.reflex_delay / neural_dt)),
-            intended=intended, intended_vel=intended_vel)
+            intended=intended, intended_vel=intended_vel, **(behaviour or Behaviour.none(n_ticks))._asdict())
         self.state = PatientState(q_eq=q_rest.copy(), hand_hist=np.zeros((n_ticks, 2, 3)),
                                   hand_vel_hist=np.zeros((n_ticks, 2, 3)), qd_hist=np.zeros((n_ticks, 2, 7)),
                                   swivel_rest=np.full(2, np.nan), tau=np.zeros((2, 7)))
@@ -316,7 +385,7 @@ def patient_torques(tick, sensed, p, s):
     (ArmReadouts), the parameters ``p`` (PatientParams); updates the state ``s`` (PatientState)."""
     k = min(tick, s.hand_hist.shape[0] - 1)
     to_eq, to_rest = np.empty(7), np.empty(7)
-    axis, f, f_vol = np.empty(3), np.empty(3), np.empty(3)
+    axis, f, f_vol, seen_p, seen_v = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     jr, js = max(k - p.reaction_lag, 0), max(k - p.reflex_lag, 0)
     hands, tau = sensed.hands, s.tau
     for r in range(2):
@@ -348,12 +417,18 @@ def patient_torques(tick, sensed, p, s):
             f[a] = amp * p.tremor_dir[r, a]
         if p.intended.shape[0] > 0:
             ki = min(k, p.intended.shape[0] - 1)
-            hand_force(p.intended[ki, r], p.intended_vel[ki, r], s.hand_hist[jr, r], s.hand_vel_hist[jr, r],
-                       p.hand_stiffness, p.hand_damping, p.max_force, p.strength[r], f_vol)
+            # The hand state the impedance acts on: the intrinsic share of the muscles' impedance sees the
+            # hand now, the rest (voluntary, feedback) sees it reaction_lag ticks ago.
             for a in range(3):
-                f[a] += f_vol[a] * (1.0 + p.force_noise[k, r])
+                seen_p[a] = p.intrinsic * hands[r, a] + (1.0 - p.intrinsic) * s.hand_hist[jr, r, a]
+                seen_v[a] = p.intrinsic * s.hand_vel_hist[k, r, a] + (1.0 - p.intrinsic) * s.hand_vel_hist[jr, r, a]
+            hand_force(p.intended[ki, r], p.intended_vel[ki, r], seen_p, seen_v,
+                       p.hand_stiffness, p.hand_damping, p.max_force, p.strength[r] * p.capacity[k, r], f_vol)
+            for a in range(3):
+                f[a] += f_vol[a] * (1.0 + p.force_noise[k, r]) * p.effort[k, r]
         jac = sensed.jac
         for i in range(7):
+            tau[r, i] += p.spasm[k, r] * p.spasm_dofs[r, i]
             if p.voluntary_mask[i]:
                 tau[r, i] += jac[r, 0, i] * f[0] + jac[r, 1, i] * f[1] + jac[r, 2, i] * f[2]
 

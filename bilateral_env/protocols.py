@@ -20,12 +20,12 @@ slave forces and paths map back into the master's frame with the same R.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from .anthropometry import subject_rng
-from .intention import active_deviation
+from .intention import MOVE, REST, Movement, active_deviation, active_program, self_program
 from .layout import side_sign
 from .trajectories import ExercisesConfig, arc_angle, arc_point, square_path
 
@@ -33,6 +33,7 @@ if TYPE_CHECKING:
     from .patient import PatientConfig
 
 SAGITTAL_REFLECTION = np.diag([1.0, -1.0, 1.0])
+BEHAVIOURS = ("paper", "adaptive")   # the patient of 000's experiment (v0 ids), the benchmark's (v1 ids)
 PLANE_AXES = {"sagittal": (0, 2), "horizontal": (0, 1), "frontal": (1, 2)}
 
 
@@ -52,6 +53,26 @@ class MirrorMap:
         return v_slave @ self.R.T
 
     vector_to_slave = vector_to_master  # R is an involution
+
+
+class Intention(NamedTuple):
+    """Both hands' intended paths (master hand, slave hand; both in the master's frame) and their phase
+    and voluntary effort, at times t (the ground truth of the metrics and the oracle)."""
+
+    master: np.ndarray   # (n, 3)
+    slave: np.ndarray    # (n, 3)
+    phase: np.ndarray    # (n, 2) int, intention.PHASES codes
+    effort: np.ndarray   # (n, 2) in [0, 1]
+
+    @staticmethod
+    def of(reference: np.ndarray, master: Movement, slave: Movement) -> Intention:
+        return Intention(reference + master.offset, reference + slave.offset,
+                         np.stack([master.phase, slave.phase], axis=1), np.stack([master.effort, slave.effort], axis=1))
+
+    @staticmethod
+    def constant(master: np.ndarray, slave: np.ndarray, phase: int, effort: float) -> Intention:
+        n = len(master)
+        return Intention(master, slave, np.full((n, 2), phase), np.full((n, 2), effort))
 
 
 def desired_trajectory(reference: np.ndarray, dp_master: np.ndarray, dp_slave_in_master: np.ndarray) -> np.ndarray:
@@ -86,10 +107,12 @@ class Protocol:
     def effective_stiffness(self, k: np.ndarray | float) -> np.ndarray:
         return np.asarray(k, float)
 
-    def intended_paths(self, t: np.ndarray, reference: np.ndarray, cfg: ExercisesConfig, exercise: str,
-                       patient: PatientConfig, subject: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        """Each hand's intended path (master hand, slave hand), both in the master's frame, (n, 3) each."""
-        return reference, reference
+    family = "passive"            # the benchmark's episode family (bilateral_env.FAMILIES)
+
+    def intention(self, t: np.ndarray, reference: np.ndarray, cfg: ExercisesConfig, exercise: str,
+                  patient: PatientConfig, subject: str, behaviour: str, rng: np.random.Generator) -> Intention:
+        """What the patient means to do at times t, for the ``behaviour`` (BEHAVIOURS) of the patient."""
+        return Intention.constant(reference, reference, REST, 0.0)
 
 
 @dataclass(frozen=True)
@@ -105,12 +128,20 @@ class ActiveProtocol(Protocol):
     """000 II.C.2: the patient pushes; each hand departs from the reference on its own (the two arms do
     not push in unison), with the subject's comfortable amplitude."""
 
-    def intended_paths(self, t, reference, cfg, exercise, patient, subject, rng):
+    family = "active"
+
+    def intention(self, t, reference, cfg, exercise, patient, subject, behaviour, rng):
         ia = patient.active_intention
         amplitude = subject_rng(subject).uniform(*ia.amplitude_range)
         axes = PLANE_AXES[self.plane(cfg, exercise)]
-        return (reference + active_deviation(t, ia, amplitude, axes, rng),
-                reference + active_deviation(t, ia, amplitude, axes, rng))
+        if behaviour == "adaptive":
+            # Both hands make the same excursion (symmetric bilateral movement, mirrored by the map):
+            # the two robots share one desired trajectory (000 eq. 7), so hands with different
+            # intentions could never both be followed.
+            move = active_program(t, patient.active_program, amplitude, axes, ia.out_of_plane_fraction, rng)
+            return Intention.of(reference, move, move)
+        return Intention.constant(reference + active_deviation(t, ia, amplitude, axes, rng),
+                                  reference + active_deviation(t, ia, amplitude, axes, rng), MOVE, 1.0)
 
 
 @dataclass(frozen=True)
@@ -136,9 +167,14 @@ class SelfProtocol(Protocol):
     def effective_stiffness(self, k):
         return np.zeros_like(np.asarray(k, float))
 
-    def intended_paths(self, t, reference, cfg, exercise, patient, subject, rng):
+    family = "self"
+
+    def intention(self, t, reference, cfg, exercise, patient, subject, behaviour, rng):
+        if behaviour == "adaptive":
+            move = self_program(t, cfg.square, patient.self_program, side_sign("master"), rng)
+            return Intention.of(reference, move, move)   # both hands draw the same square
         path = reference + square_path(t, cfg.square, side_sign("master"))
-        return path, path
+        return Intention.constant(path, path, MOVE, 1.0)
 
 
 PROTOCOLS: dict[str, Protocol] = {

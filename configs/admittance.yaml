@@ -10,7 +10,7 @@
 # K = 3700; the fuzzy scheduler's range below) barely do. The lower bounds keep the admittance's
 # time constant M / B (M ~ 5-15 kg at the handle) below ~0.3 s; the upper bounds keep it above the
 # servo's 3 ms.
-damping_range: [40.0, 3000.0]
+damping_range: [150.0, 3000.0]
 stiffness_range: [10.0, 5000.0]
 # The paper gives no base gains: B0 and K0 are stated assumptions, calibrated against Tables 4-8
 # (docs/calibration.md, which records the procedure). The env starts each episode at them; the fuzzy

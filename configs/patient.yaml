@@ -31,6 +31,10 @@ voluntary:
   # submaximal isometric force).
   force_noise_cv: 0.15
   force_noise_time: 0.15
+  # Share of that impedance that acts without the reaction delay: the muscles' intrinsic stiffness and
+  # damping, which co-contraction sets and which responds at once, carries a good part of the arm's
+  # endpoint impedance (Burdet et al. 2001; Mussa-Ivaldi, Hogan & Bizzi 1985); the rest is feedback.
+  intrinsic_fraction: 0.5
 active_intention:
   # The patient's intended hand path departs from the reference by smooth bounded pushes: raised
   # cosine bumps in the exercise plane (000 Fig. 8). Amplitude is subject-specific (drawn once per
@@ -48,20 +52,56 @@ sensor:
   bias_std: 0.3              # N, per-episode bias after taring
   filter_cutoff: 8.0         # Hz, first-order low-pass at the servo rate
 unaffected: {strength: 1.0, gravity_support: 1.0, tremor_amplitude: 0.05, tremor_frequency: 9.0,
-             spasticity_gain: 0.0, spasticity_threshold: 0.5}   # physiological tremor only
+             spasticity_gain: 0.0, spasticity_threshold: 0.5, fatigue: 0.05}   # physiological tremor only
 # Brunnstrom stages 5-7 (000 Table 2) for the affected arm. Spasticity: velocity-dependent resistance
 # above a threshold speed, T = -gain * (|qdot| - threshold) sign(qdot) on shoulder flexion/abduction
 # and elbow (McCrea, Eng & Hodgson 2003; paper 004 ref [24]).
 stages:
+# The adaptive patient's (v1 ids) spasms and fatigue, per stage (the paper's patient, v0, has none):
+# spasm_rate per minute and spasm_torque (N m at the elbow at the spasm's peak) of involuntary flexor
+# spasms, which grow less frequent and weaker with recovery (Brunnstrom stages 5-7: synergies fade);
+# fatigue = the fraction of strength lost by the exercise's end, 20-40 % in paretic muscle over
+# repeated submaximal efforts against ~5-10 % in healthy muscle (Riley & Bilodeau 2002; Knorr et al.
+# 2011). Stated assumptions within those reports.
   5: {strength: 0.4, gravity_support: 0.7, tremor_amplitude: 0.8, tremor_frequency: 5.0,
-      spasticity_gain: 1.5, spasticity_threshold: 0.35}
+      spasticity_gain: 1.5, spasticity_threshold: 0.35, spasm_rate: 4.0, spasm_torque: 6.0, fatigue: 0.4}
   6: {strength: 0.7, gravity_support: 0.9, tremor_amplitude: 0.4, tremor_frequency: 6.0,
-      spasticity_gain: 0.3, spasticity_threshold: 0.5}
+      spasticity_gain: 0.3, spasticity_threshold: 0.5, spasm_rate: 2.0, spasm_torque: 4.0, fatigue: 0.25}
   7: {strength: 1.0, gravity_support: 1.0, tremor_amplitude: 0.1, tremor_frequency: 8.0,
-      spasticity_gain: 0.0, spasticity_threshold: 0.5}
+      spasticity_gain: 0.0, spasticity_threshold: 0.5, spasm_rate: 0.0, spasm_torque: 0.0, fatigue: 0.1}
 # Subject-specific, seed-independent variation (factors drawn once per subject id): people differ in
 # how stiffly they track their intention, how fast a relaxed arm settles, and how noisy their force is.
 subject_variation:
   hand_stiffness_factor: [0.7, 1.3]
   relax_time_factor: [0.6, 1.6]
   force_noise_factor: [0.5, 1.5]
+# ------------------------------------------------------------------ the adaptive patient (issue 11)
+# What the benchmark's patient (v1 ids) does within an exercise, so that no fixed gain suits it
+# throughout: the adaptive-admittance literature's situations (movement onset and stop, holds, changes
+# of target; Duchaine & Gosselin 2007, Lecours et al. 2012 vary damping between moving and holding).
+# Active protocol: it rests on the reference (the robot must carry the relaxed arm), then makes
+# voluntary excursions off it: a minimum-jerk move (Flash & Hogan 1985) to a target at the subject's
+# amplitude (active_intention.amplitude_range) x U(0.5, 1) in the exercise plane, now and then
+# changed part-way (Flash & Henis 1991's double step), a hold, a minimum-jerk return. Durations are
+# drawn uniformly from the ranges (s) per episode.
+active_program:
+  first_move: [2.0, 5.0]
+  rest_duration: [2.0, 6.0]
+  move_duration: [1.2, 2.0]
+  hold_duration: [1.0, 3.0]
+  retarget_probability: 0.3
+  retarget_fraction: [0.3, 0.7]
+# Self protocols: the square at the patient's own pace: each side's time = the exercise's side time x
+# U(side_time_factor), each corner's pause U(corner_pause) s, and with hesitation_probability per side a
+# stop of U(hesitation_duration) s part-way along it (a hesitant, paretic reach).
+self_program:
+  side_time_factor: [1.0, 1.6]
+  corner_pause: [0.3, 1.5]
+  hesitation_probability: 0.25
+  hesitation_duration: [0.3, 1.0]
+# Involuntary spasms of the affected arm (adaptive patient, every protocol): raised-cosine bursts of
+# U(duration) s at the stage's spasm_rate, torques in the flexor synergy (Brunnstrom 1966: shoulder
+# abduction, elbow and wrist flexion), per 002 angle relative to the elbow's spasm_torque.
+spasm:
+  duration: [1.0, 3.0]
+  pattern: [0.0, 0.5, 0.0, 1.0, 0.0, 0.3, 0.0]

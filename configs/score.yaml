@@ -1,45 +1,43 @@
-# The benchmark's composite score and the env's per-step reward (bilateral_env/metrics.py, ScoreConfig).
+# The benchmark's score and the env's per-step reward (bilateral_env/metrics.py, ScoreConfig; issue 11).
 #
-# Per step t, each term i has an error e_i,t >= 0 and a normalised score s_i,t = exp(-e_i,t / scale_i),
-# which is 1 for a perfect step and 1/e when the error equals the scale. The step reward is
-#     r_t = sum_i w_i s_i,t / n_nominal
-# (n_nominal: the exercise's nominal number of steps), so an episode's score sum_t r_t lies in [0, 1]
-# and is 1 only for a perfect, complete episode. A protective stop ends the episode: the steps it never
-# reaches contribute nothing, and the stop step's safety score is 0.
-
-# Weights of the six terms; they must sum to 1.
-# Cooperation (intention + effort = 0.40) outweighs bilateral precision (tracking + master_slave = 0.30)
-# because precision alone is won by a rigid policy that ignores the patient: the paper's fuzzy scheduler
-# has ~1 mm errors (exp(-1) ~ 0.37 per precision term) while a rigid one may have ~0.3 mm, and this
-# gap must be outweighed by the rigid policy's failure to follow the patient's intention.
-weights:
-  tracking: 0.15       # master error |DT - measured master| (paper 000's "master error")
-  master_slave: 0.15   # |measured master - measured slave mapped into the master frame| (000's "M-S")
-  intention: 0.25      # |intended hand path - measured handle|, mean of both arms
-  effort: 0.15         # mean |handle force| of the two arms: the patient should not have to fight
-  smoothness: 0.10     # |jerk| of the desired trajectory DT
-  safety: 0.20         # affected-arm speed and handle force within margins; 0 at a protective stop
-
-# Scales: the error at which a term's score falls to exp(-1) ~ 0.37.
+# Per step t, errors in physical units, each the mean over the two handles (the slave's mapped into
+# the master's frame): tracking |RT - handle| (mm), intention |intended hand path - handle| (mm),
+# master_slave |master - slave| (mm), force |the patient's push on the handle| (N), jerk |d^3 p / dt^3|
+# of the handle's path at the 10 Hz samples (m/s^3). The step's cost is c_t = sum_i w_i e_i,t / scale_i
+# (linear: no term saturates, so a better schedule always shows), the reward r_t = -c_t / n_nominal,
+# and a protective stop also costs stop_cost for each of the nominal steps the episode does not reach.
+# An episode's score sum_t r_t = -(its mean cost over the exercise's nominal length) <= 0.
+#
+# Weights per family, from the clinical aim of each protocol (000 II.C) and the training measures of
+# 002 and 004; fixed before any policy was scored, never tuned to make one win:
+# - passive (000 II.C.1: the robot moves the relaxed, often spastic arm through its range): the arm on
+#   its path (tracking 0.5), without forcing it through spasms and stretch reflexes (force 0.3: 004
+#   II's comfort and safety; ISO/TS 15066's pain onset is well above, so this is comfort, not safety),
+#   smoothly (jerk 0.2: smooth, minimum-jerk-like motion is the aim of 002's training and the mark of
+#   recovery, Rohrer et al. 2002).
+# - active (000 II.C.2: the patient leads with a comfortable force, the robot assists as needed): the
+#   hands where the patient means them to be (intention 0.5), at low interaction force (force 0.3: the
+#   patient must not have to fight the robot; 000 II.C.2's "comfortable amount of force"), smoothly
+#   (jerk 0.2).
+# - self (000 II.C.3: the unaffected arm drives both): the patient's own path (intention 0.35) with the
+#   two hands together (master_slave 0.15: 000 Tables 8-9's M-S error is this protocol's criterion),
+#   force 0.3 and jerk 0.2 as above.
+families:
+  passive: {tracking: 0.5, force: 0.3, jerk: 0.2}
+  active: {intention: 0.5, force: 0.3, jerk: 0.2}
+  self: {intention: 0.35, master_slave: 0.15, force: 0.3, jerk: 0.2}
+# The error that costs one unit:
 scales:
-  tracking_mm: 1.0        # paper 000 reports ~0.3-1 mm RMS master error (Tables 4-8)
-  master_slave_mm: 1.0    # likewise ~0.5-1.2 mm RMS M-S error
-  intention_mm: 30.0      # a hand-path deviation the patient feels clearly; the self protocol's fuzzy baseline misses its square by ~40 mm
-  effort_n: 10.0          # a comfortable pushing force on a handle
-  # Jerk from the backward 3rd difference of DT at the 10 Hz control rate: a 1 mm jump of DT within
-  # one 100 ms step gives 1 mm / (0.1 s)^3 = 1 m/s^3; smooth exercise motion stays near 0.02 m/s^3.
-  smoothness_m_s3: 1.0
-
-# Safety margins (soft: the watchdog's hard limits, which stop the episode, live in the env's config).
-# Safety error = max(0, affected hand speed - safe_speed) / speed_excess_scale
-#              + max(0, peak handle force - force_soft_limit) / force_excess_scale   (dimensionless).
-safety:
-  # Spasticity-safe bound on the affected (slave-side) hand speed, paper 002: fast motion of spastic
-  # joints aggravates spasticity. 0.15 m/s is ~30 deg/s of rotation on a ~0.27-0.3 m arc, the slowest
-  # stretch in the spasticity protocol of McCrea, Eng & Hodgson 2003 (30-180 deg/s); the paper 000
-  # exercises move at 10 deg/s (~0.05 m/s).
-  safe_speed_m_s: 0.15
-  speed_excess_scale_m_s: 0.05
-  # Soft force margin below the ISO/TS 15066 hand limit of 140 N that the watchdog enforces.
-  force_soft_limit_n: 100.0
-  force_excess_scale_n: 20.0
+  tracking_mm: 10.0       # a 1 cm departure from the prescribed hand path: the hand-position sense
+                          # of the arm is ~1-2 cm (2-4 deg at the joints; Goble 2010), so below it the
+                          # patient does not feel the path as wrong
+  intention_mm: 10.0      # the same sense, for the patient's own intended path
+  master_slave_mm: 1.0    # paper 000's M-S errors are 0.5-1.2 mm RMS (Tables 4-8): 1 mm is a robot's
+                          # synchronisation error, not a patient's
+  force_n: 25.0           # the comfortable force of 000 II.C.2 (the patient model's max_force)
+  jerk_m_s3: 1.0          # a 1 mm jump of a hand within one 100 ms step; a minimum-jerk reach of
+                          # 80 mm in 1.5 s peaks at 1.4 m/s^3
+# The gate: each nominal step a protective stop forfeits costs this much, three units on every term:
+# more per step than any reference policy's mean cost (bilateral-bench benchmark's report), so a stop
+# never pays.
+stop_cost: 3.0

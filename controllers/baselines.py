@@ -68,32 +68,40 @@ class FuzzyGainScheduler:
         return np.clip(action_from_gains(u_b, u_k), -1.0, 1.0).astype(np.float32), state
 
 
-class ConstantActionPolicy:
-    """The same action for every observation: fixed gains."""
+class ConstantGains:
+    """The same normalised gains (U_B, U_K) on every arm and axis, whatever the observation: fixed gains."""
 
-    def __init__(self, value: float) -> None:
-        if not -1.0 <= value <= 1.0:
-            raise ValueError(f"action value must be in [-1, 1], got {value}")
-        self.value = float(value)
-
-    def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        batch = _batch_shape(np.asarray(obs))
-        return np.full((*batch, ACTION_SIZE), self.value, dtype=np.float32), state
-
-
-class FixedGainAdmittance:
-    """The non-adaptive admittance of the paper: constant nominal B0 and K0 (configs/admittance.yaml)."""
-
-    def __init__(self, admittance: AdmittanceConfig | None = None) -> None:
-        adm = AdmittanceConfig.load() if admittance is None else admittance
-        u_b, u_k = adm.actions(np.full((2, 3), adm.damping_nominal), np.full((2, 3), adm.stiffness_nominal))
-        self.action = action_from_gains(u_b, u_k).astype(np.float32)
+    def __init__(self, u_damping: float, u_stiffness: float) -> None:
+        for name, u in (("u_damping", u_damping), ("u_stiffness", u_stiffness)):
+            if not -1.0 <= u <= 1.0:
+                raise ValueError(f"{name} must be in [-1, 1], got {u}")
+        self.u_damping, self.u_stiffness = float(u_damping), float(u_stiffness)
+        self.action = action_from_gains(np.full((2, 3), self.u_damping),
+                                        np.full((2, 3), self.u_stiffness)).astype(np.float32)
 
     def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
         batch = _batch_shape(np.asarray(obs))
         return np.broadcast_to(self.action, (*batch, ACTION_SIZE)).copy(), state
+
+
+class ConstantActionPolicy(ConstantGains):
+    """The same value for every entry of the action."""
+
+    def __init__(self, value: float) -> None:
+        if not -1.0 <= value <= 1.0:
+            raise ValueError(f"action value must be in [-1, 1], got {value}")
+        super().__init__(value, value)
+        self.value = float(value)
+
+
+class FixedGainAdmittance(ConstantGains):
+    """The non-adaptive admittance of the paper: constant nominal B0 and K0 (configs/admittance.yaml)."""
+
+    def __init__(self, admittance: AdmittanceConfig | None = None) -> None:
+        adm = AdmittanceConfig.load() if admittance is None else admittance
+        u_b, u_k = adm.actions(adm.damping_nominal, adm.stiffness_nominal)
+        super().__init__(float(u_b), float(u_k))
 
 
 class StiffPositionControl(ConstantActionPolicy):

@@ -263,7 +263,7 @@ def test_cli_trains_and_evaluates_against_fuzzy_on_the_same_episodes(tmp_path):
     learned = [rollout_spec(load_policy(tmp_path / "r" / "model.zip"), s, 15).score for s in specs]
     assert report["heldout"]["fuzzy"]["scores"] == pytest.approx(fuzzy, rel=1e-12)
     assert report["heldout"]["learned"]["scores"] == pytest.approx(learned, rel=1e-12)
-    assert 0 < fuzzy[0] < 1
+    assert fuzzy[0] < 0   # minus a mean cost (configs/score.yaml)
 
 
 # ------------------------------------------------------------------------------------ bad models

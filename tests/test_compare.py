@@ -144,17 +144,15 @@ def score_of(policy, env_id: str) -> float:
 
 
 @pytest.mark.parametrize("failing, env_id", [
-    # Rigid: the robots ignore what the patient intends, which the self protocols are all about
-    # (measured S8 seed 0: stiff 0.562 vs fuzzy 0.671; in the passive and active ones stiff scores higher).
+    # Rigid: the robots ignore what the patient intends, which the self protocols are all about.
     ("stiff", "BilateralSelfMimic-v0"),
-    # Limp: the slave drifts off the path the passive patient is to be moved along
-    # (measured S8 seed 0: limp 0.717 vs fuzzy 0.826; in the self protocols limp scores higher).
+    # Limp: the slave drifts off the path the passive patient is to be moved along.
     ("limp", "BilateralPassiveAbduction-v0"),
 ])
 def test_rigid_and_limp_schedulers_score_below_fuzzy_where_they_fail(failing, env_id):
     policy = make_policy("stiff") if failing == "stiff" else LimpAdmittance()
     fuzzy, gamed = score_of(make_policy("fuzzy"), env_id), score_of(policy, env_id)
-    assert 0.0 < gamed < fuzzy <= 1.0, (failing, env_id, gamed, fuzzy)
+    assert gamed < fuzzy <= 0.0, (failing, env_id, gamed, fuzzy)
 
 
 # ------------------------------------------------------------------------------------ end to end

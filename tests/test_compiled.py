@@ -66,10 +66,12 @@ def reference_torques(patient: PatientModel, hands, q, qd, jac, joints, jac_uppe
     f = (p.tremor_amp * np.sin(p.tremor_omega * k * p.h + p.tremor_phase))[:, None] * p.tremor_dir
     if len(p.intended):
         j, ki = max(k - p.reaction_lag, 0), min(k, len(p.intended) - 1)
-        f_vol = _hand_force(p.intended[ki], p.intended_vel[ki], s.hand_hist[j], s.hand_vel_hist[j],
-                            (p.hand_stiffness, p.hand_damping, p.max_force), p.strength)
-        f = f + f_vol * (1 + p.force_noise[k])[:, None]
-    tau += np.einsum("rij,ri->rj", jac * p.voluntary_mask, f)
+        seen_p = p.intrinsic * hands + (1 - p.intrinsic) * s.hand_hist[j]   # intrinsic share: no delay
+        seen_v = p.intrinsic * s.hand_vel_hist[k] + (1 - p.intrinsic) * s.hand_vel_hist[j]
+        f_vol = _hand_force(p.intended[ki], p.intended_vel[ki], seen_p, seen_v,
+                            (p.hand_stiffness, p.hand_damping, p.max_force), p.strength * p.capacity[k])
+        f = f + f_vol * ((1 + p.force_noise[k]) * p.effort[k])[:, None]
+    tau += np.einsum("rij,ri->rj", jac * p.voluntary_mask, f) + p.spasm[k][:, None] * p.spasm_dofs
     patient.tick += 1
     return tau
 

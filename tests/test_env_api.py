@@ -91,7 +91,9 @@ def test_reward_equals_sum_of_its_terms(env_id, make_env):
         _, reward, _, _, info = env.step(rng.uniform(-1, 1, layout.ACTION_SIZE).astype(np.float32))
         terms = [info[f"reward_{t}"] for t in metrics.TERMS]
         assert reward == sum(terms)
-        assert all(t >= 0 for t in terms)
+        assert all(t <= 0 for t in terms)   # each term is minus a weighted error (configs/score.yaml)
+        errors = {t: info[f"metric_{t}_{u}"] for t, u in metrics.ERROR_UNITS.items()}
+        assert all(e >= 0 for e in errors.values())
 
 
 def test_observation_layout_matches_env_state(make_env):
@@ -165,7 +167,7 @@ def test_stage_variants_are_registered_ids():
     from bilateral_env import ENV_IDS, STAGE_VARIANT_IDS
     from bilateral_env.physics import default_configs
 
-    assert len(STAGE_VARIANT_IDS) == 3 * len(ENV_IDS)
+    assert len(STAGE_VARIANT_IDS) == 3 * 2 * len(ENV_IDS)   # v0 (paper patient) and v1 (adaptive)
     stages = default_configs().patient.stages
     for env_id, stage in (("BilateralActive-Stage5-v0", 5), ("BilateralSelfMimic-Stage6-v0", 6)):
         env = gym.make(env_id)

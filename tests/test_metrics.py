@@ -31,7 +31,7 @@ def perfect_record(n: int = T, protocol: str = "active") -> dict:
     """A record in which everything tracks exactly, no force is needed and DT has no jerk.
 
     The hand is held at one point: with the robots at rest before the first sample
-    (:func:`metrics.desired_jerk`), only a motionless DT is free of jerk.
+    (:func:`metrics.backward_jerk`), only a motionless DT is free of jerk.
     """
     path = np.tile([0.4, -0.2, 0.1], (n, 1))
     both = np.stack([path, path], axis=1)
@@ -147,21 +147,21 @@ def test_jerk_of_a_cubic_is_exact_and_of_a_quartic_is_at_the_stencil_midpoint():
     t = np.arange(30) * DT
     cubic = np.zeros((30, 3))
     cubic[:, 0] = 0.5 * t ** 3 - t ** 2 + 0.1 * t  # jerk 3 m/s^3
-    jerk = metrics.desired_jerk(cubic, DT)
+    jerk = metrics.backward_jerk(cubic, DT)
     np.testing.assert_allclose(jerk[3:, 0], 3.0, rtol=1e-7)
     quartic = np.zeros((30, 3))
     quartic[:, 2] = 0.25 * t ** 4  # jerk 6 t, the backward difference gives it at t - 1.5 dt
-    jerk = metrics.desired_jerk(quartic, DT)
+    jerk = metrics.backward_jerk(quartic, DT)
     np.testing.assert_allclose(jerk[3:, 2], 6.0 * (t[3:] - 1.5 * DT), rtol=1e-7, atol=1e-9)
 
 
 def test_jerk_before_the_start_assumes_rest():
     step = np.zeros((6, 3))
     step[:, 1] = 0.001  # a trajectory already 1 mm away: constant, so no jerk at all
-    np.testing.assert_array_equal(metrics.desired_jerk(step, DT), 0.0)
+    np.testing.assert_array_equal(metrics.backward_jerk(step, DT), 0.0)
     jump = np.zeros((6, 3))
     jump[1:, 1] = 0.001  # a 1 mm jump in one 100 ms step: 1 m/s^3 (configs/score.yaml)
-    assert metrics.desired_jerk(jump, DT)[1, 1] == pytest.approx(1.0)
+    assert metrics.backward_jerk(jump, DT)[1, 1] == pytest.approx(1.0)
 
 
 def test_speed_stats_peak_and_fraction_above_the_safe_bound():
@@ -222,17 +222,19 @@ def test_movement_measures_need_five_samples():
 
 # --------------------------------------------------------------------------------- the score
 
-def _step_by_step(cfg, rec):
-    """The reward as the env accumulates it: per step, from that step's sample and the DT history."""
+def _step_by_step(cfg, rec, family="active"):
+    """The reward as the env accumulates it: per step, from that step's sample and the handles' history."""
     total, terms_sum = 0.0, dict.fromkeys(metrics.TERMS, 0.0)
-    for i in range(len(rec["t"])):
-        sig = metrics.sample_signals(desired=rec["desired"][i], master=rec["master"][i],
-                                     slave_mapped=rec["slave_mapped"][i], force=rec["force"][i],
-                                     intended=rec["intended"][i], velocity=rec["velocity"][i])
-        jerk = np.linalg.norm(metrics.desired_jerk(rec["desired"][max(0, i - 3):i + 1], DT)[-1])
-        stopped = rec["safety_stop"] is not None and i == len(rec["t"]) - 1
-        terms = metrics.step_reward_terms(cfg, n_nominal=rec["n_nominal"], jerk=float(jerk), stopped=stopped,
-                                          **{k: float(v) for k, v in sig.items()})
+    n = len(rec["t"])
+    for i in range(n):
+        window = slice(max(0, i - 3), i + 1)
+        jerk = [np.linalg.norm(metrics.backward_jerk(rec[key][window], DT)[-1]) for key in ("master", "slave_mapped")]
+        reference = None if rec["reference"] is None else rec["reference"][i]
+        errors = metrics.step_errors(reference=reference, master=rec["master"][i], slave_mapped=rec["slave_mapped"][i],
+                                     intended=rec["intended"][i], force=rec["force"][i], jerk=jerk)
+        stopped = rec["safety_stop"] is not None and i == n - 1
+        terms = metrics.step_reward_terms(cfg, family, {k: float(v) for k, v in errors.items()},
+                                          n_nominal=rec["n_nominal"], step=i + 1, stopped=stopped)
         total += sum(terms.values())
         for k, v in terms.items():
             terms_sum[k] += v
@@ -253,32 +255,36 @@ def noisy_record(seed: int = 0, n: int = T) -> dict:
 
 
 @pytest.mark.parametrize("stop", [None, "force_limit"])
-def test_step_rewards_sum_to_the_episode_score(cfg, stop):
+@pytest.mark.parametrize("protocol", ["passive", "active", "self_mimic"])
+def test_step_rewards_sum_to_the_episode_score(cfg, stop, protocol):
+    """The env's per-step decomposition (step_errors, step_reward_terms) sums to episode_score, per family."""
     rec = noisy_record()
-    rec["safety_stop"] = stop
-    total, terms_sum = _step_by_step(cfg, rec)
+    rec["safety_stop"], rec["protocol"] = stop, protocol
+    if protocol == "self_mimic":
+        rec["reference"] = None
+    total, terms_sum = _step_by_step(cfg, rec, metrics.family_of(protocol))
     out = metrics.episode_metrics(rec, cfg)
     assert total == pytest.approx(out["score"], abs=1e-12)
     for term in metrics.TERMS:
         assert terms_sum[term] == pytest.approx(out[f"score_{term}"], abs=1e-12)
-    assert 0.0 < out["score"] < 1.0
+    assert out["score"] < 0.0
 
 
-def test_perfect_complete_episode_scores_one(cfg):
+def test_perfect_complete_episode_scores_zero(cfg):
     out = metrics.episode_metrics(perfect_record(), cfg)
-    assert out["score"] == pytest.approx(1.0, abs=1e-12)
-    for term in metrics.TERMS:
-        assert out[f"score_{term}"] == pytest.approx(getattr(cfg.weights, term), abs=1e-12)
+    assert out["score"] == 0.0
+    for term in metrics.ERROR_TERMS:
+        assert out[f"metric_{term}_{metrics.ERROR_UNITS[term]}"] == 0.0
 
 
-def test_a_stop_forfeits_the_remaining_steps_and_the_stop_steps_safety(cfg):
+def test_a_stop_forfeits_every_step_not_reached_at_the_stop_cost(cfg):
     rec = perfect_record(n=50)
     rec["n_nominal"] = 100
     rec["safety_stop"] = "speed_limit"
     out = metrics.episode_metrics(rec, cfg)
     assert out["safety_stops"] == 1 and out["safety_stop_reason"] == "speed_limit"
-    assert out["score_safety"] == pytest.approx(cfg.weights.safety * 49 / 100, abs=1e-12)
-    assert out["score"] == pytest.approx((1.0 - cfg.weights.safety / 50) * 50 / 100, abs=1e-12)
+    assert out["score_stop"] == pytest.approx(-cfg.stop_cost * 50 / 100, abs=1e-12)
+    assert out["score"] == pytest.approx(-cfg.stop_cost * 0.5, abs=1e-12)   # no error otherwise
 
 
 def test_a_stop_at_the_first_step_is_scored(cfg):
@@ -286,47 +292,38 @@ def test_a_stop_at_the_first_step_is_scored(cfg):
     rec["n_nominal"] = 10
     rec["safety_stop"] = "force_limit"
     out = metrics.episode_metrics(rec, cfg)
-    assert out["score"] == pytest.approx((1.0 - cfg.weights.safety) / 10, abs=1e-12)
+    assert out["score"] == pytest.approx(-cfg.stop_cost * 9 / 10, abs=1e-12)
     assert math.isnan(out["affected_vel_intensity_deg_s"])  # the 5-point stencils need 5 samples
 
 
-def _score_of(cfg, **signals):
-    base = {"master_err": 0.0, "ms_err": 0.0, "intention_err": 0.0, "force_mean": 0.0, "force_peak": 0.0,
-            "jerk": 0.0, "affected_speed": 0.0, "stopped": False}
-    base |= signals
-    return metrics.episode_score(cfg, n_nominal=1, **base)["score"]
+def _cost_of(cfg, family, **errors):
+    """An episode of one step with these errors (physical units): its cost, minus its score."""
+    base = dict.fromkeys(metrics.ERROR_TERMS, 0.0) | errors
+    return -metrics.episode_score(cfg, family, base, n_nominal=1, stopped=False)["score"]
 
 
-@pytest.mark.parametrize("signal, values", [
-    ("master_err", [0.0, 0.0005, 0.001, 0.003]),
-    ("ms_err", [0.0, 0.0005, 0.001, 0.003]),
-    ("intention_err", [0.0, 0.005, 0.02, 0.05]),
-    ("force_mean", [0.0, 5.0, 20.0]),
-    ("jerk", [0.0, 0.5, 2.0]),
-    ("affected_speed", [0.1, 0.2, 0.3]),
-    ("force_peak", [90.0, 110.0, 130.0]),
-])
-def test_score_decreases_with_each_error(cfg, signal, values):
-    scores = [_score_of(cfg, **{signal: v}) for v in values]
-    assert all(a > b for a, b in zip(scores, scores[1:], strict=False))
+@pytest.mark.parametrize("family", ["passive", "active", "self"])
+def test_the_cost_is_linear_in_each_weighted_error(cfg, family):
+    """No saturation (issue 11): each error costs w_i / scale_i per unit, however large it is."""
+    weights = cfg.weights(family)
+    for term, unit in metrics.ERROR_UNITS.items():
+        scale = getattr(cfg.scales, f"{term}_{unit}")
+        costs = [_cost_of(cfg, family, **{term: v * scale}) for v in (0.0, 1.0, 10.0, 100.0)]
+        np.testing.assert_allclose(costs, np.array([0.0, 1.0, 10.0, 100.0]) * getattr(weights, term), rtol=1e-12)
 
 
-def test_error_at_its_scale_scores_one_over_e(cfg):
-    s = _score_of(cfg, master_err=cfg.scales.tracking_mm / 1000)
-    assert s == pytest.approx(1 - cfg.weights.tracking * (1 - math.exp(-1)), abs=1e-12)
-
-
-def test_both_failure_modes_are_penalised(cfg):
-    # Rigid (ignores the patient): tracks perfectly but misses the intention by 40 mm and needs 30 N.
-    rigid = _score_of(cfg, master_err=0.0003, ms_err=0.0003, intention_err=0.04, force_mean=30.0,
-                      force_peak=40.0)
-    # Limp (drifts with every force): follows the patient but loses 4 mm of tracking and M-S agreement.
-    limp = _score_of(cfg, master_err=0.004, ms_err=0.004, intention_err=0.002, force_mean=2.0,
-                     force_peak=4.0)
-    # Sensible: the paper's ~1 mm errors, a few mm from the intention, a comfortable force.
-    sensible = _score_of(cfg, master_err=0.001, ms_err=0.001, intention_err=0.005, force_mean=6.0,
-                         force_peak=12.0)
-    assert sensible > rigid and sensible > limp
+def test_step_errors_are_the_handle_means_in_physical_units():
+    """Known answers: a handle 3 mm and the other 5 mm off, forces of 4 N and 6 N, jerks 1 and 3 m/s^3."""
+    ref = np.array([0.4, -0.2, 0.1])
+    master, slave = ref + [0.003, 0, 0], ref + [0, 0.004, 0.003]
+    errors = metrics.step_errors(reference=ref, master=master, slave_mapped=slave, intended=np.stack([ref, ref]),
+                                 force=np.array([[4.0, 0, 0], [0, 0, -6.0]]), jerk=[1.0, 3.0])
+    assert errors["tracking"] == pytest.approx(4.0) and errors["intention"] == pytest.approx(4.0)
+    assert errors["master_slave"] == pytest.approx(np.linalg.norm([0.003, -0.004, -0.003]) * 1000)
+    assert errors["force"] == pytest.approx(5.0) and errors["jerk"] == pytest.approx(2.0)
+    no_reference = metrics.step_errors(reference=None, master=master, slave_mapped=slave,
+                                       intended=np.stack([ref, ref]), force=np.zeros((2, 3)), jerk=[0.0, 0.0])
+    assert no_reference["tracking"] == 0.0
 
 
 def test_episode_longer_than_nominal_is_refused(cfg):
@@ -376,10 +373,9 @@ def test_nan_is_refused_naming_the_series_and_sample():
     rec["force"][7, 1, 2] = np.nan
     with pytest.raises(ValueError, match=r"force: contains NaN or inf \(first at sample 7\)"):
         metrics.episode_metrics(rec)
-    with pytest.raises(ValueError, match="jerk: must be finite"):
-        metrics.step_reward_terms(metrics.load_score_config(), n_nominal=10, master_err=0.0, ms_err=0.0,
-                                  intention_err=0.0, force_mean=0.0, force_peak=0.0, jerk=math.inf,
-                                  affected_speed=0.0, stopped=False)
+    with pytest.raises(ValueError, match="jerk error: must be finite"):
+        metrics.step_reward_terms(metrics.load_score_config(), "active", dict.fromkeys(metrics.ERROR_TERMS, 0.0)
+                                  | {"jerk": math.inf}, n_nominal=10, step=1, stopped=False)
 
 
 def test_missing_record_key_and_non_uniform_time_are_refused():
@@ -397,20 +393,24 @@ def test_missing_record_key_and_non_uniform_time_are_refused():
 
 def test_score_config_refuses_an_unknown_key_naming_it():
     data = load_yaml(config_path("score.yaml"))
-    data["weights"]["trackign"] = data["weights"].pop("tracking")
-    with pytest.raises(ConfigError, match="trackign"):
+    data["families"]["active"]["intentoin"] = data["families"]["active"].pop("intention")
+    with pytest.raises(ConfigError, match="intentoin"):
         from_mapping(metrics.ScoreConfig, data)
 
 
 def test_score_config_weights_must_sum_to_one():
     data = load_yaml(config_path("score.yaml"))
-    data["weights"]["safety"] += 0.1
-    with pytest.raises(ConfigError, match="sum to 1"):
+    data["families"]["self"]["jerk"] += 0.1
+    with pytest.raises(ConfigError, match="family 'self' must sum to 1"):
         from_mapping(metrics.ScoreConfig, data)
 
 
-def test_shipped_score_config_weights_sum_to_one(cfg):
-    assert sum(getattr(cfg.weights, t) for t in metrics.TERMS) == pytest.approx(1.0)
+def test_shipped_score_config_covers_every_family(cfg):
+    from bilateral_env import FAMILIES
+
+    assert set(cfg.families) == set(FAMILIES)
+    for family in FAMILIES:
+        assert sum(getattr(cfg.weights(family), t) for t in metrics.ERROR_TERMS) == pytest.approx(1.0)
 
 
 # ---------------------------------------------------------------------- paper 000's tables 4-8

@@ -1,0 +1,147 @@
+"""``bilateral-bench search-references``: find the best fixed gains and the oracle's table per family.
+
+On the training patients (subjects of S1-S7, every Brunnstrom stage, seeds apart from the benchmark's),
+each candidate is scored by its mean episode score (the env's reward summed, bilateral_env/metrics.py):
+
+- best fixed gains: every (U_B, U_K) of the grid {-1, -0.5, 0, 0.5, 1}^2, the same on every arm and axis
+  (U_K alone in the self protocols, where K has no effect: it is held at 0);
+- the oracle's table (controllers.references.PhaseOracle): starting from the best fixed gains in every
+  state, one sweep of coordinate descent: for each state the family's patient can be in (resting,
+  moving, holding, in a spasm) the grid value that scores best with the other states held. The table
+  therefore contains the best fixed gains as a candidate: on the training patients the oracle scores at
+  least as well.
+
+The result, with the search's design and the training scores, goes to configs/references.yaml
+(written atomically), which the benchmark reads; commit it with the code that found it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import subprocess
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from benchmarks.atomic import atomic_write_bytes
+from bilateral_env import FAMILIES
+from bilateral_env.config import CONFIG_DIR
+from bilateral_env.intention import PHASES, REST
+from controllers.baselines import ConstantGains
+from controllers.references import SPASM, Gains, PhaseOracle
+
+GRID = (-1.0, -0.5, 0.0, 0.5, 1.0)
+TRAINING_SUBJECTS = ("S2", "S6")   # of S1-S7 (the benchmark holds out S8-S10)
+TRAINING_STAGES = (5, 6, 7)
+TRAINING_SEEDS = (100,)            # apart from the benchmark's 0-9
+# The states each family's patient can be in (intention.PHASES, and spasms of the affected arm).
+FAMILY_STATES = {"passive": (PHASES[REST], SPASM), "active": (*PHASES, SPASM), "self": ("move", "hold", SPASM)}
+HAS_STIFFNESS = {"passive": True, "active": True, "self": False}
+
+
+@dataclass(frozen=True)
+class TrainingEpisode:
+    env_id: str
+    subject: str
+    stage: int
+    seed: int
+
+
+def training_episodes(family: str) -> list[TrainingEpisode]:
+    """Every training subject x stage x seed, the family's env ids alternating."""
+    ids = FAMILIES[family]
+    combos = itertools.product(TRAINING_SUBJECTS, TRAINING_STAGES, TRAINING_SEEDS)
+    return [TrainingEpisode(ids[i % len(ids)], subject, stage, seed) for i, (subject, stage, seed) in enumerate(combos)]
+
+
+def episode_score(job: tuple[object, TrainingEpisode]) -> float:
+    """One training episode's score under a policy (worker process)."""
+    import gymnasium as gym
+
+    from benchmarks.rollout import rollout
+
+    policy, ep = job
+    env = gym.make(ep.env_id, subject=ep.subject, stage=ep.stage)
+    try:
+        return rollout(env, policy, ep.seed).score
+    finally:
+        env.close()
+
+
+def mean_score(pool: ProcessPoolExecutor, policy: object, episodes: Sequence[TrainingEpisode]) -> float:
+    return float(np.mean(list(pool.map(episode_score, [(policy, ep) for ep in episodes]))))
+
+
+def grid_gains(family: str) -> list[Gains]:
+    stiffness = GRID if HAS_STIFFNESS[family] else (0.0,)
+    return [Gains(b, k) for b in GRID for k in stiffness]
+
+
+def best_of(candidates: Sequence[Gains], score: Callable[[Gains], float]) -> tuple[Gains, float]:
+    scored = [(score(g), i) for i, g in enumerate(candidates)]
+    best, i = max(scored)
+    return candidates[i], best
+
+
+def search_family(pool: ProcessPoolExecutor, family: str, log: Callable[[str], None]) -> dict:
+    episodes = training_episodes(family)
+    candidates = grid_gains(family)
+    best_fixed, fixed_score = best_of(candidates, lambda g: mean_score(pool, ConstantGains(g.damping, g.stiffness),
+                                                                       episodes))
+    log(f"{family}: best fixed {best_fixed} scores {fixed_score:.4f}")
+    table = dict.fromkeys(FAMILY_STATES[family], best_fixed)
+    oracle_score = fixed_score
+    for state in FAMILY_STATES[family]:
+        def with_state(g: Gains, state: str = state) -> float:
+            return mean_score(pool, PhaseOracle({**table, state: g}), episodes)
+        table[state], oracle_score = best_of(candidates, with_state)
+        log(f"{family}: oracle {state} -> {table[state]} scores {oracle_score:.4f}")
+    return {"best_fixed": {"damping": best_fixed.damping, "stiffness": best_fixed.stiffness},
+            "oracle": {s: {"damping": g.damping, "stiffness": g.stiffness} for s, g in table.items()},
+            "training_scores": {"best_fixed": round(fixed_score, 6), "oracle": round(oracle_score, 6)}}
+
+
+def _commit() -> str:
+    out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False)
+    return out.stdout.strip() or "unknown"
+
+
+def search(families: Sequence[str], out: Path, workers: int = 2, log: Callable[[str], None] = print) -> dict:
+    start = time.perf_counter()
+    with ProcessPoolExecutor(workers) as pool:
+        results = {family: search_family(pool, family, log) for family in families}
+    previous = yaml.safe_load(out.read_text()) if out.is_file() else None
+    if previous and set(families) != set(FAMILIES):   # a partial search keeps the other families' results
+        for family in set(previous["families"]) - set(families):
+            results[family] = previous["families"][family]
+            results[family]["training_scores"] = previous["search"]["training_scores"][family]
+    document = {
+        "search": {"command": "bilateral-bench search-references", "commit": _commit(), "grid": list(GRID),
+                   "subjects": list(TRAINING_SUBJECTS), "stages": list(TRAINING_STAGES),
+                   "seeds": list(TRAINING_SEEDS), "wall_s": round(time.perf_counter() - start, 1),
+                   "training_scores": {f: r.pop("training_scores") for f, r in results.items()}},
+        "families": results,
+    }
+    header = ("# The benchmark's searched references (controllers/references.py), written by\n"
+              "# `bilateral-bench search-references` (benchmarks/search_references.py: the grid, the training\n"
+              "# patients and the coordinate descent are described there). Do not edit by hand: rerun it.\n")
+    atomic_write_bytes(out, (header + yaml.safe_dump(document, sort_keys=False)).encode())
+    return document
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--families", nargs="+", default=list(FAMILIES), choices=list(FAMILIES))
+    parser.add_argument("--out", type=Path, default=CONFIG_DIR / "references.yaml")
+    parser.add_argument("--workers", type=int, default=2)
+
+
+def main(args: argparse.Namespace) -> int:
+    search(args.families, args.out, args.workers)
+    print(f"wrote {args.out}")
+    return 0
