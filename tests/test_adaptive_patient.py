@@ -69,7 +69,7 @@ def test_spasm_levels_follow_their_rate_and_stay_in_unit_range():
     rng = np.random.default_rng(1)
     t = np.arange(0.0, 3600.0, 0.02)
     level = spasm_levels(t, 4.0, (1.0, 3.0), rng)
-    assert 0.0 <= level.min() and level.max() <= 1.0
+    assert level.min() >= 0.0 and level.max() <= 1.0
     onsets = np.flatnonzero((level[1:] > 0) & (level[:-1] == 0))
     assert 200 < len(onsets) < 280   # Poisson, 240 expected in an hour (overlaps merge a few)
     assert spasm_levels(t, 0.0, (1.0, 3.0), rng).max() == 0.0
@@ -103,7 +103,8 @@ def test_ground_truth_is_in_info_and_drives_the_patient(env_id):
     else:
         np.testing.assert_array_equal(phases[:, 0], phases[:, 1])   # both hands make the same movement
     capacity = np.array([i["capacity"] for i in infos])
-    assert np.all(np.diff(capacity[:, 1]) <= 0) and capacity[-1, 1] < capacity[-1, 0] <= 1.0   # the affected tires faster
+    # the affected arm tires, and faster than the unaffected one
+    assert np.all(np.diff(capacity[:, 1]) <= 0) and capacity[-1, 1] < capacity[-1, 0] <= 1.0
     spasm = np.array([i["spasm"] for i in infos])
     np.testing.assert_array_equal(spasm[:, 0], 0.0)     # the unaffected arm has none
     np.testing.assert_array_equal(u.patient.params.spasm[:, 1], u.behaviour.spasm[:, 1])
