@@ -74,6 +74,8 @@ class BilateralRehabEnv(gym.Env):
     - ``subject``: an id of configs/subjects.yaml ("S1".."S10" of 000 Table 3, "P50M" of 004 Table V).
     - ``stage``: Brunnstrom stage 5, 6 or 7 of the affected arm (default: the protocol's, 000 Table 2).
     - ``master``: "ur10" (default) or "ur5"; the other robot is the slave.
+    - ``behaviour``: "paper" (v0 ids: the patient of 000's experiment) or "adaptive" (v1 ids, the
+      benchmark's: rests and moves, holds, changes its target, has spasms and tires; intention.py).
     - ``patient``: overrides of configs/patient.yaml, e.g. ``{"reaction_delay": 0.2}``; nested keys
       as nested dicts. Validated: a misspelt key or out-of-range value raises ConfigError.
     - ``control_rate``: high-level loop rate, Hz (default 10); ``servo_rate``: 500 or 125 Hz.
@@ -81,17 +83,25 @@ class BilateralRehabEnv(gym.Env):
 
     ## Action
     12 values in [-1, 1]: the normalised delta B and delta K per arm and axis (layout.py). The env
-    denormalises them (configs/admittance.yaml); NaN, inf, out-of-range or mis-shaped actions raise
-    ValueError. In the self protocols there is no reference to spring back to, so K has no effect.
+    maps them geometrically onto B in [150, 3000] N s/m and K in [10, 5000] N/m (configs/admittance.yaml);
+    NaN, inf, out-of-range or mis-shaped actions raise ValueError. In the self protocols there is no
+    reference to spring back to, so K has no effect.
 
     ## Observation
     45 float32 values (layout.py): per arm force, its derivative, admittance state, tracking error and
     gains; then the exercise phase. A copy, sharing no memory with MjData.
 
     ## Rewards
-    ``info["reward_<term>"]`` for the terms of bilateral_env.metrics.TERMS (tracking, master_slave,
-    intention, effort, smoothness, safety), summing exactly to the reward; an episode's rewards sum
-    to the benchmark's composite score (configs/score.yaml).
+    Minus the step's cost, a weighted sum of errors in physical units chosen per protocol family
+    (configs/score.yaml), over the exercise's nominal length; a protective stop forfeits the steps not
+    reached. ``info["reward_<term>"]`` for bilateral_env.metrics.TERMS (tracking, intention,
+    master_slave, force, jerk, stop) sum exactly to the reward, and an episode's rewards to the
+    benchmark's score; ``info["metric_<term>_<unit>"]`` are the step's errors (mm, N, m/s^3).
+
+    ## Ground truth
+    ``info["intended"]`` (both hands' intended positions, master frame), ``info["phase"]`` (per hand,
+    intention.PHASES: rest, move, hold), ``info["effort"]``, ``info["capacity"]`` (fatigue) and
+    ``info["spasm"]`` (per arm): what a privileged oracle reads; no policy observes them.
 
     ## Episode end
     Truncation only through ``max_episode_steps`` at registration (the exercise's length); termination
@@ -104,6 +114,9 @@ class BilateralRehabEnv(gym.Env):
       (physics.py, protocols.py, each compiled kernel beside its model): bit-identical, except that the
       start pose now comes from the compiled IK and posture difference (episode scores by < 1e-10).
     - Stage variants registered as ids (``BilateralActive-Stage5-v0``, ...).
+    - The benchmark's score replaces the composite exp(-e) score (issue 11); the action's gain range
+      widens (geometric map); the hand impedance has an undelayed intrinsic share.
+    - v1: the adaptive patient (``behaviour="adaptive"``), the benchmark's ids.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}

@@ -1,0 +1,73 @@
+"""Measure the patient model's stability limits, from which configs/patient.yaml's bounds are derived.
+
+The affected arm's stretch reflex (spasticity: a delayed velocity feedback, patient.spasticity) and the
+hand's delayed impedance (patient.hand_force) can self-oscillate when their gains are high. For each
+parameter, bisection finds the smallest value at which an episode of ``--steps`` steps under the
+extreme constant actions (limp U = -1 and stiff U = +1) ends in a protective stop, every other
+parameter at its shipped value except the threshold of the reflex at its most sensitive (0 rad/s):
+
+    python scripts/stability_limits.py --steps 100
+
+The shipped bounds sit below the measured limits (configs/patient.yaml says by how much), and
+tests/test_stability.py runs episodes at the bounds.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import gymnasium as gym
+import numpy as np
+
+import bilateral_env  # noqa: F401
+
+PROBES = {
+    # parameter -> (env overrides at a value x, search interval)
+    "spasticity_gain": (lambda x: {"stages": {5: {"spasticity_gain": x, "spasticity_threshold": 0.0}}}, (0.0, 20.0)),
+    "hand_stiffness": (lambda x: {"voluntary": {"hand_stiffness": x}}, (100.0, 5000.0)),
+}
+ENV_IDS = ("BilateralPassive-v1", "BilateralActive-v1", "BilateralSelfMimic-v1")
+
+
+def stops(env_id: str, overrides: dict, steps: int, seed: int = 0) -> str | None:
+    """The first protective stop within ``steps`` under either extreme constant action, or None."""
+    for u in (-1.0, 1.0):
+        env = gym.make(env_id, stage=5, patient=overrides)
+        env.reset(seed=seed)
+        action = np.full(env.action_space.shape, u, np.float32)
+        for _ in range(steps):
+            _, _, terminated, _, info = env.step(action)
+            if terminated:
+                return f"U={u:+.0f}: {info['safety_stop']}"
+    return None
+
+
+def limit(env_id: str, name: str, steps: int, tol: float) -> tuple[float, str | None]:
+    make, (lo, hi) = PROBES[name]
+    if stops(env_id, make(hi), steps) is None:
+        return hi, None   # stable over the whole interval
+    reason = None
+    while hi - lo > tol * max(hi, 1.0):
+        mid = (lo + hi) / 2
+        r = stops(env_id, make(mid), steps)
+        if r is None:
+            lo = mid
+        else:
+            hi, reason = mid, r
+    return hi, reason
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=100)
+    parser.add_argument("--tol", type=float, default=0.05)
+    parser.add_argument("--params", nargs="+", default=list(PROBES), choices=list(PROBES))
+    args = parser.parse_args()
+    for name in args.params:
+        for env_id in ENV_IDS:
+            value, reason = limit(env_id, name, args.steps, args.tol)
+            print(f"{name:16s} {env_id:24s} limit {value:8.3g}  ({reason or 'stable up to the interval end'})")
+
+
+if __name__ == "__main__":
+    main()
