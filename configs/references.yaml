@@ -1,0 +1,75 @@
+# The benchmark's searched references (controllers/references.py), written by
+# `bilateral-bench search-references` (benchmarks/search_references.py: the grid, the training
+# patients and the coordinate descent are described there). Do not edit by hand: rerun it.
+search:
+  command: bilateral-bench search-references
+  commit: 97fff9b
+  grid:
+  - -1.0
+  - -0.5
+  - 0.0
+  - 0.5
+  - 1.0
+  subjects:
+  - S2
+  - S6
+  stages:
+  - 5
+  - 6
+  - 7
+  seeds:
+  - 100
+  wall_s: 747.3
+  training_scores:
+    passive:
+      best_fixed: -0.139357
+      oracle: -0.139357
+    active:
+      best_fixed: -0.691858
+      oracle: -0.377919
+    self:
+      best_fixed: -0.666816
+      oracle: -0.630234
+families:
+  passive:
+    best_fixed:
+      damping: 1.0
+      stiffness: 1.0
+    oracle:
+      rest:
+        damping: 1.0
+        stiffness: 1.0
+      spasm:
+        damping: 1.0
+        stiffness: 1.0
+  active:
+    best_fixed:
+      damping: -0.5
+      stiffness: 0.0
+    oracle:
+      rest:
+        damping: 0.5
+        stiffness: 1.0
+      move:
+        damping: -1.0
+        stiffness: 0.0
+      hold:
+        damping: -0.5
+        stiffness: -1.0
+      spasm:
+        damping: 1.0
+        stiffness: 1.0
+  self:
+    best_fixed:
+      damping: -1.0
+      stiffness: 0.0
+    oracle:
+      move:
+        damping: -1.0
+        stiffness: 0.0
+      hold:
+        damping: -0.5
+        stiffness: 0.0
+      spasm:
+        damping: 1.0
+        stiffness: 0.0
