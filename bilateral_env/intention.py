@@ -104,19 +104,30 @@ def _direction(rng: np.random.Generator, plane_axes: tuple[int, int], out_of_pla
     return d / np.linalg.norm(d)
 
 
-def active_program(t: np.ndarray, cfg: ActiveProgram, amplitude: float, plane_axes: tuple[int, int],
-                   out_of_plane: float, rng: np.random.Generator) -> Movement:
-    """Rest on the reference, then excursions: a move to a target ``amplitude`` x U(0.5, 1) away in the
-    exercise plane (sometimes retargeted part-way), a hold, and a return; repeated to the exercise's end."""
+def active_program(t: np.ndarray, cfg: ActiveProgram, amplitude: float, out_of_plane: float,
+                   rng: np.random.Generator) -> Movement:
+    """Rest on the reference, then excursions: a move to a target ``amplitude`` x U(0.5, 1) away
+    (sometimes retargeted part-way), a hold, and a return; repeated to the exercise's end.
+
+    The offsets are in the reference's moving frame (protocols.Protocol.path_frame: along the path,
+    across it in the exercise plane, out of the plane) and have no component along the path: an
+    excursion carries the hand across the arc, toward or away from the shoulder and sideways, never
+    along it past the range the exercise already spans to its ends (the arm's range of motion, which
+    the watchdog guards)."""
+    def target_at(time: float) -> np.ndarray:
+        d = _direction(rng, (0, 1), out_of_plane)
+        d[0] = 0.0   # nothing along the path
+        return amplitude * rng.uniform(0.5, 1.0) * d / np.linalg.norm(d)
+
     moves, time, end = [], rng.uniform(*cfg.first_move), float(t[-1])
     while time < end:
-        target = amplitude * rng.uniform(0.5, 1.0) * _direction(rng, plane_axes, out_of_plane)
+        target = target_at(time)
         duration = rng.uniform(*cfg.move_duration)
         moves.append((time, duration, target))
         arrival = time + duration
         if rng.random() < cfg.retarget_probability:
             switch = time + rng.uniform(*cfg.retarget_fraction) * duration
-            new_target = amplitude * rng.uniform(0.5, 1.0) * _direction(rng, plane_axes, out_of_plane)
+            new_target = target_at(switch)
             second = rng.uniform(*cfg.move_duration)
             moves.append((switch, second, new_target - target))
             target, arrival = new_target, max(arrival, switch + second)

@@ -34,6 +34,7 @@ if TYPE_CHECKING:
 
 SAGITTAL_REFLECTION = np.diag([1.0, -1.0, 1.0])
 BEHAVIOURS = ("paper", "adaptive")   # the patient of 000's experiment (v0 ids), the benchmark's (v1 ids)
+ENVELOPE_END_DEG, ENVELOPE_TAPER_DEG = 10.0, 20.0   # adaptive excursions fade out near the arc's ends
 PLANE_AXES = {"sagittal": (0, 2), "horizontal": (0, 1), "frontal": (1, 2)}
 
 
@@ -107,7 +108,28 @@ class Protocol:
     def effective_stiffness(self, k: np.ndarray | float) -> np.ndarray:
         return np.asarray(k, float)
 
-    family = "passive"            # the benchmark's episode family (bilateral_env.FAMILIES)
+    def range_envelope(self, t: np.ndarray, cfg: ExercisesConfig, exercise: str) -> np.ndarray:
+        """1 in the middle of the arc, fading (smoothstep) to 0 over ENVELOPE_TAPER_DEG toward
+        ENVELOPE_END_DEG from its ends: the patient does not push the arm at the ends of its range,
+        where the exercise already takes it close to its limits (the watchdog's range of motion)."""
+        arc = cfg.arc(exercise)
+        half = (arc.angle_max_deg - arc.angle_min_deg) / 2
+        from_middle = np.abs(np.rad2deg(arc_angle(t, arc, cfg.turnaround_time)) - (arc.angle_min_deg + half))
+        s = np.clip((half - ENVELOPE_END_DEG - from_middle) / ENVELOPE_TAPER_DEG, 0.0, 1.0)
+        return s * s * (3 - 2 * s)
+
+    def path_frame(self, t: np.ndarray, reference: np.ndarray, cfg: ExercisesConfig, exercise: str) -> np.ndarray:
+        """The reference's moving frame at times t, (n, 3, 3): columns along the arc, across it in the
+        exercise plane (from the shoulder out), and normal to the plane."""
+        arc = cfg.arc(exercise)
+        side = side_sign("master")
+        shoulder = reference[0] - arc_point(arc_angle(t[:1], arc, cfg.turnaround_time), arc.plane,
+                                            cfg.arc_radius, side)[0]
+        radial = (reference - shoulder) / cfg.arc_radius
+        normal = np.zeros(3)
+        normal[3 - sum(PLANE_AXES[arc.plane])] = 1.0
+        along = np.cross(normal, radial)
+        return np.stack([along, radial, np.broadcast_to(normal, radial.shape)], axis=-1)
 
     def intention(self, t: np.ndarray, reference: np.ndarray, cfg: ExercisesConfig, exercise: str,
                   patient: PatientConfig, subject: str, behaviour: str, rng: np.random.Generator) -> Intention:
@@ -138,8 +160,10 @@ class ActiveProtocol(Protocol):
             # Both hands make the same excursion (symmetric bilateral movement, mirrored by the map):
             # the two robots share one desired trajectory (000 eq. 7), so hands with different
             # intentions could never both be followed.
-            move = active_program(t, patient.active_program, amplitude, axes, ia.out_of_plane_fraction, rng)
-            return Intention.of(reference, move, move)
+            local = active_program(t, patient.active_program, amplitude, ia.out_of_plane_fraction, rng)
+            frame = self.path_frame(t, reference, cfg, exercise)
+            offset = np.einsum("nij,nj->ni", frame, local.offset) * self.range_envelope(t, cfg, exercise)[:, None]
+            return Intention.of(reference, *[local._replace(offset=offset)] * 2)
         return Intention.constant(reference + active_deviation(t, ia, amplitude, axes, rng),
                                   reference + active_deviation(t, ia, amplitude, axes, rng), MOVE, 1.0)
 

@@ -83,11 +83,16 @@ subject_variation:
 # voluntary excursions off it: a minimum-jerk move (Flash & Hogan 1985) to a target at the subject's
 # amplitude (active_intention.amplitude_range) x U(0.5, 1) in the exercise plane, now and then
 # changed part-way (Flash & Henis 1991's double step), a hold, a minimum-jerk return. Durations are
-# drawn uniformly from the ranges (s) per episode.
+# drawn uniformly from the ranges (s) per episode. The targets lie across the arc (toward or away from
+# the shoulder in the exercise plane, and out of it by out_of_plane_fraction), in the reference's
+# moving frame, never along it (measured: targets in any direction, fixed in space, carried the arm
+# past the range the exercise spans to its ends and stopped 18 of 90 benchmark episodes of the best
+# fixed gains and of the oracle on the range of motion). The moves peak at <= 0.125 m/s
+# (1.875 x 0.1 m / 1.5 s) and the square's sides at <= 0.144 m/s, well below the watchdog's 0.25 m/s.
 active_program:
   first_move: [2.0, 5.0]
   rest_duration: [2.0, 6.0]
-  move_duration: [1.2, 2.0]
+  move_duration: [1.5, 2.5]
   hold_duration: [1.0, 3.0]
   retarget_probability: 0.3
   retarget_fraction: [0.3, 0.7]
@@ -95,7 +100,7 @@ active_program:
 # U(side_time_factor), each corner's pause U(corner_pause) s, and with hesitation_probability per side a
 # stop of U(hesitation_duration) s part-way along it (a hesitant, paretic reach).
 self_program:
-  side_time_factor: [1.0, 1.6]
+  side_time_factor: [1.3, 2.0]
   corner_pause: [0.3, 1.5]
   hesitation_probability: 0.25
   hesitation_duration: [0.3, 1.0]

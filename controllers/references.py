@@ -54,11 +54,15 @@ class FamilyReferences:
 @dataclass(frozen=True)
 class ReferencesConfig:
     families: dict[str, FamilyReferences]
-    search: dict[str, Any]           # how they were found (benchmarks/search_references.py writes it)
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> ReferencesConfig:
-        return from_mapping(cls, load_yaml(path or config_path("references.yaml")), "references.yaml")
+        data = load_yaml(path or config_path("references.yaml"))
+        if not isinstance(data, dict) or "search" not in data:
+            raise ConfigError("references.yaml: expected the 'search' record and 'families' that "
+                              "bilateral-bench search-references writes")
+        # 'search' records how the references were found (provenance); the policies need the rest.
+        return from_mapping(cls, {k: v for k, v in data.items() if k != "search"}, "references.yaml")
 
     def family(self, family: str) -> FamilyReferences:
         if family not in self.families:

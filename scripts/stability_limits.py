@@ -4,7 +4,8 @@ The affected arm's stretch reflex (spasticity: a delayed velocity feedback, pati
 hand's delayed impedance (patient.hand_force) can self-oscillate when their gains are high. For each
 parameter, bisection finds the smallest value at which an episode of ``--steps`` steps under the
 extreme constant actions (limp U = -1 and stiff U = +1) ends in a protective stop, every other
-parameter at its shipped value except the threshold of the reflex at its most sensitive (0 rad/s):
+parameter at its shipped value except the threshold of the reflex at its most sensitive (0 rad/s);
+and the lowest constant damping at which neither stops (``damping_floor``: the action range's floor):
 
     python scripts/stability_limits.py --steps 100
 
@@ -15,24 +16,38 @@ tests/test_stability.py runs episodes at the bounds.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
 import gymnasium as gym
 import numpy as np
 
 import bilateral_env  # noqa: F401
 
+
+def _lowest_damping(x: float) -> dict:
+    """The action's damping range starting at x (U = -1 is then B = x)."""
+    from bilateral_env.physics import default_configs
+
+    cfg = default_configs()
+    return {"configs": dataclasses.replace(cfg, admittance=dataclasses.replace(cfg.admittance,
+                                                                               damping_range=(x, 3000.0)))}
+
+
 PROBES = {
-    # parameter -> (env overrides at a value x, search interval)
-    "spasticity_gain": (lambda x: {"stages": {5: {"spasticity_gain": x, "spasticity_threshold": 0.0}}}, (0.0, 20.0)),
-    "hand_stiffness": (lambda x: {"voluntary": {"hand_stiffness": x}}, (100.0, 5000.0)),
+    # parameter -> (env kwargs at a value x, search interval, whether the stop lies above the limit)
+    "spasticity_gain": (lambda x: {"patient": {"stages": {5: {"spasticity_gain": x, "spasticity_threshold": 0.0}}}},
+                        (0.0, 20.0), True),
+    "hand_stiffness": (lambda x: {"patient": {"voluntary": {"hand_stiffness": x}}}, (100.0, 5000.0), True),
+    # the lowest constant damping the coupled patient-robot loop tolerates (the action range's floor)
+    "damping_floor": (_lowest_damping, (20.0, 400.0), False),
 }
 ENV_IDS = ("BilateralPassive-v1", "BilateralActive-v1", "BilateralSelfMimic-v1")
 
 
-def stops(env_id: str, overrides: dict, steps: int, seed: int = 0) -> str | None:
+def stops(env_id: str, kwargs: dict, steps: int, seed: int = 0) -> str | None:
     """The first protective stop within ``steps`` under either extreme constant action, or None."""
     for u in (-1.0, 1.0):
-        env = gym.make(env_id, stage=5, patient=overrides)
+        env = gym.make(env_id, stage=5, **kwargs)
         env.reset(seed=seed)
         action = np.full(env.action_space.shape, u, np.float32)
         for _ in range(steps):
@@ -43,18 +58,20 @@ def stops(env_id: str, overrides: dict, steps: int, seed: int = 0) -> str | None
 
 
 def limit(env_id: str, name: str, steps: int, tol: float) -> tuple[float, str | None]:
-    make, (lo, hi) = PROBES[name]
-    if stops(env_id, make(hi), steps) is None:
-        return hi, None   # stable over the whole interval
+    """The value where stops begin: above it (``unstable_above``) or below it (the damping floor)."""
+    make, (lo, hi), unstable_above = PROBES[name]
+    stable_end, unstable_end = (lo, hi) if unstable_above else (hi, lo)
+    if stops(env_id, make(unstable_end), steps) is None:
+        return unstable_end, None   # stable over the whole interval
     reason = None
-    while hi - lo > tol * max(hi, 1.0):
-        mid = (lo + hi) / 2
+    while abs(unstable_end - stable_end) > tol * max(abs(unstable_end), 1.0):
+        mid = (stable_end + unstable_end) / 2
         r = stops(env_id, make(mid), steps)
         if r is None:
-            lo = mid
+            stable_end = mid
         else:
-            hi, reason = mid, r
-    return hi, reason
+            unstable_end, reason = mid, r
+    return unstable_end, reason
 
 
 def main() -> None:

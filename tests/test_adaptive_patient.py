@@ -38,7 +38,7 @@ def test_minimum_jerk_moves_reach_their_targets_and_superpose_a_change_of_target
 
 def test_active_program_rests_moves_holds_and_returns_to_the_reference():
     rng = np.random.default_rng(0)
-    move = active_program(T, CFG.active_program, 0.08, (0, 2), 0.2, rng)
+    move = active_program(T, CFG.active_program, 0.08, 0.2, rng)
     assert set(np.unique(move.phase)) == {REST, MOVE, HOLD}
     at_rest = move.phase == REST
     np.testing.assert_allclose(move.offset[at_rest], 0.0, atol=1e-12)   # resting means on the reference
@@ -48,7 +48,8 @@ def test_active_program_rests_moves_holds_and_returns_to_the_reference():
     assert np.linalg.norm(move.offset, axis=1).max() <= 0.08 * (1 + 1e-9) * 2   # a retarget can add a second reach
     speed = np.linalg.norm(np.gradient(move.offset, T, axis=0), axis=1)
     assert speed.max() < 0.25   # the intention itself stays below the watchdog's handle speed (0.25 m/s)
-    again = active_program(T, CFG.active_program, 0.08, (0, 2), 0.2, np.random.default_rng(0))
+    np.testing.assert_array_equal(move.offset[:, 0], 0.0)   # nothing along the path (the frame's first axis)
+    again = active_program(T, CFG.active_program, 0.08, 0.2, np.random.default_rng(0))
     np.testing.assert_array_equal(again.offset, move.offset)   # seeded
 
 
