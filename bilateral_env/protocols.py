@@ -90,6 +90,7 @@ class Protocol:
     exercises: tuple[str, ...]
     has_reference = True
     voluntary = True            # the patient pushes toward an intention of its own
+    family = "passive"          # the benchmark's episode family (bilateral_env.FAMILIES)
 
     def mirror_map(self, shoulder_master: np.ndarray, shoulder_slave: np.ndarray) -> MirrorMap:
         """Reflection across the patient's mid-sagittal plane (y = 0 of the patient frame)."""
