@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -121,7 +122,11 @@ def measure_env(env_id: str, steps: int, repeats: int, block: int = 10) -> dict:
 
 
 def measure_memory(env_id: str) -> float:
-    out = subprocess.run([sys.executable, "-c", MEMORY_SCRIPT, env_id], capture_output=True, text=True, check=True)
+    # A process that does not render needs no offscreen GL stack: MuJoCo loads the one MUJOCO_GL names
+    # at import (OSMesa: about 60 MB more), so the measured env runs without it.
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    out = subprocess.run([sys.executable, "-c", MEMORY_SCRIPT, env_id], capture_output=True, text=True, check=True,
+                         env=env)
     return float(out.stdout.strip().splitlines()[-1])
 
 

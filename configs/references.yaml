@@ -3,7 +3,7 @@
 # patients and the coordinate descent are described there). Do not edit by hand: rerun it.
 search:
   command: bilateral-bench search-references
-  commit: 97fff9b
+  commit: '6700700'
   grid:
   - -1.0
   - -0.5
@@ -19,17 +19,17 @@ search:
   - 7
   seeds:
   - 100
-  wall_s: 747.3
+  wall_s: 682.7
   training_scores:
     passive:
       best_fixed: -0.139357
       oracle: -0.139357
     active:
-      best_fixed: -0.691858
-      oracle: -0.377919
+      best_fixed: -0.494327
+      oracle: -0.282771
     self:
-      best_fixed: -0.666816
-      oracle: -0.630234
+      best_fixed: -0.575031
+      oracle: -0.551367
 families:
   passive:
     best_fixed:
@@ -44,21 +44,21 @@ families:
         stiffness: 1.0
   active:
     best_fixed:
-      damping: -0.5
-      stiffness: 0.0
+      damping: 0.0
+      stiffness: 0.5
     oracle:
       rest:
-        damping: 0.5
-        stiffness: 1.0
-      move:
-        damping: -1.0
-        stiffness: 0.0
-      hold:
-        damping: -0.5
-        stiffness: -1.0
-      spasm:
         damping: 1.0
         stiffness: 1.0
+      move:
+        damping: -0.5
+        stiffness: 0.0
+      hold:
+        damping: -1.0
+        stiffness: -0.5
+      spasm:
+        damping: 1.0
+        stiffness: 0.5
   self:
     best_fixed:
       damping: -1.0
@@ -68,7 +68,7 @@ families:
         damping: -1.0
         stiffness: 0.0
       hold:
-        damping: -0.5
+        damping: -1.0
         stiffness: 0.0
       spasm:
         damping: 1.0

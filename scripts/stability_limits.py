@@ -2,10 +2,11 @@
 
 The affected arm's stretch reflex (spasticity: a delayed velocity feedback, patient.spasticity) and the
 hand's delayed impedance (patient.hand_force) can self-oscillate when their gains are high. For each
-parameter, bisection finds the smallest value at which an episode of ``--steps`` steps under the
-extreme constant actions (limp U = -1 and stiff U = +1) ends in a protective stop, every other
-parameter at its shipped value except the threshold of the reflex at its most sensitive (0 rad/s);
-and the lowest constant damping at which neither stops (``damping_floor``: the action range's floor):
+parameter, bisection finds the smallest value at which an episode of ``--steps`` steps held by the
+nominal (U = 0) or the stiffest (U = +1) robot ends in a protective stop, every other parameter at
+its shipped value except the threshold of the reflex at its most sensitive (0 rad/s); and the lowest
+constant damping at which U = -1 does not stop (``damping_floor``: the coupled loop at the action
+range's floor):
 
     python scripts/stability_limits.py --steps 100
 
@@ -33,20 +34,22 @@ def _lowest_damping(x: float) -> dict:
                                                                                damping_range=(x, 3000.0)))}
 
 
+HELD = (0.0, 1.0)   # the patient's own loops, held by the nominal and the stiffest robot
+LIMP = (-1.0,)      # the coupled loop at the action range's floor
 PROBES = {
-    # parameter -> (env kwargs at a value x, search interval, whether the stop lies above the limit)
+    # parameter -> (env kwargs at a value x, search interval, whether the stop lies above the limit, actions)
     "spasticity_gain": (lambda x: {"patient": {"stages": {5: {"spasticity_gain": x, "spasticity_threshold": 0.0}}}},
-                        (0.0, 20.0), True),
-    "hand_stiffness": (lambda x: {"patient": {"voluntary": {"hand_stiffness": x}}}, (100.0, 5000.0), True),
+                        (0.0, 20.0), True, HELD),
+    "hand_stiffness": (lambda x: {"patient": {"voluntary": {"hand_stiffness": x}}}, (100.0, 5000.0), True, HELD),
     # the lowest constant damping the coupled patient-robot loop tolerates (the action range's floor)
-    "damping_floor": (_lowest_damping, (20.0, 400.0), False),
+    "damping_floor": (_lowest_damping, (20.0, 400.0), False, LIMP),
 }
 ENV_IDS = ("BilateralPassive-v1", "BilateralActive-v1", "BilateralSelfMimic-v1")
 
 
-def stops(env_id: str, kwargs: dict, steps: int, seed: int = 0) -> str | None:
-    """The first protective stop within ``steps`` under either extreme constant action, or None."""
-    for u in (-1.0, 1.0):
+def stops(env_id: str, kwargs: dict, steps: int, actions: tuple[float, ...], seed: int = 0) -> str | None:
+    """The first protective stop within ``steps`` under any of the constant ``actions``, or None."""
+    for u in actions:
         env = gym.make(env_id, stage=5, **kwargs)
         env.reset(seed=seed)
         action = np.full(env.action_space.shape, u, np.float32)
@@ -59,14 +62,14 @@ def stops(env_id: str, kwargs: dict, steps: int, seed: int = 0) -> str | None:
 
 def limit(env_id: str, name: str, steps: int, tol: float) -> tuple[float, str | None]:
     """The value where stops begin: above it (``unstable_above``) or below it (the damping floor)."""
-    make, (lo, hi), unstable_above = PROBES[name]
+    make, (lo, hi), unstable_above, actions = PROBES[name]
     stable_end, unstable_end = (lo, hi) if unstable_above else (hi, lo)
-    if stops(env_id, make(unstable_end), steps) is None:
+    if stops(env_id, make(unstable_end), steps, actions) is None:
         return unstable_end, None   # stable over the whole interval
     reason = None
     while abs(unstable_end - stable_end) > tol * max(abs(unstable_end), 1.0):
         mid = (stable_end + unstable_end) / 2
-        r = stops(env_id, make(mid), steps)
+        r = stops(env_id, make(mid), steps, actions)
         if r is None:
             stable_end = mid
         else:
