@@ -25,12 +25,13 @@ from pathlib import Path
 
 PERF_IDS = ("BilateralPassive-v0", "BilateralActive-v0", "BilateralSelfMimic-v0", "BilateralSelfCooperative-v0")
 MEMORY_SCRIPT = """
-import resource, sys, numpy as np, gymnasium as gym, bilateral_env
+import sys, numpy as np, gymnasium as gym, bilateral_env
 env = gym.make(sys.argv[1]); env.reset(seed=0)
 a = np.zeros(env.action_space.shape, np.float32)
 for _ in range(env.spec.max_episode_steps): env.step(a)
 assert 'torch' not in sys.modules
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+# VmHWM, the peak RSS of this process image: ru_maxrss would carry the parent's over fork and exec
+print(next(int(line.split()[1]) for line in open('/proc/self/status') if line.startswith('VmHWM')) / 1024)
 """
 
 

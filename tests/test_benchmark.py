@@ -108,8 +108,8 @@ def test_full_design_is_90_episodes_per_family_with_env_ids_alternating_by_seed(
         assert sorted({e.seed for e in episodes}) == list(range(10))
     quick = bench.family_episodes("fuzzy", "self", bench.QUICK)
     assert [(e.subject, e.stage, e.seed, e.env_id) for e in quick] == [
-        ("S8", 5, 0, "BilateralSelfMimic-v0"), ("S8", 5, 1, "BilateralSelfCooperative-v0"),
-        ("S8", 7, 0, "BilateralSelfMimic-v0"), ("S8", 7, 1, "BilateralSelfCooperative-v0")]
+        ("S8", 5, 0, "BilateralSelfMimic-v1"), ("S8", 5, 1, "BilateralSelfCooperative-v1"),
+        ("S8", 7, 0, "BilateralSelfMimic-v1"), ("S8", 7, 1, "BilateralSelfCooperative-v1")]
 
 
 # ------------------------------------------------------------------------------- statistics
@@ -284,7 +284,11 @@ def test_summary_json_has_the_schema_and_the_normalised_values_of_the_episodes(t
 def test_report_and_figure(tiny_run):
     out, result, _ = tiny_run
     report = (out / "report.md").read_text()
-    assert report.count("| policy | normalised [95 % CI] | raw mean | stops / episodes |") == len(TINY_FAMILIES)
+    headers = [line for line in report.splitlines() if line.startswith("| policy | normalised [95 % CI] | raw mean |")]
+    assert len(headers) == len(TINY_FAMILIES)
+    for header in headers:   # every metric_* of the env in its unit, then the stops
+        assert "| force_n (N) |" in header and "| intention_mm (mm) |" in header
+        assert header.endswith("| stops / episodes |")
     oracle = result.stats["active"]["oracle"]
     assert f"| oracle | {oracle.mean:.3f} [{oracle.ci[0]:.3f}, {oracle.ci[1]:.3f}] |" in report
     assert "| limp - fuzzy |" in report and "| oracle - fuzzy |" in report

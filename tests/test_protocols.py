@@ -96,10 +96,11 @@ def test_each_protocol_defines_its_stiffness_and_intention():
     np.testing.assert_array_equal(get_protocol("self_mimic").effective_stiffness(np.full(3, 500.0)), 0.0)
     np.testing.assert_array_equal(get_protocol("active").effective_stiffness(np.full(3, 500.0)), 500.0)
     rng = np.random.default_rng(0)
-    passive = get_protocol("passive").intended_paths(t, ref, cfg.exercises, "flexion", cfg.patient, "S1", rng)
-    np.testing.assert_array_equal(passive[0], ref)
-    active = get_protocol("active").intended_paths(t, ref, cfg.exercises, "flexion", cfg.patient, "S1", rng)
-    departure = np.linalg.norm(active[0] - ref, axis=1)
+    passive = get_protocol("passive").intention(t, ref, cfg.exercises, "flexion", cfg.patient, "S1", "paper", rng)
+    np.testing.assert_array_equal(passive.master, ref)
+    np.testing.assert_array_equal(passive.effort, 0.0)
+    active = get_protocol("active").intention(t, ref, cfg.exercises, "flexion", cfg.patient, "S1", "paper", rng)
+    departure = np.linalg.norm(active.master - ref, axis=1)
     assert 0.01 < departure.max() <= cfg.patient.active_intention.amplitude_range[1] + 4 * 0.006
 
 

@@ -83,8 +83,8 @@ def test_recording_holds_a_scalar_sample_per_step(recorded):
     np.testing.assert_allclose(rows["gains/K/master"]["Scalars:scalars"], [i["stiffness"][0] for i in infos])
     u_damping, _ = layout.gains_from_action(actions)
     np.testing.assert_allclose(rows["fuzzy_U/dB/master"]["Scalars:scalars"], u_damping[:, 0], rtol=1e-6)
-    np.testing.assert_allclose(np.ravel(rows["reward/effort"]["Scalars:scalars"]),
-                               [i["reward_effort"] for i in infos])
+    np.testing.assert_allclose(np.ravel(rows["reward/force"]["Scalars:scalars"]),
+                               [i["reward_force"] for i in infos])
     events = [text for (text,) in rows["events"]["TextLog:text"]]
     assert events[0].startswith("episode 1 starts") and "truncated" in events[-1]
 

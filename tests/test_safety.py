@@ -128,7 +128,9 @@ def test_watchdog_stops_an_episode_on_an_over_limit_push():
             break
     assert terminated and not truncated
     assert info["safety_stop"].startswith(("force", "handle_speed", "workspace"))
-    assert info["reward_safety"] == 0.0
+    steps_left = info["n_nominal"] - round(info["time"] / env.unwrapped.dt)
+    cfg = env.unwrapped.score_cfg
+    assert info["reward_stop"] == pytest.approx(-cfg.stop_cost * steps_left / info["n_nominal"])   # the gate
 
 
 def test_watchdog_stops_a_simulator_blow_up():
