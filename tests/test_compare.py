@@ -187,7 +187,7 @@ def test_compare_runs_baselines_and_agent_through_the_runner(tiny_agent, tmp_pat
     comparison = cmp.compare([tiny_agent], ["active"], [0], out, workers=1, subjects=["S8"],
                              exercises=["abduction"])
     results = comparison.results
-    assert sorted(results["label"]) == ["fixed", "fuzzy", "stiff", "tiny_ppo"]
+    assert sorted(results["label"]) == ["fixed", "fuzzy", "limp", "nominal", "stiff", "tiny_ppo"]
     assert set(results["env_id"]) == {"BilateralActiveAbduction-v0"} and set(results["subject"]) == {"S8"}
     score = results.set_index("label")["score"]
     [verdict] = comparison.verdicts
