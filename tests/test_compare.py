@@ -201,4 +201,4 @@ def test_compare_runs_baselines_and_agent_through_the_runner(tiny_agent, tmp_pat
     for name in ("learning_curves_active", "trajectories_active_tiny_ppo", "trajectories_active_fuzzy",
                  "gains_active_stiff"):
         assert (out / "figures" / f"{name}.png").stat().st_size > 10_000
-    assert len(pd.read_csv(out / "results.csv")) == 4
+    assert len(pd.read_csv(out / "results.csv")) == 6   # five baselines and the agent, one episode each
