@@ -353,6 +353,8 @@ def patient_config_with(base: PatientConfig, overrides: dict[str, Any]) -> Patie
     """``base`` with the env's ``patient`` overrides, nested keys as nested dicts, each validated."""
     if not isinstance(overrides, dict):
         raise ConfigError(f"patient: expected a mapping of overrides, got {type(overrides).__name__}")
+    if not overrides:
+        return base
     nested = {}
     for key, value in overrides.items():
         current = getattr(base, key, None)

@@ -83,9 +83,9 @@ class ArmProfile:
     gravity_support: float = field(metadata=bounds(0.0, 1.0))
     tremor_amplitude: float = field(metadata=bounds(0.0, 20.0))
     tremor_frequency: float = field(metadata=bounds(0.1, 20.0))
-    # Bounded below the measured stability limit of the delayed stretch reflex: 2.7-3.4 N m s/rad at the
-    # most sensitive threshold (0 rad/s), stage 5, under either extreme constant action
-    # (scripts/stability_limits.py; tests/test_stability.py runs the bound).
+    # Bounded below the measured stability limit of the delayed stretch reflex: 2.9-3.4 N m s/rad at the
+    # most sensitive threshold (0 rad/s), stage 5, held by the nominal (U = 0) or the stiffest (U = +1)
+    # robot (scripts/stability_limits.py --params spasticity_gain; tests/test_stability.py runs the bound).
     spasticity_gain: float = field(metadata=bounds(0.0, 2.0))
     spasticity_threshold: float = field(metadata=bounds(0.0, 10.0))
     # Behaviours of the 'adaptive' patient (issue 11; the 'paper' patient has none of them):

@@ -36,10 +36,20 @@ def _lowest_damping(x: float) -> dict:
 
 HELD = (0.0, 1.0)   # the patient's own loops, held by the nominal and the stiffest robot
 LIMP = (-1.0,)      # the coupled loop at the action range's floor
+def _stage5_reflex(gain: float) -> dict:
+    """Stage 5's reflex at ``gain`` and threshold 0, past the config's bound (dataclasses.replace does
+    not validate: this script measures where the bound must lie)."""
+    from bilateral_env.physics import default_configs
+
+    cfg = default_configs()
+    stage = dataclasses.replace(cfg.patient.stage(5), spasticity_gain=gain, spasticity_threshold=0.0)
+    patient = dataclasses.replace(cfg.patient, stages={**cfg.patient.stages, "5": stage})
+    return {"configs": dataclasses.replace(cfg, patient=patient)}
+
+
 PROBES = {
     # parameter -> (env kwargs at a value x, search interval, whether the stop lies above the limit, actions)
-    "spasticity_gain": (lambda x: {"patient": {"stages": {5: {"spasticity_gain": x, "spasticity_threshold": 0.0}}}},
-                        (0.0, 20.0), True, HELD),
+    "spasticity_gain": (lambda x: _stage5_reflex(x), (0.0, 20.0), True, HELD),
     "hand_stiffness": (lambda x: {"patient": {"voluntary": {"hand_stiffness": x}}}, (100.0, 5000.0), True, HELD),
     # the lowest constant damping the coupled patient-robot loop tolerates (the action range's floor)
     "damping_floor": (_lowest_damping, (20.0, 400.0), False, LIMP),
