@@ -83,7 +83,7 @@ class BilateralRehabEnv(gym.Env):
 
     ## Action
     12 values in [-1, 1]: the normalised delta B and delta K per arm and axis (layout.py). The env
-    maps them geometrically onto B in [150, 3000] N s/m and K in [10, 5000] N/m (configs/admittance.yaml);
+    maps them geometrically onto B in [200, 3000] N s/m and K in [10, 5000] N/m (configs/admittance.yaml);
     NaN, inf, out-of-range or mis-shaped actions raise ValueError. In the self protocols there is no
     reference to spring back to, so K has no effect.
 

@@ -3,7 +3,7 @@
 # patients and the coordinate descent are described there). Do not edit by hand: rerun it.
 search:
   command: bilateral-bench search-references
-  commit: '6700700'
+  commit: 7ccc28d
   grid:
   - -1.0
   - -0.5
@@ -19,17 +19,17 @@ search:
   - 7
   seeds:
   - 100
-  wall_s: 682.7
+  wall_s: 649.9
   training_scores:
     passive:
       best_fixed: -0.139357
       oracle: -0.139357
     active:
-      best_fixed: -0.494327
-      oracle: -0.282771
+      best_fixed: -0.490356
+      oracle: -0.257831
     self:
-      best_fixed: -0.575031
-      oracle: -0.551367
+      best_fixed: -0.619115
+      oracle: -0.602767
 families:
   passive:
     best_fixed:
@@ -44,21 +44,21 @@ families:
         stiffness: 1.0
   active:
     best_fixed:
-      damping: 0.0
-      stiffness: 0.5
+      damping: -0.5
+      stiffness: 0.0
     oracle:
       rest:
         damping: 1.0
         stiffness: 1.0
       move:
-        damping: -0.5
-        stiffness: 0.0
-      hold:
         damping: -1.0
         stiffness: -0.5
+      hold:
+        damping: -1.0
+        stiffness: -1.0
       spasm:
         damping: 1.0
-        stiffness: 0.5
+        stiffness: 0.0
   self:
     best_fixed:
       damping: -1.0
