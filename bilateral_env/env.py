@@ -214,7 +214,7 @@ class BilateralRehabEnv(gym.Env):
         self.damping = np.full((2, 3), nominal.damping_nominal)
         self.stiffness = np.full((2, 3), self.protocol.effective_stiffness(nominal.stiffness_nominal))
         self.q_target = self.physics.robot_q()
-        self._q_target_prev = self.q_target.copy()
+        self.q_target_previous = self.q_target.copy()
         self.force_obs = np.zeros((2, 3))
         self.dforce_obs = np.zeros((2, 3))
         self.force_true = np.zeros((2, 3))
@@ -239,9 +239,9 @@ class BilateralRehabEnv(gym.Env):
         k = self.step_count + 1
         dp = self.admittance.dp
         self.desired = desired_trajectory(self.reference_path[min(k, self.n_nominal)], dp[0], dp[1])
-        q_new = physics.robot_targets(self.desired, self.mirror.R, self.mirror.t, self.q_target, self._q_target_prev)
+        q_new = physics.robot_targets(self.desired, self.mirror.R, self.mirror.t, self.q_target, self.q_target_previous)
         result = physics.simulate_period(q_new, self.step_count, self.patient, self.mirror.R, self.np_random)
-        self._q_target_prev, self.q_target = self.q_target, q_new
+        self.q_target_previous, self.q_target = self.q_target, q_new
         self.dforce_obs = (result.force_measured - self.force_obs) / self.dt
         self.force_obs, self.force_true, stop = result.force_measured, result.force_true, result.stop
         self.step_count = k

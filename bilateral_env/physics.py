@@ -246,7 +246,8 @@ class Physics:
         self.sides = np.array([side_sign(r) for r in ROLES])
         self.sensors = ForceSensors(patient_cfg.sensor, self.timestep)
         self.limits = self._watchdog_limits()
-        self._sens_buf = np.empty((self.n_substeps, self.model.nsensordata))
+        # the last period's sensordata, per substep
+        self.substep_sensordata = np.empty((self.n_substeps, self.model.nsensordata))
         self._force_buf = np.empty((self.n_substeps, 2, 3))
         self._pos_buf = np.empty((self.n_substeps + 1, 2, 3))
         self._sensed = ArmReadouts.empty()
@@ -392,10 +393,10 @@ class Physics:
         s = self.sensors
         sensing = SensingState(s.tare, s.bias, noise, s.alpha, s.filter_state, self._force_buf, positions, mirror_R)
         ticks, measured, true, substep, check, value = simulate_period(
-            MjViews.of(model, data), timing, self._sens_buf, arrivals, q_new, self.ramps, patient.tick, idx.arms,
-            self._sensed, patient.params, patient.state, idx.channels, sensing, self.limits)
+            MjViews.of(model, data), timing, self.substep_sensordata, arrivals, q_new, self.ramps, patient.tick,
+            idx.arms, self._sensed, patient.params, patient.state, idx.channels, sensing, self.limits)
         patient.tick += ticks
-        self.handle_velocity = self._sens_buf[-1, idx.sens_grip_vel]
+        self.handle_velocity = self.substep_sensordata[-1, idx.sens_grip_vel]
         reason = instability(data.qpos, data.qvel, data.warning.number, self.configs.safety.stop_on_mujoco_warning)
         return PeriodResult(measured, true, reason or describe_violation(substep, check, value))
 

@@ -258,7 +258,7 @@ def _python_period(env, q_new):
 def _period_inputs(env):
     offset = np.array([0.004, -0.002, 0.003])
     return env.physics.robot_targets(env.desired + offset, env.mirror.R, env.mirror.t, env.q_target,
-                                     env._q_target_prev)
+                                     env.q_target_previous)
 
 
 @pytest.mark.parametrize("servo_rate", [500.0, 125.0])
@@ -275,7 +275,7 @@ def test_compiled_period_equals_a_python_loop(servo_rate):
                                               compiled.np_random)
     sens, measured, true = _python_period(python, q_new)
     assert result.stop is None
-    np.testing.assert_allclose(compiled.physics._sens_buf, sens, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(compiled.physics.substep_sensordata, sens, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(compiled.data.qpos, python.data.qpos, atol=1e-10)
     np.testing.assert_allclose(result.force_measured, measured, atol=1e-7)
     np.testing.assert_allclose(result.force_true, true, atol=1e-7)
@@ -305,7 +305,7 @@ def test_robot_targets_put_both_handles_on_dt_and_its_mirror():
         env.reset(seed=0)
         u = env.unwrapped
         desired = u.desired + np.array([0.01, 0.005, -0.008])
-        q = u.physics.robot_targets(desired, u.mirror.R, u.mirror.t, u.q_target, u._q_target_prev)
+        q = u.physics.robot_targets(desired, u.mirror.R, u.mirror.t, u.q_target, u.q_target_previous)
         for r, (role, target) in enumerate((("master", desired), ("slave", u.mirror.to_slave(desired)))):
             p, R = u.physics.kin[role].handle_pose(q[6 * r:6 * r + 6])
             np.testing.assert_allclose(p, target, atol=1e-9)
