@@ -169,7 +169,7 @@ class BilateralRehabEnv(gym.Env):
         self.behaviour = self._draw_behaviour(rng, len(intended) + 1)
         profiles = (self.patient_cfg.unaffected, self.patient_cfg.stage(self.options.stage))
         self.patient = PatientModel(self.patient_cfg, profiles, physics.neural_dt, physics.q_arm0,
-                                    intended if self.protocol.voluntary else None, rng, len(intended) + 1,
+                                    self.protocol.voluntary_path(intended), rng, len(intended) + 1,
                                     self.options.subject, self.behaviour)
         physics.settle_and_tare()
         self._start_controller()
@@ -282,7 +282,7 @@ class BilateralRehabEnv(gym.Env):
         """The score's errors of this step in physical units (metrics.step_errors)."""
         p_t3, p_t2, p_t1, p_t = self.handle_history
         jerk = [metrics.last_jerk(p_t[r], p_t1[r], p_t2[r], p_t3[r], self.dt) for r in range(2)]
-        reference = self.reference_path[min(self.step_count, self.n_nominal)] if self.protocol.has_reference else None
+        reference = self.protocol.reference_sample(self.reference_path, min(self.step_count, self.n_nominal))
         errors = metrics.step_errors(reference=reference, master=s["master"], slave_mapped=s["slave_mapped"],
                                      intended=s["intended"], force=s["force"], jerk=jerk)
         return {term: float(value) for term, value in errors.items()}
@@ -304,7 +304,7 @@ class BilateralRehabEnv(gym.Env):
         k = min(self.step_count, self.n_nominal)
         info = {
             "time": self.step_count * self.dt,
-            "reference": self.reference_path[k].copy() if self.protocol.has_reference else None,
+            "reference": self.protocol.reference_sample(self.reference_path, k),
             "desired": self.desired.copy(),
             "desired_slave": self.mirror.to_slave(self.desired),
             "master": s["master"], "slave": s["slave"], "slave_mapped": s["slave_mapped"],

@@ -109,6 +109,14 @@ class Protocol:
     def effective_stiffness(self, k: np.ndarray | float) -> np.ndarray:
         return np.asarray(k, float)
 
+    def reference_sample(self, reference_path: np.ndarray, k: int) -> np.ndarray | None:
+        """RT at loop sample k (a copy), or None where the protocol has no reference."""
+        return reference_path[k].copy() if self.has_reference else None
+
+    def voluntary_path(self, intended: np.ndarray) -> np.ndarray | None:
+        """The path the patient's voluntary effort pursues: the intention, or None without effort."""
+        return intended if self.voluntary else None
+
     def range_envelope(self, t: np.ndarray, cfg: ExercisesConfig, exercise: str) -> np.ndarray:
         """1 in the middle of the arc, fading (smoothstep) to 0 over ENVELOPE_TAPER_DEG toward
         ENVELOPE_END_DEG from its ends: the patient does not push the arm at the ends of its range,
