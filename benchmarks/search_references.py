@@ -6,8 +6,8 @@ each candidate is scored by its mean episode score (the env's reward summed, bil
 - best fixed gains: every (U_B, U_K) of the grid {-1, -0.5, 0, 0.5, 1}^2, the same on every arm and axis
   (U_K alone in the self protocols, where K has no effect: it is held at 0);
 - the oracle's table (controllers.references.PhaseOracle): starting from the best fixed gains in every
-  state, one sweep of coordinate descent: for each state the family's patient can be in (resting,
-  moving, holding, in a spasm) the grid value that scores best with the other states held. The table
+  state, ``--sweeps`` sweeps of coordinate descent: for each state the family's patient can be in
+  (resting, moving, holding, in a spasm) the grid value that scores best with the other states held. The table
   therefore contains the best fixed gains as a candidate: on the training patients the oracle scores at
   least as well.
 
@@ -89,7 +89,7 @@ def best_of(candidates: Sequence[Gains], score: Callable[[Gains], float]) -> tup
     return candidates[i], best
 
 
-def search_family(pool: ProcessPoolExecutor, family: str, log: Callable[[str], None]) -> dict:
+def search_family(pool: ProcessPoolExecutor, family: str, log: Callable[[str], None], sweeps: int) -> dict:
     episodes = training_episodes(family)
     candidates = grid_gains(family)
     best_fixed, fixed_score = best_of(candidates, lambda g: mean_score(pool, ConstantGains(g.damping, g.stiffness),
@@ -97,11 +97,12 @@ def search_family(pool: ProcessPoolExecutor, family: str, log: Callable[[str], N
     log(f"{family}: best fixed {best_fixed} scores {fixed_score:.4f}")
     table = dict.fromkeys(FAMILY_STATES[family], best_fixed)
     oracle_score = fixed_score
-    for state in FAMILY_STATES[family]:
-        def with_state(g: Gains, state: str = state) -> float:
-            return mean_score(pool, PhaseOracle({**table, state: g}), episodes)
-        table[state], oracle_score = best_of(candidates, with_state)
-        log(f"{family}: oracle {state} -> {table[state]} scores {oracle_score:.4f}")
+    for sweep in range(sweeps):
+        for state in FAMILY_STATES[family]:
+            def with_state(g: Gains, state: str = state) -> float:
+                return mean_score(pool, PhaseOracle({**table, state: g}), episodes)
+            table[state], oracle_score = best_of(candidates, with_state)
+            log(f"{family}: sweep {sweep + 1}, oracle {state} -> {table[state]} scores {oracle_score:.4f}")
     return {"best_fixed": {"damping": best_fixed.damping, "stiffness": best_fixed.stiffness},
             "oracle": {s: {"damping": g.damping, "stiffness": g.stiffness} for s, g in table.items()},
             "training_scores": {"best_fixed": round(fixed_score, 6), "oracle": round(oracle_score, 6)}}
@@ -112,19 +113,24 @@ def _commit() -> str:
     return out.stdout.strip() or "unknown"
 
 
-def search(families: Sequence[str], out: Path, workers: int = 2, log: Callable[[str], None] = print) -> dict:
+def search(families: Sequence[str], out: Path, workers: int = 2, sweeps: int = 1,
+           log: Callable[[str], None] = print) -> dict:
     start = time.perf_counter()
     with ProcessPoolExecutor(workers) as pool:
-        results = {family: search_family(pool, family, log) for family in families}
+        results = {family: search_family(pool, family, log, sweeps) for family in families}
     previous = yaml.safe_load(out.read_text()) if out.is_file() else None
+    sweep_counts = dict.fromkeys(families, sweeps)
     if previous and set(families) != set(FAMILIES):   # a partial search keeps the other families' results
         for family in set(previous["families"]) - set(families):
             results[family] = previous["families"][family]
             results[family]["training_scores"] = previous["search"]["training_scores"][family]
+            sweep_counts[family] = previous["search"].get("sweeps", {}).get(family, 1)
+    results = {family: results[family] for family in FAMILIES if family in results}
     document = {
         "search": {"command": "bilateral-bench search-references", "commit": _commit(), "grid": list(GRID),
                    "subjects": list(TRAINING_SUBJECTS), "stages": list(TRAINING_STAGES),
-                   "seeds": list(TRAINING_SEEDS), "wall_s": round(time.perf_counter() - start, 1),
+                   "seeds": list(TRAINING_SEEDS), "sweeps": {f: sweep_counts[f] for f in results},
+                   "wall_s": round(time.perf_counter() - start, 1),
                    "training_scores": {f: r.pop("training_scores") for f, r in results.items()}},
         "families": results,
     }
@@ -139,9 +145,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--families", nargs="+", default=list(FAMILIES), choices=list(FAMILIES))
     parser.add_argument("--out", type=Path, default=CONFIG_DIR / "references.yaml")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--sweeps", type=int, default=1, help="coordinate-descent sweeps over the oracle's states")
 
 
 def main(args: argparse.Namespace) -> int:
-    search(args.families, args.out, args.workers)
+    search(args.families, args.out, args.workers, args.sweeps)
     print(f"wrote {args.out}")
     return 0
