@@ -3,7 +3,7 @@
 # patients and the coordinate descent are described there). Do not edit by hand: rerun it.
 search:
   command: bilateral-bench search-references
-  commit: 7ccc28d
+  commit: b3df2d4
   grid:
   - -1.0
   - -0.5
@@ -19,7 +19,11 @@ search:
   - 7
   seeds:
   - 100
-  wall_s: 649.9
+  sweeps:
+    passive: 1
+    active: 2
+    self: 1
+  wall_s: 693.7
   training_scores:
     passive:
       best_fixed: -0.139357
