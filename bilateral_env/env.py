@@ -134,6 +134,7 @@ class BilateralRehabEnv(gym.Env):
         self.configs = configs or default_configs()
         self.patient_cfg = patient_config_with(self.configs.patient, patient or {})
         self.score_cfg = metrics.load_score_config()
+        self.arm_profiles = (self.patient_cfg.unaffected, self.patient_cfg.stage(opts.stage))   # (unaffected, affected)
         self.physics = Physics(self.configs, subject=opts.subject, master=opts.master,
                                affected=self.patient_cfg.stage(opts.stage), patient_cfg=self.patient_cfg,
                                control_rate=opts.control_rate, servo_rate=opts.servo_rate)
@@ -167,8 +168,7 @@ class BilateralRehabEnv(gym.Env):
         physics.sensors.draw_bias(rng)
         intended = self._draw_intention(rng)
         self.behaviour = self._draw_behaviour(rng, len(intended) + 1)
-        profiles = (self.patient_cfg.unaffected, self.patient_cfg.stage(self.options.stage))
-        self.patient = PatientModel(self.patient_cfg, profiles, physics.neural_dt, physics.q_arm0,
+        self.patient = PatientModel(self.patient_cfg, self.arm_profiles, physics.neural_dt, physics.q_arm0,
                                     self.protocol.voluntary_path(intended), rng, len(intended) + 1,
                                     self.options.subject, self.behaviour)
         physics.settle_and_tare()
@@ -200,7 +200,7 @@ class BilateralRehabEnv(gym.Env):
             return Behaviour.none(n_ticks)._replace(effort=effort)
         t = np.arange(n_ticks) * self.physics.neural_dt
         span = exercise_duration(self.configs.exercises, self.options.exercise)
-        profiles = (self.patient_cfg.unaffected, self.patient_cfg.stage(self.options.stage))
+        profiles = self.arm_profiles
         capacity = np.stack([fatigue_capacity(t, p.fatigue, span) for p in profiles], axis=1)
         spasm = np.stack([spasm_levels(t, p.spasm_rate, self.patient_cfg.spasm.duration, rng) for p in profiles], 1)
         dofs = np.stack([spasm_dofs(self.patient_cfg.spasm.pattern, p.spasm_torque, side)
