@@ -1,6 +1,6 @@
 """Typed, validated configuration.
 
-YAML files under ``configs/`` hold data only. They are loaded into frozen dataclasses by
+YAML files under ``bilateral_env/configs/`` (package data) hold data only. They are loaded into frozen dataclasses by
 :func:`from_mapping`, which refuses unknown keys (a misspelt key is an error that names it), missing
 keys, and values outside the bounds declared in each field's metadata. Nothing is clamped or guessed.
 
@@ -11,6 +11,7 @@ A field declares bounds with ``field(metadata=bounds(lo, hi))``; ``lo``/``hi`` a
 from __future__ import annotations
 
 import dataclasses
+import importlib.resources
 import math
 import types
 import typing
@@ -19,7 +20,9 @@ from typing import Any, TypeVar
 
 import yaml
 
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+# The YAML files are package data (a wheel ships them), found through importlib.resources; wheels install
+# unzipped, so the folder is a real directory that the digest of configs and users can list.
+CONFIG_DIR = Path(str(importlib.resources.files("bilateral_env") / "configs"))
 
 T = TypeVar("T")
 

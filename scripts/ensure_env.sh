@@ -26,7 +26,7 @@ if [ ! -f "$STAMP" ]; then
   # The CPU build of torch that lies on this machine, before anything that depends on torch, so that
   # no dependency pulls a CUDA build.
   .venv/bin/python -m pip install -q "torch==2.13.0"
-  .venv/bin/python -m pip install -q -e ".[rl,viz,test]"
+  .venv/bin/python -m pip install -q -e ".[rl,viz,ray,test]"
   .venv/bin/python scripts/compile_kernels.py >&2
   rm -f .venv/.installed-*
   touch "$STAMP"
