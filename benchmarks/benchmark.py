@@ -1,7 +1,7 @@
 """``bilateral-bench benchmark``: the reference policies and any agents on held-out patients, per episode family.
 
     bilateral-bench benchmark [--quick] [--policies NAME|PATH.zip ...] [--families passive active self]
-                              --out DIR [--workers 2]
+                              --out DIR [--workers 2] [--ray [ADDRESS]]
 
 The design (issue 11, item 5). An episode of a family (``bilateral_env.FAMILIES``) is (env id, subject,
 Brunnstrom stage, seed): the held-out subjects S8, S9, S10 x stages 5, 6, 7 x seeds 0-9, the family's
@@ -47,6 +47,7 @@ from benchmarks import runner
 from benchmarks.atomic import atomic_write_bytes
 from benchmarks.rollout import FAMILY_REFERENCES, REFERENCE_NAMES, Rollout, load_policy, rollout_by_id
 from benchmarks.runner import BadInputError, file_sha256
+from benchmarks.scaleout import add_ray_argument
 from bilateral_env import BRUNNSTROM_STAGES, FAMILIES
 
 HELD_OUT_SUBJECTS = ("S8", "S9", "S10")  # issue 5: S1-S7 train, S8-S10 evaluate
@@ -161,16 +162,16 @@ def result_path(out_dir: Path, key: str) -> Path:
     return Path(out_dir) / "episodes" / f"{key}.json"
 
 
-def run_and_store(out_dir: str, key: str, config: BenchmarkEpisode) -> str:
-    """Run one episode and write its result file; a top-level function so that spawned workers can run it."""
+def run_episode_files(key: str, config: BenchmarkEpisode) -> dict[str, bytes]:
+    """Run one episode; its result file (relative path -> bytes). Top-level, so that spawned workers and
+    Ray tasks import it."""
     start = time.perf_counter()
     policy = runner.cached_policy(config.policy, config.policy_sha256, config.family)
     episode = rollout_by_id(config.env_id, policy, config.seed, max_steps=config.max_steps,
                             subject=config.subject, stage=config.stage)
     document = {"hash": key, "config": dataclasses.asdict(config), "result": episode_result(episode),
                 "wall_s": time.perf_counter() - start}
-    atomic_write_bytes(result_path(Path(out_dir), key), json.dumps(document).encode())
-    return key
+    return {f"episodes/{key}.json": json.dumps(document).encode()}
 
 
 def read_result(out_dir: Path, key: str, config: BenchmarkEpisode) -> tuple[dict[str, Any] | None, str]:
@@ -381,8 +382,9 @@ class BenchmarkResult(NamedTuple):
 
 def benchmark(policies: Sequence[str] = REFERENCE_POLICIES, families: Sequence[str] = tuple(FAMILIES),
               design: BenchmarkDesign = FULL, out_dir: str | Path = "results/benchmark", workers: int = 2,
-              progress: bool = True) -> BenchmarkResult:
-    """Run (or reuse) every policy x family episode and write the outputs (module docstring)."""
+              progress: bool = True, ray: str | None = None) -> BenchmarkResult:
+    """Run (or reuse) every policy x family episode and write the outputs (module docstring); ``ray``: as Ray
+    tasks (benchmarks/scaleout.py), with the process pool's results."""
     policies, families = list(policies), list(families)
     validate(policies, families, design)
     if workers < 1:
@@ -396,7 +398,8 @@ def benchmark(policies: Sequence[str] = REFERENCE_POLICIES, families: Sequence[s
         for family in families:
             keyed |= {runner.episode_key(c, digest): c for c in family_episodes(spec, family, design, sha)}
     todo = runner.episodes_to_run(out_dir, keyed, read=read_result)
-    runner.run_all(out_dir, todo, workers, total=len(keyed), progress=progress, job=run_and_store)
+    runner.run_all(out_dir, todo, workers, total=len(keyed), progress=progress, job=run_episode_files,
+                   ray=ray)
     if todo and runner.configs_digest() != digest:
         print("warning: a file under configs/ changed during the run; the episodes just run may mix the old "
               "and new configs: rerun after the change settles", file=sys.stderr)
@@ -456,13 +459,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-steps", type=int, default=None,
                         help="cut every episode after N steps (for tests; scores not comparable)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_ray_argument(parser)
 
 
 def main(args: argparse.Namespace) -> int:
     design = dataclasses.replace(QUICK if args.quick else FULL, max_steps=args.max_steps)
     try:
         result = benchmark(args.policies, args.families, design, args.out, args.workers,
-                           progress=not args.no_progress)
+                           progress=not args.no_progress, ray=args.ray)
     except BadInputError as exc:
         print(f"bilateral-bench benchmark: error: {exc}", file=sys.stderr)
         return 2

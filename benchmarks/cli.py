@@ -12,11 +12,13 @@ import sys
 
 SUBCOMMANDS = {
     "perf": ("benchmarks.perf", "env and fuzzy-inference speed beside the physics floor and scikit-fuzzy"),
+    "perf-ray": ("benchmarks.perf_scaleout", "Ray tasks beside the local process pool on the reproduce design"),
     "evaluate": ("benchmarks.runner", "run a policy over subjects x protocols x exercises x seeds"),
     "report": ("benchmarks.report", "write the Markdown/HTML report beside paper 000's tables"),
     "reproduce": ("benchmarks.reproduce", "evaluate the fuzzy baseline on the paper's design, then report"),
     "record": ("benchmarks.record", "record an episode to a rerun .rrd file or an mp4 video"),
     "train": ("agents.train", "train a learned gain scheduler with Stable-Baselines3"),
+    "train-sweep": ("agents.sweep", "configs x training seeds of train runs, one after another or on Ray"),
     "compare": ("benchmarks.compare", "compare baselines and trained agents on held-out subjects"),
     "benchmark": ("benchmarks.benchmark", "reference policies and agents on held-out patients: normalised scores"),
     "search-references": ("benchmarks.search_references", "search the best fixed gains and the oracle's table"),

@@ -26,6 +26,7 @@ episode runs.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import math
@@ -48,6 +49,7 @@ from benchmarks.runner import (
     parse_seeds,
     validate_design,
 )
+from benchmarks.scaleout import add_ray_argument, ray_session
 from bilateral_env import ENV_IDS
 from bilateral_env.metrics import TERMS
 
@@ -471,9 +473,10 @@ def _check_agents(agents: Sequence[Agent], subjects: Sequence[str]) -> None:
 def compare(agent_dirs: Sequence[str | Path], families: Sequence[str] | None = None,
             seeds: Sequence[int] = DEFAULT_SEEDS, out_dir: str | Path = "results/compare", workers: int = 2, *,
             subjects: Sequence[str] = HELD_OUT_SUBJECTS, exercises: Sequence[str] | None = None,
-            progress: bool = False) -> Comparison:
+            progress: bool = False, ray: str | None = None) -> Comparison:
     """Run the baselines and the agents through the runner, pair them with fuzzy and write the report.
 
+    ``ray``: every evaluation's episodes as Ray tasks on one Ray session (benchmarks/scaleout.py).
     ``exercises`` restricts every family to those exercises (smoke tests). Raises BadInputError before
     any episode runs when an agent, a family or the design is wrong.
     """
@@ -490,9 +493,10 @@ def compare(agent_dirs: Sequence[str | Path], families: Sequence[str] | None = N
     runs = [(name, name, baseline_design) for name in BASELINES]
     runs += [(agent.label, str(agent.model), designs[agent.family]) for agent in agents]
     frames = []
-    for label, spec, design in runs:
-        frame = evaluate(spec, design, out_dir / "episodes" / label, workers, progress)
-        frames.append(frame.assign(label=label, family=frame["protocol"].map(FAMILY_OF_PROTOCOL)))
+    with ray_session(ray, workers) if ray is not None else contextlib.nullcontext():
+        for label, spec, design in runs:
+            frame = evaluate(spec, design, out_dir / "episodes" / label, workers, progress, ray=ray)
+            frames.append(frame.assign(label=label, family=frame["protocol"].map(FAMILY_OF_PROTOCOL)))
     results = pd.concat(frames, ignore_index=True)
     table = stats_table(results)
     comparison = Comparison(results, table, verdicts(results, table, agents), families)
@@ -514,12 +518,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="results/compare", help="output folder (default results/compare)")
     parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_ray_argument(parser)
 
 
 def main(args: argparse.Namespace) -> int:
     try:
         comparison = compare(args.agents, args.families, parse_seeds(args.seeds), args.out, args.workers,
-                             subjects=args.subjects, exercises=args.exercises, progress=not args.no_progress)
+                             subjects=args.subjects, exercises=args.exercises, progress=not args.no_progress,
+                             ray=args.ray)
     except BadInputError as exc:
         print(f"bilateral-bench compare: error: {exc}", file=sys.stderr)
         return 2

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from benchmarks.runner import ALL_EXERCISES, ALL_PROTOCOLS, ALL_SUBJECTS, BadInputError, Design
+from benchmarks.scaleout import add_ray_argument
 
 QUICK_SUBJECTS = ("S1", "S5")
 # Paper 000 III.A tested ten *healthy* subjects in every protocol: Brunnstrom stage 7 (normal motor
@@ -27,13 +28,14 @@ QUICK_DESIGN = Design(subjects=QUICK_SUBJECTS, protocols=ALL_PROTOCOLS, exercise
 
 
 def reproduce(out_dir: str | Path = "results/reproduce", quick: bool = False, workers: int = 2,
-              progress: bool = True):
-    """Evaluate the fuzzy baseline on the paper's (or the quick) design and write the report."""
+              progress: bool = True, ray: str | None = None):
+    """Evaluate the fuzzy baseline on the paper's (or the quick) design and write the report; ``ray``: the
+    episodes as Ray tasks (benchmarks/scaleout.py)."""
     from benchmarks.report import write_report
     from benchmarks.runner import evaluate
 
     out_dir = Path(out_dir)
-    evaluate("fuzzy", QUICK_DESIGN if quick else PAPER_DESIGN, out_dir, workers, progress=progress)
+    evaluate("fuzzy", QUICK_DESIGN if quick else PAPER_DESIGN, out_dir, workers, progress=progress, ray=ray)
     return write_report(out_dir, out_dir / "report")
 
 
@@ -42,12 +44,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="results/reproduce", help="results folder (default results/reproduce)")
     parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_ray_argument(parser)
 
 
 def main(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     try:
-        report = reproduce(args.out, args.quick, args.workers, progress=not args.no_progress)
+        report = reproduce(args.out, args.quick, args.workers, progress=not args.no_progress, ray=args.ray)
     except BadInputError as exc:
         print(f"bilateral-bench reproduce: error: {exc}", file=sys.stderr)
         return 2

@@ -37,6 +37,7 @@ import numpy as np
 from benchmarks import episodes
 from benchmarks.atomic import atomic_write_bytes
 from benchmarks.rollout import Policy, load_policy
+from benchmarks.scaleout import add_ray_argument
 from bilateral_env import ENV_IDS
 from bilateral_env.config import CONFIG_DIR
 from bilateral_env.protocols import PROTOCOLS
@@ -187,14 +188,21 @@ def _json_default(value: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
-def store_episode(out_dir: Path, key: str, config: EpisodeConfig, metrics: dict[str, Any],
-                  series: dict[str, np.ndarray], wall_s: float) -> None:
-    """Write the series, then the JSON that marks the episode done (NaN kept as JSON's NaN extension)."""
+def episode_files(key: str, config: EpisodeConfig, metrics: dict[str, Any], series: dict[str, np.ndarray],
+                  wall_s: float) -> dict[str, bytes]:
+    """An episode's result files (path relative to the results folder -> bytes): the series, then the JSON
+    that marks the episode done (NaN kept as JSON's NaN extension), in the order they are to be written."""
     npz = series_bytes(series)
-    atomic_write_bytes(series_path(out_dir, key), npz)
     document = {"hash": key, "config": dataclasses.asdict(config), "metrics": metrics,
                 "series_sha256": hashlib.sha256(npz).hexdigest(), "wall_s": wall_s}
-    atomic_write_bytes(episode_json_path(out_dir, key), json.dumps(document, default=_json_default).encode())
+    return {f"series/{key}.npz": npz,
+            f"episodes/{key}.json": json.dumps(document, default=_json_default).encode()}
+
+
+def store_files(out_dir: Path, files: dict[str, bytes]) -> None:
+    """Write a task's result files under ``out_dir`` atomically, in their order (the done-mark last)."""
+    for relative, data in files.items():
+        atomic_write_bytes(Path(out_dir) / relative, data)
 
 
 def read_stored_episode(out_dir: Path, key: str, config: EpisodeConfig) -> tuple[dict[str, Any] | None, str]:
@@ -282,15 +290,21 @@ def cached_policy(spec: str, sha256: str, family: str | None = None) -> Policy:
     return policy
 
 
-def run_and_store(out_dir: str, key: str, config: EpisodeConfig) -> str:
-    """Run one episode and store its files; a top-level function so that spawned workers can run it."""
+def run_episode_files(key: str, config: EpisodeConfig) -> dict[str, bytes]:
+    """Run one episode; its result files (:func:`episode_files`). Top-level, so that spawned workers and
+    Ray tasks import it."""
     from bilateral_env.metrics import episode_metrics
 
     start = time.perf_counter()
     policy = cached_policy(config.policy, config.policy_sha256)
     record, series = episodes.run_episode(config.env_id, policy, config.seed,
                                           **config.env_kwargs())
-    store_episode(Path(out_dir), key, config, episode_metrics(record), series, time.perf_counter() - start)
+    return episode_files(key, config, episode_metrics(record), series, time.perf_counter() - start)
+
+
+def run_and_store(job: Callable[[str, Any], dict[str, bytes]], out_dir: str, key: str, config: Any) -> str:
+    """``job(key, config)`` and its files stored under ``out_dir``: what a pool worker does per episode."""
+    store_files(Path(out_dir), job(key, config))
     return key
 
 
@@ -301,12 +315,14 @@ def _check_policy(policy_spec: str) -> None:
         raise BadInputError(f"policy {policy_spec!r}: {exc}") from exc
 
 
-def evaluate(policy_spec: str, design: Design, out_dir: str | Path, workers: int = 2, progress: bool = True):
+def evaluate(policy_spec: str, design: Design, out_dir: str | Path, workers: int = 2, progress: bool = True,
+             ray: str | None = None):
     """Run (or reuse) every episode of ``design`` under the policy; return the tidy per-episode table.
 
     The returned DataFrame has one row per episode of the design (config columns, then the metrics of
     bilateral_env.metrics.episode_metrics); ``frame.attrs`` holds ``episodes_run`` and
     ``episodes_reused``. Raises BadInputError before any work if the policy or the design is wrong.
+    ``ray``: run the episodes as Ray tasks (benchmarks/scaleout.py), same results as the process pool.
     """
     validate_design(design)
     _check_policy(policy_spec)
@@ -316,7 +332,7 @@ def evaluate(policy_spec: str, design: Design, out_dir: str | Path, workers: int
     digest = configs_digest()
     keyed = {episode_key(c, digest): c for c in episode_configs(policy_spec, design)}
     todo = episodes_to_run(out_dir, keyed)
-    run_all(out_dir, todo, workers, total=len(keyed), progress=progress)
+    run_all(out_dir, todo, workers, total=len(keyed), progress=progress, ray=ray)
     if todo and configs_digest() != digest:
         print("warning: a file under configs/ changed during the run; the episodes just run may mix the old "
               "and new configs: delete their files or rerun after the change settles", file=sys.stderr)
@@ -348,16 +364,26 @@ def episodes_to_run(out_dir: Path, keyed: dict[str, Any], read: Callable[[Path, 
 
 
 def run_all(out_dir: Path, todo: dict[str, Any], workers: int, total: int, progress: bool,
-            job: Callable[[str, str, Any], str] = run_and_store) -> None:
-    """``job(str(out_dir), key, config)`` for every episode of ``todo`` (key -> config), in a process pool
-    of ``workers`` spawned processes (in-process for one worker or one episode), with a progress bar
-    that starts at the ``total - len(todo)`` episodes already done. ``job`` must be a top-level function."""
+            job: Callable[[str, Any], dict[str, bytes]] = run_episode_files, ray: str | None = None) -> None:
+    """``job(key, config)`` for every episode of ``todo`` (key -> config), its files stored under ``out_dir``,
+    with a progress bar that starts at the ``total - len(todo)`` episodes already done: as Ray tasks when
+    ``ray`` is an address (benchmarks/scaleout.py; the driver stores), else in a process pool of
+    ``workers`` spawned processes (in-process for one worker or one episode). ``job`` must be top-level."""
     from tqdm import tqdm
 
     with tqdm(total=total, initial=total - len(todo), desc="episodes", unit="ep", disable=not progress) as bar:
+        if ray is not None:
+            from benchmarks.scaleout import run_tasks
+
+            def store(key: str, files: dict[str, bytes]) -> None:
+                store_files(out_dir, files)
+                bar.update()
+
+            run_tasks(job, {key: (key, config) for key, config in todo.items()}, ray, workers, store)
+            return
         if workers == 1 or len(todo) <= 1:
             for key, config in todo.items():
-                job(str(out_dir), key, config)
+                run_and_store(job, str(out_dir), key, config)
                 bar.update()
             return
         import multiprocessing
@@ -365,7 +391,7 @@ def run_all(out_dir: Path, todo: dict[str, Any], workers: int, total: int, progr
         # spawn: a fresh interpreter per worker, safe with MuJoCo's and OpenMP's threads.
         with ProcessPoolExecutor(max_workers=min(workers, len(todo)),
                                  mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = [pool.submit(job, str(out_dir), key, config) for key, config in todo.items()]
+            futures = [pool.submit(run_and_store, job, str(out_dir), key, config) for key, config in todo.items()]
             try:
                 for future in as_completed(futures):
                     future.result()
@@ -409,6 +435,7 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--master", default="ur10", choices=MASTERS)
     parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_ray_argument(parser)
 
 
 def design_from_args(args: argparse.Namespace) -> Design:
@@ -425,7 +452,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     out_dir = Path(args.out or Path("results") / policy_name(args.policy))
     try:
-        frame = evaluate(args.policy, design_from_args(args), out_dir, args.workers, progress=not args.no_progress)
+        frame = evaluate(args.policy, design_from_args(args), out_dir, args.workers, progress=not args.no_progress,
+                         ray=args.ray)
     except BadInputError as exc:
         print(f"bilateral-bench evaluate: error: {exc}", file=sys.stderr)
         return 2

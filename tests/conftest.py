@@ -13,6 +13,19 @@ ALL_IDS = sorted(bilateral_env.ENV_IDS)
 PAPER_IDS = ["BilateralPassive-v0", "BilateralActive-v0", "BilateralSelfMimic-v0", "BilateralSelfCooperative-v0"]
 
 
+@pytest.fixture(scope="module")
+def frozen_configs_digest():
+    """The digest of configs/ as the module starts: other work editing configs/ must not re-key the episodes
+    between two evaluations of one test (a real change re-keys them, tested on a copy in test_runner)."""
+    from benchmarks import runner
+
+    real = runner.configs_digest
+    frozen = real()
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(runner, "configs_digest", lambda config_dir=None: frozen if config_dir is None else real(config_dir))
+        yield
+
+
 @pytest.fixture
 def make_env():
     """Build envs by id or kwargs and close them after the test."""

@@ -22,13 +22,8 @@ TINY_FAMILIES = ("active", "self")
 
 
 @pytest.fixture(scope="module", autouse=True)
-def frozen_configs_digest():
-    """configs/ as the module starts: other work editing configs/ must not re-key episodes between two runs."""
-    real = runner.configs_digest
-    frozen = real()
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(runner, "configs_digest", lambda config_dir=None: frozen if config_dir is None else real(config_dir))
-        yield
+def _frozen_digest(frozen_configs_digest):
+    """Every test of the module under conftest's frozen configs digest."""
 
 
 class FakeOracle(ConstantActionPolicy):
@@ -79,13 +74,13 @@ def tiny_copy(tiny_run, tmp_path, monkeypatch):
 @pytest.fixture
 def count_runs(monkeypatch):
     calls = []
-    real = bench.run_and_store
+    real = bench.run_episode_files
 
-    def counted(out_dir, key, config):
+    def counted(key, config):
         calls.append(config)
-        return real(out_dir, key, config)
+        return real(key, config)
 
-    monkeypatch.setattr(bench, "run_and_store", counted)
+    monkeypatch.setattr(bench, "run_episode_files", counted)
     return calls
 
 

@@ -21,14 +21,8 @@ TINY = runner.Design(subjects=("S1",), protocols=("active",), exercises=("abduct
 
 
 @pytest.fixture(scope="module", autouse=True)
-def frozen_configs_digest():
-    """The digest of configs/ as the module starts: other work editing configs/ must not re-key the episodes
-    between two evaluations of one test (a real change re-keys them, tested on a copy below)."""
-    real = runner.configs_digest
-    frozen = real()
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(runner, "configs_digest", lambda config_dir=None: frozen if config_dir is None else real(config_dir))
-        yield
+def _frozen_digest(frozen_configs_digest):
+    """Every test of the module under conftest's frozen configs digest."""
 
 
 @pytest.fixture(scope="module")
@@ -209,7 +203,7 @@ def test_failing_serialiser_leaves_no_result_file(tmp_path):
     config = runner.episode_configs("fuzzy", TINY)[0]
     series = {"t": np.arange(3.0)}
     with pytest.raises(TypeError, match="not JSON serialisable"):
-        runner.store_episode(tmp_path, "abc", config, {"bad": object()}, series, wall_s=1.0)
+        runner.store_files(tmp_path, runner.episode_files("abc", config, {"bad": object()}, series, wall_s=1.0))
     assert not runner.episode_json_path(tmp_path, "abc").exists()
     assert runner.read_stored_episode(tmp_path, "abc", config) == (None, "not run")
 
