@@ -32,7 +32,9 @@ def run_episode(env_id: str, policy: Policy, seed: int, **env_kwargs: Any) -> tu
     """Run one episode of ``env_id`` (made with ``env_kwargs``) under ``policy``; return (record, series)."""
     episode = rollout_by_id(env_id, policy, seed, **env_kwargs)
     series = _series_from_steps(episode.infos, episode.actions)
-    return record_from_series(series, episode.protocol, episode.infos[-1]["n_nominal"], episode.safety_stop), series
+    record = record_from_series(series, episode.protocol, episode.infos[-1]["n_nominal"], episode.safety_stop,
+                                mode=env_kwargs.get("mode", "bilateral"))
+    return record, series
 
 
 def _series_from_steps(steps: list[dict[str, Any]], actions: np.ndarray) -> dict[str, Any]:
@@ -49,12 +51,13 @@ def _series_from_steps(steps: list[dict[str, Any]], actions: np.ndarray) -> dict
 
 
 def record_from_series(series: dict[str, Any], protocol: str, n_nominal: int,
-                        safety_stop: str | None) -> dict[str, Any]:
-    """The metrics.episode_metrics record (its module docstring) from an episode's series."""
+                       safety_stop: str | None, mode: str = "bilateral") -> dict[str, Any]:
+    """The metrics.episode_metrics record (its module docstring) from an episode's series; ``mode``: the
+    env's training mode (bilateral_env.training), which weighs the score's hands."""
     return {
         "t": series["t"], "reference": series.get("reference"), "desired": series["desired"],
         "master": series["master"], "slave_mapped": series["slave_mapped"], "force": series["force"],
         "intended": series["intended"], "velocity": series["velocity"],
         "arm_q_affected": series["arm_q"][:, ARM_Q_AFFECTED], "arm_q_unaffected": series["arm_q"][:, ARM_Q_UNAFFECTED],
-        "safety_stop": safety_stop, "protocol": protocol, "n_nominal": int(n_nominal),
+        "safety_stop": safety_stop, "protocol": protocol, "n_nominal": int(n_nominal), "mode": mode,
     }

@@ -22,7 +22,8 @@ from .config import ConfigError, replace_checked
 from .intention import fatigue_capacity, spasm_levels
 from .patient import Behaviour, PatientConfig, PatientModel, spasm_dofs
 from .physics import Configs, Physics, default_configs
-from .protocols import BEHAVIOURS, Protocol, desired_trajectory, get_protocol
+from .protocols import BEHAVIOURS, Protocol, get_protocol
+from .training import TrainingSetup
 from .trajectories import episode_steps, exercise_duration
 
 
@@ -124,10 +125,12 @@ class BilateralRehabEnv(gym.Env):
     def __init__(self, protocol: str = "active", exercise: str | None = None, subject: str = "S5",
                  stage: int | None = None, master: str = "ur10", patient: dict[str, Any] | None = None,
                  behaviour: str = "paper", control_rate: float = 10.0, servo_rate: float = 500.0,
-                 render_mode: str | None = None, configs: Configs | None = None):
+                 mode: str = "bilateral", coupling: float | None = None, gravity_support: float | None = None,
+                 session: int | None = None, render_mode: str | None = None, configs: Configs | None = None):
         self.protocol = get_protocol(protocol)
         self.options = opts = EnvOptions.validated(self.protocol, exercise, subject, stage, master, behaviour,
                                                    control_rate, servo_rate)
+        self.training = TrainingSetup.validated(mode, coupling, gravity_support, session, self.protocol.has_reference)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode {render_mode!r} is not one of {self.metadata['render_modes']}")
         self.render_mode = render_mode
@@ -137,7 +140,8 @@ class BilateralRehabEnv(gym.Env):
         self.arm_profiles = (self.patient_cfg.unaffected, self.patient_cfg.stage(opts.stage))   # (unaffected, affected)
         self.physics = Physics(self.configs, subject=opts.subject, master=opts.master,
                                affected=self.patient_cfg.stage(opts.stage), patient_cfg=self.patient_cfg,
-                               control_rate=opts.control_rate, servo_rate=opts.servo_rate)
+                               control_rate=opts.control_rate, servo_rate=opts.servo_rate,
+                               system_support=self.training.gravity_support)
         self.dt = self.physics.dt
         self.mirror = self.protocol.mirror_map(*self.physics.shoulders)
         self.n_nominal = episode_steps(self.configs.exercises, opts.exercise, opts.control_rate)
@@ -184,9 +188,9 @@ class BilateralRehabEnv(gym.Env):
         neural_dt = self.physics.neural_dt
         n = int(round(exercise_duration(self.configs.exercises, self.options.exercise) / neural_dt)) + 2
         t = np.arange(n) * neural_dt
-        self.intention = self.protocol.intention(t, self._reference_at(t), self.configs.exercises,
-                                                 self.options.exercise, self.patient_cfg, self.options.subject,
-                                                 self.options.behaviour, rng)
+        intention = self.protocol.intention(t, self._reference_at(t), self.configs.exercises, self.options.exercise,
+                                            self.patient_cfg, self.options.subject, self.options.behaviour, rng)
+        self.intention = self.training.intention(intention, self.reference_path[0])
         p_master, p_slave = self.intention.master, self.intention.slave
         self._intended_master_frame = np.stack([p_master, p_slave], axis=1)
         self.intended = np.stack([p_master, self.mirror.to_slave(p_slave)], axis=1)
@@ -218,7 +222,7 @@ class BilateralRehabEnv(gym.Env):
         self.force_obs = np.zeros((2, 3))
         self.dforce_obs = np.zeros((2, 3))
         self.force_true = np.zeros((2, 3))
-        self.desired = self.reference_path[0].copy()
+        self.desired = np.stack([self.reference_path[0]] * 2)   # (master's, slave's before the mirror map)
         self.handle_history: list[np.ndarray] = []   # the last 4 post-step handle positions, master's frame
         self.patient.start(self.physics.hand_positions())
         self.physics.start_servo(self.q_target)
@@ -238,7 +242,8 @@ class BilateralRehabEnv(gym.Env):
                                 self.force_obs, self.damping, self.stiffness, self.dt)
         k = self.step_count + 1
         dp = self.admittance.dp
-        self.desired = desired_trajectory(self.reference_path[min(k, self.n_nominal)], dp[0], dp[1])
+        self.desired = self.training.desired(self.reference_path[min(k, self.n_nominal)], dp[0], dp[1],
+                                             self.reference_path[0])
         q_new = physics.robot_targets(self.desired, self.mirror.R, self.mirror.t, self.q_target, self.q_target_previous)
         result = physics.simulate_period(q_new, self.step_count, self.patient, self.mirror.R, self.np_random)
         self.q_target_previous, self.q_target = self.q_target, q_new
@@ -284,7 +289,8 @@ class BilateralRehabEnv(gym.Env):
         jerk = [metrics.last_jerk(p_t[r], p_t1[r], p_t2[r], p_t3[r], self.dt) for r in range(2)]
         reference = self.protocol.reference_sample(self.reference_path, min(self.step_count, self.n_nominal))
         errors = metrics.step_errors(reference=reference, master=s["master"], slave_mapped=s["slave_mapped"],
-                                     intended=s["intended"], force=s["force"], jerk=jerk)
+                                     intended=s["intended"], force=s["force"], jerk=jerk,
+                                     handle_weights=self.training.handle_weights())
         return {term: float(value) for term, value in errors.items()}
 
     def _observation(self, signals: dict[str, np.ndarray]) -> np.ndarray:
@@ -293,7 +299,7 @@ class BilateralRehabEnv(gym.Env):
         obs = np.empty(layout.OBS_SIZE, np.float32)
         per_role = obs[:layout.PHASE_SLICE.start].reshape(2, -1)   # (2, 21) in layout.ROLE_FIELDS order
         fields = (self.force_obs, self.dforce_obs, self.admittance.dp, self.admittance.dv,
-                  self.desired[None] - measured, self.damping, self.stiffness)
+                  self.desired - measured, self.damping, self.stiffness)
         for j, field in enumerate(fields):
             per_role[:, 3 * j:3 * j + 3] = field
         phase = 2 * np.pi * self.step_count / max(self.n_nominal, 1)
@@ -305,8 +311,8 @@ class BilateralRehabEnv(gym.Env):
         info = {
             "time": self.step_count * self.dt,
             "reference": self.protocol.reference_sample(self.reference_path, k),
-            "desired": self.desired.copy(),
-            "desired_slave": self.mirror.to_slave(self.desired),
+            "desired": self.desired[0].copy(),
+            "desired_slave": self.mirror.to_slave(self.desired[1]),
             "master": s["master"], "slave": s["slave"], "slave_mapped": s["slave_mapped"],
             "force": s["force"], "force_measured": self.force_obs.copy(), "intended": s["intended"],
             "velocity": s["velocity"], "damping": self.damping.copy(), "stiffness": self.stiffness.copy(),

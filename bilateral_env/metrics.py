@@ -60,6 +60,7 @@ from typing import Any
 import numpy as np
 
 from bilateral_env.config import ConfigError, bounds, config_path, from_mapping, load_yaml
+from bilateral_env.training import handle_weights
 
 MM_PER_M = 1000.0
 DEG_PER_RAD = 180.0 / math.pi
@@ -353,6 +354,13 @@ def movement_training_measures(q: Any, dt: float) -> dict[str, np.ndarray | floa
     return out
 
 
+def range_of_motion_deg(q: Any) -> np.ndarray:
+    """Each joint's range of motion over an episode, deg (n,): max - min of its angle (002 section 3's
+    "range of motion", the measure in which bilateral training outdid unilateral)."""
+    q = _series("q", q, ndim=2)
+    return np.ptp(q, axis=0) * DEG_PER_RAD
+
+
 def _movement_training_flat(prefix: str, q: np.ndarray, dt: float) -> dict[str, float]:
     """Flat, degree-unit form of :func:`movement_training_measures`; NaN when T < 5."""
     n_joints = q.shape[1]
@@ -430,14 +438,17 @@ def _default_score_config() -> ScoreConfig:
 
 
 def step_errors(*, reference: Any | None, master: Any, slave_mapped: Any, intended: Any, force: Any,
-                jerk: Any) -> dict[str, Any]:
+                jerk: Any, handle_weights: tuple[float, float] = (0.5, 0.5)) -> dict[str, Any]:
     """The score's errors in physical units (ERROR_UNITS) of one step or of a series of steps.
 
     Shapes: positions (..., 3), intended paths and forces per handle (..., 2, 3), the hands' jerk
     magnitudes (..., 2) (:func:`backward_jerk` of each handle's path). ``reference`` None (the self
-    protocols) gives a tracking error of 0. Each error is the mean over the two handles, the slave's
-    mapped into the master's frame, except master_slave, which is their distance.
+    protocols) gives a tracking error of 0. Each error is the mean over the two handles weighted by
+    ``handle_weights`` (master, slave; bilateral_env.training.handle_weights: both alike, or the
+    affected hand only in unilateral training), the slave's mapped into the master's frame, except
+    master_slave, which is their distance.
     """
+    w_master, w_slave = handle_weights
     master, slave_mapped = np.asarray(master, np.float64), np.asarray(slave_mapped, np.float64)
     handles = np.stack([master, slave_mapped], axis=-2)
     vectors = [np.asarray(intended, np.float64) - handles, np.asarray(force, np.float64),
@@ -445,11 +456,14 @@ def step_errors(*, reference: Any | None, master: Any, slave_mapped: Any, intend
     if reference is not None:
         vectors.append(np.asarray(reference, np.float64)[..., None, :] - handles)
     lengths = _norm(np.concatenate(vectors, axis=-2))   # (..., 5 or 7), normed in one go
-    tracking = (lengths[..., 5] + lengths[..., 6]) / 2 if reference is not None else np.zeros_like(lengths[..., 0])
+    def per_hand(master_value, slave_value):   # (a + b) / 2, bit for bit, under equal weights
+        return w_master * master_value + w_slave * slave_value
+
+    tracking = per_hand(lengths[..., 5], lengths[..., 6]) if reference is not None else np.zeros_like(lengths[..., 0])
     jerk = np.asarray(jerk, np.float64)
-    return {"tracking": tracking * MM_PER_M, "intention": (lengths[..., 0] + lengths[..., 1]) / 2 * MM_PER_M,
-            "master_slave": lengths[..., 4] * MM_PER_M, "force": (lengths[..., 2] + lengths[..., 3]) / 2,
-            "jerk": (jerk[..., 0] + jerk[..., 1]) / 2}
+    return {"tracking": tracking * MM_PER_M, "intention": per_hand(lengths[..., 0], lengths[..., 1]) * MM_PER_M,
+            "master_slave": lengths[..., 4] * MM_PER_M, "force": per_hand(lengths[..., 2], lengths[..., 3]),
+            "jerk": per_hand(jerk[..., 0], jerk[..., 1])}
 
 
 def _check_nominal(n_nominal: int) -> None:
@@ -521,6 +535,8 @@ def _validated_record(record: Mapping[str, Any]) -> dict[str, Any]:
                              f"got {value!r}")
     _check_nominal(record["n_nominal"])
     rec |= {k: record[k] for k in ("safety_stop", "protocol", "n_nominal")}
+    rec["mode"] = record.get("mode", "bilateral")   # records from before 002's modes are bilateral
+    handle_weights(rec["mode"])                      # validates it
     return rec
 
 
@@ -529,7 +545,8 @@ def record_errors(rec: Mapping[str, Any], dt: float) -> dict[str, np.ndarray]:
     jerk = np.stack([np.linalg.norm(backward_jerk(rec[key], dt), axis=-1) for key in ("master", "slave_mapped")],
                     axis=-1)
     return step_errors(reference=rec["reference"], master=rec["master"], slave_mapped=rec["slave_mapped"],
-                       intended=rec["intended"], force=rec["force"], jerk=jerk)
+                       intended=rec["intended"], force=rec["force"], jerk=jerk,
+                       handle_weights=handle_weights(rec["mode"]))
 
 
 def _named_stats(prefix: str, stats_mm: dict[str, float] | None) -> dict[str, float]:
@@ -564,6 +581,7 @@ def episode_metrics(record: Mapping[str, Any], cfg: ScoreConfig | None = None) -
     out |= {"affected_speed_peak_m_s": speed["peak_m_s"],
             "affected_speed_frac_above_safe": speed["frac_above_safe"]}
     out |= {"safety_stops": int(rec["safety_stop"] is not None), "safety_stop_reason": rec["safety_stop"]}
+    out |= {f"affected_rom_deg_q{j}": float(v) for j, v in enumerate(range_of_motion_deg(rec["arm_q_affected"]))}
     out |= _movement_training_flat("affected", rec["arm_q_affected"], dt)
     out |= _movement_training_flat("unaffected", rec["arm_q_unaffected"], dt)
     errors = record_errors(rec, dt)

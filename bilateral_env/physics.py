@@ -181,8 +181,10 @@ def arm_reach(arm: ArmGeometry) -> float:
 
 
 def build_world(configs: Configs, *, master: str, slave: str, master_arm: ArmGeometry, slave_arm: ArmGeometry,
-                stage_support: float) -> tuple[mujoco.MjModel, dict[str, RobotKinematics]]:
-    """Compile the scene; servo gains use each robot's joint inertia at its home posture (pinocchio)."""
+                weight_compensated: tuple[float, float]) -> tuple[mujoco.MjModel, dict[str, RobotKinematics]]:
+    """Compile the scene; servo gains use each robot's joint inertia at its home posture (pinocchio).
+    ``weight_compensated``: the share of each arm's weight (master side, slave side) that does not load
+    the handle: the patient's own ``gravity_support`` and any system support (training.py)."""
     arms = {"master": master_arm, "slave": slave_arm}
     robot_names = {"master": master, "slave": slave}
     kin = {}
@@ -195,7 +197,7 @@ def build_world(configs: Configs, *, master: str, slave: str, master_arm: ArmGeo
     spec = SceneSpec(
         master_robot=master, slave_robot=slave, master_arm=master_arm, slave_arm=slave_arm,
         arm_damping=configs.patient.passive.damping,
-        gravity_support=(configs.patient.unaffected.gravity_support, stage_support),
+        gravity_support=weight_compensated,
         robots={"ur5": configs.robots.ur5, "ur10": configs.robots.ur10}, handle=configs.robots.handle,
         physics=configs.physics)
     return build_scene(spec, home_inertia), kin
@@ -222,7 +224,7 @@ class Physics:
     """
 
     def __init__(self, configs: Configs, *, subject: str, master: str, affected: ArmProfile,
-                 patient_cfg: PatientConfig, control_rate: float, servo_rate: float):
+                 patient_cfg: PatientConfig, control_rate: float, servo_rate: float, system_support: float = 0.0):
         if servo_rate not in SERVO_RATES:
             raise ValueError(f"servo_rate must be one of {SERVO_RATES} Hz, got {servo_rate!r}")
         self.configs = configs
@@ -237,8 +239,11 @@ class Physics:
         self.neural_dt = self.neural_hold * self.timestep
         self.arm = subject_arm(configs, subject)
         slave = "ur5" if master == "ur10" else "ur10"
+        # The system supports ``system_support`` of the weight the patient does not carry (002 2.3.4).
+        carried = (configs.patient.unaffected.gravity_support, affected.gravity_support)
+        compensated = tuple(c + (1.0 - c) * system_support for c in carried)
         self.model, self.kin = build_world(configs, master=master, slave=slave, master_arm=self.arm,
-                                           slave_arm=self.arm, stage_support=affected.gravity_support)
+                                           slave_arm=self.arm, weight_compensated=compensated)
         self.data = mujoco.MjData(self.model)
         self.idx = Indices(self.model)
         self._check_arm_chains()
@@ -360,8 +365,9 @@ class Physics:
 
     def robot_targets(self, desired: np.ndarray, mirror_R: np.ndarray, mirror_t: np.ndarray, q_target: np.ndarray,
                       q_previous: np.ndarray) -> np.ndarray:
-        """Both robots' joint targets (12,): the master's handle at ``desired``, the slave's at its mirror
-        image R desired + t, by the compiled IK seeded from the extrapolated last two targets."""
+        """Both robots' joint targets (12,): the master's handle at ``desired[0]``, the slave's at the mirror
+        image R desired[1] + t ((2, 3), master's frame), by the compiled IK seeded from the extrapolated
+        last two targets."""
         return robot_targets(desired, mirror_R, mirror_t, HANDLE_ROT_WORLD, q_target, q_previous,
                              self.kin["master"].chain, self.kin["slave"].chain, IK_ITERS, IK_TOL, IK_DAMPING,
                              IK_MAX_STEP)

@@ -76,11 +76,6 @@ class Intention(NamedTuple):
         return Intention(master, slave, np.full((n, 2), phase), np.full((n, 2), effort))
 
 
-def desired_trajectory(reference: np.ndarray, dp_master: np.ndarray, dp_slave_in_master: np.ndarray) -> np.ndarray:
-    """000 eq. (7): DT = RT + MT change + ST change (all in the master's frame)."""
-    return reference + dp_master + dp_slave_in_master
-
-
 @dataclass(frozen=True)
 class Protocol:
     """A protocol of 000 II.C. Subclasses say what the patient intends and whether there is a reference."""

@@ -335,16 +335,16 @@ def serial_chain_ik(q_seed, R_des, p_des, chain, iters, tol, damping, max_step):
 @njit(cache=True)
 def robot_targets(desired, mirror_R, mirror_t, R_des, q_target, q_previous, master_chain, slave_chain, iters, tol,
                   damping, max_step):
-    """Both robots' joint targets for one period (12,): the master's handle at DT, the slave's at DT
-    through the mirror map (R DT + t), each solved by serial_chain_ik from the extrapolation of its
-    last two targets (DT is smooth)."""
+    """Both robots' joint targets for one period (12,): the master's handle at desired[0], the slave's at
+    desired[1] through the mirror map (R desired[1] + t; both rows are DT under 000 eq. 7), each solved
+    by serial_chain_ik from the extrapolation of its last two targets (DT is smooth)."""
     q_new = np.empty(12)
     slave_target = np.empty(3)
-    matvec_add(mirror_R, desired, mirror_t, slave_target)
+    matvec_add(mirror_R, desired[1], mirror_t, slave_target)
     for r in range(2):
         seed = 2.0 * q_target[6 * r:6 * r + 6] - q_previous[6 * r:6 * r + 6]
         chain = master_chain if r == 0 else slave_chain
-        target = desired if r == 0 else slave_target
+        target = desired[0] if r == 0 else slave_target
         q, _ = serial_chain_ik(seed, R_des, target, chain, iters, tol, damping, max_step)
         q_new[6 * r:6 * r + 6] = q
     return q_new

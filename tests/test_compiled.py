@@ -296,17 +296,18 @@ def test_first_patient_tick_sets_the_swivel_rest_angle():
     assert np.all(np.isfinite(compiled.state.swivel_rest))
 
 
-def test_robot_targets_put_both_handles_on_dt_and_its_mirror():
-    """robots.robot_targets, checked with pinocchio's FK: the master at DT, the slave at the mirror image."""
+def test_robot_targets_put_both_handles_on_their_targets_the_slaves_mirrored():
+    """robots.robot_targets, checked with pinocchio's FK: the master at desired[0], the slave at the mirror
+    image of desired[1] (both DT under 000 eq. 7; apart in unilateral or partly coupled training)."""
     from bilateral_env.scene import HANDLE_ROT_WORLD
 
     for env_id in ("BilateralActive-v0", "BilateralSelfCooperative-v0"):
         env = gym.make(env_id)
         env.reset(seed=0)
         u = env.unwrapped
-        desired = u.desired + np.array([0.01, 0.005, -0.008])
+        desired = u.desired + np.array([[0.01, 0.005, -0.008], [-0.006, 0.004, 0.009]])   # each robot its own
         q = u.physics.robot_targets(desired, u.mirror.R, u.mirror.t, u.q_target, u.q_target_previous)
-        for r, (role, target) in enumerate((("master", desired), ("slave", u.mirror.to_slave(desired)))):
+        for r, (role, target) in enumerate((("master", desired[0]), ("slave", u.mirror.to_slave(desired[1])))):
             p, R = u.physics.kin[role].handle_pose(q[6 * r:6 * r + 6])
             np.testing.assert_allclose(p, target, atol=1e-9)
             np.testing.assert_allclose(R, HANDLE_ROT_WORLD, atol=1e-9)

@@ -15,7 +15,8 @@ from bilateral_env.scene import HANDLE_ROT_WORLD
 def world():
     cfg = default_configs()
     arm = subject_arm(cfg, "S5")
-    model, kin = build_world(cfg, master="ur10", slave="ur5", master_arm=arm, slave_arm=arm, stage_support=1.0)
+    model, kin = build_world(cfg, master="ur10", slave="ur5", master_arm=arm, slave_arm=arm,
+                             weight_compensated=(1.0, 1.0))
     return model, mujoco.MjData(model), Indices(model), kin
 
 
