@@ -19,6 +19,7 @@ SUBCOMMANDS = {
     "record": ("benchmarks.record", "record an episode to a rerun .rrd file or an mp4 video"),
     "train": ("agents.train", "train a learned gain scheduler with Stable-Baselines3"),
     "train-sweep": ("agents.sweep", "configs x training seeds of train runs, one after another or on Ray"),
+    "training-modes": ("benchmarks.training_report", "002's unilateral vs bilateral training and 12-session programme"),
     "compare": ("benchmarks.compare", "compare baselines and trained agents on held-out subjects"),
     "benchmark": ("benchmarks.benchmark", "reference policies and agents on held-out patients: normalised scores"),
     "search-references": ("benchmarks.search_references", "search the best fixed gains and the oracle's table"),

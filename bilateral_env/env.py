@@ -80,6 +80,13 @@ class BilateralRehabEnv(gym.Env):
     - ``patient``: overrides of configs/patient.yaml, e.g. ``{"reaction_delay": 0.2}``; nested keys
       as nested dicts. Validated: a misspelt key or out-of-range value raises ConfigError.
     - ``control_rate``: high-level loop rate, Hz (default 10); ``servo_rate``: 500 or 125 Hz.
+    - ``mode``: "bilateral" (default) or "unilateral" (paper 002 section 3; passive and active only): the
+      master robot holds the unaffected hand at rest, out of the loop, and the score's per-hand errors
+      are the affected hand's (bilateral_env/training.py).
+    - ``coupling``: c in [0, 1] (default 1, bilateral only): DT_master = RT + dp_m + c dp_s and DT_slave
+      = RT + c dp_m + dp_s; c = 1 is 000 eq. 7. ``gravity_support``: s in [0, 1] (default 0), the share
+      of the arm's weight not carried by the patient that the system compensates (002 2.3.4).
+      ``session``: 1..12 sets both by 002's programme (1.0 falling 0.1 per session to 0).
     - ``render_mode``: None, "rgb_array" or "human".
 
     ## Action
@@ -115,6 +122,8 @@ class BilateralRehabEnv(gym.Env):
       (physics.py, protocols.py, each compiled kernel beside its model): bit-identical, except that the
       start pose now comes from the compiled IK and posture difference (episode scores by < 1e-10).
     - Stage variants registered as ids (``BilateralActive-Stage5-v0``, ...).
+    - 002's training modes and programme as keyword arguments (``mode``, ``coupling``,
+      ``gravity_support``, ``session``); the defaults keep every rollout bit-identical.
     - The benchmark's score replaces the composite exp(-e) score (issue 11); the action's gain range
       widens (geometric map); the hand impedance has an undelayed intrinsic share.
     - v1: the adaptive patient (``behaviour="adaptive"``), the benchmark's ids.

@@ -132,3 +132,32 @@ def test_session_sets_both_factors_in_the_env(make_env):
     assert (u.training.coupling, u.training.gravity_support) == (0.8, 0.8)
     with pytest.raises(ValueError, match="unaffected arm leads"):
         gym.make("BilateralSelfMimic-v1", mode="unilateral")
+
+
+def test_uncoupled_bilateral_training_is_unilateral_for_the_paretic_arm(make_env):
+    """With c = 0 the slave follows RT and its own admittance only, as in unilateral training: the
+    affected arm moves alike (to the constraint solver's tolerance: MuJoCo solves both arms at once)."""
+    slaves = []
+    for kwargs in ({"coupling": 0.0}, {"mode": "unilateral"}):
+        infos = _run(make_env("BilateralActive-v1", stage=6, **kwargs), 80)
+        slaves.append(np.array([i["slave"] for i in infos]))
+    np.testing.assert_allclose(slaves[0], slaves[1], atol=1e-6)
+    assert np.ptp(slaves[0], axis=0).max() > 0.03
+
+
+def test_training_modes_report_on_a_tiny_design(tmp_path, monkeypatch, frozen_configs_digest):
+    from benchmarks import training_report as tr
+
+    monkeypatch.setattr(tr, "QUICK_SUBJECTS", ("S1",))
+    monkeypatch.setattr(tr, "QUICK_SESSIONS", (1, 12))
+    monkeypatch.setattr(tr, "ENV_ID", "BilateralActiveAbduction-v1")
+    report = tr.training_modes(tmp_path, quick=True, workers=1, progress=False)
+    text = report.read_text()
+    assert "| elbow range of motion, deg |" in text and "| bilateral | 12 | 0.0 | 0.0 |" in text
+    programme = __import__("pandas").read_csv(tmp_path / "programme.csv")
+    assert sorted(zip(programme["mode"], programme["session"], programme["coupling"], programme["gravity_support"])) \
+        == [("bilateral", 1, 1.0, 1.0), ("bilateral", 12, 0.0, 0.0), ("unilateral", 1, 0.0, 1.0),
+            ("unilateral", 12, 0.0, 0.0)]
+    assert (tmp_path / "figures" / "modes.png").stat().st_size > 10_000
+    again = tr.run(tmp_path, True, 1, False, None)
+    assert again.attrs == {"episodes_run": 0, "episodes_reused": 6}
