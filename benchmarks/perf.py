@@ -28,7 +28,7 @@ MEMORY_SCRIPT = """
 import sys, numpy as np, gymnasium as gym, bilateral_env
 env = gym.make(sys.argv[1]); env.reset(seed=0)
 a = np.zeros(env.action_space.shape, np.float32)
-for _ in range(env.spec.max_episode_steps): env.step(a)
+for _ in range(env.unwrapped.n_nominal): env.step(a)
 assert 'torch' not in sys.modules
 # VmHWM, the peak RSS of this process image: ru_maxrss would carry the parent's over fork and exec
 print(next(int(line.split()[1]) for line in open('/proc/self/status') if line.startswith('VmHWM')) / 1024)
@@ -106,7 +106,7 @@ def measure_env(env_id: str, steps: int, repeats: int, block: int = 10) -> dict:
 
     env = gym.make(env_id)
     u = env.unwrapped
-    steps = min(steps, env.spec.max_episode_steps)
+    steps = min(steps, u.n_nominal)
     _time_interleaved(env, min(steps, 2 * block), block)   # warm-up: first calls load the compiled kernels
     runs = [_time_interleaved(env, steps, block) for _ in range(repeats)]
     env_times, floor_times, static_times = ([r[i] for r in runs] for i in range(3))

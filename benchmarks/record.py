@@ -58,7 +58,7 @@ def _check_outputs(args: argparse.Namespace) -> str | None:
     if args.out is None and not args.spawn and args.video is None:
         return "nothing to write: give --out FILE.rrd, --spawn or --video FILE.mp4"
     if args.spawn:
-        from bilateral_env.recording import display_available
+        from bilateral_env.rendering import display_available
 
         if not display_available():
             return ("--spawn needs a display to open the rerun viewer (no DISPLAY or WAYLAND_DISPLAY); "

@@ -1,22 +1,26 @@
 """bilateral-rehab: Gymnasium envs of paper 000's bilateral rehabilitation system.
 
 Importing the package registers the env ids; entry points are strings, so nothing heavy (MuJoCo,
-pinocchio) is imported until an env is made.
+pinocchio) is imported until an env is made. Where there is no display and ``MUJOCO_GL`` is unset, it
+also sets ``MUJOCO_GL=osmesa`` (rendering.choose_headless_gl), so that rgb_array rendering works headless.
 """
 
 from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-from . import trajectories
+from . import rendering, trajectories
 from .protocols import PROTOCOLS
 from .trajectories import ExercisesConfig
+
+rendering.choose_headless_gl()  # before any env imports MuJoCo: OSMesa where there is no display
 
 ENTRY_POINT = "bilateral_env.env:BilateralRehabEnv"
 CONTROL_RATE = 10.0  # Hz, paper 000's high-level loop
 
 # id -> (protocol, exercise). The paper's first exercise is the default of each protocol; the other
-# exercise is a registered variant so that each id has its exercise's length as max_episode_steps.
+# exercise is a registered variant. No id registers max_episode_steps: the env truncates itself at its
+# exercise's end, so that ``exercise=`` and ``control_rate=`` given to gym.make set the episode's length.
 ENV_IDS = {
     "BilateralPassive-v0": ("passive", "flexion"),
     "BilateralPassiveAbduction-v0": ("passive", "abduction"),
@@ -52,12 +56,11 @@ STAGE_VARIANT_IDS = {_stage_variant(env_id, stage): (protocol, exercise, stage)
 
 
 def episode_steps(exercise: str, control_rate: float = CONTROL_RATE, exercises: ExercisesConfig | None = None) -> int:
-    """Number of control steps of an exercise (the registered ``max_episode_steps``)."""
+    """Number of control steps of an exercise: where the env truncates its episodes (``n_nominal``)."""
     return trajectories.episode_steps(exercises or ExercisesConfig.load(), exercise, control_rate)
 
 
 def _register_all() -> None:
-    cfg = ExercisesConfig.load()
     variants = {env_id: {"protocol": p, "exercise": e} for env_id, (p, e) in ENV_IDS.items()}
     variants |= {env_id: {"protocol": p, "exercise": e} for env_id, (p, e) in ADAPTIVE_IDS.items()}
     variants |= {env_id: {"protocol": p, "exercise": e, "stage": s} for env_id, (p, e, s) in STAGE_VARIANT_IDS.items()}
@@ -68,8 +71,7 @@ def _register_all() -> None:
         if kwargs["protocol"] not in PROTOCOLS:
             raise KeyError(f"{env_id}: unknown protocol {kwargs['protocol']!r}")
         if env_id not in registry:
-            register(id=env_id, entry_point=ENTRY_POINT, kwargs=kwargs,
-                     max_episode_steps=episode_steps(kwargs["exercise"], exercises=cfg))
+            register(id=env_id, entry_point=ENTRY_POINT, kwargs=kwargs)
 
 
 _register_all()

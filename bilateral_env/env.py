@@ -12,9 +12,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 
 from . import layout, metrics
 from .admittance import AdmittanceState
@@ -23,6 +23,7 @@ from .intention import fatigue_capacity, spasm_levels
 from .patient import Behaviour, PatientConfig, PatientModel, spasm_dofs
 from .physics import Configs, Physics, default_configs
 from .protocols import BEHAVIOURS, Protocol, desired_trajectory, get_protocol
+from .rendering import OffscreenRenderer, check_human_rendering
 from .trajectories import episode_steps, exercise_duration
 
 
@@ -79,7 +80,10 @@ class BilateralRehabEnv(gym.Env):
     - ``patient``: overrides of configs/patient.yaml, e.g. ``{"reaction_delay": 0.2}``; nested keys
       as nested dicts. Validated: a misspelt key or out-of-range value raises ConfigError.
     - ``control_rate``: high-level loop rate, Hz (default 10); ``servo_rate``: 500 or 125 Hz.
-    - ``render_mode``: None, "rgb_array" or "human".
+    - ``render_mode``: None, "rgb_array" (480 x 640 x 3 uint8 frames from a camera framed on both robots,
+      both handles and the patient; headless, ``import bilateral_env`` sets ``MUJOCO_GL=osmesa`` where no
+      display exists and MUJOCO_GL is unset) or "human" (MuJoCo's viewer window; RuntimeError at
+      construction where there is no display).
 
     ## Action
     12 values in [-1, 1]: the normalised delta B and delta K per arm and axis (layout.py). The env
@@ -89,7 +93,9 @@ class BilateralRehabEnv(gym.Env):
 
     ## Observation
     45 float32 values (layout.py): per arm force, its derivative, admittance state, tracking error and
-    gains; then the exercise phase. A copy, sharing no memory with MjData.
+    gains; then the exercise phase. A copy, sharing no memory with MjData. Unnormalised, in SI units
+    (forces of tens of N beside gains of thousands): normalise them for learning, e.g. with SB3's
+    VecNormalize as ``bilateral-bench train`` does.
 
     ## Rewards
     Minus the step's cost, a weighted sum of errors in physical units chosen per protocol family
@@ -103,9 +109,22 @@ class BilateralRehabEnv(gym.Env):
     intention.PHASES: rest, move, hold), ``info["effort"]``, ``info["capacity"]`` (fatigue) and
     ``info["spasm"]`` (per arm): what a privileged oracle reads; no policy observes them.
 
+    ## Starting state
+    Deterministic: the handles at the reference's start, the patient's arms settled there at rest, the
+    F/T sensors tared and the admittance at rest, so the reset observation and info are the same for
+    every seed. The seed draws what follows: the sensors' bias (drift since the tare) and the patient's
+    tremor and motor noise (every id); the intended path (the active protocols; with the adaptive
+    patient also the self protocols); the spasms (the adaptive patient, at stages that have them);
+    and, at every step, the command link's latencies and the sensors' noise.
+
     ## Episode end
-    Truncation only through ``max_episode_steps`` at registration (the exercise's length); termination
-    only by the safety watchdog, with the reason in ``info["safety_stop"]``.
+    Truncation at the exercise's end, by the env itself: after ``n_nominal`` steps (the exercise's
+    duration x ``control_rate``; ``bilateral_env.episode_steps``), so ``exercise=`` and ``control_rate=``
+    given to ``gym.make`` set the length. The ids register no ``max_episode_steps``;
+    ``gym.make(..., max_episode_steps=N)`` adds a TimeLimit that ends episodes earlier, never later
+    (the exercise has no reference beyond its end). ``step`` past the end, or before the first
+    ``reset``, raises ``gymnasium.error.ResetNeeded``. Termination only by the safety watchdog, with the
+    reason in ``info["safety_stop"]``.
 
     ## Version History
     - v0: initial release. Later in v0, the same model compiled with numba: rollouts move at the IK
@@ -117,6 +136,11 @@ class BilateralRehabEnv(gym.Env):
     - The benchmark's score replaces the composite exp(-e) score (issue 11); the action's gain range
       widens (geometric map); the hand impedance has an undelayed intrinsic share.
     - v1: the adaptive patient (``behaviour="adaptive"``), the benchmark's ids.
+    - v0 and v1, interface only (issue 14; rollouts bit-identical): the env truncates at its exercise's
+      end instead of a registered TimeLimit (``env.spec.max_episode_steps`` is None; the length is
+      ``env.unwrapped.n_nominal``), ``step`` before ``reset`` raises ResetNeeded, "human" rendering
+      without a display raises at construction, rgb_array frames come from a camera framed on the
+      scene (the model's "overview" camera is gone) at a lighter shadow and multisampling quality.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
@@ -130,6 +154,8 @@ class BilateralRehabEnv(gym.Env):
                                                    control_rate, servo_rate)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode {render_mode!r} is not one of {self.metadata['render_modes']}")
+        if render_mode == "human":
+            check_human_rendering()
         self.render_mode = render_mode
         self.configs = configs or default_configs()
         self.patient_cfg = patient_config_with(self.configs.patient, patient or {})
@@ -146,6 +172,7 @@ class BilateralRehabEnv(gym.Env):
         self.admittance = AdmittanceState()
         self.observation_space = spaces.Box(-np.inf, np.inf, (layout.OBS_SIZE,), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (layout.ACTION_SIZE,), np.float32)
+        self.step_count: int | None = None   # None until the first reset
         self._renderer = None
         self._viewer = None
 
@@ -225,10 +252,7 @@ class BilateralRehabEnv(gym.Env):
 
     # ------------------------------------------------------------------------------ step
     def step(self, action):
-        if self.step_count >= self.n_nominal:
-            raise ValueError(f"the {self.options.exercise!r} exercise is over after {self.n_nominal} steps; make "
-                             f"this env with max_episode_steps={self.n_nominal} (the id registered for the "
-                             "exercise does) and reset it")
+        self._check_episode_running()
         a = layout.validated_action(action)
         damping, stiffness = self.configs.admittance.gains(*layout.gains_from_action(a))
         self.damping, self.stiffness = damping, self.protocol.effective_stiffness(stiffness)
@@ -265,7 +289,16 @@ class BilateralRehabEnv(gym.Env):
         info.update({f"metric_{term}_{unit}": errors[term] for term, unit in metrics.ERROR_UNITS.items()})
         if self.render_mode == "human":
             self.render()
-        return obs, reward, stop is not None, False, info
+        # The env's own time limit: the exercise's reference ends here, whatever kwargs set its length.
+        truncated = k == self.n_nominal
+        return obs, reward, stop is not None, truncated, info
+
+    def _check_episode_running(self) -> None:
+        if self.step_count is None:
+            raise ResetNeeded("Cannot call env.step() before calling env.reset()")
+        if self.step_count >= self.n_nominal:
+            raise ResetNeeded(f"Cannot call env.step() after the episode's end: the {self.options.exercise!r} "
+                              f"exercise ended after {self.n_nominal} steps (truncated); call env.reset()")
 
     # ------------------------------------------------------------------------------ outputs
     def _signals(self) -> dict[str, np.ndarray]:
@@ -323,12 +356,11 @@ class BilateralRehabEnv(gym.Env):
     def render(self):
         if self.render_mode == "rgb_array":
             if self._renderer is None:
-                self._renderer = mujoco.Renderer(self.model, 480, 640)
-            self._renderer.update_scene(self.data, camera="overview")
-            return self._renderer.render().copy()
+                self._renderer = OffscreenRenderer(self.model, self.data)
+            return self._renderer.render(self.data)
         if self.render_mode == "human":
             if self._viewer is None:
-                from mujoco import viewer  # needs a display
+                from mujoco import viewer  # needs a display (checked at construction)
 
                 self._viewer = viewer.launch_passive(self.model, self.data)
             self._viewer.sync()

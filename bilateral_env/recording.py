@@ -23,8 +23,6 @@ to rerun as columns (one ``send_columns`` per entity) and logs the paths as they
 
 from __future__ import annotations
 
-import os
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +31,7 @@ import mujoco
 import numpy as np
 
 from . import layout, metrics
+from .rendering import display_available
 
 TIMELINE = "sim_time"
 STEP_TIMELINE = "step"
@@ -45,13 +44,6 @@ PATH_COLORS = {"reference": (150, 150, 150), "desired_master": (40, 120, 255), "
                "intended_slave": (150, 230, 60)}
 ERROR_NAMES = ("master", "master_slave", "deviation", "intention")
 AXIS_NAMES = list(layout.AXES)
-
-
-def display_available() -> bool:
-    """Whether a viewer window can open: always on macOS and Windows, with X11 or Wayland on Linux."""
-    if not sys.platform.startswith("linux"):
-        return True
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 def _rgba8(rgba: np.ndarray) -> np.ndarray:

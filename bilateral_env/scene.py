@@ -230,7 +230,7 @@ def _add_shoulder(spec: mujoco.MjSpec, body: mujoco.MjsBody, role: str, damping:
 
 
 def _add_furniture(spec: mujoco.MjSpec, spec_in: SceneSpec) -> None:
-    """Torso, seat and table as visuals; a light and a fixed camera that sees both arms and the patient."""
+    """Torso, seat and table as visuals, and a light; rendering.framed_camera frames the scene."""
     w = spec_in.master_arm.shoulder_half_width
     spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, pos=[-0.08, 0, -0.28], size=[0.1, w * 0.9, 0.3],
                             contype=0, conaffinity=0, rgba=[0.3, 0.45, 0.7, 1])
@@ -241,8 +241,11 @@ def _add_furniture(spec: mujoco.MjSpec, spec_in: SceneSpec) -> None:
     spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, pos=[0.75, 0, -0.33], size=[0.25, 0.6, 0.03],
                             contype=0, conaffinity=0, rgba=[0.6, 0.6, 0.6, 1])
     spec.worldbody.add_light(pos=[0.3, 0, 2.0], dir=[0, 0, -1])
-    # In front and to the patient's right: both arms, both robots and the patient's front are visible.
-    spec.worldbody.add_camera(name="overview", pos=[1.2, -1.3, 0.9], xyaxes=[0.73, 0.68, 0, -0.25, 0.27, 0.93])
+    # Software (OSMesa) rendering's cost is the shadow map and multisampling: a 1024 map without
+    # multisampling draws a 640 x 480 frame about 4 x faster than MuJoCo's 4096 and 4 samples, and
+    # looks the same at that size (benchmarks/record.py's videos).
+    spec.visual.quality.shadowsize = 1024
+    spec.visual.quality.offsamples = 0
 
 
 def build_scene(spec_in: SceneSpec, home_inertia: dict[str, np.ndarray]) -> mujoco.MjModel:

@@ -22,7 +22,7 @@ def test_full_episode_without_a_safety_stop(env_id, policy_name):
         assert not terminated, f"{policy_name} stopped at step {steps}: {info['safety_stop']}"
         if truncated:
             break
-    assert steps == env.spec.max_episode_steps
+    assert steps == env.unwrapped.n_nominal
 
 
 def test_fuzzy_gains_stay_nominal_without_force_and_move_under_a_push():

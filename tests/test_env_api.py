@@ -113,26 +113,73 @@ def test_observation_layout_matches_env_state(make_env):
     np.testing.assert_allclose(layout.obs_field(obs, "track_err")[0], info["desired"] - info["master"], atol=1e-6)
 
 
-def test_episode_truncates_at_the_exercise_length_and_never_terminates_without_a_stop(make_env):
-    env = make_env("BilateralActiveAbduction-v0")
+def run_to_the_end(env, limit=3000):
+    """Zero actions to the episode's end: the number of steps, asserting no watchdog stop on the way."""
     env.reset(seed=0)
-    n = env.spec.max_episode_steps
-    assert n == env.unwrapped.n_nominal == 560  # 4 x (2 x (60/10 s + 1 s blend)) at 10 Hz
     action = np.zeros(layout.ACTION_SIZE, np.float32)
-    for i in range(n):
+    for k in range(1, limit + 1):
         _, _, term, trunc, info = env.step(action)
         assert not term, info["safety_stop"]
-        assert trunc == (i == n - 1)
+        if trunc:
+            return k
+    raise AssertionError(f"no truncation in {limit} steps")
 
 
-def test_stepping_past_the_exercise_is_refused(make_env):
-    env = make_env("BilateralActive-v0", exercise="abduction")  # 560-step exercise under a 1040-step limit
-    env.reset(seed=0)
-    action = np.zeros(layout.ACTION_SIZE, np.float32)
-    for _ in range(560):
-        env.step(action)
-    with pytest.raises(ValueError, match="max_episode_steps=560"):
-        env.step(action)
+@pytest.mark.parametrize(("env_id", "kwargs", "n"), [
+    ("BilateralActiveAbduction-v0", {}, 560),   # 4 x (2 x (60/10 s + 1 s blend)) at 10 Hz
+    ("BilateralActive-v0", {"exercise": "abduction"}, 560),   # the kwarg sets the length (issue 14)
+    ("BilateralActive-v0", {"exercise": "abduction", "control_rate": 5.0}, 280),
+])
+def test_the_env_truncates_at_its_exercise_end_whatever_kwargs_set_it(env_id, kwargs, n, make_env):
+    env = make_env(env_id, **kwargs)
+    assert env.spec.max_episode_steps is None   # no TimeLimit: the env's own limit
+    assert env.unwrapped.n_nominal == n
+    assert run_to_the_end(env) == n
+
+
+@pytest.mark.parametrize(("limit", "n"), [(7, 7), (2000, 560)])
+def test_max_episode_steps_shortens_the_episode_and_cannot_lengthen_the_exercise(limit, n, make_env):
+    env = make_env("BilateralActive-v0", exercise="abduction", max_episode_steps=limit)
+    assert env.spec.max_episode_steps == limit
+    assert run_to_the_end(env) == n
+
+
+def test_stepping_past_the_exercise_end_needs_a_reset(make_env):
+    env = make_env("BilateralActiveAbduction-v0")
+    run_to_the_end(env)
+    with pytest.raises(gym.error.ResetNeeded, match="'abduction' exercise ended after 560 steps.*env.reset"):
+        env.step(np.zeros(layout.ACTION_SIZE, np.float32))
+    env.reset(seed=1)   # and a reset starts a new episode
+    assert not any(env.step(np.zeros(layout.ACTION_SIZE, np.float32))[2:4])
+
+
+def test_step_before_reset_raises_gymnasiums_reset_needed():
+    env = gym.make("BilateralActive-v0").unwrapped   # no OrderEnforcing wrapper in front of it
+    with pytest.raises(gym.error.ResetNeeded, match=r"Cannot call env.step\(\) before calling env.reset\(\)"):
+        env.step(np.zeros(layout.ACTION_SIZE, np.float32))
+    env.close()
+
+
+@pytest.mark.parametrize(("env_id", "drawn_path", "drawn_spasms"), [
+    ("BilateralActive-v1", True, True), ("BilateralSelfMimic-v0", False, False)])
+def test_reset_is_one_start_for_every_seed_and_the_seed_draws_what_follows(env_id, drawn_path, drawn_spasms,
+                                                                           make_env):
+    """As the class docstring says: the start state is deterministic; the seed draws the sensors' bias,
+    the active (and adaptive) patient's intended path, the adaptive patient's spasms, and each step's noise."""
+    env = make_env(env_id)
+    u = env.unwrapped
+    obs0, info0 = env.reset(seed=0)
+    bias0, intended0, spasm0 = u.physics.sensors.bias.copy(), u.intended.copy(), u.behaviour.spasm.copy()
+    step0 = env.step(np.zeros(layout.ACTION_SIZE, np.float32))[0]
+    obs1, info1 = env.reset(seed=1)
+    np.testing.assert_array_equal(obs0, obs1)
+    assert info0.keys() == info1.keys()
+    for key in info0:
+        np.testing.assert_array_equal(info0[key], info1[key], err_msg=key)
+    assert not np.array_equal(bias0, u.physics.sensors.bias)
+    assert np.array_equal(intended0, u.intended) != drawn_path
+    assert np.array_equal(spasm0, u.behaviour.spasm) != drawn_spasms
+    assert not np.array_equal(step0, env.step(np.zeros(layout.ACTION_SIZE, np.float32))[0])
 
 
 def test_roles_swap_with_a_ur5_master(make_env):
@@ -171,9 +218,8 @@ def test_stage_variants_are_registered_ids():
     stages = default_configs().patient.stages
     for env_id, stage in (("BilateralActive-Stage5-v0", 5), ("BilateralSelfMimic-Stage6-v0", 6)):
         env = gym.make(env_id)
-        base = gym.spec(env_id.replace(f"-Stage{stage}", ""))
-        assert env.spec.max_episode_steps == base.max_episode_steps
         u = env.unwrapped
+        assert u.n_nominal == gym.make(env_id.replace(f"-Stage{stage}", "")).unwrapped.n_nominal
         assert u.options.stage == stage
         env.reset(seed=0)
         assert u.patient.params.spastic_gain[1] == stages[str(stage)].spasticity_gain

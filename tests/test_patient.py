@@ -65,7 +65,7 @@ def test_active_patient_pushes_the_trajectory_away_from_the_reference():
         env = gym.make(env_id, subject="S5", stage=7)
         obs, _ = env.reset(seed=0)
         policy, d = FuzzyGainScheduler(), []
-        for _ in range(env.spec.max_episode_steps):
+        for _ in range(env.unwrapped.n_nominal):
             obs, *_, info = env.step(policy.predict(obs)[0])
             d.append(np.linalg.norm(info["reference"] - info["master"]))
         dev[env_id] = np.sqrt(np.mean(np.square(d)))

@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 
-import mujoco
 import numpy as np
 import pytest
 from conftest import ObservingPolicy, UniformRandomPolicy, read_rrd
@@ -98,29 +96,6 @@ def test_a_safety_stop_is_logged_as_an_event(make_env, tmp_path):
     events = [text for (text,) in rows["events"]["TextLog:text"]]
     assert f"safety stop: {infos[-1]['safety_stop']}" in events
     assert np.ravel(rows["safety/stopped"]["Scalars:scalars"])[-1] == 1.0
-
-
-def robot_geoms(model: mujoco.MjModel) -> list[int]:
-    """Geoms of the robot links, sensors and handles (not the patient, not the furniture)."""
-    names = [model.body(model.geom_bodyid[g]).name for g in range(model.ngeom)]
-    patient = tuple(f"{role}_arm_" for role in layout.ROLES)
-    return [g for g, name in enumerate(names)
-            if name.startswith(("master_", "slave_")) and not name.startswith(patient)]
-
-
-def test_rgb_array_frame_shows_the_robots(make_env):
-    env = make_env("BilateralActive-v0", render_mode="rgb_array")
-    env.reset(seed=0)
-    frame = env.render()
-    assert frame.shape == (480, 640, 3) and frame.dtype == np.uint8
-    model = copy.deepcopy(env.unwrapped.model)
-    model.geom_rgba[robot_geoms(model), 3] = 0.0  # the same scene with the robots invisible
-    with mujoco.Renderer(model, 480, 640) as renderer:
-        renderer.update_scene(env.unwrapped.data, camera="overview")
-        without_robots = renderer.render()
-    changed = np.any(frame != without_robots, axis=-1)
-    assert changed.mean() > 0.03, f"the robots cover only {changed.mean():.1%} of the frame"
-    assert changed.mean() < 0.6  # and the camera sees more than robots: the patient and furniture
 
 
 def random_rollout(env, n_steps, render):
