@@ -358,12 +358,14 @@ def report_markdown(stats, comparisons, notes, normalisers, metric_names, design
     return "\n".join(lines)
 
 
-def _figure_bytes(stats, normalisers) -> bytes:
+def _figure_bytes(stats, normalisers, design: BenchmarkDesign) -> bytes:
     from benchmarks.plots import benchmark_figure
 
+    patients = (f"subjects {', '.join(design.subjects)}; Brunnstrom stages {', '.join(map(str, design.stages))}; "
+                f"{len(design.seeds)} seeds")
     fig = benchmark_figure({f: {p: (s.mean, s.ci) for p, s in by_policy.items()} for f, by_policy in stats.items()},
                            {f: isinstance(n, Normaliser) for f, n in normalisers.items()},
-                           "Benchmark: score per policy and family (95 % bootstrap CI)")
+                           f"Benchmark: score per policy and family (95 % bootstrap CI)\n{patients}")
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110)
     return buffer.getvalue()
@@ -437,7 +439,7 @@ def _write_outputs(frame, design: BenchmarkDesign, out_dir: Path, wall_s: float,
     summary = summary_document(stats)
     atomic_write_bytes(out_dir / "episodes.csv", frame.to_csv(index=False).encode())
     atomic_write_bytes(out_dir / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
-    atomic_write_bytes(out_dir / "figures" / FIGURE_NAME, _figure_bytes(stats, normalisers))
+    atomic_write_bytes(out_dir / "figures" / FIGURE_NAME, _figure_bytes(stats, normalisers, design))
     report = report_markdown(stats, comparisons, notes, normalisers, metric_names, design, wall_s, episodes_run)
     atomic_write_bytes(out_dir / "report.md", report.encode())
     return frame, stats, summary

@@ -380,9 +380,10 @@ def example_episodes_markdown(results, family: str, figures_dir: Path, out_dir: 
         series = load_series(out_dir / "episodes" / row["label"], row["hash"])
         title = f"{row['label']}: {row['env_id']}, {subject}, seed {row['seed']}, score {row['score']:.4f}"
         name = f"{family}_{row['label']}"
-        lines += [_image(plots.trajectories_figure(series, f"trajectories, {title}"), figures_dir,
+        patient = {"subject": subject, "stage": int(row["stage"])}
+        lines += [_image(plots.trajectories_figure(series, f"trajectories, {title}", **patient), figures_dir,
                          f"trajectories_{name}", f"trajectories {title}"),
-                  _image(plots.gains_figure(series, f"gains, {title}"), figures_dir, f"gains_{name}",
+                  _image(plots.gains_figure(series, f"gains, {title}", **patient), figures_dir, f"gains_{name}",
                          f"gains {title}")]
     return lines
 

@@ -4,14 +4,21 @@
         --out episode.rrd [--spawn] [--video episode.mp4] [--max-steps N]
 
 Heavy modules (gymnasium envs, rerun, imageio) are imported inside the functions, so that the CLI's
-parser stays fast to build.
+parser stays fast to build. A video is encoded as the episode runs, one frame per step (no frames
+held in memory), with a progress bar on stderr.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import numpy as np
 
 VIDEO_FPS = 10  # the control loop's rate: one frame per step plays the episode in real time
 
@@ -27,7 +34,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
     parser.add_argument("--out", type=Path, default=None, help="write the rerun recording to this .rrd file")
     parser.add_argument("--spawn", action="store_true", help="open the rerun viewer (needs a display)")
-    parser.add_argument("--video", type=Path, default=None, help="write an mp4 of the episode (10 fps)")
+    parser.add_argument("--video", type=Path, default=None,
+                        help="write an mp4 of the episode (10 fps, 640 x 480; a progress bar on stderr)")
     parser.add_argument("--max-steps", type=int, default=None,
                         help="end the episode (a time-limit truncation) after N steps (default: the whole exercise)")
 
@@ -43,13 +51,35 @@ def env_id_for(protocol: str, exercise: str | None) -> str:
     return matches[0]
 
 
-def write_video(path: Path, frames: list) -> None:
+@contextlib.contextmanager
+def video_stream(path: Path, total_frames: int | None) -> Iterator[Callable[[np.ndarray], None]]:
+    """Yield ``append(frame)``, which encodes one frame into the mp4 at ``path`` at once: no frame is
+    kept, so memory stays flat over any episode length. A progress bar counts the frames on stderr;
+    ``path`` appears only when the video is complete (benchmarks.atomic), never half-written."""
     import imageio.v2 as imageio
+    from tqdm import tqdm
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with imageio.get_writer(path, fps=VIDEO_FPS, codec="libx264", format="FFMPEG") as writer:
-        for frame in frames:
+    from benchmarks.atomic import atomic_path
+
+    with (atomic_path(path) as tmp, tqdm(total=total_frames, unit="frame", desc=f"video {path.name}",
+                                          file=sys.stderr) as progress,
+          imageio.get_writer(tmp, fps=VIDEO_FPS, codec="libx264", format="FFMPEG") as writer):
+        def append(frame: np.ndarray) -> None:
             writer.append_data(frame)
+            progress.update()
+
+        yield append
+
+
+def record_episode(env: Any, policy: Any, args: argparse.Namespace) -> Any:
+    """The rollout, with one rgb_array frame streamed to ``args.video`` after the reset and each step."""
+    from benchmarks.rollout import rollout
+
+    if args.video is None:
+        return rollout(env, policy, args.seed)
+    steps = env.unwrapped.n_nominal if args.max_steps is None else min(args.max_steps, env.unwrapped.n_nominal)
+    with video_stream(args.video, total_frames=steps + 1) as append:
+        return rollout(env, policy, args.seed, on_step=lambda _k, _info: append(env.render()))
 
 
 def _check_outputs(args: argparse.Namespace) -> str | None:
@@ -74,7 +104,7 @@ def main(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
     import bilateral_env  # noqa: F401  (registers the env ids)
-    from benchmarks.rollout import load_policy, rollout
+    from benchmarks.rollout import load_policy
 
     try:
         env_id = env_id_for(args.protocol, args.exercise)
@@ -90,15 +120,10 @@ def main(args: argparse.Namespace) -> int:
         if args.out is not None:
             args.out.parent.mkdir(parents=True, exist_ok=True)
         env = RerunRecorder(env, path=args.out, spawn=args.spawn)
-    frames = []
-    # One rgb_array frame after the reset and after each step.
-    on_step = (lambda _k, _info: frames.append(env.render())) if args.video else None
     try:
-        episode = rollout(env, policy, args.seed, on_step=on_step)
+        episode = record_episode(env, policy, args)
     finally:
         env.close()
-    if args.video:
-        write_video(args.video, frames)
     written = [str(p) for p in (args.out, args.video) if p is not None]
     print(f"{env_id} {args.subject} {args.policy} seed {args.seed}: {episode.steps} steps, return "
           f"{episode.score:.3f}, safety stop: {episode.safety_stop}; wrote {', '.join(written) or 'nothing'}")

@@ -269,28 +269,38 @@ def figures_markdown(frame, results_dir: Path, figures_dir: Path) -> str:
     episode_figures = (("trajectories", plots.trajectories_figure), ("forces", plots.forces_figure),
                        ("gains", plots.gains_figure))
     for (protocol, exercise), row in example_episodes(frame).items():
-        title = f"{protocol}, {exercise}: {row['subject']}, seed {row['seed']}"
+        title = f"{protocol}, {exercise}: {row['subject']}, stage {row['stage']}, seed {row['seed']}"
         if not series_path(results_dir, row["hash"]).is_file():
             lines += ["", f"{title}: time series missing, no figure."]
             continue
         series = load_series(results_dir, row["hash"])
-        cyclogram_series[title] = series
+        patient = {"subject": row["subject"], "stage": int(row["stage"])}
+        cyclogram_series[f"{protocol}, {exercise}: {plots.patient_label(**patient)}"] = series
         lines += ["", f"### {title}", ""]
-        lines += [_image(make(series, f"{kind}: {title}"), figures_dir, f"{kind}_{protocol}_{exercise}",
-                         f"{kind} {title}") for kind, make in episode_figures]
+        lines += [_image(make(series, f"{kind}: {protocol}, {exercise}, seed {row['seed']}", **patient), figures_dir,
+                         f"{kind}_{protocol}_{exercise}", f"{kind} {title}") for kind, make in episode_figures]
     if cyclogram_series:
-        fig = plots.cyclograms_figure(cyclogram_series, "shoulder vs elbow flexion")
+        fig = plots.cyclograms_figure(cyclogram_series, "shoulder vs elbow flexion (as 004 Fig. 6)")
         lines += ["", "### Cyclograms", "", _image(fig, figures_dir, "cyclograms", "cyclograms")]
     return "\n".join(lines)
 
 
-def comparison_figure_markdown(comparison, figures_dir: Path) -> str:
+def patients_of(frame) -> str:
+    """The subjects and each protocol's Brunnstrom stage(s) that a results table holds: two title lines."""
+    order = {s: i for i, s in enumerate(SUBJECTS)}
+    subjects = sorted(frame["subject"].unique(), key=lambda s: (order.get(s, len(order)), s))
+    stages = "; ".join(f"{protocol} {', '.join(map(str, sorted(group['stage'].unique())))}"
+                       for protocol, group in frame.groupby("protocol", sort=False))
+    return f"subjects {', '.join(subjects)}\nBrunnstrom stage: {stages}"
+
+
+def comparison_figure_markdown(comparison, frame, figures_dir: Path) -> str:
     from benchmarks import plots
 
     labels = [f"T{source.removeprefix('000 Table ')} {COLUMN_LABELS[column]}"
               for source, column in zip(comparison["source"], comparison["column"])]
     fig = plots.sim_vs_paper_figure(comparison["sim_mean"].to_numpy(), comparison["paper_mean"].to_numpy(), labels,
-                                    "Tables 4-8 means: simulation vs paper 000")
+                                    f"Tables 4-8 means: simulation vs paper 000\n{patients_of(frame)}")
     return _image(fig, figures_dir, "sim_vs_paper", "sim vs paper")
 
 
@@ -313,8 +323,8 @@ def report_markdown(frame, results_dir: Path, out_dir: Path) -> tuple[str, Facto
              f"{len(frame)} episodes from `{results_dir}`. Errors are RMS and max abs over the episode of "
              "the per-sample Euclidean 3-D error, in mm (bilateral_env/metrics.py). Subject cells: "
              "simulated value (paper's value).",
-             "## Tables 4-8 against the paper", factor2_markdown(summary), comparison_figure_markdown(comparison,
-                                                                                                    figures_dir)]
+             "## Tables 4-8 against the paper", factor2_markdown(summary),
+             comparison_figure_markdown(comparison, frame, figures_dir)]
     parts += [table_markdown(frame, table, comparison) for table in PAPER_TABLES.values()]
     parts += [table10_markdown(frame), episodes_markdown(frame), figures_markdown(frame, results_dir, figures_dir)]
     return "\n\n".join(parts) + "\n", summary

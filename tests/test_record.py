@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import contextlib
+import gc
 import io
+import weakref
 
 import numpy as np
 import pytest
@@ -56,7 +58,7 @@ def test_rrd_holds_a_pose_per_state_and_a_sample_per_step(recorded):
     np.testing.assert_allclose(np.ravel(rows["errors/master"]["Scalars:scalars"]), expected, rtol=1e-12)
 
 
-def test_video_has_a_frame_per_state(tmp_path):
+def test_video_has_a_frame_per_state_and_shows_its_progress(tmp_path, capsys):
     imageio = pytest.importorskip("imageio.v2")
     video = tmp_path / "episode.mp4"
     args = [*ARGS[:-1], "4", "--video", str(video)]
@@ -64,6 +66,37 @@ def test_video_has_a_frame_per_state(tmp_path):
     with imageio.get_reader(video, format="FFMPEG") as reader:
         assert reader.count_frames() == 5  # the reset and 4 steps
         assert reader.get_data(0).shape == (480, 640, 3)
+    progress = capsys.readouterr().err
+    assert "video episode.mp4: 100%" in progress and "5/5" in progress
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["episode.mp4"]   # no temporary file left
+
+
+def test_video_stream_encodes_each_frame_at_once_and_keeps_none(tmp_path):
+    """Memory stays flat over an episode: after ``append`` returns, at most the latest frame is held."""
+    pytest.importorskip("imageio.v2")
+    from benchmarks.record import video_stream
+
+    alive = []
+    with video_stream(tmp_path / "v.mp4", total_frames=6) as append:
+        for k in range(6):
+            frame = np.full((48, 64, 3), 40 * k, np.uint8)
+            alive.append(weakref.ref(frame))
+            append(frame)
+            del frame
+            gc.collect()
+            kept = sum(ref() is not None for ref in alive)
+            assert kept <= 1, f"{kept} frames kept after {k + 1} appends"   # the encoder's pipe holds the last
+    assert (tmp_path / "v.mp4").stat().st_size > 0
+
+
+def test_an_interrupted_video_leaves_no_file(tmp_path):
+    pytest.importorskip("imageio.v2")
+    from benchmarks.record import video_stream
+
+    with pytest.raises(KeyboardInterrupt), video_stream(tmp_path / "v.mp4", total_frames=10) as append:
+        append(np.zeros((48, 64, 3), np.uint8))
+        raise KeyboardInterrupt
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize(("extra", "named"), [

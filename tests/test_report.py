@@ -134,7 +134,7 @@ def test_write_report_writes_markdown_html_and_figures(tmp_path):
     runner.write_tables(frame, tmp_path)
     result = report.write_report(tmp_path, tmp_path / "report")
     text = result.markdown_path.read_text()
-    assert "### active, flexion: S7, seed 0" in text
+    assert "### active, flexion: S7, stage 6, seed 0" in text
     assert "| S7 | 1.05 (0.70) |" in text  # 1.5 x 000 Table 6's S7 master RMS, beside the paper's
     assert result.factor2.n_within == 6 and result.factor2.n_compared == 6
     assert "<table>" in result.html_path.read_text()
@@ -158,3 +158,93 @@ def test_report_cli_without_results_names_the_missing_table(tmp_path, capsys):
 
     assert cli.main(["report", "--results", str(tmp_path / "none"), "--out", str(tmp_path / "r")]) == 2
     assert "no episodes.csv" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------------------- figures (issue 14)
+def figure_texts(fig) -> list[str]:
+    """Every legend entry, legend title and (sup)title of a figure."""
+    legends = [*fig.legends, *(ax.get_legend() for ax in fig.axes if ax.get_legend() is not None)]
+    texts = [t.get_text() for legend in legends for t in [*legend.get_texts(), legend.get_title()]]
+    return texts + [fig.get_suptitle()] + [ax.get_title() for ax in fig.axes]
+
+
+def test_trajectories_name_rt_dt_and_the_frame_and_do_not_magnify_noise():
+    from benchmarks import plots
+
+    series = synthetic_series()
+    series["master"] = series["master"] + np.array([0.1, 0.0, 0.0]) * np.linspace(0, 1, 50)[:, None]  # X: 100 mm
+    series["slave_mapped"][:, 1] += 0.003 * np.sin(np.arange(50))   # Y: 6 mm of noise about a constant
+    fig = plots.trajectories_figure(series, "trajectories: active, flexion, seed 0", subject="S7", stage=6)
+    texts = figure_texts(fig)
+    assert "RT: reference trajectory" in texts
+    assert "DT: desired trajectory, RT + dp master + dp slave (000 eq. 7)" in texts
+    assert any(t.startswith("patient frame: origin between the shoulders, x forward") for t in texts)
+    assert "subject S7, Brunnstrom stage 6" in fig.get_suptitle()
+    spans = [np.diff(ax.get_ylim())[0] for ax in fig.axes]
+    assert min(spans) >= plots.MIN_SPAN_MM
+    assert spans[1] == pytest.approx(plots.MIN_SPAN_MM)   # the noisy Y panel is widened to the minimum,
+    assert 100 < spans[0] < 120                           # a moving axis keeps its own scale
+
+
+def test_gains_show_nominal_and_range_lines_with_a_legend_on_each_panel():
+    from benchmarks import plots
+    from bilateral_env.admittance import AdmittanceConfig
+
+    cfg = AdmittanceConfig.load()
+    fig = plots.gains_figure(synthetic_series(), "gains: active, flexion, seed 0", subject="S7", stage=6)
+    for ax, (symbol, nominal, (lo, hi)) in zip(fig.axes, [("B", cfg.damping_nominal, cfg.damping_range),
+                                                          ("B", cfg.damping_nominal, cfg.damping_range),
+                                                          ("K", cfg.stiffness_nominal, cfg.stiffness_range),
+                                                          ("K", cfg.stiffness_nominal, cfg.stiffness_range)]):
+        labels = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert labels == ["x", "y", "z", f"{symbol}0 = {nominal:g} (nominal, start)", f"action's range {lo:g}-{hi:g}"]
+        levels = {line.get_ydata()[0] for line in ax.get_lines()[3:]}   # the horizontal lines after x, y, z
+        assert levels == {nominal, lo, hi}
+    assert "subject S7, Brunnstrom stage 6" in fig.get_suptitle()
+
+
+def test_gains_of_a_self_protocol_say_that_k_has_no_effect():
+    from benchmarks import plots
+
+    series = synthetic_series(has_reference=False)
+    series["stiffness"][:] = 0.0
+    fig = plots.gains_figure(series, "gains: self_mimic, square, seed 0", subject="S5", stage=7)
+    k_panels = [ax for ax in fig.axes if ax.get_ylabel() == "K (N/m)"]
+    assert len(k_panels) == 2
+    for ax in k_panels:
+        assert [t.get_text() for t in ax.texts] == ["K = 0: no effect without a reference (self protocols)"]
+
+
+def test_cyclogram_legend_explains_the_start_marker_at_the_first_sample():
+    from benchmarks import plots
+
+    series = synthetic_series()
+    fig = plots.cyclograms_figure({"active, flexion: subject S7, Brunnstrom stage 6": series}, "cyclograms")
+    ax = fig.axes[0]
+    assert "start (t = 0 s)" in [t.get_text() for t in ax.get_legend().get_texts()]
+    diamonds = [line for line in ax.get_lines() if line.get_marker() == "D" and len(line.get_xdata())]
+    first = series["arm_q"][0, :, [plots.SHOULDER_FLEXION, plots.ELBOW_FLEXION]].T * 180 / np.pi
+    np.testing.assert_allclose([(d.get_xdata()[0], d.get_ydata()[0]) for d in diamonds], first)
+    assert ax.get_title() == "active, flexion: subject S7, Brunnstrom stage 6"
+
+
+def test_sim_vs_paper_labels_do_not_overlap_and_name_the_patients():
+    from benchmarks import plots
+
+    frame = synthetic_frame([(TABLE_4, constant(1.5)), (TABLE_6, constant(0.8)), (TABLE_7, constant(1.0))])
+    comparison = report.paper_comparison(frame)
+    labels = [f"{s} {c}" for s, c in zip(comparison["source"], comparison["column"])]
+    title = f"Tables 4-8 means: simulation vs paper 000\n{report.patients_of(frame)}"
+    fig = plots.sim_vs_paper_figure(comparison["sim_mean"], comparison["paper_mean"], labels, title)
+    fig.draw_without_rendering()
+    ticks = fig.axes[0].get_yticklabels()
+    assert len(ticks) == len(comparison) == 32
+    for labels_of_an_axis in (ticks, fig.axes[0].get_xticklabels()):
+        boxes = [t.get_window_extent() for t in labels_of_an_axis]
+        assert not [(a, b) for i, a in enumerate(boxes) for b in boxes[i + 1:] if a.overlaps(b)]
+    title = fig._suptitle.get_window_extent()
+    assert fig.bbox.x0 <= title.x0 and title.x1 <= fig.bbox.x1   # the title fits across the figure
+    not_run = comparison["status"] == "not run"   # Tables 5 and 8: not in the frame
+    assert [t.get_text().endswith("(not run)") for t in ticks] == list(not_run) and not_run.any()
+    assert report.patients_of(frame) == ("subjects S1, S2, S3, S4, S5, S6, S7, S8, S9, S10\nBrunnstrom stage: "
+                                         "passive 6; active 6")
