@@ -356,7 +356,7 @@ class BilateralRehabEnv(gym.Env):
     def render(self):
         if self.render_mode == "rgb_array":
             if self._renderer is None:
-                self._renderer = OffscreenRenderer(self.model, self.data)
+                self._renderer = OffscreenRenderer(self.model, self.data, also=self._hand_paths())
             return self._renderer.render(self.data)
         if self.render_mode == "human":
             if self._viewer is None:
@@ -365,6 +365,14 @@ class BilateralRehabEnv(gym.Env):
                 self._viewer = viewer.launch_passive(self.model, self.data)
             self._viewer.sync()
         return None
+
+    def _hand_paths(self) -> np.ndarray:
+        """Where the hands go (world frame): both hands' reference and, once an episode is drawn, the
+        patient's intended paths; the camera keeps them in view (a flexion raises the hands 0.47 m)."""
+        paths = [self.reference_path, self.mirror.to_slave(self.reference_path)]
+        if self.step_count is not None:
+            paths.append(self.intended.reshape(-1, 3))
+        return np.concatenate(paths)
 
     def close(self):
         if self._renderer is not None:

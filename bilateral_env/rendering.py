@@ -22,7 +22,7 @@ FRAME_SIZE = (480, 640)  # (height, width) of rgb_array frames
 # handles and both robots show; from the front the robots hide the arms (000 Fig. 2's layout).
 CAMERA_AZIMUTH = 90.0    # deg: looking along +y, from the master's (the patient's right) side
 CAMERA_ELEVATION = -50.0  # deg below the horizon
-CAMERA_MARGIN = 1.1      # the framed points fill 1/1.1 of the frame's half-width or half-height
+CAMERA_MARGIN = 1.25     # the framed points fill 1/1.25 of the frame's half-width or half-height: the robots move
 
 
 def display_available() -> bool:
@@ -67,11 +67,12 @@ def check_offscreen_gl() -> None:
                        "the environment before Python starts, or import bilateral_env before mujoco")
 
 
-def framed_camera(model: Any, data: Any, aspect: float, azimuth: float = CAMERA_AZIMUTH,
-                  elevation: float = CAMERA_ELEVATION) -> Any:
+def framed_camera(model: Any, data: Any, aspect: float, also: np.ndarray | None = None,
+                  azimuth: float = CAMERA_AZIMUTH, elevation: float = CAMERA_ELEVATION) -> Any:
     """A free camera looking from ``azimuth``, ``elevation`` (deg) that centres the scene as it stands in
     ``data`` (every geom's bounding box: robots, handles, the patient's arms, torso, head, seat and
-    table) and is as close as keeps it all in the frame (``aspect`` = width / height)."""
+    table) and the points ``also`` (n, 3), world frame, and is as close as keeps them all in the frame
+    (``aspect`` = width / height)."""
     import mujoco
 
     camera = mujoco.MjvCamera()
@@ -79,6 +80,8 @@ def framed_camera(model: Any, data: Any, aspect: float, azimuth: float = CAMERA_
     camera.azimuth, camera.elevation = azimuth, elevation
     forward, right, up = _camera_axes(azimuth, elevation)
     points = geom_box_corners(model, data)
+    if also is not None:
+        points = np.concatenate([points, also])
     # Centre the points' extent across the view, then back off until the nearest one fits.
     across = np.stack([points @ right, points @ up], axis=1)
     middle = (across.min(axis=0) + across.max(axis=0)) / 2
@@ -117,14 +120,15 @@ class OffscreenRenderer:
     gone, and prints "Exception ignored ... 'NoneType' object has no attribute 'OSMesaGetCurrentContext'".
     """
 
-    def __init__(self, model: Any, data: Any) -> None:
+    def __init__(self, model: Any, data: Any, also: np.ndarray | None = None) -> None:
+        """The camera frames the scene in ``data`` and the points ``also`` (framed_camera), once."""
         import mujoco
 
         check_offscreen_gl()
         height, width = FRAME_SIZE
         self._renderer = mujoco.Renderer(model, height, width)
         self._close = weakref.finalize(self, self._renderer.close)
-        self.camera = framed_camera(model, data, width / height)
+        self.camera = framed_camera(model, data, width / height, also)
 
     def render(self, data: Any) -> np.ndarray:
         self._renderer.update_scene(data, camera=self.camera)

@@ -94,10 +94,16 @@ def geoms_of(model: mujoco.MjModel, part: str) -> list[int]:
     return [g for g, name in enumerate(names) if name.startswith(f"{role}_") and not name.startswith(arm)]
 
 
-@pytest.mark.parametrize("env_id", ["BilateralActive-v0", "BilateralSelfMimic-v0"])
-def test_the_frame_is_centred_and_shows_both_robots_both_arms_and_the_patient(env_id, make_env):
+def scene_extent(frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and columns of the pixels that are not the black background."""
+    return np.nonzero(frame.max(axis=-1) > 8)
+
+
+@pytest.mark.parametrize(("env_id", "highest_step"), [("BilateralActive-v0", 130), ("BilateralSelfMimic-v0", 200)])
+def test_the_frame_is_centred_and_shows_both_robots_both_arms_and_the_patient(env_id, highest_step, make_env):
     """Item 8's camera: each part, made invisible, changes the frame (it was in view, not hidden behind
-    another); the scene fills the frame, centred."""
+    another); the scene fills the frame, centred; with the hands at their highest (the flexion's top
+    at 13 s, the square's upper side at 20 s), nothing leaves the frame."""
     env = make_env(env_id, render_mode="rgb_array")
     env.reset(seed=0)
     frame = env.render()
@@ -110,9 +116,12 @@ def test_the_frame_is_centred_and_shows_both_robots_both_arms_and_the_patient(en
             renderer.update_scene(data, camera=camera)
             changed = np.any(renderer.render() != frame, axis=-1).mean()
         assert 0.004 < changed < 0.5, f"{part}: {changed:.2%} of the frame"
-    rows, cols = np.nonzero(frame.max(axis=-1) > 8)   # the background is black
+    rows, cols = scene_extent(frame)
     height, width = frame.shape[:2]
-    assert min(rows.min(), cols.min(), height - 1 - rows.max(), width - 1 - cols.max()) > 0   # nothing cut off
-    assert max((rows.max() - rows.min()) / height, (cols.max() - cols.min()) / width) > 0.8   # fills the frame
+    assert max((rows.max() - rows.min()) / height, (cols.max() - cols.min()) / width) > 0.7   # fills the frame
     assert abs((rows.min() + rows.max()) / 2 - height / 2) < 0.1 * height
     assert abs((cols.min() + cols.max()) / 2 - width / 2) < 0.1 * width
+    for _ in range(highest_step):
+        env.step(np.zeros(env.action_space.shape, np.float32))
+    for extent, size in zip(scene_extent(env.render()), (height, width)):
+        assert extent.min() > 0 and extent.max() < size - 1, "the scene is cut off at the frame's edge"
