@@ -17,7 +17,25 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-CURVE_COLUMNS = ("timesteps", "episodes", "mean_score", "sd_score", "mean_length")
+# source: "training" (the training episodes of the bin) or "evaluation" (a run whose budget ended before
+# any training episode did: one episode of the saved agent on a training patient, agents/train.py).
+CURVE_COLUMNS = ("timesteps", "episodes", "mean_score", "sd_score", "mean_length", "source")
+
+
+def curve_row(timesteps: int, episodes: list[tuple[float, int]], source: str) -> dict[str, Any]:
+    """One learning-curve row from (score, length) pairs."""
+    scores = np.array([s for s, _ in episodes])
+    return {"timesteps": int(timesteps), "episodes": len(scores), "mean_score": float(scores.mean()),
+            "sd_score": float(scores.std(ddof=1)) if len(scores) > 1 else math.nan,
+            "mean_length": float(np.mean([n for _, n in episodes])), "source": source}
+
+
+def curve_csv(rows: list[dict[str, Any]]) -> str:
+    out = io.StringIO()
+    writer = csv.DictWriter(out, CURVE_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    return out.getvalue()
 
 
 @dataclass
@@ -36,11 +54,13 @@ class LearningCurve:
         last = self.rows[-1]["timesteps"] if self.rows else 0
         if timesteps - last < self.every or not self.pending:
             return
-        scores = np.array([s for s, _ in self.pending])
-        self.rows.append({"timesteps": int(timesteps), "episodes": len(scores), "mean_score": float(scores.mean()),
-                          "sd_score": float(scores.std(ddof=1)) if len(scores) > 1 else math.nan,
-                          "mean_length": float(np.mean([n for _, n in self.pending]))})
+        self.rows.append(curve_row(timesteps, self.pending, "training"))
         self.pending = []
+
+    def final_rows(self, timesteps: int) -> list[dict[str, Any]]:
+        """The rows, and the episodes since the last one as a final, shorter bin at ``timesteps``. The
+        curve itself keeps them pending, so that a resumed run bins as the uninterrupted one did."""
+        return [*self.rows, curve_row(timesteps, self.pending, "training")] if self.pending else list(self.rows)
 
     def to_json(self) -> dict[str, Any]:
         return {"every": self.every, "rows": self.rows, "pending": self.pending}
@@ -49,12 +69,6 @@ class LearningCurve:
     def from_json(cls, data: dict[str, Any]) -> LearningCurve:
         return cls(int(data["every"]), list(data["rows"]), [tuple(p) for p in data["pending"]])
 
-    def to_csv(self) -> str:
-        out = io.StringIO()
-        writer = csv.DictWriter(out, CURVE_COLUMNS, lineterminator="\n")
-        writer.writeheader()
-        writer.writerows(self.rows)
-        return out.getvalue()
 
 
 class TqdmProgress(BaseCallback):

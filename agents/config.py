@@ -3,12 +3,16 @@
 The YAML holds data only. :meth:`AgentConfig.load` builds frozen dataclasses with
 :func:`bilateral_env.config.from_mapping`, so an unknown or misspelt key is an error naming it, and a
 value out of the bounds declared below is refused. Cross-field rules (checkpoints at rollout boundaries,
-held-out subjects not in the training population) are checked in ``__post_init__``.
+held-out subjects not in the training population, every subject in configs/subjects.yaml) are checked in
+``__post_init__``, so that a bad config fails when it is loaded, not after hours of training.
+
+:meth:`AgentConfig.load` also takes overrides of dotted keys (``train --set ppo.n_epochs=5``), applied to
+the file's mapping before it is validated, so an override is checked exactly as the file is.
 """
 
 from __future__ import annotations
 
-import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -98,6 +102,10 @@ class EvaluationConfig:
     out_of_range: bool                              # also the variants outside the training ranges
     max_steps: int | None = field(metadata=bounds(1))  # cut episodes short (smoke tests); null: full
 
+    def __post_init__(self) -> None:
+        if self.enabled and not (self.subjects and self.stages and self.seeds):
+            raise ConfigError("evaluation: an enabled evaluation needs subjects, stages and seeds")
+
 
 @dataclass(frozen=True)
 class AgentConfig:
@@ -129,6 +137,8 @@ class AgentConfig:
         if getattr(self, self.algorithm) is None:
             raise ConfigError(f"algorithm {self.algorithm!r} needs a '{self.algorithm}:' section of "
                               "hyperparameters")
+        _check_subjects("population.subjects", self.population.subjects)
+        _check_subjects("evaluation.subjects", self.evaluation.subjects)
         overlap = sorted(set(self.population.subjects) & set(self.evaluation.subjects))
         if overlap:
             raise ConfigError(f"evaluation.subjects {overlap} are also in population.subjects; "
@@ -156,16 +166,41 @@ class AgentConfig:
         return from_mapping(cls, data, where)
 
     @classmethod
-    def load(cls, path: str | Path) -> AgentConfig:
+    def load(cls, path: str | Path, overrides: Mapping[str, Any] | None = None) -> AgentConfig:
+        """The config file at ``path`` (or a bare name of configs/agents/), with ``overrides`` of dotted
+        keys (``{"ppo.n_epochs": 5}``) set in its mapping first; the result is validated as a whole."""
         path = Path(path)
         if not path.is_file() and (AGENT_CONFIG_DIR / path.name).is_file() and not path.parent.name:
             path = AGENT_CONFIG_DIR / path.name   # a bare name like "ppo_active.yaml"
-        return cls.from_dict(load_yaml(path), path.name)
+        data = load_yaml(path)
+        if not overrides or not isinstance(data, dict):  # from_dict says what is wrong with a non-mapping
+            return cls.from_dict(data, path.name)
+        for key, value in overrides.items():
+            set_dotted(data, key, value)
+        return cls.from_dict(data, f"{path.name} with {', '.join(overrides)} set")
 
-    def with_overrides(self, *, total_timesteps: int | None = None, seed: int | None = None) -> AgentConfig:
-        """The command line's --timesteps and --seed, validated like the file."""
-        changes = {k: v for k, v in (("total_timesteps", total_timesteps), ("seed", seed)) if v is not None}
-        if any(isinstance(v, bool) or not isinstance(v, int) or v < (1 if k == "total_timesteps" else 0)
-               for k, v in changes.items()):
-            raise ConfigError(f"invalid override(s) {changes}")
-        return dataclasses.replace(self, **changes)
+
+def set_dotted(data: Any, key: str, value: Any) -> None:
+    """``data[a][b] = value`` for ``key`` "a.b", making a section the file leaves out (``sac:`` of a PPO
+    config); ConfigError where a part of the key is empty or not a section. A misspelt key is left to
+    the config's validation, which names it."""
+    parts = key.split(".")
+    if not all(parts):
+        raise ConfigError(f"override {key!r}: an empty part in the key")
+    node = data
+    for depth, name in enumerate(parts[:-1]):
+        if node.get(name) is None:
+            node[name] = {}
+        node = node[name]
+        if not isinstance(node, dict):
+            raise ConfigError(f"override {key!r}: {'.'.join(parts[:depth + 1])} is {node!r}, not a section")
+    node[parts[-1]] = value
+
+
+def _check_subjects(where: str, subjects: tuple[str, ...]) -> None:
+    from bilateral_env.anthropometry import SubjectsConfig
+
+    known = SubjectsConfig.load().subjects
+    unknown = [s for s in subjects if s not in known]
+    if unknown:
+        raise ConfigError(f"{where}: unknown subject(s) {unknown}; configs/subjects.yaml has {list(known)}")

@@ -7,6 +7,7 @@ the benchmark's composite score (bilateral_env.metrics).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -51,23 +52,38 @@ def _summary(results: list[Rollout]) -> dict[str, Any]:
             "safety_stops": sum(r.safety_stop is not None for r in results), "scores": scores.tolist()}
 
 
-def compare_with_fuzzy(policy: Policy, specs: list[EpisodeSpec], max_steps: int | None = None) -> dict[str, Any]:
-    """Both policies on every episode of ``specs``; per-episode scores are paired by position."""
+def compare_with_fuzzy(policy: Policy, specs: list[EpisodeSpec], max_steps: int | None = None,
+                       on_episode: Callable[[], Any] = lambda: None) -> dict[str, Any]:
+    """Both policies on every episode of ``specs``; per-episode scores are paired by position.
+    ``on_episode()`` is called after each of the ``2 * len(specs)`` episodes."""
     from controllers.baselines import make_policy
 
-    fuzzy = make_policy("fuzzy")
-    learned = [rollout_spec(policy, s, max_steps) for s in specs]
-    baseline = [rollout_spec(fuzzy, s, max_steps) for s in specs]
+    def run(p: Policy) -> list[Rollout]:
+        results = []
+        for spec in specs:
+            results.append(rollout_spec(p, spec, max_steps))
+            on_episode()
+        return results
+
+    learned, baseline = run(policy), run(make_policy("fuzzy"))
     return {"episodes": [{"env_id": s.env_id, "subject": s.variant.subject, "stage": s.variant.stage,
                           "variant": s.variant.name, "seed": s.seed} for s in specs],
             "learned": _summary(learned), "fuzzy": _summary(baseline),
             "mean_difference": float(np.mean([a.score - b.score for a, b in zip(learned, baseline)]))}
 
 
-def evaluate(policy: Policy, config: AgentConfig) -> dict[str, Any]:
-    """Held-out subjects, and (if configured) the out-of-range patients, learned vs fuzzy."""
+def evaluate(policy: Policy, config: AgentConfig, progress: bool = False) -> dict[str, Any]:
+    """Held-out subjects, and (if configured) the out-of-range patients, learned vs fuzzy; with
+    ``progress``, a bar over the episodes (hidden when stderr is not a terminal, as training's)."""
+    from tqdm.auto import tqdm
+
     ev = config.evaluation
-    report = {"max_steps": ev.max_steps, "heldout": compare_with_fuzzy(policy, heldout_episodes(config), ev.max_steps)}
+    groups = {"heldout": heldout_episodes(config)}
     if ev.out_of_range:
-        report["out_of_range"] = compare_with_fuzzy(policy, out_of_range_episodes(config), ev.max_steps)
+        groups["out_of_range"] = out_of_range_episodes(config)
+    report: dict[str, Any] = {"max_steps": ev.max_steps}
+    with tqdm(total=2 * sum(map(len, groups.values())), desc="held-out evaluation", unit="ep",
+              dynamic_ncols=True, disable=None if progress else True) as bar:
+        for name, specs in groups.items():
+            report[name] = compare_with_fuzzy(policy, specs, ev.max_steps, bar.update)
     return report

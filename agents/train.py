@@ -1,7 +1,7 @@
 """``bilateral-bench train``: train a learned gain scheduler with Stable-Baselines3 (PPO or SAC).
 
     bilateral-bench train --config configs/agents/ppo_active.yaml [--timesteps N] [--out runs/NAME]
-                          [--resume] [--seed S]
+                          [--resume] [--seed S] [--set KEY=VALUE ...]
 
 Read top to bottom: the command line, the run directory, the vectorised training envs (a new patient of
 the training population every episode, agents/population.py), the model, checkpoints, training, the
@@ -10,7 +10,13 @@ final evaluation on held-out subjects against the fuzzy baseline, and the record
 The run directory holds ``model.zip`` (the agent, with its VecNormalize statistics and layout record;
 ``benchmarks.rollout.load_policy`` loads it), ``vecnormalize.pkl``, ``checkpoints/``, ``tb/`` (TensorBoard),
 ``learning_curve.csv``, ``evaluation.json``, ``config.json`` and ``metadata.json``. Every file is written
-to a temporary name and renamed, so a reader or a crash never leaves half a file.
+to a temporary name and renamed, so a reader or a crash never leaves half a file. The learning curve
+always has a last row at the final timestep: the training episodes since the last full bin, or, when no
+training episode ended within the budget, one episode of the saved agent on a training patient
+(``source`` says which).
+
+The whole config, overrides included, is validated and the run directory checked before anything is
+built: a bad subject or key costs nothing, not the training budget.
 
 What ``--resume`` guarantees. Checkpoints are taken between an update and the next rollout, every
 ``checkpoint_every`` timesteps. At each such boundary, in every run, all envs start a new episode seeded
@@ -43,7 +49,7 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.atomic import atomic_directory, atomic_write_bytes
+from benchmarks.atomic import atomic_directory, atomic_write_bytes, check_output_dir
 from bilateral_env.config import ConfigError, to_plain
 
 from .config import AgentConfig
@@ -59,16 +65,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default=None, help="run directory (default runs/<config>_seed<seed>)")
     parser.add_argument("--resume", action="store_true", help="continue from the run's last checkpoint")
     parser.add_argument("--seed", type=int, default=None, help="override the config's seed")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
+                        help="override a config key, dotted within a section (ppo.n_epochs=5, "
+                             "population.stages=[5,6]); the value is read as YAML; repeatable")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def main(args: argparse.Namespace) -> int:
-    try:
-        config = AgentConfig.load(args.config).with_overrides(total_timesteps=args.timesteps, seed=args.seed)
-    except (ConfigError, FileNotFoundError) as exc:
-        print(f"bilateral-bench train: {exc}", file=sys.stderr)
-        return 2
-    out = Path(args.out) if args.out else Path("runs") / f"{Path(args.config).stem}_seed{config.seed}"
+    config = AgentConfig.load(args.config, overrides_from_args(args))
+    out = check_output_dir(args.out or Path("runs") / f"{Path(args.config).stem}_seed{config.seed}", "--out")
     summary = train(config, out, resume=args.resume, command=command_line(args, out), progress=not args.no_progress)
     print(json.dumps({k: summary[k] for k in ("run_dir", "timesteps", "steps_per_s", "train_wall_s")}))
     if "evaluation" in summary:
@@ -78,11 +83,38 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
+def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
+    """--set KEY=VALUE (each value read as YAML), --timesteps and --seed as dotted-key overrides; a key
+    given twice is an error, not the last one silently winning."""
+    pairs = [_setting(text) for text in args.settings]
+    pairs += [(key, value) for key, value in (("total_timesteps", args.timesteps), ("seed", args.seed))
+              if value is not None]
+    keys = [key for key, _ in pairs]
+    twice = sorted({key for key in keys if keys.count(key) > 1})
+    if twice:
+        raise ConfigError(f"config key(s) {twice} set more than once (--set, --timesteps, --seed)")
+    return dict(pairs)
+
+
+def _setting(text: str) -> tuple[str, Any]:
+    import yaml
+
+    key, equals, value = text.partition("=")
+    if not equals or not key.strip():
+        raise ConfigError(f"--set {text!r}: expected KEY=VALUE, e.g. ppo.n_epochs=5")
+    try:
+        return key.strip(), yaml.safe_load(value)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"--set {text!r}: the value is not YAML ({' '.join(str(exc).split())})") from exc
+
+
 def command_line(args: argparse.Namespace, out: Path) -> list[str]:
     """The command that reproduces this run (the run directory made explicit)."""
     argv = ["bilateral-bench", "train", "--config", str(args.config), "--out", str(out)]
     for flag, value in (("--timesteps", args.timesteps), ("--seed", args.seed)):
         argv += [flag, str(value)] if value is not None else []
+    for setting in args.settings:
+        argv += ["--set", setting]
     return argv + (["--resume"] if args.resume else [])
 
 
@@ -241,8 +273,6 @@ def load_checkpoint(paths: RunPaths, config: AgentConfig) -> tuple[Any, dict[str
     """The model (with its envs, statistics, buffer and RNG states) and state.json of the last checkpoint."""
     from stable_baselines3.common.vec_env import VecNormalize
 
-    if not paths.latest.is_file():
-        raise FileNotFoundError(f"--resume: no checkpoint in {paths.checkpoints}")
     ckpt = paths.checkpoints / json.loads(paths.latest.read_text())["dir"]
     venv = make_vec_env(config)
     if (ckpt / "vecnormalize.pkl").is_file():
@@ -284,16 +314,25 @@ def versions() -> dict[str, str]:
             "mujoco": mujoco.__version__, "git_commit": commit, "torch_threads": str(torch.get_num_threads())}
 
 
+def check_run_dir(paths: RunPaths, config: AgentConfig, resume: bool) -> None:
+    """Before any work: a new run needs a directory that holds none; --resume, one with a checkpoint of
+    the same config."""
+    if not resume:
+        if paths.latest.is_file():
+            raise FileExistsError(f"{paths.root} already holds a run; pass --resume or another --out")
+        return
+    if not paths.latest.is_file():
+        raise FileNotFoundError(f"--resume: no checkpoint in {paths.checkpoints}")
+    check_resumable(paths, config)
+
+
 def start_or_resume(paths: RunPaths, config: AgentConfig, resume: bool) -> tuple[Any, Any, int, float]:
     """(model, learning curve, timesteps already trained, wall seconds already spent)."""
     from .callbacks import LearningCurve
 
     if resume:
-        check_resumable(paths, config)
         model, state = load_checkpoint(paths, config)
         return model, LearningCurve.from_json(state["curve"]), int(state["timesteps"]), float(state["elapsed_s"])
-    if paths.latest.is_file():
-        raise FileExistsError(f"{paths.root} already holds a run; pass --resume or another --out")
     paths.root.mkdir(parents=True, exist_ok=True)
     write_json(paths.file("config.json"), to_plain(config))
     model = make_model(config, normalized(config, make_vec_env(config)), paths.file("tb"))
@@ -303,14 +342,15 @@ def start_or_resume(paths: RunPaths, config: AgentConfig, resume: bool) -> tuple
 def train(config: AgentConfig, run_dir: str | Path, resume: bool = False, command: list[str] | None = None,
           progress: bool = True) -> dict[str, Any]:
     """Train (or resume) one run; returns the summary also written to metadata.json."""
+    paths = RunPaths(Path(run_dir))
+    check_run_dir(paths, config, resume)
     try:
         import torch
 
-        from .callbacks import BoundaryCallback, TqdmProgress, WallClockLimit
+        from .callbacks import BoundaryCallback, TqdmProgress, WallClockLimit, curve_csv
     except ImportError as exc:
         raise ImportError(INSTALL_HINT) from exc
     torch.set_num_threads(config.torch_threads)  # small MLPs: more threads only contend with the envs
-    paths = RunPaths(Path(run_dir))
     wall_start = time.perf_counter()
     model, curve, start_t, elapsed_before = start_or_resume(paths, config, resume)
 
@@ -332,27 +372,44 @@ def train(config: AgentConfig, run_dir: str | Path, resume: bool = False, comman
             save_vec_normalize(model.get_vec_normalize_env(), paths.file("vecnormalize.pkl"))
     finally:
         model.get_env().close()
-    atomic_write_bytes(paths.file("learning_curve.csv"), curve.to_csv().encode())
+    curve_rows = curve.final_rows(model.num_timesteps) or [evaluated_curve_row(paths, config, model.num_timesteps)]
+    atomic_write_bytes(paths.file("learning_curve.csv"), curve_csv(curve_rows).encode())
     summary = {"run_dir": str(paths.root), "timesteps": int(model.num_timesteps),
                "resumed_from": start_t if resume else None,
                "train_wall_s": learn_s, "steps_per_s": (model.num_timesteps - start_t) / max(learn_s, 1e-9),
                "stopped_by_wall_limit": callbacks[-1].stopped}
     if config.evaluation.enabled:
-        summary["evaluation"] = final_evaluation(paths, config)
+        summary["evaluation"] = final_evaluation(paths, config, progress)
     summary.update(metadata(config, command, elapsed_before + time.perf_counter() - wall_start))
     write_json(paths.file("metadata.json"), summary)
     return summary
 
 
 # ------------------------------------------------------------------------------------ evaluation, records
-def final_evaluation(paths: RunPaths, config: AgentConfig) -> dict[str, Any]:
+def evaluated_curve_row(paths: RunPaths, config: AgentConfig, timesteps: int) -> dict[str, Any]:
+    """The learning curve's one point when no training episode ended within the budget: one whole
+    episode of the saved agent on a patient of the training population, seeded from (seed, timesteps)."""
+    from benchmarks.rollout import load_policy, rollout
+
+    from .callbacks import curve_row
+    from .population import PopulationEnv
+
+    env = PopulationEnv(config.env_ids, config.population)
+    try:
+        episode = rollout(env, load_policy(paths.model), boundary_seed(config.seed, timesteps))
+    finally:
+        env.close()
+    return curve_row(timesteps, [(episode.score, episode.steps)], "evaluation")
+
+
+def final_evaluation(paths: RunPaths, config: AgentConfig, progress: bool = False) -> dict[str, Any]:
     """The saved agent (loaded back, as the evaluation runner will) vs fuzzy on held-out episodes."""
     from benchmarks.rollout import load_policy
 
     from .evaluation import evaluate
 
     start = time.perf_counter()
-    report = evaluate(load_policy(paths.model), config)
+    report = evaluate(load_policy(paths.model), config, progress)
     report["wall_s"] = time.perf_counter() - start
     write_json(paths.file("evaluation.json"), report)
     return report

@@ -44,9 +44,9 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from benchmarks import runner
-from benchmarks.atomic import atomic_write_bytes
+from benchmarks.atomic import atomic_write_bytes, check_output_dir
 from benchmarks.rollout import FAMILY_REFERENCES, REFERENCE_NAMES, Rollout, load_policy, rollout_by_id
-from benchmarks.runner import BadInputError, file_sha256
+from benchmarks.runner import BadInputError, file_sha256, policy_name
 from bilateral_env import BRUNNSTROM_STAGES, FAMILIES
 
 HELD_OUT_SUBJECTS = ("S8", "S9", "S10")  # issue 5: S1-S7 train, S8-S10 evaluate
@@ -105,15 +105,6 @@ def family_episodes(policy_spec: str, family: str, design: BenchmarkDesign, poli
             for subject in design.subjects for stage in design.stages for seed in design.seeds]
 
 
-def policy_label(spec: str) -> str:
-    """A policy's name in the results: the reference's name, or the model file's stem; for a training run's
-    ``<run>/model.zip`` (agents/train.py) the run's folder name."""
-    if not spec.endswith(".zip"):
-        return spec
-    path = Path(spec)
-    return path.parent.name if path.stem == "model" and path.parent.name else path.stem
-
-
 def validate(policies: Sequence[str], families: Sequence[str], design: BenchmarkDesign) -> None:
     """BadInputError naming the first wrong input; loads each policy once (per family where it differs)."""
     if not families:
@@ -123,7 +114,7 @@ def validate(policies: Sequence[str], families: Sequence[str], design: Benchmark
         raise BadInputError(f"unknown family(ies) {unknown}: valid are {list(FAMILIES)}")
     if not policies:
         raise BadInputError("no policy given")
-    names = [policy_label(p) for p in policies]
+    names = [policy_name(p) for p in policies]
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
         raise BadInputError(f"policy names must be distinct, {repeated} given more than once (a model file's "
@@ -414,7 +405,7 @@ def _episodes_frame(out_dir: Path, keyed: Mapping[str, BenchmarkEpisode]):
         if document is None:
             raise RuntimeError(f"episode {key} ({config}) has no valid result after the run: {problem}")
         result = document["result"]
-        rows.append({"family": config.family, "policy": policy_label(config.policy), "env_id": config.env_id,
+        rows.append({"family": config.family, "policy": policy_name(config.policy), "env_id": config.env_id,
                      "subject": config.subject, "stage": config.stage, "seed": config.seed, "hash": key,
                      "raw": result["raw"], **{m: v for m, v in result["metrics"].items()},
                      "steps": result["steps"], "stopped": result["stopped"], "stop_reason": result["stop_reason"]})
@@ -460,12 +451,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     design = dataclasses.replace(QUICK if args.quick else FULL, max_steps=args.max_steps)
-    try:
-        result = benchmark(args.policies, args.families, design, args.out, args.workers,
-                           progress=not args.no_progress)
-    except BadInputError as exc:
-        print(f"bilateral-bench benchmark: error: {exc}", file=sys.stderr)
-        return 2
+    result = benchmark(args.policies, args.families, design, check_output_dir(args.out, "--out"), args.workers,
+                       progress=not args.no_progress)
     print(f"{len(result.frame)} episodes ({result.episodes_run} run, {result.episodes_reused} reused) -> "
           f"{Path(args.out) / 'report.md'}")
     return 0

@@ -2,6 +2,12 @@
 
 Each subcommand lives in its own module, imported only when used, which defines
 ``add_arguments(parser)`` and ``main(args) -> int``.
+
+Expected errors of the user's input (:class:`bilateral_env.config.UserError`, which the config and
+design errors are, and the OSErrors of a bad path) end the command here with one line,
+``bilateral-bench <command>: error: <message>``, and exit code 2, argparse's for a bad command line; an
+interrupt (Ctrl-C) with one line and exit code 130 (128 + SIGINT). Anything else is a bug, with its
+traceback.
 """
 
 from __future__ import annotations
@@ -10,6 +16,12 @@ import argparse
 import importlib
 import sys
 
+from bilateral_env.config import UserError
+
+EXIT_USER_ERROR = 2
+EXIT_INTERRUPTED = 130
+# The OSErrors that a wrong path given by the user raises; any other OSError keeps its traceback.
+PATH_ERRORS = (FileNotFoundError, FileExistsError, NotADirectoryError, IsADirectoryError, PermissionError)
 SUBCOMMANDS = {
     "perf": ("benchmarks.perf", "env and fuzzy-inference speed beside the physics floor and scikit-fuzzy"),
     "evaluate": ("benchmarks.runner", "run a policy over subjects x protocols x exercises x seeds"),
@@ -45,8 +57,15 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "_missing", False):
         print(f"bilateral-bench {args.command}: not available in this version ({args._module} missing)",
               file=sys.stderr)
-        return 2
-    return int(importlib.import_module(args._module).main(args) or 0)
+        return EXIT_USER_ERROR
+    try:
+        return int(importlib.import_module(args._module).main(args) or 0)
+    except (UserError, *PATH_ERRORS) as exc:
+        print(f"bilateral-bench {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except KeyboardInterrupt as exc:  # its message, where a command gives one, says what was kept
+        print(f"bilateral-bench {args.command}: interrupted" + (f": {exc}" if str(exc) else ""), file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """``bilateral-bench compare``: the baselines and trained agents on held-out subjects, paired against fuzzy.
 
-    bilateral-bench compare --agents runs/A runs/B [--families passive active self] [--seeds 5]
+    bilateral-bench compare --agents runs/A runs/B [--families passive active self] [--seeds 0-4]
                             [--out results/compare] [--workers 2]
 
 Every policy goes through the same runner (:func:`benchmarks.runner.evaluate`) and so the same metric code
@@ -14,7 +14,10 @@ seed): the same patient, exercise and noise seed. Per metric the difference poli
 enters the Wilcoxon signed-rank test (scipy.stats.wilcoxon, two-sided; it decides the verdict) and the
 paired t-test (reported beside it). Pairs with a NaN (no deviation D in the self protocols) are left
 out. SDs are sample SDs (ddof = 1). A learned agent "beats fuzzy" in a family when its mean composite
-score is higher and the Wilcoxon p is below ALPHA; nothing is tuned toward that outcome.
+score is higher and the Wilcoxon p is below ALPHA; nothing is tuned toward that outcome. Below
+MIN_PAIRS pairs there is no verdict (and no "better"/"worse" in the tables): the smallest two-sided
+p of the exact signed-rank test on n pairs is 2 / 2^n, which is 0.0625 at n = 5, so below 6 pairs the
+test cannot reach p < 0.05 whatever the data.
 
 Writes under ``--out``: ``episodes/<policy>/`` (the runner's resumable per-episode results),
 ``results.csv`` (all episodes, with ``label`` and ``family`` columns), ``stats.csv`` (the paired tests),
@@ -29,7 +32,6 @@ import argparse
 import dataclasses
 import json
 import math
-import sys
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -44,8 +46,9 @@ from benchmarks.runner import (
     ALL_EXERCISES,
     BadInputError,
     Design,
+    add_seed_arguments,
     evaluate,
-    parse_seeds,
+    seeds_from_args,
     validate_design,
 )
 from bilateral_env import ENV_IDS
@@ -56,6 +59,7 @@ BASELINES = BASELINE_NAMES
 REFERENCE = "fuzzy"
 DEFAULT_SEEDS = tuple(range(5))
 ALPHA = 0.05
+MIN_PAIRS = 6  # the fewest pairs whose exact two-sided Wilcoxon p can fall below ALPHA (2 / 2^6 = 0.031)
 PAIR_KEYS = ("subject", "protocol", "exercise", "stage", "master", "seed")
 # The compared metrics (names of bilateral_env.metrics.episode_metrics) and whether higher is better.
 METRICS = {"score": True, **{f"score_{term}": True for term in TERMS},
@@ -225,8 +229,12 @@ class Verdict:
     fuzzy_safety_stops: int
 
     @property
+    def decidable(self) -> bool:
+        return self.n_pairs >= MIN_PAIRS
+
+    @property
     def beats(self) -> bool:
-        return bool(self.difference > 0 and self.wilcoxon_p < ALPHA)
+        return bool(self.decidable and self.difference > 0 and self.wilcoxon_p < ALPHA)
 
     @property
     def meets_target(self) -> bool:
@@ -235,10 +243,15 @@ class Verdict:
 
     @property
     def text(self) -> str:
+        stops = f"safety stops {self.safety_stops} vs fuzzy {self.fuzzy_safety_stops}"
+        if not self.decidable:
+            return (f"{self.family}, {self.label}: no verdict: n = {self.n_pairs} pairs, and with n < {MIN_PAIRS} "
+                    f"a two-sided Wilcoxon signed-rank test cannot reach p < {ALPHA} (mean difference "
+                    f"{self.difference:+.4f}); {stops}")
         outcome = "learned beats fuzzy" if self.beats else "does not beat fuzzy"
         return (f"{self.family}, {self.label}: {outcome} on the composite score (p = {_p(self.wilcoxon_p)}, "
                 f"Wilcoxon, n = {self.n_pairs}; paired t p = {_p(self.ttest_p)}; mean difference "
-                f"{self.difference:+.4f}); safety stops {self.safety_stops} vs fuzzy {self.fuzzy_safety_stops}")
+                f"{self.difference:+.4f}); {stops}")
 
 
 def verdicts(results, table, agents: Sequence[Agent]) -> list[Verdict]:
@@ -282,7 +295,10 @@ def _digits(metric: str) -> int:
 
 
 def _effect(row) -> str:
-    """'better' / 'worse' when the Wilcoxon test is significant at ALPHA, else 'n.s.'."""
+    """'better' / 'worse' when the Wilcoxon test is significant at ALPHA, 'n.s.' when not, and 'n < 6'
+    when too few pairs leave the test nothing to say."""
+    if row["n_pairs"] < MIN_PAIRS:
+        return f"n < {MIN_PAIRS}"
     if math.isnan(row["wilcoxon_p"]) or row["wilcoxon_p"] >= ALPHA or row["difference"] == 0:
         return "n.s."
     return "better" if (row["difference"] > 0) == bool(row["higher_is_better"]) else "worse"
@@ -405,7 +421,8 @@ def report_markdown(comparison: Comparison, agents: Sequence[Agent], out_dir: Pa
              f"{', '.join(map(str, sorted(design['seed'].unique())))}; each protocol at its own stage; metrics "
              f"from bilateral_env/metrics.py. Episodes are paired with fuzzy's by {', '.join(PAIR_KEYS)}; "
              f"the verdict uses the two-sided Wilcoxon signed-rank test at {ALPHA} (scipy), the paired t-test "
-             "is shown beside it. SD: sample SD. Agents: "
+             f"is shown beside it; with fewer than {MIN_PAIRS} pairs there is no verdict, as the test cannot "
+             f"reach p < {ALPHA} (its smallest two-sided p is 2 / 2^n). SD: sample SD. Agents: "
              + (", ".join(f"`{a.label}` ({a.family}, `{a.model}`)" for a in agents) or "none") + ".",
              "## Verdicts\n\n" + "\n".join(verdict_lines(comparison))]
     for family in comparison.families:
@@ -505,8 +522,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--agents", nargs="+", required=True, help="run directories of bilateral-bench train")
     parser.add_argument("--families", nargs="+", default=None, choices=list(FAMILIES),
                         help="protocol families (default: the agents' own)")
-    parser.add_argument("--seeds", nargs="+", default=[str(len(DEFAULT_SEEDS))],
-                        help="a count N (seeds 0..N-1) or a list of seeds ('4 7', '4,7'); default 5")
+    add_seed_arguments(parser, default=DEFAULT_SEEDS)
     parser.add_argument("--subjects", nargs="+", default=list(HELD_OUT_SUBJECTS),
                         help="held-out subjects (default S8 S9 S10)")
     parser.add_argument("--exercises", nargs="+", default=None, choices=list(ALL_EXERCISES),
@@ -517,12 +533,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    try:
-        comparison = compare(args.agents, args.families, parse_seeds(args.seeds), args.out, args.workers,
-                             subjects=args.subjects, exercises=args.exercises, progress=not args.no_progress)
-    except BadInputError as exc:
-        print(f"bilateral-bench compare: error: {exc}", file=sys.stderr)
-        return 2
+    from benchmarks.atomic import check_output_dir
+
+    comparison = compare(args.agents, args.families, seeds_from_args(args), check_output_dir(args.out, "--out"),
+                         args.workers, subjects=args.subjects, exercises=args.exercises,
+                         progress=not args.no_progress)
     for verdict in comparison.verdicts:
         print(verdict.text)
     print(f"report: {comparison.markdown_path}")

@@ -30,6 +30,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 SUBJECTS = tuple(f"S{i}" for i in range(1, 11))
+# Paper 000 III.A tested ten *healthy* subjects in every protocol: Brunnstrom stage 7 (normal motor
+# function, 000 Table 2) for both arms' profiles, not each protocol's clinical target stage. Only a
+# simulation at this stage is compared with the paper's numbers.
+PAPER_STAGE = 7
 
 COLUMNS_WITH_DEVIATION = ("master_rms_mm", "ms_rms_mm", "deviation_rms_mm",
                           "master_max_mm", "ms_max_mm", "deviation_max_mm")

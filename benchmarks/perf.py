@@ -153,6 +153,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from benchmarks.atomic import atomic_write_bytes, check_output_file
+
+    if args.json:
+        check_output_file(args.json, "--json")
     rows = []
     for env_id in args.envs:
         row = measure_env(env_id, args.steps, args.repeats)
@@ -175,7 +179,5 @@ def main(args: argparse.Namespace) -> int:
         print(format_recording_perf(recording))
         result["recording"] = recording
     if args.json:
-        from benchmarks.atomic import atomic_write_bytes
-
         atomic_write_bytes(Path(args.json), json.dumps(result, indent=2, default=float).encode())
     return 0

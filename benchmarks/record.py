@@ -10,8 +10,9 @@ parser stays fast to build.
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
+
+from bilateral_env.config import UserError
 
 VIDEO_FPS = 10  # the control loop's rate: one frame per step plays the episode in real time
 
@@ -52,25 +53,28 @@ def write_video(path: Path, frames: list) -> None:
             writer.append_data(frame)
 
 
-def _check_outputs(args: argparse.Namespace) -> str | None:
+def check_outputs(args: argparse.Namespace) -> None:
+    """UserError naming the first output that cannot be written (before the episode is rendered)."""
+    from benchmarks.atomic import check_output_file
+
     if args.max_steps is not None and args.max_steps < 1:
-        return f"--max-steps must be at least 1, got {args.max_steps}"
+        raise UserError(f"--max-steps must be at least 1, got {args.max_steps}")
     if args.out is None and not args.spawn and args.video is None:
-        return "nothing to write: give --out FILE.rrd, --spawn or --video FILE.mp4"
+        raise UserError("nothing to write: give --out FILE.rrd, --spawn or --video FILE.mp4")
+    for path, flag in ((args.out, "--out"), (args.video, "--video")):
+        if path is not None:
+            check_output_file(path, flag)
     if args.spawn:
         from bilateral_env.recording import display_available
 
         if not display_available():
-            return ("--spawn needs a display to open the rerun viewer (no DISPLAY or WAYLAND_DISPLAY); "
-                    "write a file with --out FILE.rrd and open it with `rerun FILE.rrd` where a display exists")
-    return None
+            raise UserError("--spawn needs a display to open the rerun viewer (no DISPLAY or WAYLAND_DISPLAY); "
+                            "write a file with --out FILE.rrd and open it with `rerun FILE.rrd` where a display "
+                            "exists")
 
 
 def main(args: argparse.Namespace) -> int:
-    problem = _check_outputs(args)
-    if problem:
-        print(f"bilateral-bench record: {problem}", file=sys.stderr)
-        return 2
+    check_outputs(args)
     import gymnasium as gym
 
     import bilateral_env  # noqa: F401  (registers the env ids)
@@ -79,9 +83,8 @@ def main(args: argparse.Namespace) -> int:
     try:
         env_id = env_id_for(args.protocol, args.exercise)
         policy = load_policy(args.policy)
-    except (ValueError, FileNotFoundError, ImportError) as exc:
-        print(f"bilateral-bench record: {exc}", file=sys.stderr)
-        return 2
+    except (ValueError, ImportError) as exc:
+        raise UserError(str(exc)) from exc
     limit = {} if args.max_steps is None else {"max_episode_steps": args.max_steps}
     env = gym.make(env_id, subject=args.subject, render_mode="rgb_array" if args.video else None, **limit)
     if args.out is not None or args.spawn:

@@ -7,7 +7,10 @@ writes ``report.md``, ``report.html`` and ``figures/*.png``:
   master error, the M-S error and the deviation D; each subject's cell shows the paper's value in
   brackets, and below the means come the paper's Mean +- SD and the ratio sim / paper;
 - how many of the 32 means of Tables 4-8 lie within a factor 2 of the paper's, the cells that miss
-  and what is known about why (too high or low; protective stops in those episodes);
+  and what is known about why (too high or low; protective stops in those episodes). The paper's
+  subjects were healthy (Brunnstrom stage 7, paper_values.PAPER_STAGE): only episodes at that stage
+  are compared; a cell simulated only at another stage (evaluate's default, each protocol's own stage)
+  is shown with its stage and listed as not comparable, never counted;
 - Table 10's Pearson correlations (bilateral_env.metrics.pearson_table) beside the paper's;
 - figures like 000 Figs. 7-10 (trajectories per axis, forces, gains) for one episode per protocol
   and exercise, and 004-style cyclograms (shoulder vs elbow flexion).
@@ -21,12 +24,12 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from benchmarks.paper_values import (
+    PAPER_STAGE,
     PAPER_TABLES,
     SUBJECTS,
     TABLE_10,
@@ -48,16 +51,31 @@ EPISODE_SUMMARY_COLUMNS = ("score", "intention_master_rms_mm", "force_master_pea
 
 # ------------------------------------------------------------------------------------- tables 4-8
 
-def table_rows(frame, table: PaperTable):
-    """Per-subject values of ``table``'s columns (mean over seeds), rows in S1..S10 order.
-
-    Only the paper's subjects enter: another subject (P50M) has no row to compare with.
-    """
+def table_episodes(frame, table: PaperTable, every_stage: bool = False):
+    """The episodes behind ``table``: its protocol and exercise, the paper's subjects (another, P50M, has
+    no row to compare with), at the paper's stage when any ran there, else at the stages that ran
+    (``every_stage``: at every stage)."""
     exercise = ENV_EXERCISE[table.exercise]
     selected = frame[(frame["protocol"] == table.protocol) & (frame["exercise"] == exercise)
                      & frame["subject"].isin(SUBJECTS)]
-    per_subject = selected.groupby("subject")[list(table.columns)].mean()
+    at_paper_stage = selected[selected["stage"] == PAPER_STAGE]
+    return at_paper_stage if len(at_paper_stage) and not every_stage else selected
+
+
+def table_rows(frame, table: PaperTable):
+    """Per-subject values of ``table``'s columns (mean over seeds) of :func:`table_episodes`, rows in
+    S1..S10 order."""
+    per_subject = table_episodes(frame, table).groupby("subject")[list(table.columns)].mean()
     return per_subject.reindex([s for s in SUBJECTS if s in per_subject.index])
+
+
+def simulated_stages(frame, table: PaperTable, every_stage: bool = False) -> tuple[int, ...]:
+    """The Brunnstrom stages of :func:`table_episodes` (one, unless several stages but the paper's ran)."""
+    return tuple(sorted(int(s) for s in table_episodes(frame, table, every_stage)["stage"].unique()))
+
+
+def _stages_text(stages: tuple[int, ...]) -> str:
+    return ", ".join(map(str, stages))
 
 
 def paper_reference(table: PaperTable, column: str, subjects: list[str]) -> tuple[float, float]:
@@ -78,8 +96,10 @@ def paper_reference(table: PaperTable, column: str, subjects: list[str]) -> tupl
 def paper_comparison(frame):
     """One row per mean of Tables 4-8 (32 in all): simulated and paper mean +- SD, ratio, verdict.
 
-    Columns: source, protocol, exercise, column, n_subjects, sim_mean, sim_sd, paper_mean, paper_sd,
-    ratio (sim / paper), within (ratio in [1/FACTOR, FACTOR]), status, episodes, stopped, stop_reasons.
+    Columns: source, protocol, exercise, column, stages (simulated, as text), n_subjects, sim_mean,
+    sim_sd, paper_mean, paper_sd, ratio (sim / paper), within (ratio in [1/FACTOR, FACTOR], and the
+    stage the paper's), status ("within", "too high", "too low", "not comparable": simulated at
+    another stage only, "not run"), episodes, stopped, stop_reasons.
     """
     import pandas as pd
 
@@ -88,16 +108,19 @@ def paper_comparison(frame):
         values = table_rows(frame, table)
         subjects = list(values.index)
         stops = _stops(frame, table)
+        stages = simulated_stages(frame, table)
+        comparable = stages == (PAPER_STAGE,)
         for column in table.columns:
             sim = values[column]
             paper_mean, paper_sd = paper_reference(table, column, subjects)
             sim_mean = float(sim.mean()) if len(sim) else math.nan
             ratio = sim_mean / paper_mean if len(sim) else math.nan
             records.append({"source": table.source, "protocol": table.protocol, "exercise": table.exercise,
-                            "column": column, "n_subjects": len(subjects), "sim_mean": sim_mean,
-                            "sim_sd": float(sim.std(ddof=0)) if len(sim) else math.nan,
+                            "column": column, "stages": _stages_text(stages), "n_subjects": len(subjects),
+                            "sim_mean": sim_mean, "sim_sd": float(sim.std(ddof=0)) if len(sim) else math.nan,
                             "paper_mean": paper_mean, "paper_sd": paper_sd, "ratio": ratio,
-                            "within": _within(ratio), "status": _status(ratio), **stops})
+                            "within": comparable and _within(ratio),
+                            "status": _status(ratio) if comparable or not stages else "not comparable", **stops})
     return pd.DataFrame(records)
 
 
@@ -116,7 +139,7 @@ def _status(ratio: float) -> str:
 
 def _stops(frame, table: PaperTable) -> dict[str, Any]:
     """How many of the table's episodes ended by a protective stop, and the watchdog's reasons."""
-    selected = frame[(frame["protocol"] == table.protocol) & (frame["exercise"] == ENV_EXERCISE[table.exercise])]
+    selected = table_episodes(frame, table)
     stopped = selected[selected["safety_stops"] > 0]
     reasons = sorted({str(r).split(" ")[0] for r in stopped["safety_stop_reason"]})
     return {"episodes": len(selected), "stopped": len(stopped), "stop_reasons": ", ".join(reasons)}
@@ -126,13 +149,23 @@ def _stops(frame, table: PaperTable) -> dict[str, Any]:
 class Factor2Summary:
     n_within: int
     n_total: int          # the 32 means of Tables 4-8
-    n_compared: int       # those with simulated episodes
-    misses: Any           # the comparison rows outside the factor (DataFrame)
+    n_compared: int       # those simulated at the paper's stage
+    n_not_comparable: int  # those simulated at another stage only
+    misses: Any           # the comparison rows not within the factor, whatever the reason (DataFrame)
+
+    def line(self) -> str:
+        """The summary in one line, for the command line."""
+        other = (f"; {self.n_not_comparable} simulated at another stage only, not comparable"
+                 if self.n_not_comparable else "")
+        return (f"{self.n_within} of {self.n_total} means of Tables 4-8 within a factor {FACTOR:g} of paper "
+                f"000's ({self.n_compared} compared at the paper's stage {PAPER_STAGE}{other})")
 
 
 def factor2_summary(comparison) -> Factor2Summary:
+    status = comparison["status"]
     return Factor2Summary(int(comparison["within"].sum()), len(comparison),
-                          int((comparison["status"] != "not run").sum()), comparison[~comparison["within"]])
+                          int((~status.isin(["not run", "not comparable"])).sum()),
+                          int((status == "not comparable").sum()), comparison[~comparison["within"]])
 
 
 def _fmt(value: float, digits: int = 2) -> str:
@@ -147,14 +180,15 @@ def table_markdown(frame, table: PaperTable, comparison) -> str:
     title = f"### {table.source}: {table.protocol.replace('_', '-')}, {table.exercise.replace('_', '/')} (mm)"
     if values.empty:
         return f"{title}\n\nNot run."
-    lines = [title, "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines = [title, "", _stage_note(frame, table), "",
+             "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for subject in values.index:
         cells = [f"{_fmt(values.at[subject, c])} ({_fmt(table.rows[subject][table.columns.index(c)])})"
                  for c in table.columns]
         lines.append(f"| {subject} | " + " | ".join(cells) + " |")
     summary_rows = (("**Mean ± SD (sim)**", lambda r: f"{_fmt(r.sim_mean)} ± {_fmt(r.sim_sd)}"),
                     (_paper_label(list(values.index)), lambda r: f"{_fmt(r.paper_mean)} ± {_fmt(r.paper_sd)}"),
-                    ("**sim / paper**", lambda r: _ratio_cell(r.ratio, r.within)))
+                    ("**sim / paper**", lambda r: _ratio_cell(r.ratio, r.within, r.status)))
     for label, cell in summary_rows:
         lines.append(f"| {label} | " + " | ".join(cell(rows.loc[c]) for c in table.columns) + " |")
     return "\n".join(lines)
@@ -166,18 +200,38 @@ def _paper_label(subjects: list[str]) -> str:
     return f"Mean ± SD (paper rows {', '.join(subjects)})" if subjects else "Mean ± SD (paper)"
 
 
-def _ratio_cell(ratio: float, within: bool) -> str:
+def _ratio_cell(ratio: float, within: bool, status: str) -> str:
+    if status == "not comparable":
+        return f"{_fmt(ratio)} (not comparable)"
     return _fmt(ratio) if within or math.isnan(ratio) else f"**{_fmt(ratio)}** ✗"
+
+
+def _stage_note(frame, table: PaperTable) -> str:
+    """The Brunnstrom stage of the simulated values, whether it is the paper's, and what was left out."""
+    stages = simulated_stages(frame, table)
+    if stages != (PAPER_STAGE,):
+        return (f"Simulated at Brunnstrom stage {_stages_text(stages)}, not the paper's {PAPER_STAGE} (healthy "
+                "subjects): shown, not comparable with the paper's values.")
+    left_out = tuple(s for s in simulated_stages(frame, table, every_stage=True) if s != PAPER_STAGE)
+    return (f"Simulated at Brunnstrom stage {PAPER_STAGE}, as the paper's healthy subjects"
+            + (f"; the episodes at stage {_stages_text(left_out)} are left out." if left_out else "."))
 
 
 def factor2_markdown(summary: Factor2Summary) -> str:
     lines = [f"**{summary.n_within} of the {summary.n_total} means of Tables 4-8 lie within a factor "
-             f"{FACTOR:g} of the paper's** ({summary.n_compared} simulated; target: at least 26 of 32)."]
+             f"{FACTOR:g} of the paper's** ({summary.n_compared} compared: those simulated at Brunnstrom stage "
+             f"{PAPER_STAGE}, as the paper's healthy subjects (000 III.A); target: at least 26 of 32)."]
+    other = summary.misses[summary.misses["status"] == "not comparable"]
+    if len(other):
+        tables = other.groupby(["source", "stages"], sort=False).size()
+        lines += ["", f"Not comparable, simulated at another stage than {PAPER_STAGE} only: "
+                  + "; ".join(f"{source} (stage {stages}, {n} means)" for (source, stages), n in tables.items())
+                  + ". Run them at the paper's stage (`evaluate --stage 7`, as `reproduce` does) to compare."]
     not_run = summary.misses[summary.misses["status"] == "not run"]
     if len(not_run):
         counts = not_run.groupby("source", sort=False).size()
         lines += ["", "Not run: " + "; ".join(f"{source} ({n} means)" for source, n in counts.items()) + "."]
-    missed = summary.misses[summary.misses["status"] != "not run"]
+    missed = summary.misses[~summary.misses["status"].isin(["not run", "not comparable"])]
     if len(missed):
         lines += ["", "Cells that miss:", ""]
         for r in missed.itertuples():
@@ -214,6 +268,8 @@ def table10_markdown(frame) -> str:
     labels = [COLUMN_LABELS[c] for c in TABLE_10_CRITERIA]
     for exercise, result in table10_pearson(frame).items():
         blocks += ["", f"### {exercise.replace('_', '/')}", ""]
+        if not isinstance(result, str) or result != "not run":
+            blocks += [_stage_note(frame, TABLE_10_SOURCE[exercise]), ""]
         if isinstance(result, str):
             blocks.append(result)
             continue
@@ -357,12 +413,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    out_dir = Path(args.out) if args.out else Path(args.results) / "report"
-    try:
-        report = write_report(args.results, out_dir)
-    except FileNotFoundError as exc:
-        print(f"bilateral-bench report: error: {exc}", file=sys.stderr)
-        return 2
-    s = report.factor2
-    print(f"report -> {report.markdown_path}; {s.n_within} of {s.n_total} means within a factor {FACTOR:g}")
+    from benchmarks.atomic import check_output_dir
+
+    out_dir = check_output_dir(args.out or Path(args.results) / "report", "--out")
+    report = write_report(args.results, out_dir)
+    print(f"report -> {report.markdown_path}; {report.factor2.line()}")
     return 0

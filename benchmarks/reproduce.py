@@ -10,16 +10,13 @@ episodes are the full run's first ones: a later full run reuses them), the repor
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
-from benchmarks.runner import ALL_EXERCISES, ALL_PROTOCOLS, ALL_SUBJECTS, BadInputError, Design
+from benchmarks.paper_values import PAPER_STAGE
+from benchmarks.runner import ALL_EXERCISES, ALL_PROTOCOLS, ALL_SUBJECTS, Design
 
 QUICK_SUBJECTS = ("S1", "S5")
-# Paper 000 III.A tested ten *healthy* subjects in every protocol: Brunnstrom stage 7 (normal motor
-# function, 000 Table 2) for both arms' profiles, not each protocol's clinical target stage.
-PAPER_STAGE = 7
 PAPER_DESIGN = Design(subjects=ALL_SUBJECTS, protocols=ALL_PROTOCOLS, exercises=ALL_EXERCISES, seeds=(0,),
                       stage=PAPER_STAGE)
 QUICK_DESIGN = Design(subjects=QUICK_SUBJECTS, protocols=ALL_PROTOCOLS, exercises=ALL_EXERCISES, seeds=(0,),
@@ -45,15 +42,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from benchmarks.atomic import check_output_dir
+
     start = time.perf_counter()
-    try:
-        report = reproduce(args.out, args.quick, args.workers, progress=not args.no_progress)
-    except BadInputError as exc:
-        print(f"bilateral-bench reproduce: error: {exc}", file=sys.stderr)
-        return 2
-    s = report.factor2
+    report = reproduce(check_output_dir(args.out, "--out"), args.quick, args.workers, progress=not args.no_progress)
     print(f"report -> {report.markdown_path}")
-    print(f"{s.n_within} of {s.n_total} means of Tables 4-8 within a factor 2 of paper 000's "
-          f"({s.n_compared} simulated)")
+    print(report.factor2.line())
     print(f"wall time {time.perf_counter() - start:.1f} s")
     return 0

@@ -14,19 +14,27 @@ one (unparsable, another key or config, missing or altered npz) is reported and 
 files of the design: one row per episode, its config columns first, then every metric.
 
 Bad input (an unknown policy, a missing or unloadable model, a subject not in configs/subjects.yaml,
-an unknown protocol or exercise) raises :class:`BadInputError` before any episode runs.
+an unknown protocol or exercise, an output folder that cannot be written) raises :class:`BadInputError`
+before any episode runs.
+
+An interrupt (Ctrl-C, SIGINT) stops the run within a second or so: the workers, which ignore SIGINT, are
+killed, the temporaries of the writes they were in are removed (benchmarks/atomic.py), and
+:class:`Interrupted` says how many episodes are kept; a rerun of the same command resumes from them.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import hashlib
 import io
 import json
+import signal
 import sys
+import threading
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,10 +43,10 @@ from typing import Any
 import numpy as np
 
 from benchmarks import episodes
-from benchmarks.atomic import atomic_write_bytes
+from benchmarks.atomic import atomic_write_bytes, check_output_dir, remove_temporaries
 from benchmarks.rollout import Policy, load_policy
 from bilateral_env import ENV_IDS
-from bilateral_env.config import CONFIG_DIR
+from bilateral_env.config import CONFIG_DIR, UserError
 from bilateral_env.protocols import PROTOCOLS
 
 ALL_SUBJECTS = tuple(f"S{i}" for i in range(1, 11))  # paper 000 Table 3
@@ -50,8 +58,12 @@ ENV_ID_OF = {combo: env_id for env_id, combo in ENV_IDS.items()}  # (protocol, e
 KEY_LENGTH = 16  # hex digits of the sha256 used in file names
 
 
-class BadInputError(ValueError):
+class BadInputError(UserError, ValueError):
     """The evaluation's input is wrong; the message names what. Raised before any episode runs."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """A run stopped by an interrupt once its workers are gone; the message says what was kept."""
 
 
 # ------------------------------------------------------------------------------------- the design
@@ -351,51 +363,132 @@ def run_all(out_dir: Path, todo: dict[str, Any], workers: int, total: int, progr
             job: Callable[[str, str, Any], str] = run_and_store) -> None:
     """``job(str(out_dir), key, config)`` for every episode of ``todo`` (key -> config), in a process pool
     of ``workers`` spawned processes (in-process for one worker or one episode), with a progress bar
-    that starts at the ``total - len(todo)`` episodes already done. ``job`` must be a top-level function."""
+    that starts at the ``total - len(todo)`` episodes already done. ``job`` must be a top-level function.
+    An interrupt raises :class:`Interrupted` once no worker is left."""
     from tqdm import tqdm
 
-    with tqdm(total=total, initial=total - len(todo), desc="episodes", unit="ep", disable=not progress) as bar:
-        if workers == 1 or len(todo) <= 1:
-            for key, config in todo.items():
-                job(str(out_dir), key, config)
-                bar.update()
-            return
-        import multiprocessing
+    done = total - len(todo)
+    with tqdm(total=total, initial=done, desc="episodes", unit="ep", disable=not progress) as bar:
+        def finished() -> None:
+            nonlocal done
+            done += 1
+            bar.update()
 
-        # spawn: a fresh interpreter per worker, safe with MuJoCo's and OpenMP's threads.
-        with ProcessPoolExecutor(max_workers=min(workers, len(todo)),
-                                 mp_context=multiprocessing.get_context("spawn")) as pool:
+        try:
+            if workers == 1 or len(todo) <= 1:
+                for key, config in todo.items():
+                    job(str(out_dir), key, config)
+                    finished()
+            else:
+                _run_in_pool(out_dir, todo, workers, job, finished)
+        except KeyboardInterrupt:
+            raise Interrupted(f"{done} of {total} episodes kept in {out_dir}; rerun the same command to "
+                              "resume") from None
+
+
+def _run_in_pool(out_dir: Path, todo: dict[str, Any], workers: int, job: Callable[[str, str, Any], str],
+                 finished: Callable[[], None]) -> None:
+    import multiprocessing
+
+    # spawn: a fresh interpreter per worker, safe with MuJoCo's and OpenMP's threads.
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=multiprocessing.get_context("spawn"))
+    try:
+        # submit() spawns the workers. Born while SIGINT is ignored, they ignore it for good (Python
+        # keeps an inherited SIG_IGN), so a Ctrl-C, which the terminal sends to them too, reaches only
+        # this process, which stops them; one pressed during these few milliseconds is lost.
+        with _sigint_ignored():
             futures = [pool.submit(job, str(out_dir), key, config) for key, config in todo.items()]
-            try:
-                for future in as_completed(futures):
-                    future.result()
-                    bar.update()
-            except BaseException:
-                for future in futures:  # the finished episodes are stored; a rerun resumes from them
-                    future.cancel()
-                raise
+        for future in as_completed(futures):
+            future.result()
+            finished()
+    except BaseException:
+        with _sigint_ignored():  # a second Ctrl-C must not cut the clean-up short and orphan a worker
+            _stop_workers(pool, out_dir)
+        raise
+    pool.shutdown()
+
+
+def _stop_workers(pool: ProcessPoolExecutor, out_dir: Path) -> None:
+    """Cancel the episodes not started, kill the workers (a rerun redoes the episodes they were
+    running) and remove the temporaries of the writes they were in. Waiting for the running episodes
+    instead would take up to an episode's wall time, and ``shutdown(wait=True)`` after an interrupt can
+    deadlock on the pool's queues."""
+    processes = list((pool._processes or {}).values())  # what Python 3.14's terminate_workers() reads
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join()
+        remove_temporaries(out_dir, process.pid)
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored inside the block; a no-op outside the main thread, where no signal is handled."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 # ------------------------------------------------------------------------------------- command line
 
-def parse_seeds(text: Sequence[str]) -> tuple[int, ...]:
-    """``["3"]`` -> seeds 0, 1, 2 (a count); ``["4", "7"]`` or ``["4,7"]`` or ``["4,"]`` -> those seeds."""
-    parts = [p for item in text for p in item.split(",")]
-    values = [p for p in parts if p.strip()]
-    try:
-        numbers = [int(v) for v in values]
-    except ValueError as exc:
-        raise BadInputError(f"--seeds: expected integers, got {list(text)}") from exc
-    if len(parts) == 1:
-        if numbers[0] < 1:
-            raise BadInputError(f"--seeds: a count must be at least 1, got {numbers[0]}")
-        return tuple(range(numbers[0]))
-    return tuple(numbers)
+def parse_seeds(tokens: Sequence[str]) -> tuple[int, ...]:
+    """Seeds as written: ``["4"]`` is seed 4; ``["0", "1", "2"]``, ``["0,1,2"]`` and ``["0-2"]`` (both ends
+    included) are seeds 0, 1, 2; forms mix (``["0-2,7"]``). A count of seeds is ``--n-seeds``."""
+    seeds: list[int] = []
+    for token in tokens:
+        for item in token.split(","):
+            seeds += _seed_item(item.strip(), token)
+    return tuple(seeds)
+
+
+def _seed_item(item: str, token: str) -> list[int]:
+    first, dash, last = item.partition("-")
+    if not (first.isdigit() and (not dash or last.isdigit())):
+        raise BadInputError(f"--seeds: {token!r} is not a seed list; write seeds as '4', '0 1 2', '0,1,2' "
+                            "or a range '0-9'")
+    if dash and int(last) < int(first):
+        raise BadInputError(f"--seeds: the range {item!r} runs backwards")
+    return list(range(int(first), int(last if dash else first) + 1))
+
+
+def add_seed_arguments(parser: argparse.ArgumentParser, default: Sequence[int]) -> None:
+    """--seeds (a list) or --n-seeds (a count); read them with :func:`seeds_from_args`."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--seeds", nargs="+", default=None, metavar="SEED",
+                       help=f"seeds: '4' is seed 4; '0 1 2', '0,1,2' or a range '0-9' (default {_seeds_text(default)})")
+    group.add_argument("--n-seeds", type=int, default=None, metavar="N", help="seeds 0 to N-1")
+    parser.set_defaults(default_seeds=tuple(default))
+
+
+def seeds_from_args(args: argparse.Namespace) -> tuple[int, ...]:
+    if args.n_seeds is not None:
+        if args.n_seeds < 1:
+            raise BadInputError(f"--n-seeds must be at least 1, got {args.n_seeds}")
+        return tuple(range(args.n_seeds))
+    return parse_seeds(args.seeds) if args.seeds is not None else args.default_seeds
+
+
+def _seeds_text(seeds: Sequence[int]) -> str:
+    return f"{seeds[0]}-{seeds[-1]}" if len(seeds) > 1 else str(seeds[0])
 
 
 def policy_name(policy_spec: str) -> str:
-    """A short name for a policy: the baseline's name or the model file's stem."""
-    return Path(policy_spec).stem if policy_spec.endswith(".zip") else policy_spec
+    """A policy's name in folders and results: the baseline's name, or the model file's stem; for a
+    training run's ``<run>/model.zip`` (agents/train.py) the run's folder name, so two agents differ."""
+    if not policy_spec.endswith(".zip"):
+        return policy_spec
+    path = Path(policy_spec)
+    return path.parent.name if path.stem == "model" and path.parent.name else path.stem
+
+
+def default_out_dir(policy_spec: str) -> Path:
+    return Path("results") / "evaluate" / policy_name(policy_spec)
 
 
 def add_design_arguments(parser: argparse.ArgumentParser) -> None:
@@ -403,8 +496,7 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--subjects", nargs="+", default=list(ALL_SUBJECTS), help="subject ids (configs/subjects.yaml)")
     parser.add_argument("--protocols", nargs="+", default=list(ALL_PROTOCOLS), help=f"of {list(ALL_PROTOCOLS)}")
     parser.add_argument("--exercises", nargs="+", default=list(ALL_EXERCISES), help=f"of {list(ALL_EXERCISES)}")
-    parser.add_argument("--seeds", nargs="+", default=["1"],
-                        help="a count N (seeds 0..N-1) or a list of seeds ('4 7', '4,7'; one seed: '4,')")
+    add_seed_arguments(parser, default=(0,))
     parser.add_argument("--stage", type=int, default=None, help="Brunnstrom stage (default: each protocol's)")
     parser.add_argument("--master", default="ur10", choices=MASTERS)
     parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
@@ -412,23 +504,20 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def design_from_args(args: argparse.Namespace) -> Design:
-    return Design(tuple(args.subjects), tuple(args.protocols), tuple(args.exercises), parse_seeds(args.seeds),
+    return Design(tuple(args.subjects), tuple(args.protocols), tuple(args.exercises), seeds_from_args(args),
                   args.stage, args.master)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--policy", default="fuzzy", help="fuzzy | fixed | stiff | PATH.zip (an SB3 model)")
-    parser.add_argument("--out", default=None, help="results folder (default results/<policy name>)")
+    parser.add_argument("--out", default=None, help="results folder (default results/evaluate/<policy name>: the "
+                                                    "baseline's name, the model file's stem or a run's folder name)")
     add_design_arguments(parser)
 
 
 def main(args: argparse.Namespace) -> int:
-    out_dir = Path(args.out or Path("results") / policy_name(args.policy))
-    try:
-        frame = evaluate(args.policy, design_from_args(args), out_dir, args.workers, progress=not args.no_progress)
-    except BadInputError as exc:
-        print(f"bilateral-bench evaluate: error: {exc}", file=sys.stderr)
-        return 2
+    out_dir = check_output_dir(args.out or default_out_dir(args.policy), "--out")
+    frame = evaluate(args.policy, design_from_args(args), out_dir, args.workers, progress=not args.no_progress)
     print(f"{len(frame)} episodes ({frame.attrs['episodes_run']} run, {frame.attrs['episodes_reused']} reused) "
           f"-> {out_dir / 'episodes.csv'}; mean score {frame['score'].mean():.3f}")
     return 0

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from benchmarks.atomic import atomic_write_bytes
+from benchmarks.atomic import atomic_write_bytes, check_output_file
 from bilateral_env import FAMILIES
 from bilateral_env.config import CONFIG_DIR
 from bilateral_env.intention import PHASES, REST
@@ -149,6 +149,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    check_output_file(args.out, "--out")
     search(args.families, args.out, args.workers, args.sweeps)
     print(f"wrote {args.out}")
     return 0

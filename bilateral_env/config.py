@@ -24,7 +24,14 @@ CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 T = TypeVar("T")
 
 
-class ConfigError(ValueError):
+class UserError(Exception):
+    """An expected error in what the user gave (a file, a flag, a value); its message names what is wrong.
+
+    ``bilateral-bench`` prints it as one line, with no traceback (benchmarks/cli.py).
+    """
+
+
+class ConfigError(UserError, ValueError):
     """A configuration value is missing, unknown, of the wrong type, or out of range."""
 
 
@@ -47,7 +54,17 @@ def load_yaml(path: str | Path) -> Any:
     if not path.is_file():
         raise FileNotFoundError(f"config file not found: {path}")
     with path.open() as f:
-        return yaml.safe_load(f)
+        try:
+            return yaml.safe_load(f)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"{path}: not valid YAML: {_yaml_problem(exc)}") from exc
+
+
+def _yaml_problem(exc: yaml.YAMLError) -> str:
+    """PyYAML's message on one line, with the 1-based line and column where it has one."""
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or str(exc)
+    return f"{problem} at line {mark.line + 1}, column {mark.column + 1}" if mark else " ".join(problem.split())
 
 
 def _check_bounds(value: float, meta: dict[str, Any], where: str) -> None:

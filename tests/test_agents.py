@@ -3,6 +3,7 @@
 Tiny budgets (64-step rollouts on the 56 s abduction exercise); SB3's own tests are the pattern.
 """
 
+import dataclasses
 import json
 import zipfile
 from pathlib import Path
@@ -205,7 +206,7 @@ def test_loaded_policy_predicts_as_the_trained_model_with_its_normalisation(trai
 
 def test_same_seed_gives_the_same_first_update(tmp_path):
     config = tiny(total_timesteps=64, checkpoint_every=64)
-    runs = {name: run(config.with_overrides(seed=seed), tmp_path / name)
+    runs = {name: run(dataclasses.replace(config, seed=seed), tmp_path / name)
             for name, seed in (("a", 1), ("b", 1), ("c", 2))}
     a, b, c = (policy_params(Path(runs[n]["run_dir"]) / "model.zip") for n in "abc")
     initial = policy_params(Path(runs["a"]["run_dir"]) / "checkpoints" / "0000000064" / "model.zip")
@@ -220,7 +221,7 @@ def test_resume_matches_an_uninterrupted_run(tmp_path):
     """Two SubprocVecEnv workers; interrupted at the 256-step boundary (mid-episode: 560 steps)."""
     config = tiny(total_timesteps=512, checkpoint_every=256, n_envs=2)
     run(config, tmp_path / "full")
-    run(config.with_overrides(total_timesteps=256), tmp_path / "part")
+    run(dataclasses.replace(config, total_timesteps=256), tmp_path / "part")
     resumed = run(config, tmp_path / "part", resume=True)
     assert resumed["resumed_from"] == 256 and resumed["timesteps"] == 512
     full, part = policy_params(tmp_path / "full" / "model.zip"), policy_params(tmp_path / "part" / "model.zip")
@@ -347,7 +348,7 @@ def test_sac_resume_matches_an_uninterrupted_run(tmp_path):
 
     config = _tiny_sac(total_timesteps=160, checkpoint_every=80)
     run(config, tmp_path / "full")
-    run(config.with_overrides(total_timesteps=80), tmp_path / "part")
+    run(dataclasses.replace(config, total_timesteps=80), tmp_path / "part")
     run(config, tmp_path / "part", resume=True)
     full, part = (SAC.load(tmp_path / r / "model.zip", device="cpu").policy.state_dict() for r in ("full", "part"))
     for key in full:

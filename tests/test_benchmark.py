@@ -228,12 +228,6 @@ def test_privileged_policy_observes_the_reset_and_every_step_info_before_predict
     assert unprivileged.log == ["predict"] * 3
 
 
-def test_policy_labels():
-    assert bench.policy_label("fuzzy") == "fuzzy"
-    assert bench.policy_label("runs/ppo_active_seed0/model.zip") == "ppo_active_seed0"
-    assert bench.policy_label("agents/sac_best.zip") == "sac_best"
-
-
 def test_family_references_need_a_family():
     with pytest.raises(ValueError, match="per episode family"):
         load_policy("oracle")

@@ -8,22 +8,24 @@ import pytest
 
 from benchmarks import report, runner
 from benchmarks.atomic import atomic_write_bytes
-from benchmarks.paper_values import SUBJECTS, TABLE_4, TABLE_5, TABLE_6, TABLE_7
+from benchmarks.paper_values import PAPER_STAGE, SUBJECTS, TABLE_4, TABLE_5, TABLE_6, TABLE_7
 from bilateral_env import ENV_IDS
 
 ENV_ID_OF = {combo: env_id for env_id, combo in ENV_IDS.items()}
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
-def synthetic_frame(tables_and_values: list, subjects=SUBJECTS, stopped: set = frozenset()) -> pd.DataFrame:
-    """A results table: per (PaperTable, fn) pair one episode per subject, columns valued fn(table, subject, col)."""
+def synthetic_frame(tables_and_values: list, subjects=SUBJECTS, stopped: set = frozenset(),
+                    stage: int = PAPER_STAGE) -> pd.DataFrame:
+    """A results table: per (PaperTable, fn) pair one episode per subject at ``stage``, columns valued
+    fn(table, subject, col)."""
     rows = []
     for table, value in tables_and_values:
         exercise = report.ENV_EXERCISE[table.exercise]
         for i, subject in enumerate(subjects):
             row = {"hash": f"{table.protocol[:3]}{exercise[:3]}{i:02d}", "policy": "fuzzy", "policy_sha256": "",
                    "env_id": ENV_ID_OF[(table.protocol, exercise)], "protocol": table.protocol,
-                   "exercise": exercise, "subject": subject, "stage": 6, "master": "ur10", "seed": 0,
+                   "exercise": exercise, "subject": subject, "stage": stage, "master": "ur10", "seed": 0,
                    "safety_stops": int(subject in stopped),
                    "safety_stop_reason": "handle_speed (0.3) at substep 4" if subject in stopped else None}
             row |= {c: value(table, subject, c) for c in table.columns}
@@ -73,6 +75,38 @@ def test_factor2_count_and_the_cells_that_miss():
     assert "000 Table 5, D max: too high: sim 7.59 vs paper 2.53, ratio 3.00" in text
     assert "1 of 10 episodes ended by a protective stop (handle_speed)" in text
     assert "Not run: 000 Table 6 (6 means); 000 Table 7 (6 means)" in text
+
+
+def test_only_cells_simulated_at_the_papers_stage_are_counted_the_others_are_listed_with_their_stage():
+    frame = pd.concat([synthetic_frame([(TABLE_4, constant(1.0))], stage=5),   # passive's own stage
+                       synthetic_frame([(TABLE_6, constant(1.0))])])
+    comparison = report.paper_comparison(frame)
+    table4 = comparison[comparison["source"] == "000 Table 4"]
+    assert set(table4["status"]) == {"not comparable"} and not table4["within"].any()
+    assert set(table4["stages"]) == {"5"}
+    np.testing.assert_allclose(table4["ratio"], 1.0)  # within the factor, yet not counted
+    summary = report.factor2_summary(comparison)
+    assert (summary.n_within, summary.n_compared, summary.n_not_comparable) == (6, 6, 6)
+    assert "6 of 32 means of Tables 4-8 within a factor 2 of paper 000's (6 compared at the paper's stage 7; " \
+           "6 simulated at another stage only, not comparable)" == summary.line()
+    text = report.factor2_markdown(summary)
+    assert "Not comparable, simulated at another stage than 7 only: 000 Table 4 (stage 5, 6 means)" in text
+    assert "Cells that miss" not in text
+    table = report.table_markdown(frame, TABLE_4, comparison)
+    assert "Simulated at Brunnstrom stage 5, not the paper's 7 (healthy subjects)" in table
+    assert "1.00 (not comparable)" in table
+    assert "Simulated at Brunnstrom stage 7, as the paper's healthy subjects." in \
+        report.table_markdown(frame, TABLE_6, comparison)
+
+
+def test_with_several_stages_only_the_papers_is_compared_and_the_others_are_named():
+    frame = pd.concat([synthetic_frame([(TABLE_4, constant(1.0))]),
+                       synthetic_frame([(TABLE_4, constant(10.0))], stage=6)])
+    comparison = report.paper_comparison(frame)
+    table4 = comparison[comparison["source"] == "000 Table 4"]
+    np.testing.assert_allclose(table4["ratio"], 1.0)  # the stage-6 episodes, 10 x the paper, left out
+    assert table4["within"].all() and set(table4["stages"]) == {"7"}
+    assert "the episodes at stage 6 are left out" in report.table_markdown(frame, TABLE_4, comparison)
 
 
 def test_ratio_at_exactly_the_factor_counts_as_within():

@@ -55,7 +55,7 @@ def check_quick_report(out, stdout: str) -> None:
         assert f"| S5 | {row[column]:.2f} ({paper:.2f}) |" in block, table.source
         assert "Mean ± SD (paper rows S1, S5)" in block
     assert "## 000 Table 10" in text
-    assert "of 32 means of Tables 4-8 within a factor 2 of paper 000's (32 simulated)" in stdout
+    assert "of 32 means of Tables 4-8 within a factor 2 of paper 000's (32 compared at the paper's stage 7)" in stdout
 
 
 def test_quick_reproduce_writes_the_tables_of_its_episodes(tmp_path, short_episodes, capsys, monkeypatch):

@@ -268,19 +268,52 @@ def test_load_policy_maps_names_to_baselines():
         load_policy("ppo")
 
 
-@pytest.mark.parametrize(("text", "seeds"), [(["3"], (0, 1, 2)), (["4", "7"], (4, 7)), (["4,7"], (4, 7)),
-                                             (["4,"], (4,))])
-def test_parse_seeds_count_or_list(text, seeds):
-    assert runner.parse_seeds(text) == seeds
+@pytest.mark.parametrize(("tokens", "seeds"), [(["4"], (4,)), (["0", "1", "2"], (0, 1, 2)), (["0,1,2"], (0, 1, 2)),
+                                               (["0-9"], tuple(range(10))), (["0-2,7", "9"], (0, 1, 2, 7, 9)),
+                                               (["3-3"], (3,))])
+def test_seeds_are_a_list_with_ranges(tokens, seeds):
+    assert runner.parse_seeds(tokens) == seeds
 
 
-def test_parse_seeds_refuses_a_zero_count_and_text():
-    with pytest.raises(runner.BadInputError, match="at least 1"):
-        runner.parse_seeds(["0"])
-    with pytest.raises(runner.BadInputError, match="integers"):
-        runner.parse_seeds(["x"])
+@pytest.mark.parametrize(("tokens", "named"), [(["4,"], "'4,' is not a seed list"), (["x"], "'x'"),
+                                               (["-1"], "'-1'"), (["5-3"], "'5-3' runs backwards"),
+                                               (["1-"], "'1-'")])
+def test_a_bad_seed_list_is_named(tokens, named):
+    with pytest.raises(runner.BadInputError, match=named):
+        runner.parse_seeds(tokens)
+
+
+@pytest.mark.parametrize(("command", "default"), [(["evaluate"], (0,)), (["compare", "--agents", "a"], tuple(range(5)))])
+def test_every_command_with_seeds_reads_them_alike(command, default):
+    parse = cli.build_parser().parse_args
+    assert runner.seeds_from_args(parse(command)) == default
+    assert runner.seeds_from_args(parse([*command, "--seeds", "4"])) == (4,)      # a list, not a count
+    assert runner.seeds_from_args(parse([*command, "--seeds", "0-2", "7"])) == (0, 1, 2, 7)
+    assert runner.seeds_from_args(parse([*command, "--n-seeds", "4"])) == (0, 1, 2, 3)
+    with pytest.raises(runner.BadInputError, match="--n-seeds must be at least 1, got 0"):
+        runner.seeds_from_args(parse([*command, "--n-seeds", "0"]))
+    with pytest.raises(SystemExit):  # argparse: not allowed with
+        parse([*command, "--seeds", "1", "--n-seeds", "2"])
 
 
 def test_default_output_folder_is_named_after_the_policy():
     assert runner.policy_name("fuzzy") == "fuzzy"
     assert runner.policy_name("runs/ppo_best.zip") == "ppo_best"
+    assert runner.policy_name("runs/ppo_active_seed0/model.zip") == "ppo_active_seed0"  # train's layout
+    assert runner.policy_name("model.zip") == "model"
+
+
+def test_two_agents_get_two_default_output_folders(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    written = []
+
+    def fake_evaluate(policy, design, out_dir, workers, progress):
+        written.append(out_dir)
+        frame = pd.DataFrame({"score": [0.0]})
+        frame.attrs.update(episodes_run=1, episodes_reused=0)
+        return frame
+
+    monkeypatch.setattr(runner, "evaluate", fake_evaluate)
+    for agent in ("runs/a/model.zip", "runs/b/model.zip", "fuzzy"):
+        assert cli.main(["evaluate", "--policy", agent, "--no-progress"]) == 0
+    assert written == [Path("results/evaluate/a"), Path("results/evaluate/b"), Path("results/evaluate/fuzzy")]
