@@ -18,7 +18,8 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 # source: "training" (the training episodes of the bin) or "evaluation" (a run whose budget ended before
-# any training episode did: one episode of the saved agent on a training patient, agents/train.py).
+# any training episode did: one episode of the saved agent on a training patient, agents/train.py;
+# mean_length says whether evaluation.max_steps cut it).
 CURVE_COLUMNS = ("timesteps", "episodes", "mean_score", "sd_score", "mean_length", "source")
 
 

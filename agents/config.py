@@ -177,7 +177,11 @@ class AgentConfig:
             return cls.from_dict(data, path.name)
         for key, value in overrides.items():
             set_dotted(data, key, value)
-        return cls.from_dict(data, f"{path.name} with {', '.join(overrides)} set")
+        try:
+            return cls.from_dict(data, path.name)
+        except ConfigError as exc:
+            given = ", ".join(f"{key}={value!r}" for key, value in overrides.items())
+            raise ConfigError(f"{exc} (with the overrides {given})") from exc
 
 
 def set_dotted(data: Any, key: str, value: Any) -> None:

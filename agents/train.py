@@ -387,8 +387,9 @@ def train(config: AgentConfig, run_dir: str | Path, resume: bool = False, comman
 
 # ------------------------------------------------------------------------------------ evaluation, records
 def evaluated_curve_row(paths: RunPaths, config: AgentConfig, timesteps: int) -> dict[str, Any]:
-    """The learning curve's one point when no training episode ended within the budget: one whole
-    episode of the saved agent on a patient of the training population, seeded from (seed, timesteps)."""
+    """The learning curve's one point when no training episode ended within the budget: one episode of
+    the saved agent on a patient of the training population, seeded from (seed, timesteps), cut at
+    evaluation.max_steps like the held-out evaluation's (smoke tests; whole when null)."""
     from benchmarks.rollout import load_policy, rollout
 
     from .callbacks import curve_row
@@ -396,7 +397,8 @@ def evaluated_curve_row(paths: RunPaths, config: AgentConfig, timesteps: int) ->
 
     env = PopulationEnv(config.env_ids, config.population)
     try:
-        episode = rollout(env, load_policy(paths.model), boundary_seed(config.seed, timesteps))
+        episode = rollout(env, load_policy(paths.model), boundary_seed(config.seed, timesteps),
+                          max_steps=config.evaluation.max_steps)
     finally:
         env.close()
     return curve_row(timesteps, [(episode.score, episode.steps)], "evaluation")

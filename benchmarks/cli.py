@@ -53,18 +53,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    if getattr(args, "_missing", False):
-        print(f"bilateral-bench {args.command}: not available in this version ({args._module} missing)",
-              file=sys.stderr)
-        return EXIT_USER_ERROR
-    try:
+    prog = "bilateral-bench"
+    try:  # the parser imports every subcommand's module: a Ctrl-C there is an interrupt too
+        args = build_parser().parse_args(argv)
+        prog = f"bilateral-bench {args.command}"
+        if getattr(args, "_missing", False):
+            print(f"{prog}: not available in this version ({args._module} missing)", file=sys.stderr)
+            return EXIT_USER_ERROR
         return int(importlib.import_module(args._module).main(args) or 0)
     except (UserError, *PATH_ERRORS) as exc:
-        print(f"bilateral-bench {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{prog}: error: {exc}", file=sys.stderr)
         return EXIT_USER_ERROR
     except KeyboardInterrupt as exc:  # its message, where a command gives one, says what was kept
-        print(f"bilateral-bench {args.command}: interrupted" + (f": {exc}" if str(exc) else ""), file=sys.stderr)
+        print(f"{prog}: interrupted" + (f": {exc}" if str(exc) else ""), file=sys.stderr)
         return EXIT_INTERRUPTED
 
 

@@ -3,8 +3,10 @@
 Tiny budgets (64-step rollouts on the 56 s abduction exercise); SB3's own tests are the pattern.
 """
 
+import argparse
 import dataclasses
 import json
+import time
 import zipfile
 from pathlib import Path
 
@@ -370,3 +372,139 @@ def test_saved_model_through_the_runner_gives_the_in_process_metrics(trained, tm
     direct = episode_metrics(record)
     for name in ("score", "master_rms_mm", "ms_max_mm", "deviation_rms_mm", "force_master_mean_n"):
         assert row[name] == pytest.approx(direct[name], rel=1e-12), name
+
+
+# ------------------------------------------------------------------------------------ what a new user trips over
+def write_config(tmp_path, **overrides) -> Path:
+    path = tmp_path / "c.yaml"
+    path.write_text(json.dumps(tiny_dict(**overrides)))  # JSON is YAML
+    return path
+
+
+def train_cli(*argv) -> int:
+    from benchmarks.cli import main
+
+    return main(["train", *map(str, argv), "--no-progress"])
+
+
+def one_line(capsys) -> str:
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    return err
+
+
+@pytest.mark.parametrize(("section", "subjects"), [("population", ["S1", "S99"]), ("evaluation", ["S99"])])
+def test_an_unknown_subject_is_refused_when_the_config_loads(section, subjects):
+    with pytest.raises(ConfigError, match=rf"{section}.subjects: unknown subject\(s\) \['S99'\]"):
+        tiny(**{section: {"subjects": subjects}})
+
+
+def test_an_enabled_evaluation_needs_its_subjects():
+    with pytest.raises(ConfigError, match="an enabled evaluation needs subjects, stages and seeds"):
+        tiny(evaluation={"enabled": True, "subjects": []})
+
+
+def test_cli_refuses_a_bad_evaluation_subject_before_training(tmp_path, capsys):
+    config = write_config(tmp_path, evaluation={"enabled": True, "subjects": ["S99"]})
+    start = time.perf_counter()
+    assert train_cli("--config", config, "--out", tmp_path / "run") == 2
+    assert time.perf_counter() - start < 5.0 and not (tmp_path / "run").exists()
+    assert "bilateral-bench train: error: evaluation.subjects: unknown subject(s) ['S99']" in one_line(capsys)
+
+
+def test_cli_refuses_an_existing_run_without_resume_and_leaves_it(trained, tmp_path, capsys):
+    out, _ = trained
+    before = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
+    assert train_cli("--config", write_config(tmp_path), "--out", out) == 2
+    assert f"error: {out} already holds a run; pass --resume or another --out" in one_line(capsys)
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("*")} == before
+
+
+def test_set_overrides_dotted_keys_and_values_read_as_yaml(tmp_path):
+    from agents.train import add_arguments, overrides_from_args
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    args = parser.parse_args(["--config", "c.yaml", "--set", "ppo.n_epochs=5", "--set", "population.stages=[5, 6]",
+                              "--set", "residual=true", "--seed", "3"])
+    overrides = overrides_from_args(args)
+    assert overrides == {"ppo.n_epochs": 5, "population.stages": [5, 6], "residual": True, "seed": 3}
+    config = AgentConfig.load(write_config(tmp_path), overrides)
+    assert (config.ppo.n_epochs, config.population.stages, config.residual, config.seed) == (5, (5, 6), True, 3)
+
+
+@pytest.mark.parametrize(("argv", "named"), [
+    (["--set", "ppo.n_epoch=5"], r"c.yaml.ppo: unknown key(s) ['n_epoch']"),
+    (["--set", "totl_timesteps=64"], r"c.yaml: unknown key(s) ['totl_timesteps']"),
+    (["--set", "ppo.gamma=2"], "c.yaml.ppo.gamma: 2.0 out of range, must be <= 1.0 (with the overrides ppo.gamma=2)"),
+    (["--set", "seed=zero"], "c.yaml.seed: expected an integer, got 'zero'"),
+    (["--set", "total_timesteps.x=1"], "override 'total_timesteps.x': total_timesteps is 128, not a section"),
+    (["--set", "ppo.n_epochs"], "--set 'ppo.n_epochs': expected KEY=VALUE"),
+    (["--set", "net_arch=[64"], "--set 'net_arch=[64': the value is not YAML"),
+    (["--set", "seed=1", "--seed", "2"], "config key(s) ['seed'] set more than once"),
+])
+def test_cli_set_is_refused_as_the_file_would_be(argv, named, tmp_path, capsys):
+    assert train_cli("--config", write_config(tmp_path), "--out", tmp_path / "run", *argv) == 2
+    assert named in one_line(capsys)
+    assert not (tmp_path / "run").exists()
+
+
+def test_final_rows_add_the_last_partial_bin_and_leave_the_curve_as_it_was():
+    from agents.callbacks import LearningCurve
+
+    curve = LearningCurve(every=100)
+    assert curve.final_rows(10) == []
+    for score, t in ((1.0, 60), (3.0, 100), (5.0, 130)):
+        curve.add_episode(score, 50)
+        curve.maybe_row(t)
+    rows = curve.final_rows(150)
+    assert [(r["timesteps"], r["episodes"], r["mean_score"], r["source"]) for r in rows] == [
+        (100, 2, 2.0, "training"), (150, 1, 5.0, "training")]
+    assert len(curve.rows) == 1 and curve.pending == [(5.0, 50)]  # a resumed run still bins as the full one
+
+
+def test_a_budget_below_one_curve_interval_writes_the_saved_agents_point(tmp_path):
+    import csv
+
+    from agents.population import PopulationEnv
+    from agents.train import boundary_seed
+    from benchmarks.rollout import rollout
+
+    config = tiny(total_timesteps=64, checkpoint_every=64, curve_every=10_000)
+    run(config, tmp_path / "r")  # 64 steps: no training episode (560 steps) ends
+    with (tmp_path / "r" / "learning_curve.csv").open() as f:
+        [row] = list(csv.DictReader(f))
+    assert (row["timesteps"], row["episodes"], row["source"]) == ("64", "1", "evaluation")
+    assert float(row["mean_length"]) == config.evaluation.max_steps
+    env = PopulationEnv(config.env_ids, config.population)
+    episode = rollout(env, load_policy(tmp_path / "r" / "model.zip"), boundary_seed(config.seed, 64),
+                      max_steps=config.evaluation.max_steps)
+    assert float(row["mean_score"]) == pytest.approx(episode.score, rel=1e-12)
+
+
+def test_held_out_evaluation_shows_its_progress_episode_by_episode(monkeypatch):
+    from agents import evaluation
+    from controllers.baselines import make_policy
+
+    bars = []
+
+    class Bar:
+        def __init__(self, total, **kwargs):
+            self.total, self.n, self.kwargs = total, 0, kwargs
+            bars.append(self)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def update(self, n=1):
+            self.n += n
+
+    monkeypatch.setattr("tqdm.auto.tqdm", Bar)
+    config = tiny(evaluation={"enabled": True, "max_steps": 2, "out_of_range": True})
+    evaluation.evaluate(make_policy("stiff"), config, progress=True)
+    [bar] = bars
+    episodes = len(evaluation.heldout_episodes(config)) + len(evaluation.out_of_range_episodes(config))
+    assert bar.total == bar.n == 2 * episodes and bar.kwargs["disable"] is None  # learned and fuzzy each

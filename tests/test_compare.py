@@ -69,12 +69,13 @@ def test_paired_test_matches_scipy_on_uneven_differences():
 
 
 # ------------------------------------------------------------------------------------ a synthetic report
-def synthetic_results(agent_gain: float) -> pd.DataFrame:
-    """Fuzzy, stiff and an agent on 2 subjects x 5 seeds of active abduction; every metric of fuzzy drawn
-    at random, the agent's score higher by ``agent_gain`` on every episode, stiff's equal to fuzzy's."""
+def synthetic_results(agent_gain: float, n_pairs: int = 10) -> pd.DataFrame:
+    """Fuzzy, stiff and an agent on the first ``n_pairs`` of 2 subjects x 5 seeds of active abduction;
+    every metric of fuzzy drawn at random, the agent's score higher by ``agent_gain`` on every episode,
+    stiff's equal to fuzzy's."""
     rng = np.random.default_rng(3)
     keys = [{"subject": s, "protocol": "active", "exercise": "abduction", "stage": 6, "master": "ur10", "seed": k,
-             "env_id": "BilateralActiveAbduction-v0"} for s in ("S8", "S9") for k in range(5)]
+             "env_id": "BilateralActiveAbduction-v0"} for s in ("S8", "S9") for k in range(5)][:n_pairs]
     fuzzy = pd.DataFrame(keys).assign(**{m: rng.uniform(0.1, 1.0, len(keys)) for m in cmp.METRICS})
     fuzzy["safety_stops"] = 0
     fuzzy["safety_stop_reason"] = None
@@ -85,8 +86,8 @@ def synthetic_results(agent_gain: float) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True).assign(family="active", hash="0")
 
 
-def synthetic_comparison(agent_gain: float) -> tuple[cmp.Comparison, list[cmp.Agent]]:
-    results = synthetic_results(agent_gain)
+def synthetic_comparison(agent_gain: float, n_pairs: int = 10) -> tuple[cmp.Comparison, list[cmp.Agent]]:
+    results = synthetic_results(agent_gain, n_pairs)
     agents = [cmp.Agent("ppo_a", Path("runs/ppo_a"), Path("runs/ppo_a/model.zip"), "active", ())]
     table = cmp.stats_table(results)
     return cmp.Comparison(results, table, cmp.verdicts(results, table, agents), ("active", "passive")), agents
@@ -119,6 +120,22 @@ def test_report_says_does_not_beat_when_worse():
     assert verdict.text.startswith("active, ppo_a: does not beat fuzzy on the composite score (p = 0.002,")
     row = comparison.stats.query("label == 'ppo_a' and metric == 'score'").iloc[0]
     assert cmp._effect(row) == "worse"
+
+
+@pytest.mark.parametrize("n_pairs", [5, 6])
+def test_no_verdict_below_six_pairs_where_the_wilcoxon_test_cannot_reach_significance(n_pairs, tmp_path):
+    comparison, agents = synthetic_comparison(0.05, n_pairs)
+    [verdict] = comparison.verdicts
+    # Every pair better: the smallest two-sided p there is at n pairs, 0.0625 at 5 and 0.031 at 6.
+    assert verdict.n_pairs == n_pairs and verdict.wilcoxon_p == pytest.approx(2 / 2**n_pairs)
+    assert verdict.decidable == verdict.beats == (n_pairs >= 6)
+    text = cmp.report_markdown(comparison, agents, tmp_path, figures=False)
+    no_verdict = ("active, ppo_a: no verdict: n = 5 pairs, and with n < 6 a two-sided Wilcoxon signed-rank test "
+                  "cannot reach p < 0.05 (mean difference +0.0500); safety stops 1 vs fuzzy 0")
+    assert (no_verdict in text) == (n_pairs == 5) and (verdict.text == no_verdict) == (n_pairs == 5)
+    assert "with fewer than 6 pairs there is no verdict, as the test cannot reach p < 0.05" in text
+    row = comparison.stats.query("label == 'ppo_a' and metric == 'score'").iloc[0]
+    assert cmp._effect(row) == ("better" if n_pairs >= 6 else "n < 6")
 
 
 def test_missing_run_dir_or_model_is_refused_before_any_work(tmp_path):
@@ -194,6 +211,7 @@ def test_compare_runs_baselines_and_agent_through_the_runner(tiny_agent, tmp_pat
     assert verdict.n_pairs == 1
     assert verdict.difference == pytest.approx(score["tiny_ppo"] - score["fuzzy"])
     assert not verdict.beats  # one pair can never be significant: Wilcoxon's smallest p is 1 at n = 1
+    assert verdict.text.startswith("active, tiny_ppo: no verdict: n = 1 pairs, and with n < 6")
     stored = runner.load_results(out / "episodes" / "fuzzy")
     assert stored["score"].iloc[0] == pytest.approx(score["fuzzy"])
     text = comparison.markdown_path.read_text()

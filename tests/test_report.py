@@ -87,8 +87,8 @@ def test_only_cells_simulated_at_the_papers_stage_are_counted_the_others_are_lis
     np.testing.assert_allclose(table4["ratio"], 1.0)  # within the factor, yet not counted
     summary = report.factor2_summary(comparison)
     assert (summary.n_within, summary.n_compared, summary.n_not_comparable) == (6, 6, 6)
-    assert "6 of 32 means of Tables 4-8 within a factor 2 of paper 000's (6 compared at the paper's stage 7; " \
-           "6 simulated at another stage only, not comparable)" == summary.line()
+    assert summary.line() == ("6 of 32 means of Tables 4-8 within a factor 2 of paper 000's (6 compared at the "
+                              "paper's stage 7; 6 simulated at another stage only, not comparable)")
     text = report.factor2_markdown(summary)
     assert "Not comparable, simulated at another stage than 7 only: 000 Table 4 (stage 5, 6 means)" in text
     assert "Cells that miss" not in text

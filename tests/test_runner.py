@@ -283,7 +283,8 @@ def test_a_bad_seed_list_is_named(tokens, named):
         runner.parse_seeds(tokens)
 
 
-@pytest.mark.parametrize(("command", "default"), [(["evaluate"], (0,)), (["compare", "--agents", "a"], tuple(range(5)))])
+@pytest.mark.parametrize(("command", "default"), [(["evaluate"], (0,)),
+                                                  (["compare", "--agents", "a"], tuple(range(5)))])
 def test_every_command_with_seeds_reads_them_alike(command, default):
     parse = cli.build_parser().parse_args
     assert runner.seeds_from_args(parse(command)) == default
