@@ -14,8 +14,8 @@ one (unparsable, another key or config, missing or altered npz) is reported and 
 files of the design: one row per episode, its config columns first, then every metric.
 
 Bad input (an unknown policy, a missing or unloadable model, a subject not in configs/subjects.yaml,
-an unknown protocol or exercise, an output folder that cannot be written) raises :class:`BadInputError`
-before any episode runs.
+an unknown protocol or exercise) raises :class:`BadInputError` before any episode runs; the command
+line checks its --out folder first (benchmarks.atomic.check_output_dir).
 
 An interrupt (Ctrl-C, SIGINT) stops the run within a second or so: the workers, which ignore SIGINT, are
 killed, the temporaries of the writes they were in are removed (benchmarks/atomic.py), and
