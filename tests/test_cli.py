@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -139,11 +140,11 @@ def test_ctrl_c_stops_at_once_with_one_line_no_worker_left_and_a_rerun_resumes(t
     stderr = err_path.read_text()
     assert "Traceback" not in stderr
     [line] = ours(stderr)
+    told = re.fullmatch(rf"bilateral-bench evaluate: interrupted: (\d) of 4 episodes kept in {re.escape(str(out))}; "
+                        "rerun the same command to resume", line)
+    assert told, stderr
     kept = sorted((out / "episodes").glob("*.json"))
-    n = int(line.split("interrupted: ")[1].split(" of ")[0])
-    assert line == (f"bilateral-bench evaluate: interrupted: {n} of 4 episodes kept in {out}; rerun the same "
-                    "command to resume")
-    assert 1 <= n <= len(kept) < 4
+    assert 1 <= int(told.group(1)) <= len(kept) < 4
     assert list(out.rglob("*.tmp")) == []
     # The rerun keeps every finished episode (its files are whole) and runs only the others (cut short).
     stamps = {p: p.stat().st_mtime_ns for p in kept}
