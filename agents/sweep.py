@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from benchmarks.atomic import check_output_dir
 from benchmarks.scaleout import LOCAL, add_ray_argument, run_tasks
 from bilateral_env.config import ConfigError
 
@@ -43,10 +44,10 @@ def sweep_runs(config_names: Sequence[str], seeds: Sequence[int], root: Path,
                timesteps: int | None) -> dict[str, tuple[SweepRun, AgentConfig]]:
     """Every (config, seed) run, validated before any starts: run folder name -> (run, its config)."""
     runs = {}
+    budget = {} if timesteps is None else {"total_timesteps": timesteps}
     for name in config_names:
-        base = AgentConfig.load(name).with_overrides(total_timesteps=timesteps)
         for seed in seeds:
-            config = base.with_overrides(seed=seed)
+            config = AgentConfig.load(name, budget | {"seed": seed})   # validated as train --set validates
             folder = f"{Path(name).stem}_seed{seed}"
             if folder in runs:
                 raise ConfigError(f"two runs would share the folder {folder}: configs with the same file name")
@@ -105,10 +106,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    try:
-        results = train_sweep(args.configs, args.seeds, args.root, args.timesteps, args.ray, args.cpus)
-    except (ConfigError, FileNotFoundError) as exc:
-        print(f"bilateral-bench train-sweep: error: {exc}", file=sys.stderr)
-        return 2
-    print(json.dumps(results, indent=2))
+    root = check_output_dir(args.root, "--root")
+    print(json.dumps(train_sweep(args.configs, args.seeds, root, args.timesteps, args.ray, args.cpus), indent=2))
     return 0

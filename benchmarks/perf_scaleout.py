@@ -20,7 +20,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.atomic import atomic_write_bytes
+from benchmarks.atomic import atomic_write_bytes, check_output_file
 from benchmarks.reproduce import PAPER_DESIGN, QUICK_DESIGN
 from benchmarks.runner import Design, evaluate
 from benchmarks.scaleout import LOCAL, add_ray_argument
@@ -70,6 +70,8 @@ def main(args: argparse.Namespace) -> int:
     if args.repeats < 1 or args.workers < 1:
         print("bilateral-bench perf-ray: error: --repeats and --workers must be at least 1", file=sys.stderr)
         return 2
+    if args.json is not None:
+        check_output_file(args.json, "--json")
     result = measure(QUICK_DESIGN if args.quick else PAPER_DESIGN, args.repeats, args.workers, args.ray or LOCAL)
     print(f"{result['episodes']} episodes x {result['repeats']} repeats, {result['workers']} workers: "
           f"pool {result['pool_episodes_per_s']:.3f} ep/s, Ray {result['ray_episodes_per_s']:.3f} ep/s, "

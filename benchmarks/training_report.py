@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks import episodes, runner
-from benchmarks.atomic import atomic_write_bytes
+from benchmarks.atomic import atomic_write_bytes, check_output_dir
 from benchmarks.scaleout import add_ray_argument
 from bilateral_env.scene import ARM_JOINTS
 from bilateral_env.training import MODES, N_SESSIONS, session_factor
@@ -289,11 +289,7 @@ def main(args: argparse.Namespace) -> int:
     if args.workers < 1:
         print("bilateral-bench training-modes: error: --workers must be at least 1", file=sys.stderr)
         return 2
-    try:
-        report = training_modes(args.out, args.quick, args.workers, not args.no_progress, args.ray, args.subject,
-                                args.stage)
-    except runner.BadInputError as exc:
-        print(f"bilateral-bench training-modes: error: {exc}", file=sys.stderr)
-        return 2
+    report = training_modes(check_output_dir(args.out, "--out"), args.quick, args.workers, not args.no_progress,
+                            args.ray, args.subject, args.stage)
     print(f"report -> {report}")
     return 0
