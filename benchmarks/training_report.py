@@ -125,6 +125,11 @@ def run(out_dir: Path, quick: bool, workers: int, progress: bool, ray: str | Non
 
 # ------------------------------------------------------------------------------------- the report
 
+def subject_list(frame) -> str:
+    """The frame's subjects in their number order (S1, S2, ..., S10)."""
+    return ", ".join(sorted(frame["subject"].unique(), key=lambda s: (len(s), s)))
+
+
 def modes_table(modes) -> list[dict[str, Any]]:
     """Per measure: mean and SD per mode over subjects, and the paired bilateral - unilateral test."""
     from benchmarks.compare import paired_test
@@ -177,7 +182,7 @@ def modes_figure(modes) -> bytes:
     axes[-1].set_title("joint proportions (002 eq. 62, velocity)", fontsize=9)
     axes[-1].legend(fontsize=6, loc="upper right")
     fig.suptitle(f"Affected arm, unilateral vs bilateral: {ENV_ID}, stage {MODES_STAGE}, fuzzy, "
-                 f"subjects {', '.join(sorted(modes['subject'].unique()))} (dots: subjects)", fontsize=10)
+                 f"subjects {subject_list(modes)} (dots: subjects)", fontsize=10)
     fig.tight_layout()
     return _figure_png(fig)
 
@@ -212,7 +217,7 @@ def report_markdown(modes, programme, table, run_note: str, quick: bool) -> str:
         f"baseline, `{ENV_ID}` (adaptive patient, active flexion/extension). The affected (paretic) arm's "
         "measures, as 002 section 3 compares only the paretic arms.",
         "",
-        f"## Unilateral vs bilateral (stage {MODES_STAGE}, subjects {', '.join(sorted(modes['subject'].unique()))},"
+        f"## Unilateral vs bilateral (stage {MODES_STAGE}, subjects {subject_list(modes)},"
         " seed 0)",
         "",
         "Paired by subject: mean (SD) per mode; difference bilateral - unilateral with its two-sided Wilcoxon "
