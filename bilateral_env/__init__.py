@@ -7,6 +7,8 @@ also sets ``MUJOCO_GL=osmesa`` (rendering.choose_headless_gl), so that rgb_array
 
 from __future__ import annotations
 
+import warnings
+
 from gymnasium.envs.registration import register, registry
 
 from . import rendering, trajectories
@@ -14,6 +16,11 @@ from .protocols import PROTOCOLS
 from .trajectories import ExercisesConfig
 
 rendering.choose_headless_gl()  # before any env imports MuJoCo: OSMesa where there is no display
+
+# v0 (the paper's patient) and v1 (the adaptive patient) are two patients, not an old and a new version:
+# Gymnasium's "is out of date, consider upgrading to v1" warning on every v0 make would mislead.
+warnings.filterwarnings("ignore", message=r".*The environment Bilateral\S*-v0 is out of date",
+                        category=DeprecationWarning)
 
 ENTRY_POINT = "bilateral_env.env:BilateralRehabEnv"
 CONTROL_RATE = 10.0  # Hz, paper 000's high-level loop

@@ -224,3 +224,14 @@ def test_stage_variants_are_registered_ids():
         env.reset(seed=0)
         assert u.patient.params.spastic_gain[1] == stages[str(stage)].spasticity_gain
         assert u.patient.params.strength[1] == stages[str(stage)].strength
+
+
+def test_making_a_v0_id_does_not_call_it_out_of_date():
+    """v0 (the paper's patient) and v1 (the adaptive one) are two patients, not two versions."""
+    import subprocess
+    import sys
+
+    script = "import gymnasium as gym, bilateral_env; gym.make('BilateralActive-v0').close()"
+    run = subprocess.run([sys.executable, "-W", "default", "-c", script], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert "out of date" not in run.stderr
