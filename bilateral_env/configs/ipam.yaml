@@ -82,3 +82,10 @@ watchdog:
   robot_speed_fraction: 0.9      # of the UR5's joint speed limits: hard stop
 patient_stop:
   duration: 2.0                  # s from the stop to the rest posture (minimum jerk)
+# Arms for the replay tests (004 IV.B.4: one recording, arms of any size). Stature of the 5th
+# percentile female and 95th percentile male (UK adults, Pheasant's Bodyspace: 1.51 m, 1.855 m);
+# arm length (acromion to hand end) at 004 Table V's 0.770 m / 1.755 m of stature; weights stated
+# assumptions. Segments split as anthropometry.py.
+percentile_arms:
+  P05F: {height: 1.51, weight: 50.0, arm_length: 0.663}
+  P95M: {height: 1.855, weight: 98.0, arm_length: 0.814}

@@ -13,7 +13,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ..anthropometry import ArmGeometry, SubjectsConfig, arm_geometry
+from ..anthropometry import ArmGeometry, Subject, SubjectsConfig, arm_geometry
 from ..config import ConfigError, bounds, config_path, from_mapping, load_yaml
 from ..robots import IK_DAMPING, IK_MAX_STEP, JOINT_NAMES, RobotKinematics, RobotsConfig, serial_chain_ik
 from .arm_model import N_JOINTS, PRISMATIC, ArmParams, arm_params, orthosis_positions
@@ -78,6 +78,7 @@ class IpamConfig:
     scene: IpamSceneConfig
     watchdog: WatchdogConfig
     patient_stop: PatientStopConfig
+    percentile_arms: dict[str, Subject]
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> IpamConfig:

@@ -1,0 +1,217 @@
+"""The Gymnasium env of paper 004's system: one arm held by two UR5s, admittance in arm coordinates.
+
+One ``step`` is one scheduler period (10 Hz) of 50 control ticks at 004's 500 Hz (loop.py).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from .arm_model import N_JOINTS, PRISMATIC, clinical_degrees
+from .loop import LoopState, loop_params, run_ticks
+from .movement import Movement
+from .physics import IpamConfig, IpamPhysics, default_config, subject_arm
+from .watchdog import MODES, RUN
+
+ACTION_SIZE = 2 * N_JOINTS            # (damping u, stiffness u) per joint: action.reshape(2, 6)[gain, joint]
+OBS_FIELDS = ("track_err", "joint_force", "deviation", "u_damping", "u_stiffness")
+OBS_SIZE = len(OBS_FIELDS) * N_JOINTS + 3   # + sin, cos of the phase and t / T
+ERROR_SCALE = np.where(PRISMATIC, 1000.0, 180.0 / math.pi)   # m -> mm, rad -> deg
+STOP_COST = 50.0      # per forfeited step: above any step's tracking cost seen (deg + mm/10)
+TRANSLATION_WEIGHT = 0.1   # 1 mm of shoulder translation error costs as 0.1 deg
+
+
+def obs_slice(name: str) -> slice:
+    i = OBS_FIELDS.index(name)
+    return slice(i * N_JOINTS, (i + 1) * N_JOINTS)
+
+
+def validated_action(action) -> np.ndarray:
+    """float64 (12,) in [-1, 1]; NaN, inf, out-of-range or a wrong shape raise ValueError. No clipping."""
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != (ACTION_SIZE,):
+        raise ValueError(f"action must have shape ({ACTION_SIZE},), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action has NaN or inf at indices {np.flatnonzero(~np.isfinite(a)).tolist()}")
+    bad = np.flatnonzero(np.abs(a) > 1.0 + 1e-6)
+    if bad.size:
+        raise ValueError(f"action must lie in [-1, 1]; indices {bad.tolist()} are outside: {a[bad]}")
+    return a
+
+
+class IpamEnv(gym.Env):
+    """Paper 004's iPAM: a passive arm held at its upper-arm and forearm orthoses by two UR5s.
+
+    The arm is 004 Table I's 6-DoF model (d1, d2, theta3-theta6) in MuJoCo; the controller runs 004's
+    scheme at 500 Hz: eq. 4 estimates the arm coordinates from the robots' orthosis positions, eq. 6
+    maps the orthosis forces to joint forces, eq. 5 moves the demand from the therapist-recorded
+    movement q_p, and each UR5 servo-tracks FK(q_d) at its orthosis. The policy schedules eq. 5's
+    per-joint damping c and stiffness k (Table IV's assistance levels are fixed actions).
+
+    ## Arguments
+    - ``subject``: the arm (subjects.yaml id, or "P05F"/"P95M" of ipam.yaml's percentile arms).
+    - ``movement``: a movement.Movement or None for the committed hand-to-mouth recording.
+    - ``patient_stop_time``: s after the start at which the patient presses the stop (None: never).
+    - ``render_mode``: None or "rgb_array".
+
+    ## Action
+    12 values in [-1, 1], ``action.reshape(2, 6)[gain, joint]``, gain 0 = damping, 1 = stiffness,
+    mapped geometrically onto ratios of Table IV's values (control.AssistanceConfig). NaN, inf or
+    out-of-range values raise ValueError.
+
+    ## Observation
+    33 float32 values: per joint the tracking error q_p - q_est (m | rad, q_est from eq. 4), the joint
+    force qF (N | N m), eq. 5's deviation x, the current gains as u; then sin, cos of the phase, t / T.
+
+    ## Rewards
+    ``reward_tracking``: minus the period's RMS joint tracking error of the true arm, deg for the
+    rotations plus 0.1 x mm for the translations, over the movement's number of steps;
+    ``reward_stop``: at a stop's end, minus STOP_COST per step not reached, over the same number.
+    The two sum exactly to the reward.
+
+    ## Episode end
+    Truncation only by ``max_episode_steps`` (the movement's length). Termination when a stop
+    completes: hard (at once), soft (demand at rest) or the patient's (arm at the rest posture);
+    ``info["stop"]`` names its kind and reason.
+
+    ## Version History
+    - v0: initial release (issue 16).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, subject: str = "P50M", movement: Movement | None = None,
+                 patient_stop_time: float | None = None, render_mode: str | None = None,
+                 config: IpamConfig | None = None):
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode {render_mode!r} is not one of {self.metadata['render_modes']}")
+        if patient_stop_time is not None and not (isinstance(patient_stop_time, int | float) and patient_stop_time >= 0):
+            raise ValueError(f"patient_stop_time must be None or >= 0 s, got {patient_stop_time!r}")
+        self.render_mode = render_mode
+        self.cfg = cfg = config or default_config()
+        self.subject = subject
+        self.movement = movement or Movement.load()
+        self.patient_stop_time = patient_stop_time
+        self.physics = IpamPhysics(cfg, percentile_or_subject_arm(cfg, subject), self.movement.q[0])
+        ticks = cfg.control.control_rate / cfg.control.scheduler_rate
+        if abs(ticks - round(ticks)) > 1e-9 or abs(self.physics.dt * cfg.control.control_rate - 1.0) > 1e-9:
+            raise ValueError("the control rate must equal 1 / timestep and be an integer multiple of the scheduler rate")
+        self.ticks_per_step = int(round(ticks))
+        self.dt = self.ticks_per_step * self.physics.dt
+        self.n_nominal = int(math.ceil(self.movement.duration / self.dt - 1e-9))
+        self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (ACTION_SIZE,), np.float32)
+        self._renderer = None
+
+    # ------------------------------------------------------------------------------ reset
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        physics = self.physics
+        physics.reset()
+        self.state = LoopState.start(physics)
+        self.u_damping, self.u_stiffness = np.zeros(N_JOINTS), np.ones(N_JOINTS)   # Table IV case 1
+        c, k = self.cfg.assistance.gains(self.u_damping, self.u_stiffness)
+        settle = int(round(self.cfg.control.settle_time / physics.dt))
+        # start-up: iPAM takes the arm's weight at the start posture before the watchdog is armed
+        self.last_log = run_ticks(physics, self.state, loop_params(physics, watchdog_on=False),
+                                  np.repeat(self.movement.q[:1], max(settle, 1), 0), c, k)
+        self.state.tick = 0
+        self.params = loop_params(physics)
+        self.step_count = 0
+        self.stop: dict[str, Any] | None = None
+        return self._observation(), self._info(None)
+
+    # ------------------------------------------------------------------------------ step
+    def step(self, action):
+        if self.step_count >= self.n_nominal:
+            raise ValueError(f"the movement is over after {self.n_nominal} steps; reset the env")
+        a = validated_action(action)
+        if self.state.mode == RUN:   # a stop in progress ignores the scheduler
+            self.u_damping, self.u_stiffness = a[:N_JOINTS].copy(), a[N_JOINTS:].copy()
+        c, k = self.cfg.assistance.gains(self.u_damping, self.u_stiffness)
+        n = self.ticks_per_step
+        t = (self.step_count * n + np.arange(1, n + 1)) * self.physics.dt
+        if self.patient_stop_time is not None and t[-1] >= self.patient_stop_time:
+            self.state.patient_request = True
+        log = run_ticks(self.physics, self.state, self.params, self.movement.at(t), c, k)
+        self.last_log = log
+        self.step_count += 1
+        terminated = self.state.done
+        err = (log.q_true - log.q_prescribed) * ERROR_SCALE
+        weights = np.where(PRISMATIC, TRANSLATION_WEIGHT, 1.0)
+        cost = float(np.sqrt(np.mean(np.sum((err * weights) ** 2, axis=1))))
+        terms = {"tracking": -cost / self.n_nominal,
+                 "stop": -STOP_COST * (self.n_nominal - self.step_count) / self.n_nominal if terminated else 0.0}
+        if terminated:
+            self.stop = {"kind": MODES[self.state.mode], "reason": self.state.reason,
+                         "time": self.state.tick * self.physics.dt}
+        info = self._info(terms)
+        return self._observation(), float(sum(terms.values())), bool(terminated), False, info
+
+    # ------------------------------------------------------------------------------ outputs
+    def _observation(self) -> np.ndarray:
+        log, obs = self.last_log, np.empty(OBS_SIZE, np.float32)
+        obs[obs_slice("track_err")] = log.q_prescribed[-1] - log.q_est[-1]
+        obs[obs_slice("joint_force")] = log.joint_force[-1]
+        obs[obs_slice("deviation")] = self.state.x
+        obs[obs_slice("u_damping")] = self.u_damping
+        obs[obs_slice("u_stiffness")] = self.u_stiffness
+        phase = 2 * math.pi * self.step_count / self.n_nominal
+        obs[-3:] = (math.sin(phase), math.cos(phase), self.step_count / self.n_nominal)
+        return obs
+
+    def _info(self, terms: dict[str, float] | None) -> dict[str, Any]:
+        log = self.last_log
+        c, k = self.cfg.assistance.gains(self.u_damping, self.u_stiffness)
+        shoulder, elbow = clinical_degrees(log.q_true[-1])
+        info = {"time": self.step_count * self.dt, "q_true": log.q_true[-1].copy(), "q_est": log.q_est[-1].copy(),
+                "q_demand": log.q_demand[-1].copy(), "q_prescribed": log.q_prescribed[-1].copy(),
+                "joint_force": log.joint_force[-1].copy(), "orthosis_force": log.force[-1].copy(),
+                "damping": c, "stiffness": k, "ik_residual": float(log.ik_residual.max()),
+                "demand_bounded_ticks": int(log.bounded.sum()), "mode": MODES[self.state.mode],
+                "shoulder_flexion_deg": float(shoulder), "elbow_flexion_deg": float(elbow), "stop": self.stop}
+        if terms is not None:
+            info.update({f"reward_{name}": value for name, value in terms.items()})
+        return info
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            if self._renderer is None:
+                self._renderer = mujoco.Renderer(self.physics.model, 480, 640)
+            self._renderer.update_scene(self.physics.data, camera="side")
+            return self._renderer.render().copy()
+        return None
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
+
+def percentile_or_subject_arm(cfg: IpamConfig, subject: str):
+    """ipam.yaml's percentile arms first (P05F, P95M), then subjects.yaml."""
+    from ..anthropometry import arm_geometry
+
+    if subject in cfg.percentile_arms:
+        return arm_geometry(cfg.percentile_arms[subject])
+    return subject_arm(subject)
+
+
+def table_iv_action(cfg: IpamConfig, case: int) -> np.ndarray:
+    """The fixed action of a Table IV test case (control.case_assistance), c at Table IV's value."""
+    from .control import case_assistance
+
+    c, k = cfg.assistance.table_iv(case_assistance(case))
+    u_c, u_k = cfg.assistance.actions(c, k)
+    return np.concatenate([u_c, u_k]).astype(np.float32)
