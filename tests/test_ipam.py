@@ -61,7 +61,7 @@ def test_jt_ik_converges_on_reachable_and_reports_unreachable():
     for q in _random_q(rng, 5):
         target = np.empty(6)
         am.orthosis_positions(q, arm, target)
-        assert 0.5 < am.stable_gain_bound(q, arm)
+        assert am.stable_gain_bound(q, arm) > 0.5
         q_ik, residual, iters = am.jt_ik(target, q + rng.normal(0, 0.02, 6), arm, 0.5, 1e-7, 400000)
         assert residual < 1e-7 and iters < 400000
         assert np.abs(q_ik - q).max() < 1e-3
@@ -167,7 +167,8 @@ def test_patient_stop_returns_to_rest():
             break
     assert terminated and info["stop"]["kind"] == "patient_stop"
     assert np.abs(info["q_demand"] - env.cfg.arm.rest_q).max() < 1e-12
-    assert 1.5 + env.cfg.patient_stop.duration - 0.1 <= info["stop"]["time"] <= 1.5 + env.cfg.patient_stop.duration + 0.1
+    expected = 1.5 + env.cfg.patient_stop.duration
+    assert expected - 0.1 <= info["stop"]["time"] <= expected + 0.1
 
 
 @pytest.mark.parametrize("env_id", ["IpamHandToMouth-P05F-v0", "IpamHandToMouth-P95M-v0"])

@@ -91,7 +91,8 @@ class IpamEnv(gym.Env):
                  config: IpamConfig | None = None):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode {render_mode!r} is not one of {self.metadata['render_modes']}")
-        if patient_stop_time is not None and not (isinstance(patient_stop_time, int | float) and patient_stop_time >= 0):
+        if patient_stop_time is not None and not (isinstance(patient_stop_time, int | float)
+                                                  and patient_stop_time >= 0):
             raise ValueError(f"patient_stop_time must be None or >= 0 s, got {patient_stop_time!r}")
         self.render_mode = render_mode
         self.cfg = cfg = config or default_config()
@@ -101,7 +102,7 @@ class IpamEnv(gym.Env):
         self.physics = IpamPhysics(cfg, percentile_or_subject_arm(cfg, subject), self.movement.q[0])
         ticks = cfg.control.control_rate / cfg.control.scheduler_rate
         if abs(ticks - round(ticks)) > 1e-9 or abs(self.physics.dt * cfg.control.control_rate - 1.0) > 1e-9:
-            raise ValueError("the control rate must equal 1 / timestep and be an integer multiple of the scheduler rate")
+            raise ValueError("the control rate must equal 1 / timestep and be a multiple of the scheduler rate")
         self.ticks_per_step = int(round(ticks))
         self.dt = self.ticks_per_step * self.physics.dt
         self.n_nominal = int(math.ceil(self.movement.duration / self.dt - 1e-9))

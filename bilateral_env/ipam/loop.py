@@ -16,7 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .arm_model import jt_ik, joint_forces
+from .arm_model import joint_forces, jt_ik
 from .control import admittance_tick
 from .physics import IpamPhysics
 from .watchdog import HARD, PATIENT, RUN, SOFT, WatchdogConfig, check_events, min_jerk, soft_stop_velocity

@@ -9,10 +9,11 @@ recording is replayed on arms of other sizes (FK with that arm's L_u1, L_u2, L_l
   pad and back, mainly shoulder flexion (theta4) and elbow flexion (theta6), the elbow's flexion
   concentrated about the midpoint, a little abduction, internal rotation, and shoulder elevation
   and protraction within 004 VI's +-20 mm.
-- ``record_therapist``: iPAM attached and passive (each UR5 yields to its cuff's force as a pure
-  damper in its task space, so the arm model plays no part in the robots' motion), the therapist's hands a PD on the script plus the arm's weight, applied to the arm in
-  MuJoCo; the recording is eq. 4's estimate of q from the robots' orthosis positions, as iPAM
-  records it.
+- ``record_therapist``: the scripted therapist leads the orthoses along the script (the robots in
+  position mode) while the arm's weight and Table V impedance act on the cuffs; the recording is
+  eq. 4's estimate of q from the robots' orthosis positions, as iPAM records it. NOT 004's passive
+  robots: recordings with the robots yielding to the cuff forces (a task-space damper, a joint-space
+  damper admittance, or servos off) went unstable near the top of the movement in this model; open.
 - ``Movement``: a recording (rate, samples) with linear interpolation, to and from YAML.
 """
 

@@ -18,8 +18,8 @@ from ..config import ConfigError, bounds, config_path, from_mapping, load_yaml
 from ..robots import IK_DAMPING, IK_MAX_STEP, JOINT_NAMES, RobotKinematics, RobotsConfig, serial_chain_ik
 from .arm_model import N_JOINTS, PRISMATIC, ArmParams, arm_params, orthosis_positions
 from .control import PER_DEG, AssistanceConfig
-from .watchdog import PatientStopConfig, WatchdogConfig
 from .scene import ROBOTS, ArmBody, IpamSceneConfig, build_scene
+from .watchdog import PatientStopConfig, WatchdogConfig
 
 SEED_IK_ITERS, SEED_IK_TOL = 300, 1e-10
 

@@ -1,0 +1,118 @@
+"""``bilateral-bench ipam-report --out DIR``: paper 004's three Table IV cases on the hand-to-mouth movement.
+
+Runs IpamHandToMouth-v0 (P50M) with each case's fixed gains (Table IV), and writes atomically:
+``report.md`` (joint RMS tracking errors per case, peaks, steps/s), ``cyclograms.png`` (shoulder
+flexion vs elbow flexion, 004 Fig. 6) and ``results.json``. Errors: true arm coordinates (MuJoCo)
+minus the prescribed movement, per 500 Hz tick, RMS over the movement, mm (d1, d2) and deg.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.atomic import atomic_directory
+
+JOINT_LABELS = ("d1 (mm)", "d2 (mm)", "theta3 abd (deg)", "theta4 sh. flex (deg)", "theta5 rot (deg)",
+                "theta6 elbow (deg)")
+FIG6_SHAPE = ("004 Fig. 6 (text, V): case 2's cyclogram is shifted left and compressed horizontally (less "
+              "shoulder flexion), elbow unaffected; case 3's is shifted down and compressed, less than case 2 "
+              "(lower elbow torques), shoulder unaffected; the coordination pattern is preserved.")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", type=Path, required=True, help="output directory (replaced atomically)")
+    parser.add_argument("--env-id", default="IpamHandToMouth-v0")
+
+
+def run_case(env_id: str, case: int) -> dict:
+    import gymnasium as gym
+
+    from bilateral_env.ipam.env import table_iv_action
+
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    u = env.unwrapped
+    action = table_iv_action(u.cfg, case)
+    q_true, q_p, steps, start = [], [], 0, time.perf_counter()
+    while True:
+        _, _, terminated, truncated, info = env.step(action)
+        q_true.append(u.last_log.q_true)
+        q_p.append(u.last_log.q_prescribed)
+        steps += 1
+        if terminated or truncated:
+            break
+    elapsed = time.perf_counter() - start
+    q_true, q_p = np.vstack(q_true), np.vstack(q_p)
+    scale = np.where(np.arange(6) < 2, 1000.0, 180.0 / np.pi)
+    err = (q_true - q_p) * scale
+    env.close()
+    return {"case": case, "steps": steps, "steps_per_s": steps / elapsed, "stop": info["stop"],
+            "rms": np.sqrt(np.mean(err**2, axis=0)).tolist(), "max_abs": np.abs(err).max(axis=0).tolist(),
+            "q_true": q_true, "q_prescribed": q_p}
+
+
+def cyclogram_png(results: list[dict]) -> bytes:
+    from matplotlib.figure import Figure
+
+    from bilateral_env.ipam.arm_model import clinical_degrees
+
+    fig = Figure(figsize=(5.5, 5), layout="constrained")
+    ax = fig.subplots()
+    sh, el = clinical_degrees(results[0]["q_prescribed"])
+    ax.plot(sh, el, "k:", label="prescribed (recording)")
+    for res, style in zip(results, ("C0-", "C1-", "C2-")):
+        sh, el = clinical_degrees(res["q_true"])
+        ax.plot(sh, el, style, label=f"case {res['case']}")
+        ax.plot(sh[0], el[0], "kD", ms=5)
+    ax.set_xlabel("shoulder flexion theta4 (deg)")
+    ax.set_ylabel("elbow flexion (deg, theta6 + 90)")
+    ax.set_title("Cyclograms of 004 Table IV's cases (cf. 004 Fig. 6); D = start")
+    ax.legend(loc="upper left")
+    ax.grid(alpha=0.3)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return buf.getvalue()
+
+
+def markdown(results: list[dict], env_id: str) -> str:
+    from bilateral_env.ipam.arm_model import clinical_degrees
+
+    lines = [f"# Paper 004's Table IV cases on the hand-to-mouth movement ({env_id})", "",
+             "Command: `bilateral-bench ipam-report --out DIR`. Errors: MuJoCo's arm coordinates minus the "
+             "prescribed (recorded) movement at every 500 Hz tick, RMS (max abs) over the 8 s movement.", "",
+             "| case | " + " | ".join(JOINT_LABELS) + " |", "|---" * 7 + "|"]
+    for r in results:
+        cells = [f"{a:.2f} ({b:.1f})" for a, b in zip(r["rms"], r["max_abs"])]
+        lines.append(f"| {r['case']} | " + " | ".join(cells) + " |")
+    lines += ["", "| case | peak shoulder flexion (deg) | peak elbow flexion (deg) | stop | env steps/s |",
+              "|---|---|---|---|---|"]
+    sh, el = clinical_degrees(results[0]["q_prescribed"])
+    lines.append(f"| prescribed | {sh.max():.1f} | {el.max():.1f} | - | - |")
+    for r in results:
+        sh, el = clinical_degrees(r["q_true"])
+        lines.append(f"| {r['case']} | {sh.max():.1f} | {el.max():.1f} | {r['stop']} | {r['steps_per_s']:.0f} |")
+    peaks = [clinical_degrees(r["q_true"]) for r in results]
+    (s1, e1), (s2, e2), (s3, e3) = ((a.max(), b.max()) for a, b in peaks)
+    lines += ["", "![cyclograms](cyclograms.png)", "", FIG6_SHAPE, "",
+              f"Measured here: case 2 lowers the peak shoulder flexion by {s1 - s2:.1f} deg and changes the "
+              f"elbow's by {e2 - e1:+.1f} deg; case 3 changes the peak elbow flexion by {e3 - e1:+.1f} deg and "
+              f"the shoulder's by {s3 - s1:+.1f} deg.", ""]
+    return "\n".join(lines)
+
+
+def main(args: argparse.Namespace) -> int:
+    results = [run_case(args.env_id, case) for case in (1, 2, 3)]
+    with atomic_directory(args.out) as tmp:
+        (tmp / "report.md").write_text(markdown(results, args.env_id))
+        (tmp / "cyclograms.png").write_bytes(cyclogram_png(results))
+        plain = [{k: v for k, v in r.items() if not isinstance(v, np.ndarray)} for r in results]
+        (tmp / "results.json").write_text(json.dumps({"env_id": args.env_id, "joints": JOINT_LABELS,
+                                                      "cases": plain}, indent=2))
+    print(f"wrote {args.out}/report.md, cyclograms.png, results.json")
+    return 0
