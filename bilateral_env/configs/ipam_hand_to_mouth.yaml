@@ -1,4 +1,4 @@
-# 004 Fig. 4 hand-to-mouth, recorded by benchmarks.ipam_report --record (movement.record_therapist) on P50M.
+# 004 Fig. 4 hand-to-mouth, recorded on P50M by bilateral_env.ipam.movement.record_therapist(IpamPhysics(cfg, P50M arm, rest_q), 8.0, 50.0).
 name: hand_to_mouth
 rate: 50.0
 source: scripted therapist leading iPAM, arm L_u1=0.304 m
