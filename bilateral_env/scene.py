@@ -148,16 +148,23 @@ def _add_compliance(grip: mujoco.MjsBody, handle: HandleSpec) -> None:
         grip.add_joint(type=mujoco.mjtJoint.mjJNT_SLIDE, axis=axis, stiffness=k, damping=c, armature=0.01)
 
 
+def limit_robot_joint(spec: mujoco.MjSpec, name: str, armature: float, torque: float) -> mujoco.MjsJoint:
+    """A UR joint's motor armature and torque limit, with gravity compensation routed through the
+    actuator (``actgravcomp``) so that it counts against the limit."""
+    joint = spec.joint(name)
+    joint.armature = armature
+    joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    joint.actfrcrange = [-torque, torque]
+    joint.actgravcomp = True
+    return joint
+
+
 def _add_servos(spec: mujoco.MjSpec, robot: RobotSpec, home_inertia: np.ndarray, phys: PhysicsConfig) -> None:
     """Position servos: kp = I w^2, kv = 2 zeta I w with I the joint's inertia at home (incl. armature)."""
     w, zeta = phys.servo_bandwidth, phys.servo_damping_ratio
     for name, armature, torque, inertia in zip(JOINT_NAMES, robot.armature, robot.joint_torque_limit,
                                                home_inertia):
-        joint = spec.joint(name)
-        joint.armature = armature
-        joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        joint.actfrcrange = [-torque, torque]
-        joint.actgravcomp = True
+        joint = limit_robot_joint(spec, name, armature, torque)
         # An integrated-velocity servo: the activation is the joint target, ramped inside MuJoCo by a
         # velocity command, so servoj's linear interpolation costs no Python per substep.
         act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)

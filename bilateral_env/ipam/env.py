@@ -9,10 +9,10 @@ import math
 from typing import Any
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from ..rendering import OffscreenRenderer
 from .arm_model import N_JOINTS, PRISMATIC, clinical_degrees
 from .loop import LoopState, loop_params, run_ticks
 from .movement import Movement
@@ -183,10 +183,9 @@ class IpamEnv(gym.Env):
 
     def render(self):
         if self.render_mode == "rgb_array":
-            if self._renderer is None:
-                self._renderer = mujoco.Renderer(self.physics.model, 480, 640)
-            self._renderer.update_scene(self.physics.data, camera="side")
-            return self._renderer.render().copy()
+            if self._renderer is None:   # the suite's framed camera, closed before the interpreter's teardown
+                self._renderer = OffscreenRenderer(self.physics.model, self.physics.data)
+            return self._renderer.render(self.physics.data)
         return None
 
     def close(self):

@@ -37,7 +37,7 @@ import numpy as np
 from ..anthropometry import ArmGeometry, cylinder_inertia
 from ..config import ConfigError, bounds
 from ..robots import JOINT_NAMES, HandleSpec, RobotSpec, handle_parts
-from ..scene import _robot_spec_from_urdf
+from ..scene import _robot_spec_from_urdf, limit_robot_joint
 from .arm_model import JOINTS, PRISMATIC, TABLE_I_ALPHA, TABLE_I_THETA_OFFSET
 
 ROBOTS = ("upper", "lower")     # the robot at the upper-arm orthosis, the one at the forearm orthosis
@@ -189,11 +189,7 @@ def _robot_spec(scene: IpamSceneConfig, spec_robot: RobotSpec, seed_inertia: np.
     w, zeta = scene.servo_bandwidth, scene.servo_damping_ratio
     for name, armature, torque, inertia in zip(JOINT_NAMES, spec_robot.armature, spec_robot.joint_torque_limit,
                                                seed_inertia):
-        joint = spec.joint(name)
-        joint.armature = armature
-        joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        joint.actfrcrange = [-torque, torque]
-        joint.actgravcomp = True
+        joint = limit_robot_joint(spec, name, armature, torque)
         act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         i_total = inertia + armature
         act.set_to_position(kp=i_total * w**2, kv=2 * zeta * i_total * w)
