@@ -28,7 +28,7 @@ MEMORY_SCRIPT = """
 import sys, numpy as np, gymnasium as gym, bilateral_env
 env = gym.make(sys.argv[1]); env.reset(seed=0)
 a = np.zeros(env.action_space.shape, np.float32)
-for _ in range(env.spec.max_episode_steps): env.step(a)
+for _ in range(env.unwrapped.n_nominal): env.step(a)
 assert 'torch' not in sys.modules
 # VmHWM, the peak RSS of this process image: ru_maxrss would carry the parent's over fork and exec
 print(next(int(line.split()[1]) for line in open('/proc/self/status') if line.startswith('VmHWM')) / 1024)
@@ -106,7 +106,7 @@ def measure_env(env_id: str, steps: int, repeats: int, block: int = 10) -> dict:
 
     env = gym.make(env_id)
     u = env.unwrapped
-    steps = min(steps, env.spec.max_episode_steps)
+    steps = min(steps, u.n_nominal)
     _time_interleaved(env, min(steps, 2 * block), block)   # warm-up: first calls load the compiled kernels
     runs = [_time_interleaved(env, steps, block) for _ in range(repeats)]
     env_times, floor_times, static_times = ([r[i] for r in runs] for i in range(3))
@@ -153,6 +153,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from benchmarks.atomic import atomic_write_bytes, check_output_file
+
+    if args.json:
+        check_output_file(args.json, "--json")
     rows = []
     for env_id in args.envs:
         row = measure_env(env_id, args.steps, args.repeats)
@@ -175,7 +179,5 @@ def main(args: argparse.Namespace) -> int:
         print(format_recording_perf(recording))
         result["recording"] = recording
     if args.json:
-        from benchmarks.atomic import atomic_write_bytes
-
         atomic_write_bytes(Path(args.json), json.dumps(result, indent=2, default=float).encode())
     return 0

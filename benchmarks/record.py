@@ -4,14 +4,23 @@
         --out episode.rrd [--spawn] [--video episode.mp4] [--max-steps N]
 
 Heavy modules (gymnasium envs, rerun, imageio) are imported inside the functions, so that the CLI's
-parser stays fast to build.
+parser stays fast to build. A video is encoded as the episode runs, one frame per step (no frames
+held in memory), with a progress bar on stderr.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import numpy as np
+
+from bilateral_env.config import UserError
 
 VIDEO_FPS = 10  # the control loop's rate: one frame per step plays the episode in real time
 
@@ -27,7 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
     parser.add_argument("--out", type=Path, default=None, help="write the rerun recording to this .rrd file")
     parser.add_argument("--spawn", action="store_true", help="open the rerun viewer (needs a display)")
-    parser.add_argument("--video", type=Path, default=None, help="write an mp4 of the episode (10 fps)")
+    parser.add_argument("--video", type=Path, default=None,
+                        help="write an mp4 of the episode (10 fps, 640 x 480; a progress bar on stderr)")
     parser.add_argument("--max-steps", type=int, default=None,
                         help="end the episode (a time-limit truncation) after N steps (default: the whole exercise)")
 
@@ -43,45 +53,69 @@ def env_id_for(protocol: str, exercise: str | None) -> str:
     return matches[0]
 
 
-def write_video(path: Path, frames: list) -> None:
+@contextlib.contextmanager
+def video_stream(path: Path, total_frames: int | None) -> Iterator[Callable[[np.ndarray], None]]:
+    """Yield ``append(frame)``, which encodes one frame into the mp4 at ``path`` at once: no frame is
+    kept, so memory stays flat over any episode length. A progress bar counts the frames on stderr;
+    ``path`` appears only when the video is complete (benchmarks.atomic), never half-written."""
     import imageio.v2 as imageio
+    from tqdm import tqdm
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with imageio.get_writer(path, fps=VIDEO_FPS, codec="libx264", format="FFMPEG") as writer:
-        for frame in frames:
+    from benchmarks.atomic import atomic_path
+
+    with (atomic_path(path) as tmp, tqdm(total=total_frames, unit="frame", desc=f"video {path.name}",
+                                          file=sys.stderr) as progress,
+          imageio.get_writer(tmp, fps=VIDEO_FPS, codec="libx264", format="FFMPEG") as writer):
+        def append(frame: np.ndarray) -> None:
             writer.append_data(frame)
+            progress.update()
+
+        yield append
 
 
-def _check_outputs(args: argparse.Namespace) -> str | None:
+def record_episode(env: Any, policy: Any, args: argparse.Namespace) -> Any:
+    """The rollout, with one rgb_array frame streamed to ``args.video`` after the reset and each step."""
+    from benchmarks.rollout import rollout
+
+    if args.video is None:
+        return rollout(env, policy, args.seed)
+    steps = env.unwrapped.n_nominal if args.max_steps is None else min(args.max_steps, env.unwrapped.n_nominal)
+    with video_stream(args.video, total_frames=steps + 1) as append:
+        return rollout(env, policy, args.seed, on_step=lambda _k, _info: append(env.render()))
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """UserError naming the first output that cannot be written (before the episode is rendered)."""
+    from benchmarks.atomic import check_output_file
+
     if args.max_steps is not None and args.max_steps < 1:
-        return f"--max-steps must be at least 1, got {args.max_steps}"
+        raise UserError(f"--max-steps must be at least 1, got {args.max_steps}")
     if args.out is None and not args.spawn and args.video is None:
-        return "nothing to write: give --out FILE.rrd, --spawn or --video FILE.mp4"
+        raise UserError("nothing to write: give --out FILE.rrd, --spawn or --video FILE.mp4")
+    for path, flag in ((args.out, "--out"), (args.video, "--video")):
+        if path is not None:
+            check_output_file(path, flag)
     if args.spawn:
-        from bilateral_env.recording import display_available
+        from bilateral_env.rendering import display_available
 
         if not display_available():
-            return ("--spawn needs a display to open the rerun viewer (no DISPLAY or WAYLAND_DISPLAY); "
-                    "write a file with --out FILE.rrd and open it with `rerun FILE.rrd` where a display exists")
-    return None
+            raise UserError("--spawn needs a display to open the rerun viewer (no DISPLAY or WAYLAND_DISPLAY); "
+                            "write a file with --out FILE.rrd and open it with `rerun FILE.rrd` where a display "
+                            "exists")
 
 
 def main(args: argparse.Namespace) -> int:
-    problem = _check_outputs(args)
-    if problem:
-        print(f"bilateral-bench record: {problem}", file=sys.stderr)
-        return 2
+    check_outputs(args)
     import gymnasium as gym
 
     import bilateral_env  # noqa: F401  (registers the env ids)
-    from benchmarks.rollout import load_policy, rollout
+    from benchmarks.rollout import load_policy
 
     try:
         env_id = env_id_for(args.protocol, args.exercise)
         policy = load_policy(args.policy)
-    except (ValueError, FileNotFoundError, ImportError) as exc:
-        print(f"bilateral-bench record: {exc}", file=sys.stderr)
-        return 2
+    except (ValueError, ImportError) as exc:
+        raise UserError(str(exc)) from exc
     limit = {} if args.max_steps is None else {"max_episode_steps": args.max_steps}
     env = gym.make(env_id, subject=args.subject, render_mode="rgb_array" if args.video else None, **limit)
     if args.out is not None or args.spawn:
@@ -90,15 +124,10 @@ def main(args: argparse.Namespace) -> int:
         if args.out is not None:
             args.out.parent.mkdir(parents=True, exist_ok=True)
         env = RerunRecorder(env, path=args.out, spawn=args.spawn)
-    frames = []
-    # One rgb_array frame after the reset and after each step.
-    on_step = (lambda _k, _info: frames.append(env.render())) if args.video else None
     try:
-        episode = rollout(env, policy, args.seed, on_step=on_step)
+        episode = record_episode(env, policy, args)
     finally:
         env.close()
-    if args.video:
-        write_video(args.video, frames)
     written = [str(p) for p in (args.out, args.video) if p is not None]
     print(f"{env_id} {args.subject} {args.policy} seed {args.seed}: {episode.steps} steps, return "
           f"{episode.score:.3f}, safety stop: {episode.safety_stop}; wrote {', '.join(written) or 'nothing'}")

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 
 from . import layout, metrics
 from .admittance import AdmittanceState
@@ -22,7 +22,9 @@ from .config import ConfigError, replace_checked
 from .intention import fatigue_capacity, spasm_levels
 from .patient import Behaviour, PatientConfig, PatientModel, spasm_dofs
 from .physics import Configs, Physics, default_configs
-from .protocols import BEHAVIOURS, Protocol, desired_trajectory, get_protocol
+from .protocols import BEHAVIOURS, Protocol, get_protocol
+from .rendering import OffscreenRenderer, check_human_rendering
+from .training import TrainingSetup
 from .trajectories import episode_steps, exercise_duration
 
 
@@ -79,7 +81,17 @@ class BilateralRehabEnv(gym.Env):
     - ``patient``: overrides of configs/patient.yaml, e.g. ``{"reaction_delay": 0.2}``; nested keys
       as nested dicts. Validated: a misspelt key or out-of-range value raises ConfigError.
     - ``control_rate``: high-level loop rate, Hz (default 10); ``servo_rate``: 500 or 125 Hz.
-    - ``render_mode``: None, "rgb_array" or "human".
+    - ``mode``: "bilateral" (default) or "unilateral" (paper 002 section 3; passive and active only): the
+      master robot holds the unaffected hand at rest, out of the loop, and the score's per-hand errors
+      are the affected hand's (bilateral_env/training.py).
+    - ``coupling``: c in [0, 1] (default 1, bilateral only): DT_master = RT + dp_m + c dp_s and DT_slave
+      = RT + c dp_m + dp_s; c = 1 is 000 eq. 7. ``gravity_support``: s in [0, 1] (default 0), the share
+      of the arm's weight not carried by the patient that the system compensates (002 2.3.4).
+      ``session``: 1..12 sets both by 002's programme (1.0 falling 0.1 per session to 0).
+    - ``render_mode``: None, "rgb_array" (480 x 640 x 3 uint8 frames from a camera framed on both robots,
+      both handles and the patient; headless, ``import bilateral_env`` sets ``MUJOCO_GL=osmesa`` where no
+      display exists and MUJOCO_GL is unset) or "human" (MuJoCo's viewer window; RuntimeError at
+      construction where there is no display).
 
     ## Action
     12 values in [-1, 1]: the normalised delta B and delta K per arm and axis (layout.py). The env
@@ -89,7 +101,9 @@ class BilateralRehabEnv(gym.Env):
 
     ## Observation
     45 float32 values (layout.py): per arm force, its derivative, admittance state, tracking error and
-    gains; then the exercise phase. A copy, sharing no memory with MjData.
+    gains; then the exercise phase. A copy, sharing no memory with MjData. Unnormalised, in SI units
+    (forces of tens of N beside gains of thousands): normalise them for learning, e.g. with SB3's
+    VecNormalize as ``bilateral-bench train`` does.
 
     ## Rewards
     Minus the step's cost, a weighted sum of errors in physical units chosen per protocol family
@@ -103,9 +117,22 @@ class BilateralRehabEnv(gym.Env):
     intention.PHASES: rest, move, hold), ``info["effort"]``, ``info["capacity"]`` (fatigue) and
     ``info["spasm"]`` (per arm): what a privileged oracle reads; no policy observes them.
 
+    ## Starting state
+    Deterministic: the handles at the reference's start, the patient's arms settled there at rest, the
+    F/T sensors tared and the admittance at rest, so the reset observation and info are the same for
+    every seed. The seed draws what follows: the sensors' bias (drift since the tare) and the patient's
+    tremor and motor noise (every id); the intended path (the active protocols; with the adaptive
+    patient also the self protocols); the spasms (the adaptive patient, at stages that have them);
+    and, at every step, the command link's latencies and the sensors' noise.
+
     ## Episode end
-    Truncation only through ``max_episode_steps`` at registration (the exercise's length); termination
-    only by the safety watchdog, with the reason in ``info["safety_stop"]``.
+    Truncation at the exercise's end, by the env itself: after ``n_nominal`` steps (the exercise's
+    duration x ``control_rate``; ``bilateral_env.episode_steps``), so ``exercise=`` and ``control_rate=``
+    given to ``gym.make`` set the length. The ids register no ``max_episode_steps``;
+    ``gym.make(..., max_episode_steps=N)`` adds a TimeLimit that ends episodes earlier, never later
+    (the exercise has no reference beyond its end). ``step`` past the end, or before the first
+    ``reset``, raises ``gymnasium.error.ResetNeeded``. Termination only by the safety watchdog, with the
+    reason in ``info["safety_stop"]``.
 
     ## Version History
     - v0: initial release. Later in v0, the same model compiled with numba: rollouts move at the IK
@@ -114,9 +141,16 @@ class BilateralRehabEnv(gym.Env):
       (physics.py, protocols.py, each compiled kernel beside its model): bit-identical, except that the
       start pose now comes from the compiled IK and posture difference (episode scores by < 1e-10).
     - Stage variants registered as ids (``BilateralActive-Stage5-v0``, ...).
+    - 002's training modes and programme as keyword arguments (``mode``, ``coupling``,
+      ``gravity_support``, ``session``); the defaults keep every rollout bit-identical.
     - The benchmark's score replaces the composite exp(-e) score (issue 11); the action's gain range
       widens (geometric map); the hand impedance has an undelayed intrinsic share.
     - v1: the adaptive patient (``behaviour="adaptive"``), the benchmark's ids.
+    - v0 and v1, interface only (issue 14; rollouts bit-identical): the env truncates at its exercise's
+      end instead of a registered TimeLimit (``env.spec.max_episode_steps`` is None; the length is
+      ``env.unwrapped.n_nominal``), ``step`` before ``reset`` raises ResetNeeded, "human" rendering
+      without a display raises at construction, rgb_array frames come from a camera framed on the
+      scene (the model's "overview" camera is gone) at a lighter shadow and multisampling quality.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
@@ -124,12 +158,16 @@ class BilateralRehabEnv(gym.Env):
     def __init__(self, protocol: str = "active", exercise: str | None = None, subject: str = "S5",
                  stage: int | None = None, master: str = "ur10", patient: dict[str, Any] | None = None,
                  behaviour: str = "paper", control_rate: float = 10.0, servo_rate: float = 500.0,
-                 render_mode: str | None = None, configs: Configs | None = None):
+                 mode: str = "bilateral", coupling: float | None = None, gravity_support: float | None = None,
+                 session: int | None = None, render_mode: str | None = None, configs: Configs | None = None):
         self.protocol = get_protocol(protocol)
         self.options = opts = EnvOptions.validated(self.protocol, exercise, subject, stage, master, behaviour,
                                                    control_rate, servo_rate)
+        self.training = TrainingSetup.validated(mode, coupling, gravity_support, session, self.protocol.has_reference)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode {render_mode!r} is not one of {self.metadata['render_modes']}")
+        if render_mode == "human":
+            check_human_rendering()
         self.render_mode = render_mode
         self.configs = configs or default_configs()
         self.patient_cfg = patient_config_with(self.configs.patient, patient or {})
@@ -137,7 +175,8 @@ class BilateralRehabEnv(gym.Env):
         self.arm_profiles = (self.patient_cfg.unaffected, self.patient_cfg.stage(opts.stage))   # (unaffected, affected)
         self.physics = Physics(self.configs, subject=opts.subject, master=opts.master,
                                affected=self.patient_cfg.stage(opts.stage), patient_cfg=self.patient_cfg,
-                               control_rate=opts.control_rate, servo_rate=opts.servo_rate)
+                               control_rate=opts.control_rate, servo_rate=opts.servo_rate,
+                               system_support=self.training.gravity_support)
         self.dt = self.physics.dt
         self.mirror = self.protocol.mirror_map(*self.physics.shoulders)
         self.n_nominal = episode_steps(self.configs.exercises, opts.exercise, opts.control_rate)
@@ -146,6 +185,7 @@ class BilateralRehabEnv(gym.Env):
         self.admittance = AdmittanceState()
         self.observation_space = spaces.Box(-np.inf, np.inf, (layout.OBS_SIZE,), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (layout.ACTION_SIZE,), np.float32)
+        self.step_count: int | None = None   # None until the first reset
         self._renderer = None
         self._viewer = None
 
@@ -184,9 +224,9 @@ class BilateralRehabEnv(gym.Env):
         neural_dt = self.physics.neural_dt
         n = int(round(exercise_duration(self.configs.exercises, self.options.exercise) / neural_dt)) + 2
         t = np.arange(n) * neural_dt
-        self.intention = self.protocol.intention(t, self._reference_at(t), self.configs.exercises,
-                                                 self.options.exercise, self.patient_cfg, self.options.subject,
-                                                 self.options.behaviour, rng)
+        intention = self.protocol.intention(t, self._reference_at(t), self.configs.exercises, self.options.exercise,
+                                            self.patient_cfg, self.options.subject, self.options.behaviour, rng)
+        self.intention = self.training.intention(intention, self.reference_path[0])
         p_master, p_slave = self.intention.master, self.intention.slave
         self._intended_master_frame = np.stack([p_master, p_slave], axis=1)
         self.intended = np.stack([p_master, self.mirror.to_slave(p_slave)], axis=1)
@@ -218,17 +258,14 @@ class BilateralRehabEnv(gym.Env):
         self.force_obs = np.zeros((2, 3))
         self.dforce_obs = np.zeros((2, 3))
         self.force_true = np.zeros((2, 3))
-        self.desired = self.reference_path[0].copy()
+        self.desired = np.stack([self.reference_path[0]] * 2)   # (master's, slave's before the mirror map)
         self.handle_history: list[np.ndarray] = []   # the last 4 post-step handle positions, master's frame
         self.patient.start(self.physics.hand_positions())
         self.physics.start_servo(self.q_target)
 
     # ------------------------------------------------------------------------------ step
     def step(self, action):
-        if self.step_count >= self.n_nominal:
-            raise ValueError(f"the {self.options.exercise!r} exercise is over after {self.n_nominal} steps; make "
-                             f"this env with max_episode_steps={self.n_nominal} (the id registered for the "
-                             "exercise does) and reset it")
+        self._check_episode_running()
         a = layout.validated_action(action)
         damping, stiffness = self.configs.admittance.gains(*layout.gains_from_action(a))
         self.damping, self.stiffness = damping, self.protocol.effective_stiffness(stiffness)
@@ -238,7 +275,8 @@ class BilateralRehabEnv(gym.Env):
                                 self.force_obs, self.damping, self.stiffness, self.dt)
         k = self.step_count + 1
         dp = self.admittance.dp
-        self.desired = desired_trajectory(self.reference_path[min(k, self.n_nominal)], dp[0], dp[1])
+        self.desired = self.training.desired(self.reference_path[min(k, self.n_nominal)], dp[0], dp[1],
+                                             self.reference_path[0])
         q_new = physics.robot_targets(self.desired, self.mirror.R, self.mirror.t, self.q_target, self.q_target_previous)
         result = physics.simulate_period(q_new, self.step_count, self.patient, self.mirror.R, self.np_random)
         self.q_target_previous, self.q_target = self.q_target, q_new
@@ -265,7 +303,16 @@ class BilateralRehabEnv(gym.Env):
         info.update({f"metric_{term}_{unit}": errors[term] for term, unit in metrics.ERROR_UNITS.items()})
         if self.render_mode == "human":
             self.render()
-        return obs, reward, stop is not None, False, info
+        # The env's own time limit: the exercise's reference ends here, whatever kwargs set its length.
+        truncated = k == self.n_nominal
+        return obs, reward, stop is not None, truncated, info
+
+    def _check_episode_running(self) -> None:
+        if self.step_count is None:
+            raise ResetNeeded("Cannot call env.step() before calling env.reset()")
+        if self.step_count >= self.n_nominal:
+            raise ResetNeeded(f"Cannot call env.step() after the episode's end: the {self.options.exercise!r} "
+                              f"exercise ended after {self.n_nominal} steps (truncated); call env.reset()")
 
     # ------------------------------------------------------------------------------ outputs
     def _signals(self) -> dict[str, np.ndarray]:
@@ -284,7 +331,8 @@ class BilateralRehabEnv(gym.Env):
         jerk = [metrics.last_jerk(p_t[r], p_t1[r], p_t2[r], p_t3[r], self.dt) for r in range(2)]
         reference = self.protocol.reference_sample(self.reference_path, min(self.step_count, self.n_nominal))
         errors = metrics.step_errors(reference=reference, master=s["master"], slave_mapped=s["slave_mapped"],
-                                     intended=s["intended"], force=s["force"], jerk=jerk)
+                                     intended=s["intended"], force=s["force"], jerk=jerk,
+                                     handle_weights=self.training.handle_weights())
         return {term: float(value) for term, value in errors.items()}
 
     def _observation(self, signals: dict[str, np.ndarray]) -> np.ndarray:
@@ -293,7 +341,7 @@ class BilateralRehabEnv(gym.Env):
         obs = np.empty(layout.OBS_SIZE, np.float32)
         per_role = obs[:layout.PHASE_SLICE.start].reshape(2, -1)   # (2, 21) in layout.ROLE_FIELDS order
         fields = (self.force_obs, self.dforce_obs, self.admittance.dp, self.admittance.dv,
-                  self.desired[None] - measured, self.damping, self.stiffness)
+                  self.desired - measured, self.damping, self.stiffness)
         for j, field in enumerate(fields):
             per_role[:, 3 * j:3 * j + 3] = field
         phase = 2 * np.pi * self.step_count / max(self.n_nominal, 1)
@@ -305,8 +353,8 @@ class BilateralRehabEnv(gym.Env):
         info = {
             "time": self.step_count * self.dt,
             "reference": self.protocol.reference_sample(self.reference_path, k),
-            "desired": self.desired.copy(),
-            "desired_slave": self.mirror.to_slave(self.desired),
+            "desired": self.desired[0].copy(),
+            "desired_slave": self.mirror.to_slave(self.desired[1]),
             "master": s["master"], "slave": s["slave"], "slave_mapped": s["slave_mapped"],
             "force": s["force"], "force_measured": self.force_obs.copy(), "intended": s["intended"],
             "velocity": s["velocity"], "damping": self.damping.copy(), "stiffness": self.stiffness.copy(),
@@ -323,16 +371,23 @@ class BilateralRehabEnv(gym.Env):
     def render(self):
         if self.render_mode == "rgb_array":
             if self._renderer is None:
-                self._renderer = mujoco.Renderer(self.model, 480, 640)
-            self._renderer.update_scene(self.data, camera="overview")
-            return self._renderer.render().copy()
+                self._renderer = OffscreenRenderer(self.model, self.data, also=self._hand_paths())
+            return self._renderer.render(self.data)
         if self.render_mode == "human":
             if self._viewer is None:
-                from mujoco import viewer  # needs a display
+                from mujoco import viewer  # needs a display (checked at construction)
 
                 self._viewer = viewer.launch_passive(self.model, self.data)
             self._viewer.sync()
         return None
+
+    def _hand_paths(self) -> np.ndarray:
+        """Where the hands go (world frame): both hands' reference and, once an episode is drawn, the
+        patient's intended paths; the camera keeps them in view (a flexion raises the hands 0.47 m)."""
+        paths = [self.reference_path, self.mirror.to_slave(self.reference_path)]
+        if self.step_count is not None:
+            paths.append(self.intended.reshape(-1, 3))
+        return np.concatenate(paths)
 
     def close(self):
         if self._renderer is not None:
