@@ -36,6 +36,7 @@ SUBCOMMANDS = {
     "benchmark": ("benchmarks.benchmark", "reference policies and agents on held-out patients: normalised scores"),
     "search-references": ("benchmarks.search_references", "search the best fixed gains and the oracle's table"),
     "ipam-report": ("benchmarks.ipam_report", "paper 004's Table IV cases: cyclograms, tracking errors"),
+    "records": ("benchmarks.ipam_records", "paper 004's patient records (SQLite): list, show, replay, add"),
 }
 
 

@@ -11,12 +11,11 @@ from __future__ import annotations
 import argparse
 import io
 import json
-import time
 from pathlib import Path
 
 import numpy as np
 
-from benchmarks.atomic import atomic_directory
+from benchmarks.atomic import atomic_directory, check_output_dir
 
 JOINT_LABELS = ("d1 (mm)", "d2 (mm)", "theta3 abd (deg)", "theta4 sh. flex (deg)", "theta5 rot (deg)",
                 "theta6 elbow (deg)")
@@ -34,27 +33,15 @@ def run_case(env_id: str, case: int) -> dict:
     import gymnasium as gym
 
     from bilateral_env.ipam.env import table_iv_action
+    from bilateral_env.ipam.episode import run_fixed, tracking_errors
 
-    env = gym.make(env_id)
-    env.reset(seed=0)
-    u = env.unwrapped
-    action = table_iv_action(u.cfg, case)
-    q_true, q_p, steps, start = [], [], 0, time.perf_counter()
-    while True:
-        _, _, terminated, truncated, info = env.step(action)
-        q_true.append(u.last_log.q_true)
-        q_p.append(u.last_log.q_prescribed)
-        steps += 1
-        if terminated or truncated:
-            break
-    elapsed = time.perf_counter() - start
-    q_true, q_p = np.vstack(q_true), np.vstack(q_p)
-    scale = np.where(np.arange(6) < 2, 1000.0, 180.0 / np.pi)
-    err = (q_true - q_p) * scale
+    env = gym.make(env_id).unwrapped
+    episode = run_fixed(env, table_iv_action(env.cfg, case), seed=0)
     env.close()
-    return {"case": case, "steps": steps, "steps_per_s": steps / elapsed, "stop": info["stop"],
-            "rms": np.sqrt(np.mean(err**2, axis=0)).tolist(), "max_abs": np.abs(err).max(axis=0).tolist(),
-            "q_true": q_true, "q_prescribed": q_p}
+    rms, max_abs = tracking_errors(episode.q_true, episode.q_prescribed)
+    return {"case": case, "steps": episode.steps, "steps_per_s": episode.steps / episode.elapsed,
+            "stop": episode.stop, "rms": rms.tolist(), "max_abs": max_abs.tolist(), "q_true": episode.q_true,
+            "q_prescribed": episode.q_prescribed}
 
 
 def cyclogram_png(results: list[dict]) -> bytes:
@@ -107,6 +94,7 @@ def markdown(results: list[dict], env_id: str) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
+    check_output_dir(args.out, "--out")
     results = [run_case(args.env_id, case) for case in (1, 2, 3)]
     with atomic_directory(args.out) as tmp:
         (tmp / "report.md").write_text(markdown(results, args.env_id))

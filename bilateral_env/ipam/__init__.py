@@ -6,7 +6,8 @@
 - ``scene``/``physics``: MuJoCo: the arm's six joints and two UR5s holding the orthosis centres.
 - ``movement``: the therapist-recorded movement (record, store, replay on other arm sizes).
 - ``watchdog``: 004 III.C's soft and hard shutdowns and the patient's stop.
-- ``records``: the patients' records in SQLite (004 III.A).
+- ``episode``: one episode at fixed gains and its measures (the Table IV report's and the records').
+- ``records``: the patients' records in SQLite (004 II.A.1, III.A).
 - ``env``: the Gymnasium env (``IpamHandToMouth-v0``).
 
 Nothing heavy is imported here.
