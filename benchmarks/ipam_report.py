@@ -27,15 +27,17 @@ FIG6_SHAPE = ("004 Fig. 6 (text, V): case 2's cyclogram is shifted left and comp
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True, help="output directory (replaced atomically)")
     parser.add_argument("--env-id", default="IpamHandToMouth-v0")
+    parser.add_argument("--movement-file", type=Path, default=None,
+                        help="a Movement YAML to run instead of the committed hand-to-mouth recording")
 
 
-def run_case(env_id: str, case: int) -> dict:
+def run_case(env_id: str, case: int, movement=None) -> dict:
     import gymnasium as gym
 
     from bilateral_env.ipam.env import table_iv_action
     from bilateral_env.ipam.episode import run_fixed, tracking_errors
 
-    env = gym.make(env_id).unwrapped
+    env = gym.make(env_id, movement=movement).unwrapped   # None: the committed recording
     episode = run_fixed(env, table_iv_action(env.cfg, case), seed=0)
     env.close()
     rms, max_abs = tracking_errors(episode.q_true, episode.q_prescribed)
@@ -67,12 +69,13 @@ def cyclogram_png(results: list[dict]) -> bytes:
     return buf.getvalue()
 
 
-def markdown(results: list[dict], env_id: str) -> str:
+def markdown(results: list[dict], env_id: str, movement) -> str:
     from bilateral_env.ipam.arm_model import clinical_degrees
 
     lines = [f"# Paper 004's Table IV cases on the hand-to-mouth movement ({env_id})", "",
              "Command: `bilateral-bench ipam-report --out DIR`. Errors: MuJoCo's arm coordinates minus the "
-             "prescribed (recorded) movement at every 500 Hz tick, RMS (max abs) over the 8 s movement.", "",
+             f"prescribed (recorded) movement at every 500 Hz tick, RMS (max abs) over the {movement.duration:g} s "
+             f"movement ({movement.name}: {movement.source}).", "",
              "| case | " + " | ".join(JOINT_LABELS) + " |", "|---" * 7 + "|"]
     for r in results:
         cells = [f"{a:.2f} ({b:.1f})" for a, b in zip(r["rms"], r["max_abs"])]
@@ -94,13 +97,16 @@ def markdown(results: list[dict], env_id: str) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
+    from bilateral_env.ipam.movement import Movement
+
     check_output_dir(args.out, "--out")
-    results = [run_case(args.env_id, case) for case in (1, 2, 3)]
+    movement = Movement.load(args.movement_file)
+    results = [run_case(args.env_id, case, movement) for case in (1, 2, 3)]
     with atomic_directory(args.out) as tmp:
-        (tmp / "report.md").write_text(markdown(results, args.env_id))
+        (tmp / "report.md").write_text(markdown(results, args.env_id, movement))
         (tmp / "cyclograms.png").write_bytes(cyclogram_png(results))
         plain = [{k: v for k, v in r.items() if not isinstance(v, np.ndarray)} for r in results]
-        (tmp / "results.json").write_text(json.dumps({"env_id": args.env_id, "joints": JOINT_LABELS,
-                                                      "cases": plain}, indent=2))
+        (tmp / "results.json").write_text(json.dumps({"env_id": args.env_id, "movement": movement.name,
+                                                      "joints": JOINT_LABELS, "cases": plain}, indent=2))
     print(f"wrote {args.out}/report.md, cyclograms.png, results.json")
     return 0

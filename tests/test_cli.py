@@ -49,6 +49,9 @@ OUTPUT_CASES = [
     ("record", ["--max-steps", "2", "--video", "{under}/ep.mp4"], "--video"),
     ("perf", ["--envs", "BilateralActive-v0", "--json", "{under}/perf.json"], "--json"),
     ("search-references", ["--out", "{under}/references.yaml"], "--out"),
+    ("ipam-report", ["--out", "{under}"], "--out"),
+    ("records", ["--db", "{tmp}/r.db", "replay", "1", "--out", "{under}"], "--out"),
+    ("records", ["--db", "{under}/r.db", "add-patient", "--name", "a", "--arm", "P50M"], "--db"),
 ]
 
 
