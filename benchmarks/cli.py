@@ -22,6 +22,7 @@ SUBCOMMANDS = {
     "compare": ("benchmarks.compare", "compare baselines and trained agents on held-out subjects"),
     "benchmark": ("benchmarks.benchmark", "reference policies and agents on held-out patients: normalised scores"),
     "search-references": ("benchmarks.search_references", "search the best fixed gains and the oracle's table"),
+    "swivel-report": ("benchmarks.swivel_report", "002's swivel-angle predictors against the simulated patient"),
 }
 
 

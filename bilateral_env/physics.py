@@ -111,6 +111,7 @@ class Indices:
         self.strap = np.array([model.eq(f"{r}_strap").id for r in ROLES])
         self.upper_body = np.array([model.body(f"{r}_arm_upper").id for r in ROLES])
         self.arm_chain = np.array([[model.body(f"{r}_arm_upper").id, model.body(f"{r}_arm_lower").id] for r in ROLES])
+        self.arm_bodies = np.array([[model.body(f"{r}_arm_{b}").id for b in ("upper", "lower", "hand")] for r in ROLES])
         self.all_robot_qpos = np.concatenate([self.robot_qpos[r] for r in ROLES])
         self.all_arm_qpos = np.stack([self.arm_qpos[r] for r in ROLES])
         self.all_arm_dof = np.stack([self.arm_dof[r] for r in ROLES])
@@ -408,6 +409,11 @@ class Physics:
     def hand_positions(self) -> np.ndarray:
         """The patient's hand sites (unaffected, affected), world frame, (2, 3) copy."""
         return self.data.site_xpos[self.idx.hand_site].copy()
+
+    def arm_joint_centres(self) -> np.ndarray:
+        """The patient's shoulder, elbow and wrist centres (unaffected, affected), world frame, (2, 3, 3)
+        copy: the points of the swivel angle (002 eqs. 1-2; swivel.py)."""
+        return self.data.xpos[self.idx.arm_bodies].copy()
 
     def arm_angles(self) -> np.ndarray:
         """Patient joint angles in 002 Table 1's order (unaffected, affected), (2, 7) (arm.py)."""

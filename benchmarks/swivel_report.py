@@ -1,0 +1,298 @@
+"""``bilateral-bench swivel-report``: 002's swivel-angle predictors against the simulated patient's arm.
+
+    bilateral-bench swivel-report --out docs/results/swivel [--quick] [--workers 2]
+
+Each episode of the design (env ids x subjects, one seed, the fuzzy baseline) records the shoulder,
+elbow and wrist centres of both arms at every control step; the affected arm's measured swivel (002
+eqs. 1-2, shoulder-wrist axis) is then predicted by each redundancy resolution of bilateral_env/swivel.py:
+I (motion efficiency toward the mouth), II (minimum joint work) and III (minimum joint-angle change),
+both from the posture measured at the start and stepped every 10 ms on the wrist path interpolated
+between the 100 ms samples, T (the mirrored unaffected arm's swivel, 002's bilateral transmission) and,
+as the floor any predictor must beat, "hold" (the start swivel held: the patient's tone holds the swivel
+about its start value). Per episode: the mean and SD of the absolute prediction error (deg), as 002 Fig. 9.
+
+Writes report.md, swivel_errors.csv (one row per episode and predictor) and swivel_errors.png (the
+distributions of the per-episode mean and SD per predictor, 002 Fig. 9 style), each atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+DESIGN_ENVS = ("BilateralPassive-v1", "BilateralActive-v1", "BilateralSelfMimic-v1", "BilateralSelfCooperative-v1")
+DESIGN_SUBJECTS = tuple(f"S{i}" for i in range(1, 11))
+QUICK_ENVS = ("BilateralActive-v1", "BilateralSelfCooperative-v1")
+QUICK_SUBJECTS = ("S1", "S2")
+QUICK_STEPS = 150
+PREDICTORS = {
+    "I": "max. motion efficiency toward the mouth (002 2.4.1)",
+    "II": "min. work in joint space (002 eqs. 51-53)",
+    "III": "min. joint-angle change (002 eq. 54)",
+    "T": "transmitted: mirrored unaffected arm (002 2.3)",
+    "hold": "start swivel held (floor, not in 002)",
+}
+CSV_FIELDS = ("env_id", "protocol", "subject", "seed", "steps", "transmission_applies", "measured_sd_deg",
+              "predictor", "mean_abs_error_deg", "sd_abs_error_deg", "mean_error_deg")
+
+
+class EpisodeArms(NamedTuple):
+    """One episode's arm joint centres at the control rate (the reset's sample first)."""
+
+    env_id: str
+    protocol: str
+    subject: str
+    seed: int
+    joints: np.ndarray             # (n, 2, 3, 3): sample, arm (unaffected, affected), (shoulder, elbow, wrist)
+    dt: float
+    transmission_applies: bool     # the exercise mirrors the arms across the sagittal plane
+
+
+def record_episode(env_id: str, subject: str, seed: int, policy: str = "fuzzy",
+                   max_steps: int | None = None) -> EpisodeArms:
+    """Roll out ``env_id`` for ``subject`` under ``policy`` (benchmarks.rollout) and keep the arms'
+    joint centres (Physics.arm_joint_centres) after the reset and after every step."""
+    import gymnasium as gym
+
+    import bilateral_env  # noqa: F401  (registers the env ids)
+    from benchmarks.rollout import load_policy, rollout
+    from bilateral_env.protocols import SAGITTAL_REFLECTION
+
+    env = gym.make(env_id, subject=subject)
+    try:
+        physics = env.unwrapped.physics
+        joints = []
+        episode = rollout(env, load_policy(policy), seed, max_steps=max_steps,
+                          on_step=lambda k, info: joints.append(physics.arm_joint_centres()))
+        mirror = env.unwrapped.mirror
+        applies = bool(np.array_equal(mirror.R, SAGITTAL_REFLECTION))
+        return EpisodeArms(env_id, episode.protocol, subject, seed, np.array(joints), physics.dt, applies)
+    finally:
+        env.close()
+
+
+def predict_swivels(episode: EpisodeArms) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The affected arm's measured swivel (n,) and each predictor's (n,), radians."""
+    from bilateral_env import swivel
+    from bilateral_env.layout import side_sign
+    from bilateral_env.physics import default_configs, subject_arm
+
+    arm = subject_arm(default_configs(), episode.subject)
+    side = side_sign("slave")
+    shoulder, elbow, wrist = (episode.joints[:, 1, i] for i in range(3))
+    measured = swivel.swivel_angle(shoulder, elbow, wrist)
+    path = swivel.resample_path(shoulder, wrist, episode.dt)
+    every = int(round(episode.dt / path.dt))   # the search's periods per control step
+    predictions = {
+        "I": swivel.max_motion_efficiency_swivel(shoulder, wrist, arm),
+        "II": swivel.search_swivel_path(path, measured[0], arm, side,
+                                        swivel.MinJointWork(swivel.ArmDynamics(arm, side), path.dt))[::every],
+        "III": swivel.search_swivel_path(path, measured[0], arm, side, swivel.MinJointAngleChange())[::every],
+        "T": swivel.transmitted_swivel(*(episode.joints[:, 0, i] for i in range(3))),
+        "hold": np.full_like(measured, measured[0]),
+    }
+    return measured, predictions
+
+
+def episode_rows(episode: EpisodeArms) -> list[dict[str, Any]]:
+    """One CSV row per predictor: the mean and SD of |prediction - measured| over the episode (deg, as
+    002 Fig. 9), and the signed mean (the bias)."""
+    from bilateral_env.swivel import wrap
+
+    measured, predictions = predict_swivels(episode)
+    base = {"env_id": episode.env_id, "protocol": episode.protocol, "subject": episode.subject,
+            "seed": episode.seed, "steps": len(measured) - 1, "transmission_applies": episode.transmission_applies,
+            "measured_sd_deg": float(np.rad2deg(np.std(np.unwrap(measured))))}
+    rows = []
+    for name, predicted in predictions.items():
+        error = np.rad2deg(wrap(predicted - measured))
+        rows.append(base | {"predictor": name, "mean_abs_error_deg": float(np.mean(np.abs(error))),
+                            "sd_abs_error_deg": float(np.std(np.abs(error))), "mean_error_deg": float(np.mean(error))})
+    return rows
+
+
+def _episode_job(job: tuple[str, str, int, int | None]) -> list[dict[str, Any]]:
+    env_id, subject, seed, max_steps = job
+    return episode_rows(record_episode(env_id, subject, seed, max_steps=max_steps))
+
+
+def run_design(env_ids: tuple[str, ...], subjects: tuple[str, ...], seed: int, max_steps: int | None,
+               workers: int) -> list[dict[str, Any]]:
+    jobs = [(env_id, subject, seed, max_steps) for env_id in env_ids for subject in subjects]
+    if workers <= 1 or len(jobs) == 1:
+        results = [_episode_job(job) for job in jobs]
+    else:
+        import multiprocessing
+
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            results = list(pool.map(_episode_job, jobs))
+    return [row for rows in results for row in rows]
+
+
+# ----------------------------------------------------------------------------- the files
+def csv_text(rows: list[dict[str, Any]]) -> str:
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=CSV_FIELDS, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: (f"{v:.4f}" if isinstance(v, float) else v) for k, v in row.items()})
+    return out.getvalue()
+
+
+def summary(rows: list[dict[str, Any]], where=lambda row: True) -> dict[str, dict[str, float]]:
+    """Per predictor: median and quartiles over the episodes of the per-episode mean and SD (deg)."""
+    out = {}
+    for name in PREDICTORS:
+        chosen = [r for r in rows if r["predictor"] == name and where(r)]
+        if not chosen:
+            continue
+        mean = np.array([r["mean_abs_error_deg"] for r in chosen])
+        sd = np.array([r["sd_abs_error_deg"] for r in chosen])
+        out[name] = {"n": len(chosen), "mean_median": float(np.median(mean)), "mean_q": np.percentile(mean, [25, 75]),
+                     "sd_median": float(np.median(sd)), "sd_q": np.percentile(sd, [25, 75])}
+    return out
+
+
+def figure_png(rows: list[dict[str, Any]]) -> bytes:
+    """Histograms of the per-episode mean (left) and SD (right) of the absolute error, a row per
+    predictor (002 Fig. 9's layout: (a)/(b) for I, (c)/(d) for II, ...)."""
+    from matplotlib.figure import Figure
+
+    names = [n for n in PREDICTORS if any(r["predictor"] == n for r in rows)]
+    fig = Figure(figsize=(8.0, 1.8 * len(names) + 0.6), layout="constrained")
+    axes = np.atleast_2d(fig.subplots(len(names), 2, squeeze=False))
+    values = {key: np.array([r[key] for r in rows]) for key in ("mean_abs_error_deg", "sd_abs_error_deg")}
+    for col, (key, label) in enumerate((("mean_abs_error_deg", "mean"), ("sd_abs_error_deg", "SD"))):
+        bins = np.linspace(0.0, max(float(values[key].max()), 1e-3) * 1.02, 25)
+        for row, name in enumerate(names):
+            ax = axes[row, col]
+            chosen = [r[key] for r in rows if r["predictor"] == name]
+            ax.hist(chosen, bins=bins, color="C0" if col == 0 else "C1")
+            ax.set_title(f"{name}: {label} of |error|, median {np.median(chosen):.2f} deg", fontsize="small")
+            ax.set_ylabel("episodes")
+        axes[-1, col].set_xlabel(f"per-episode {label} of the swivel prediction error (deg)")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return buf.getvalue()
+
+
+def _table(stats: dict[str, dict[str, float]]) -> list[str]:
+    lines = ["| predictor | episodes | mean of abs. error, deg: median (IQR) | SD of abs. error, deg: median (IQR) |",
+             "|---|---|---|---|"]
+    for name, s in stats.items():
+        lines.append(f"| {name}: {PREDICTORS[name]} | {s['n']} | {s['mean_median']:.2f} ({s['mean_q'][0]:.2f}-"
+                     f"{s['mean_q'][1]:.2f}) | {s['sd_median']:.2f} ({s['sd_q'][0]:.2f}-{s['sd_q'][1]:.2f}) |")
+    return lines
+
+
+def report_text(rows: list[dict[str, Any]], command: str, seconds: float) -> str:
+    envs = sorted({r["env_id"] for r in rows})
+    subjects = sorted({r["subject"] for r in rows}, key=lambda s: int(s[1:]) if s[1:].isdigit() else 0)
+    measured = np.array([r["measured_sd_deg"] for r in rows if r["predictor"] == "hold"])
+    lines = [
+        "# Swivel-angle prediction (paper 002 2.4-2.5, Fig. 9) on the simulated patient",
+        "",
+        f"Reproduce: `{command}` ({seconds:.0f} s here). Design: {', '.join(envs)} x subjects "
+        f"{', '.join(subjects)}, seed {rows[0]['seed']}, the fuzzy baseline; the affected (left) arm.",
+        "",
+        "Error = predicted minus measured swivel (002 eqs. 1-2: shoulder-wrist axis, a = [0, 0, -1]) at every "
+        "100 ms control sample; per episode the mean and SD of its absolute value, as 002 Fig. 9 gives per "
+        "trial. II and III start from the posture measured at the episode's start and search 0.5 deg per 10 ms "
+        "in 0.1 deg steps on the wrist path interpolated linearly between the samples; I needs no "
+        "initialisation. The measured swivel's own SD within an episode: median "
+        f"{np.median(measured):.2f} deg (range {measured.min():.2f}-{measured.max():.2f}).",
+        "",
+        "## All episodes",
+        "",
+        *_table(summary(rows)),
+        "",
+        "## Where 002's transmission applies (the exercise mirrors the arms: passive, active, self-cooperative)",
+        "",
+        *_table(summary(rows, lambda r: r["transmission_applies"])),
+        "",
+        "## Per env id (median over subjects of the per-episode mean / SD, deg)",
+        "",
+        "| env id | " + " | ".join(PREDICTORS) + " |",
+        "|---|" + "---|" * len(PREDICTORS),
+    ]
+    for env_id in envs:
+        stats = summary(rows, lambda r, e=env_id: r["env_id"] == e)
+        lines.append(f"| {env_id} | " + " | ".join(f"{s['mean_median']:.2f} / {s['sd_median']:.2f}"
+                                                    for s in stats.values()) + " |")
+    lines += ["", "## Beside 002 Fig. 9", "", PAPER_COMPARISON, "", "![distributions](swivel_errors.png)", ""]
+    return "\n".join(lines)
+
+
+PAPER_COMPARISON = """\
+002's text gives no numbers for Fig. 9: the figure shows the distributions of the per-trial mean and SD of
+the prediction error over 2674 valid trials of healthy subjects' point-to-point reaches, and the text says
+only that (a) II beats I on both the mean and the SD, because II starts from the measured posture while I
+uses no measurement, and (b) I with a virtual target estimated from the recent swivel measurements is
+slightly better than II. (b) is not reproduced here (002 does not give the estimator). Criterion IV
+(minimum change in kinetic energy, eq. 55) is not evaluated in 002's Fig. 9 and not here.
+
+What the simulated patient can and cannot test: its swivel is not chosen by any of these criteria. Its
+tone holds the elbow's swivel about the shoulder-hand axis at the start value (patient.py, swivel_stiffness)
+while the robot moves the hand, so "hold" is close to the truth by construction, and II and III, which
+start from the measured posture and move little, inherit that advantage; I predicts an absolute posture
+(the elbow on the plane of shoulder, wrist and mouth), which nothing in the patient model imposes, and its
+error is the distance between that posture and the patient's. The ordering II < I is 002's (a); the
+sizes say how far each criterion is from this patient model, not from human arms."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", type=Path, required=True, help="folder for report.md, the CSV and the figure")
+    parser.add_argument("--quick", action="store_true",
+                        help=f"a small design: {', '.join(QUICK_ENVS)} x {', '.join(QUICK_SUBJECTS)}, "
+                             f"{QUICK_STEPS} steps each")
+    parser.add_argument("--envs", nargs="+", default=None, help=f"env ids (default: {' '.join(DESIGN_ENVS)})")
+    parser.add_argument("--subjects", nargs="+", default=None, help="subject ids (default: S1 ... S10)")
+    parser.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
+    parser.add_argument("--max-steps", type=int, default=None, help="stop each episode after N steps")
+    parser.add_argument("--workers", type=int, default=2, help="processes (default: 2)")
+
+
+def _command(args: argparse.Namespace) -> str:
+    """The command line that reproduces this report."""
+    parts = ["bilateral-bench swivel-report", f"--out {args.out}"]
+    if args.quick:
+        parts.append("--quick")
+    for flag, value in (("--envs", args.envs), ("--subjects", args.subjects)):
+        if value:
+            parts.append(f"{flag} {' '.join(value)}")
+    if args.seed:
+        parts.append(f"--seed {args.seed}")
+    if args.max_steps:
+        parts.append(f"--max-steps {args.max_steps}")
+    return " ".join(parts)
+
+
+def main(args: argparse.Namespace) -> int:
+    from benchmarks.atomic import atomic_write_bytes
+
+    envs = tuple(args.envs or (QUICK_ENVS if args.quick else DESIGN_ENVS))
+    subjects = tuple(args.subjects or (QUICK_SUBJECTS if args.quick else DESIGN_SUBJECTS))
+    max_steps = args.max_steps or (QUICK_STEPS if args.quick else None)
+    if max_steps is not None and max_steps < 2:
+        print(f"bilateral-bench swivel-report: --max-steps must be at least 2, got {max_steps}", file=sys.stderr)
+        return 2
+    start = time.perf_counter()
+    rows = run_design(envs, subjects, args.seed, max_steps, args.workers)
+    seconds = time.perf_counter() - start
+    command = _command(args)
+    out = Path(args.out)
+    atomic_write_bytes(out / "swivel_errors.csv", csv_text(rows).encode())
+    atomic_write_bytes(out / "swivel_errors.png", figure_png(rows))
+    atomic_write_bytes(out / "report.md", report_text(rows, command, seconds).encode())
+    for name, s in summary(rows).items():
+        print(f"{name:>4}: mean {s['mean_median']:.2f} deg, SD {s['sd_median']:.2f} deg (median of {s['n']} episodes)")
+    print(f"wrote {out / 'report.md'}")
+    return 0
