@@ -33,10 +33,13 @@ DESIGN_SUBJECTS = tuple(f"S{i}" for i in range(1, 11))
 QUICK_ENVS = ("BilateralActive-v1", "BilateralSelfCooperative-v1")
 QUICK_SUBJECTS = ("S1", "S2")
 QUICK_STEPS = 150
+TRIAL_SECONDS = 2.0   # II and III also restarted from the measured posture this often: 002's trials are single reaches
 PREDICTORS = {
     "I": "max. motion efficiency toward the mouth (002 2.4.1)",
     "II": "min. work in joint space (002 eqs. 51-53)",
     "III": "min. joint-angle change (002 eq. 54)",
+    f"II/{TRIAL_SECONDS:g}s": f"II restarted from the measured posture every {TRIAL_SECONDS:g} s",
+    f"III/{TRIAL_SECONDS:g}s": f"III restarted from the measured posture every {TRIAL_SECONDS:g} s",
     "T": "transmitted: mirrored unaffected arm (002 2.3)",
     "hold": "start swivel held (floor, not in 002)",
 }
@@ -80,7 +83,7 @@ def record_episode(env_id: str, subject: str, seed: int, policy: str = "fuzzy",
 
 
 def predict_swivels(episode: EpisodeArms) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """The affected arm's measured swivel (n,) and each predictor's (n,), radians."""
+    """The affected arm's measured swivel (n,) and each predictor's (n,), radians (PREDICTORS)."""
     from bilateral_env import swivel
     from bilateral_env.layout import side_sign
     from bilateral_env.physics import default_configs, subject_arm
@@ -90,16 +93,31 @@ def predict_swivels(episode: EpisodeArms) -> tuple[np.ndarray, dict[str, np.ndar
     shoulder, elbow, wrist = (episode.joints[:, 1, i] for i in range(3))
     measured = swivel.swivel_angle(shoulder, elbow, wrist)
     path = swivel.resample_path(shoulder, wrist, episode.dt)
-    every = int(round(episode.dt / path.dt))   # the search's periods per control step
-    predictions = {
+    every = int(round(episode.dt / path.dt))   # the search's periods per control sample
+    trial = int(round(TRIAL_SECONDS / episode.dt))
+
+    def searched(make_criterion, window):
+        """II or III from the measured posture at the start of each window of ``window`` samples."""
+        out = np.empty_like(measured)
+        for a in range(0, len(measured), window):
+            b = min(a + window, len(measured))
+            span = slice(a * every, (b - 1) * every + 1)
+            part = swivel.ArmPath(path.shoulder[span], path.wrist[span], path.dt)
+            out[a:b] = swivel.search_swivel_path(part, measured[a], arm, side, make_criterion())[::every]
+        return out
+
+    def min_work():
+        return swivel.MinJointWork(swivel.ArmDynamics(arm, side), path.dt)
+    whole = len(measured)
+    return measured, {
         "I": swivel.max_motion_efficiency_swivel(shoulder, wrist, arm),
-        "II": swivel.search_swivel_path(path, measured[0], arm, side,
-                                        swivel.MinJointWork(swivel.ArmDynamics(arm, side), path.dt))[::every],
-        "III": swivel.search_swivel_path(path, measured[0], arm, side, swivel.MinJointAngleChange())[::every],
+        "II": searched(min_work, whole),
+        "III": searched(swivel.MinJointAngleChange, whole),
+        f"II/{TRIAL_SECONDS:g}s": searched(min_work, trial),
+        f"III/{TRIAL_SECONDS:g}s": searched(swivel.MinJointAngleChange, trial),
         "T": swivel.transmitted_swivel(*(episode.joints[:, 0, i] for i in range(3))),
         "hold": np.full_like(measured, measured[0]),
     }
-    return measured, predictions
 
 
 def episode_rows(episode: EpisodeArms) -> list[dict[str, Any]]:
@@ -227,25 +245,55 @@ def report_text(rows: list[dict[str, Any]], command: str, seconds: float) -> str
         stats = summary(rows, lambda r, e=env_id: r["env_id"] == e)
         lines.append(f"| {env_id} | " + " | ".join(f"{s['mean_median']:.2f} / {s['sd_median']:.2f}"
                                                     for s in stats.values()) + " |")
-    lines += ["", "## Beside 002 Fig. 9", "", PAPER_COMPARISON, "", "![distributions](swivel_errors.png)", ""]
+    lines += ["", "## Beside 002 Fig. 9", "", *paper_comparison(summary(rows)), "", INTERPRETATION, "",
+              "![distributions](swivel_errors.png)", ""]
     return "\n".join(lines)
 
 
-PAPER_COMPARISON = """\
-002's text gives no numbers for Fig. 9: the figure shows the distributions of the per-trial mean and SD of
-the prediction error over 2674 valid trials of healthy subjects' point-to-point reaches, and the text says
-only that (a) II beats I on both the mean and the SD, because II starts from the measured posture while I
-uses no measurement, and (b) I with a virtual target estimated from the recent swivel measurements is
-slightly better than II. (b) is not reproduced here (002 does not give the estimator). Criterion IV
-(minimum change in kinetic energy, eq. 55) is not evaluated in 002's Fig. 9 and not here.
+def paper_comparison(stats: dict[str, dict[str, Any]]) -> list[str]:
+    """This design's figures beside what 002's text says of Fig. 9 (it gives no numbers)."""
+    lines = [
+        "002's text gives no numbers for Fig. 9. The figure shows the distributions of the per-trial mean and SD "
+        "of the prediction error over 2674 valid trials (of 2800) of healthy subjects' point-to-point reaches "
+        "(100 Hz motion capture), and the text says only that (a) II beats I on both the mean and the SD, because "
+        "II starts from the posture measured at the beginning of the movement while I uses no measurement, and "
+        "(b) I with a virtual target estimated from the recent swivel measurements is slightly better than II. "
+        "(b) is not reproduced here: 002 does not give that estimator. Criterion IV (minimum change in kinetic "
+        "energy, eq. 55) is not in Fig. 9 and not evaluated here.",
+        "",
+        "002's claim (a) on this design (medians over episodes, deg):",
+        "",
+    ]
+    for second in ("II", f"II/{TRIAL_SECONDS:g}s", "III", f"III/{TRIAL_SECONDS:g}s"):
+        if second not in stats or "I" not in stats:
+            continue
+        parts = []
+        for key, label in (("mean_median", "mean"), ("sd_median", "SD")):
+            won = stats[second][key] < stats["I"][key]
+            parts.append(f"{label} {stats[second][key]:.2f} vs {stats['I'][key]:.2f}: {'yes' if won else 'no'}")
+        lines.append(f"- {second} beats I? " + "; ".join(parts))
+    return lines
 
-What the simulated patient can and cannot test: its swivel is not chosen by any of these criteria. Its
-tone holds the elbow's swivel about the shoulder-hand axis at the start value (patient.py, swivel_stiffness)
-while the robot moves the hand, so "hold" is close to the truth by construction, and II and III, which
-start from the measured posture and move little, inherit that advantage; I predicts an absolute posture
-(the elbow on the plane of shoulder, wrist and mouth), which nothing in the patient model imposes, and its
-error is the distance between that posture and the patient's. The ordering II < I is 002's (a); the
-sizes say how far each criterion is from this patient model, not from human arms."""
+
+INTERPRETATION = f"""\
+Reading the figures. The simulated patient's swivel is chosen by none of these criteria: its start posture
+is the reset's IK toward a natural seated posture (physics.solve_arm_posture), and its tone then holds the
+elbow's swivel about the shoulder-HAND axis at its start value (patient.py, swivel_stiffness) while the
+robot moves the hand; the shoulder-wrist swivel measured here still turns with the arm's flexion.
+- I predicts an absolute posture, the elbow on the plane of shoulder, wrist and mouth; its error is mostly
+  a constant offset (the CSV's signed mean), the distance between that posture and the patient's, and its
+  SD is small because both move smoothly with the wrist.
+- II and III start from the measured posture and have no pull back toward it: each step's choice carries
+  the error of the last (III's 0.1 deg rounding accumulates, tests/test_swivel.py), so over the
+  40-104 s episodes of repeated sweeps they drift, II by tens of degrees in the long passive and active
+  episodes (its SD grows with the drift). 002's trials are single reaches: restarted from the measured
+  posture every {TRIAL_SECONDS:g} s (II/{TRIAL_SECONDS:g}s, III/{TRIAL_SECONDS:g}s) they are the closer
+  analogue of Fig. 9.
+- T is the best by far where it applies: the two simulated arms are one model with mirrored start
+  postures and, in the mirrored exercises, mirrored hand paths; what separates them is the affected arm's
+  weakness, gravity support, spasticity and tremor. In self-mimic the map is a translation, so 002's
+  transmission does not apply (shown for completeness).
+- "hold" is near the truth in the small self-protocol square and far from it in the arc exercises."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

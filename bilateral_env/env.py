@@ -23,6 +23,7 @@ from .intention import fatigue_capacity, spasm_levels
 from .patient import Behaviour, PatientConfig, PatientModel, spasm_dofs
 from .physics import Configs, Physics, default_configs
 from .protocols import BEHAVIOURS, Protocol, desired_trajectory, get_protocol
+from .swivel import transmission_sign
 from .trajectories import episode_steps, exercise_duration
 
 
@@ -170,13 +171,20 @@ class BilateralRehabEnv(gym.Env):
         self.behaviour = self._draw_behaviour(rng, len(intended) + 1)
         self.patient = PatientModel(self.patient_cfg, self.arm_profiles, physics.neural_dt, physics.q_arm0,
                                     self.protocol.voluntary_path(intended), rng, len(intended) + 1,
-                                    self.options.subject, self.behaviour)
+                                    self.options.subject, self.behaviour, swivel_mirror=self._swivel_mirror())
         physics.settle_and_tare()
         self._start_controller()
         signals = self._signals()
         obs = self._observation(signals)
         self._last_obs = obs.copy()
         return obs, self._info(signals, stopped=None, terms=None)
+
+    def _swivel_mirror(self) -> float:
+        """What carries the unaffected arm's swivel to the affected arm's tone target (patient.yaml
+        swivel_target): 002 2.3's transmission where the exercise mirrors the arms, else 0 (its start)."""
+        if self.patient_cfg.passive.swivel_target != "transmitted":
+            return 0.0
+        return transmission_sign(self.mirror.R) or 0.0
 
     def _draw_intention(self, rng: np.random.Generator) -> np.ndarray:
         """The patient's intended hand paths at the neural rate, (n, 2, 3) world (ground truth); their

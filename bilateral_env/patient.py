@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -46,6 +46,9 @@ class PassiveImpedance:
     relax_time: float = field(metadata=bounds(0.001, 100.0))
     swivel_stiffness: float = field(metadata=bounds(0.0, 100.0))
     postural_stiffness: tuple[float, float, float, float, float, float, float] = field(metadata=bounds(0.0, 500.0))
+    # What the affected arm's swivel tone holds: its own start swivel, or the unaffected arm's swivel
+    # mirrored (002 2.3's bilateral transmission), where the exercise mirrors the arms (swivel.py).
+    swivel_target: Literal["start", "transmitted"] = "start"
 
 
 @dataclass(frozen=True)
@@ -185,6 +188,7 @@ class PatientParams(NamedTuple):
     relax: float                  # fraction of the way the rest posture relaxes per tick
     q_rest: np.ndarray            # (2, 8) the starting postures
     swivel_stiffness: float       # N m/rad about the shoulder-hand axis
+    swivel_mirror: float          # x the unaffected arm's swivel = the affected arm's tone target; 0: its start
     spastic_gain: np.ndarray      # (2,)
     spastic_threshold: np.ndarray # (2,) rad/s
     strength: np.ndarray          # (2,)
@@ -271,7 +275,7 @@ class PatientModel:
 
     def __init__(self, cfg: PatientConfig, profiles: tuple[ArmProfile, ArmProfile], neural_dt: float,
                  q_rest: np.ndarray, intended: np.ndarray | None, rng: np.random.Generator, n_ticks: int,
-                 subject_id: str, behaviour: Behaviour | None = None):
+                 subject_id: str, behaviour: Behaviour | None = None, swivel_mirror: float = 0.0):
         traits = subject_traits(cfg.subject_variation, subject_id)
         vol = cfg.voluntary
         tremor_phase = rng.uniform(0, 2 * np.pi, 2)
@@ -286,7 +290,7 @@ class PatientModel:
             h=neural_dt, stiffness=dof_parameters(cfg.passive.stiffness)[None].repeat(2, 0),
             postural=dof_parameters(cfg.passive.postural_stiffness)[None].repeat(2, 0),
             relax=float(1.0 - np.exp(-neural_dt / (cfg.passive.relax_time * traits["relax_time_factor"]))),
-            q_rest=q_rest, swivel_stiffness=cfg.passive.swivel_stiffness,
+            q_rest=q_rest, swivel_stiffness=cfg.passive.swivel_stiffness, swivel_mirror=float(swivel_mirror),
             spastic_gain=np.array([p.spasticity_gain for p in profiles]),
             spastic_threshold=np.array([p.spasticity_threshold for p in profiles]),
             strength=np.array([p.strength for p in profiles]),
@@ -391,6 +395,7 @@ def patient_torques(tick, sensed, p, s):
     axis, f, f_vol, seen_p, seen_v = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     jr, js = max(k - p.reaction_lag, 0), max(k - p.reflex_lag, 0)
     hands, tau = sensed.hands, s.tau
+    unaffected_swivel = 0.0
     for r in range(2):
         s.hand_hist[k, r] = hands[r]
         s.qd_hist[k, r] = sensed.qd[r]
@@ -408,6 +413,10 @@ def patient_torques(tick, sensed, p, s):
         swivel = swivel_angle(sensed.joints[r, 0], sensed.joints[r, 1], hands[r], axis)
         if math.isnan(s.swivel_rest[r]):
             s.swivel_rest[r] = swivel
+        if r == 0:
+            unaffected_swivel = swivel
+        elif p.swivel_mirror != 0.0:   # 002 2.3: the affected arm takes the unaffected arm's swivel
+            s.swivel_rest[r] = p.swivel_mirror * unaffected_swivel
         m = -p.swivel_stiffness * wrap_angle(swivel - s.swivel_rest[r])
         for i in range(7):
             tau[r, i] += m * (sensed.jac_upper[r, 0, i] * axis[0] + sensed.jac_upper[r, 1, i] * axis[1]

@@ -36,6 +36,7 @@ import mujoco
 import numpy as np
 
 from .anthropometry import ArmGeometry, Segment, cylinder_inertia
+from .protocols import SAGITTAL_REFLECTION
 
 DOWN = np.array([0.0, 0.0, -1.0])   # 002's reference vector a: phi = 0 with the elbow at its lowest
 # The virtual target of criterion I (002 2.4.1: "a good candidate ... is the position of the mouth"): the
@@ -63,7 +64,8 @@ def wrap(angle: np.ndarray) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- 002 eqs. 1-2 and back
-def swivel_frame(shoulder: np.ndarray, wrist: np.ndarray, reference: np.ndarray = DOWN) -> tuple[np.ndarray, np.ndarray]:
+def swivel_frame(shoulder: np.ndarray, wrist: np.ndarray,
+                 reference: np.ndarray = DOWN) -> tuple[np.ndarray, np.ndarray]:
     """n, the unit shoulder-wrist axis (eq. 1), and u, the reference vector a projected on the plane
     normal to n and normalised (eq. 2); (..., 3) each. u is undefined when a is parallel to n."""
     n = _unit(np.asarray(wrist, float) - np.asarray(shoulder, float))
@@ -99,7 +101,7 @@ def elbow_from_swivel(shoulder: np.ndarray, wrist: np.ndarray, phi: np.ndarray, 
 
 def sagittal_mirror(points: np.ndarray) -> np.ndarray:
     """Points reflected across the patient's mid-sagittal plane y = 0 (protocols.SAGITTAL_REFLECTION)."""
-    return np.asarray(points, float) * np.array([1.0, -1.0, 1.0])
+    return np.asarray(points, float) @ SAGITTAL_REFLECTION
 
 
 def transmitted_swivel(shoulder: np.ndarray, elbow: np.ndarray, wrist: np.ndarray,
@@ -109,6 +111,14 @@ def transmitted_swivel(shoulder: np.ndarray, elbow: np.ndarray, wrist: np.ndarra
     arm's signed angle: the same elbow height, on the mirrored side."""
     return swivel_angle(sagittal_mirror(shoulder), sagittal_mirror(elbow), sagittal_mirror(wrist),
                         sagittal_mirror(reference))
+
+
+def transmission_sign(mirror_R: np.ndarray) -> float | None:
+    """The factor that carries the unaffected arm's signed swivel to the affected arm's under an
+    exercise's mirror map p_slave = R p_master + t (protocols.MirrorMap): -1 for the reflection across the
+    mid-sagittal plane (the arms mirror each other, 002's bilateral mode), None for any other map (the
+    self-mimic translation moves both hands the same way: the arms do not mirror each other)."""
+    return -1.0 if np.array_equal(mirror_R, SAGITTAL_REFLECTION) else None
 
 
 # ----------------------------------------------------------------------------- joint angles of a posture

@@ -56,6 +56,8 @@ def reference_torques(patient: PatientModel, hands, q, qd, jac, joints, jac_uppe
     tau = -p.stiffness * (1 - p.relax) * to_eq - p.postural * posture_difference(q, p.q_rest)
     swivel, axis = _swivel_angle(joints[:, 0], joints[:, 1], hands)
     s.swivel_rest[:] = np.where(np.isnan(s.swivel_rest), swivel, s.swivel_rest)
+    if p.swivel_mirror != 0.0:   # the affected arm's tone holds the unaffected arm's swivel, mirrored
+        s.swivel_rest[1] = p.swivel_mirror * swivel[0]
     wrapped = (swivel - s.swivel_rest + np.pi) % (2 * np.pi) - np.pi
     tau += np.einsum("rij,ri->rj", jac_upper, -p.swivel_stiffness * wrapped[:, None] * axis)
     qd_del = s.qd_hist[max(k - p.reflex_lag, 0)]
@@ -294,6 +296,25 @@ def test_first_patient_tick_sets_the_swivel_rest_angle():
                                rtol=1e-10, atol=1e-12)
     np.testing.assert_array_equal(compiled.state.swivel_rest, reference.state.swivel_rest)
     assert np.all(np.isfinite(compiled.state.swivel_rest))
+
+
+def test_patient_kernel_with_the_transmitted_swivel_equals_the_numpy_model():
+    """swivel_target: transmitted (002 2.3): the affected arm's tone target is minus the unaffected arm's
+    swivel, every tick, in the compiled tick as in the NumPy one."""
+    env = gym.make("BilateralActive-v0", stage=5, patient={"passive": {"swivel_target": "transmitted"}})
+    env.reset(seed=8)
+    u = env.unwrapped
+    assert u.patient.params.swivel_mirror == -1.0
+    compiled, reference = copy.deepcopy(u.patient), copy.deepcopy(u.patient)
+    for _ in range(4):
+        readouts = _mujoco_readouts(u)
+        np.testing.assert_allclose(compiled_torques(compiled, *readouts), reference_torques(reference, *readouts),
+                                   rtol=1e-10, atol=1e-12)
+        np.testing.assert_array_equal(compiled.state.swivel_rest, reference.state.swivel_rest)
+        joints, hands = readouts[4], readouts[0]
+        unaffected = swivel_angle(joints[0, 0], joints[0, 1], hands[0], np.empty(3))
+        assert compiled.state.swivel_rest[1] == -unaffected
+        mujoco.mj_step(u.model, u.data, nstep=10)
 
 
 def test_robot_targets_put_both_handles_on_dt_and_its_mirror():

@@ -330,3 +330,23 @@ def test_swivel_report_on_a_tiny_design_writes_its_files(tmp_path):
     assert (tmp_path / "swivel_errors.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     text = (tmp_path / "report.md").read_text()
     assert "Fig. 9" in text and "| II: min. work" in text
+
+
+# ----------------------------------------------------------------------------- the transmitted tone target
+def test_swivel_target_is_validated_and_transmits_only_where_the_arms_mirror():
+    import gymnasium as gym
+
+    import bilateral_env  # noqa: F401
+    from bilateral_env.config import ConfigError
+    from bilateral_env.env import patient_config_with
+    from bilateral_env.physics import default_configs
+
+    with pytest.raises(ConfigError, match="swivel_target"):
+        patient_config_with(default_configs().patient, {"passive": {"swivel_target": "mirrored"}})
+    assert default_configs().patient.passive.swivel_target == "start"
+    transmitted = {"passive": {"swivel_target": "transmitted"}}
+    for env_id, expected in (("BilateralSelfCooperative-v1", -1.0), ("BilateralSelfMimic-v1", 0.0)):
+        env = gym.make(env_id, patient=transmitted)
+        env.reset(seed=0)
+        assert env.unwrapped.patient.params.swivel_mirror == expected
+        env.close()

@@ -17,6 +17,10 @@ passive:
   # angle (shoulder rotation), the forearm and the wrist where a seated patient holds them, which the
   # hand position alone leaves free in a 7-DoF arm (002 eqs. 1-2). Assumption (N m/rad).
   postural_stiffness: [0.0, 0.0, 0.0, 0.0, 2.0, 3.0, 3.0]
+  # What the affected arm's swivel tone holds: "start", the swivel it starts with, or "transmitted", the
+  # unaffected arm's swivel mirrored, as 002's bilateral mode transmits it (002 2.3), in the exercises
+  # that mirror the arms (passive, active, self-cooperative; self-mimic keeps "start").
+  swivel_target: start
 # Joints that carry the voluntary hand force (J^T F): shoulder and elbow; the wrist is held by tone.
 voluntary_joints: [0, 1, 2, 3]
 neural_rate: 50.0            # Hz at which voluntary torques, spasticity and tremor are updated
