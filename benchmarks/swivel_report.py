@@ -43,6 +43,8 @@ PREDICTORS = {
     "T": "transmitted: mirrored unaffected arm (002 2.3)",
     "hold": "start swivel held (floor, not in 002)",
 }
+TONE_SUBJECTS = 2      # subjects of the tone-target check (start vs transmitted)
+TONE_FIELDS = ("env_id", "subject", "seed", "swivel_target", "gap_hand_axis_deg", "gap_wrist_axis_deg")
 CSV_FIELDS = ("env_id", "protocol", "subject", "seed", "steps", "transmission_applies", "measured_sd_deg",
               "predictor", "mean_abs_error_deg", "sd_abs_error_deg", "mean_error_deg")
 
@@ -55,29 +57,34 @@ class EpisodeArms(NamedTuple):
     subject: str
     seed: int
     joints: np.ndarray             # (n, 2, 3, 3): sample, arm (unaffected, affected), (shoulder, elbow, wrist)
+    hands: np.ndarray              # (n, 2, 3): the grip sites, where the patient tone's swivel axis ends
     dt: float
     transmission_applies: bool     # the exercise mirrors the arms across the sagittal plane
 
 
-def record_episode(env_id: str, subject: str, seed: int, policy: str = "fuzzy",
-                   max_steps: int | None = None) -> EpisodeArms:
-    """Roll out ``env_id`` for ``subject`` under ``policy`` (benchmarks.rollout) and keep the arms'
-    joint centres (Physics.arm_joint_centres) after the reset and after every step."""
+def record_episode(env_id: str, subject: str, seed: int, policy: str = "fuzzy", max_steps: int | None = None,
+                   patient: dict[str, Any] | None = None) -> EpisodeArms:
+    """Roll out ``env_id`` (with the ``patient`` config overrides) for ``subject`` under ``policy``
+    (benchmarks.rollout) and keep the arms' joint centres (Physics.arm_joint_centres) and hands after the
+    reset and after every step."""
     import gymnasium as gym
 
     import bilateral_env  # noqa: F401  (registers the env ids)
     from benchmarks.rollout import load_policy, rollout
     from bilateral_env.protocols import SAGITTAL_REFLECTION
 
-    env = gym.make(env_id, subject=subject)
+    env = gym.make(env_id, subject=subject, patient=patient or {})
     try:
         physics = env.unwrapped.physics
-        joints = []
-        episode = rollout(env, load_policy(policy), seed, max_steps=max_steps,
-                          on_step=lambda k, info: joints.append(physics.arm_joint_centres()))
-        mirror = env.unwrapped.mirror
-        applies = bool(np.array_equal(mirror.R, SAGITTAL_REFLECTION))
-        return EpisodeArms(env_id, episode.protocol, subject, seed, np.array(joints), physics.dt, applies)
+        joints, hands = [], []
+
+        def keep(k: int, info: dict[str, Any]) -> None:
+            joints.append(physics.arm_joint_centres())
+            hands.append(physics.hand_positions())
+        episode = rollout(env, load_policy(policy), seed, max_steps=max_steps, on_step=keep)
+        applies = bool(np.array_equal(env.unwrapped.mirror.R, SAGITTAL_REFLECTION))
+        return EpisodeArms(env_id, episode.protocol, subject, seed, np.array(joints), np.array(hands), physics.dt,
+                           applies)
     finally:
         env.close()
 
@@ -137,14 +144,52 @@ def episode_rows(episode: EpisodeArms) -> list[dict[str, Any]]:
     return rows
 
 
-def _episode_job(job: tuple[str, str, int, int | None]) -> list[dict[str, Any]]:
-    env_id, subject, seed, max_steps = job
-    return episode_rows(record_episode(env_id, subject, seed, max_steps=max_steps))
+def tone_target_row(episode: EpisodeArms, target: str) -> dict[str, Any]:
+    """How far the affected arm's swivel is from the transmitted one (T) over an episode run with the
+    patient's ``swivel_target`` (patient.yaml): mean |gap| (deg) about the shoulder-hand axis, the one the
+    tone holds, and about 002's shoulder-wrist axis."""
+    from bilateral_env.swivel import swivel_angle, transmitted_swivel, wrap
+
+    shoulders, elbows = episode.joints[:, :, 0], episode.joints[:, :, 1]
+    gaps = {}
+    for name, ends in (("hand", episode.hands), ("wrist", episode.joints[:, :, 2])):
+        gap = swivel_angle(shoulders[:, 1], elbows[:, 1], ends[:, 1]) - transmitted_swivel(
+            shoulders[:, 0], elbows[:, 0], ends[:, 0])
+        gaps[f"gap_{name}_axis_deg"] = float(np.mean(np.abs(np.rad2deg(wrap(gap)))))
+    return {"env_id": episode.env_id, "subject": episode.subject, "seed": episode.seed, "swivel_target": target,
+            **gaps}
+
+
+def _episode_job(job: tuple[str, str, str, int, int | None]) -> list[dict[str, Any]]:
+    """("predict", ...): the predictors' rows; ("start" or "transmitted", ...): the tone target's row."""
+    kind, env_id, subject, seed, max_steps = job
+    if kind == "predict":
+        return episode_rows(record_episode(env_id, subject, seed, max_steps=max_steps))
+    episode = record_episode(env_id, subject, seed, max_steps=max_steps,
+                             patient={"passive": {"swivel_target": kind}})
+    return [tone_target_row(episode, kind)]
+
+
+def mirrored_envs(env_ids: tuple[str, ...]) -> tuple[str, ...]:
+    """The env ids whose exercise mirrors the arms (where 002's transmission applies)."""
+    import gymnasium as gym
+
+    import bilateral_env  # noqa: F401  (registers the env ids)
+    from bilateral_env.protocols import PROTOCOLS
+    from bilateral_env.swivel import transmission_sign
+
+    origin = np.zeros(3)
+    return tuple(e for e in env_ids if transmission_sign(
+        PROTOCOLS[gym.spec(e).kwargs["protocol"]].mirror_map(origin, origin).R) is not None)
 
 
 def run_design(env_ids: tuple[str, ...], subjects: tuple[str, ...], seed: int, max_steps: int | None,
-               workers: int) -> list[dict[str, Any]]:
-    jobs = [(env_id, subject, seed, max_steps) for env_id in env_ids for subject in subjects]
+               workers: int) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """The predictors' rows for every episode of the design, and the tone target's rows (start and
+    transmitted) for the mirrored envs and the first TONE_SUBJECTS subjects."""
+    jobs = [("predict", env_id, subject, seed, max_steps) for env_id in env_ids for subject in subjects]
+    jobs += [(target, env_id, subject, seed, max_steps) for env_id in mirrored_envs(env_ids)
+             for subject in subjects[:TONE_SUBJECTS] for target in ("start", "transmitted")]
     if workers <= 1 or len(jobs) == 1:
         results = [_episode_job(job) for job in jobs]
     else:
@@ -152,13 +197,14 @@ def run_design(env_ids: tuple[str, ...], subjects: tuple[str, ...], seed: int, m
 
         with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
             results = list(pool.map(_episode_job, jobs))
-    return [row for rows in results for row in rows]
+    rows = [row for rows in results for row in rows]
+    return [r for r in rows if "predictor" in r], [r for r in rows if "swivel_target" in r]
 
 
 # ----------------------------------------------------------------------------- the files
-def csv_text(rows: list[dict[str, Any]]) -> str:
+def csv_text(rows: list[dict[str, Any]], fields: tuple[str, ...] = CSV_FIELDS) -> str:
     out = io.StringIO()
-    writer = csv.DictWriter(out, fieldnames=CSV_FIELDS, lineterminator="\n")
+    writer = csv.DictWriter(out, fieldnames=fields, lineterminator="\n")
     writer.writeheader()
     for row in rows:
         writer.writerow({k: (f"{v:.4f}" if isinstance(v, float) else v) for k, v in row.items()})
@@ -211,7 +257,27 @@ def _table(stats: dict[str, dict[str, float]]) -> list[str]:
     return lines
 
 
-def report_text(rows: list[dict[str, Any]], command: str, seconds: float) -> str:
+def tone_section(tone_rows: list[dict[str, Any]]) -> list[str]:
+    """The transmitted swivel offered as the affected arm's posture target (patient.yaml swivel_target)."""
+    if not tone_rows:
+        return []
+    lines = ["## The transmitted swivel as the affected arm's tone target", "",
+             "patient.yaml `passive.swivel_target: transmitted` makes the affected arm's swivel tone hold the "
+             "mirrored unaffected arm's swivel instead of its own start value (default `start`; self-mimic keeps "
+             "`start`). Mean |affected - T| over each episode (deg), median over the subjects "
+             f"{', '.join(sorted({r['subject'] for r in tone_rows}))}:", "",
+             "| env id | start: hand axis (the tone's) | transmitted: hand axis | start: wrist axis (002) | "
+             "transmitted: wrist axis |", "|---|---|---|---|---|"]
+    for env_id in sorted({r["env_id"] for r in tone_rows}):
+        def median(target, key, e=env_id):
+            return np.median([r[key] for r in tone_rows if r["env_id"] == e and r["swivel_target"] == target])
+        cells = [median(target, f"gap_{axis}_axis_deg") for axis in ("hand", "wrist")
+                 for target in ("start", "transmitted")]
+        lines.append(f"| {env_id} | " + " | ".join(f"{c:.2f}" for c in cells) + " |")
+    return [*lines, ""]
+
+
+def report_text(rows: list[dict[str, Any]], tone_rows: list[dict[str, Any]], command: str, seconds: float) -> str:
     envs = sorted({r["env_id"] for r in rows})
     subjects = sorted({r["subject"] for r in rows}, key=lambda s: int(s[1:]) if s[1:].isdigit() else 0)
     measured = np.array([r["measured_sd_deg"] for r in rows if r["predictor"] == "hold"])
@@ -245,8 +311,8 @@ def report_text(rows: list[dict[str, Any]], command: str, seconds: float) -> str
         stats = summary(rows, lambda r, e=env_id: r["env_id"] == e)
         lines.append(f"| {env_id} | " + " | ".join(f"{s['mean_median']:.2f} / {s['sd_median']:.2f}"
                                                     for s in stats.values()) + " |")
-    lines += ["", "## Beside 002 Fig. 9", "", *paper_comparison(summary(rows)), "", INTERPRETATION, "",
-              "![distributions](swivel_errors.png)", ""]
+    lines += ["", *tone_section(tone_rows), "## Beside 002 Fig. 9", "", *paper_comparison(summary(rows)), "",
+              INTERPRETATION, "", "![distributions](swivel_errors.png)", ""]
     return "\n".join(lines)
 
 
@@ -333,13 +399,14 @@ def main(args: argparse.Namespace) -> int:
         print(f"bilateral-bench swivel-report: --max-steps must be at least 2, got {max_steps}", file=sys.stderr)
         return 2
     start = time.perf_counter()
-    rows = run_design(envs, subjects, args.seed, max_steps, args.workers)
+    rows, tone_rows = run_design(envs, subjects, args.seed, max_steps, args.workers)
     seconds = time.perf_counter() - start
     command = _command(args)
     out = Path(args.out)
     atomic_write_bytes(out / "swivel_errors.csv", csv_text(rows).encode())
+    atomic_write_bytes(out / "swivel_tone_target.csv", csv_text(tone_rows, TONE_FIELDS).encode())
     atomic_write_bytes(out / "swivel_errors.png", figure_png(rows))
-    atomic_write_bytes(out / "report.md", report_text(rows, command, seconds).encode())
+    atomic_write_bytes(out / "report.md", report_text(rows, tone_rows, command, seconds).encode())
     for name, s in summary(rows).items():
         print(f"{name:>4}: mean {s['mean_median']:.2f} deg, SD {s['sd_median']:.2f} deg (median of {s['n']} episodes)")
     print(f"wrote {out / 'report.md'}")

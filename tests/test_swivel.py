@@ -328,8 +328,11 @@ def test_swivel_report_on_a_tiny_design_writes_its_files(tmp_path):
     hold = next(r.split(",") for r in rows[1:] if r.split(",")[7] == "hold")
     assert hold[4] == "5" and hold[5] == "True"
     assert (tmp_path / "swivel_errors.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    tone = (tmp_path / "swivel_tone_target.csv").read_text().splitlines()
+    assert tone[0].split(",") == list(swivel_report.TONE_FIELDS)
+    assert sorted(r.split(",")[3] for r in tone[1:]) == ["start", "transmitted"]
     text = (tmp_path / "report.md").read_text()
-    assert "Fig. 9" in text and "| II: min. work" in text
+    assert "Fig. 9" in text and "| II: min. work" in text and "tone target" in text
 
 
 # ----------------------------------------------------------------------------- the transmitted tone target
@@ -350,3 +353,15 @@ def test_swivel_target_is_validated_and_transmits_only_where_the_arms_mirror():
         env.reset(seed=0)
         assert env.unwrapped.patient.params.swivel_mirror == expected
         env.close()
+
+
+def test_resample_path_interpolates_the_samples_to_the_search_period():
+    from bilateral_env.swivel import resample_path
+
+    wrist = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, -0.2], [0.3, 0.1, -0.2]])
+    path = resample_path(np.zeros((3, 3)), wrist, 0.1)
+    assert len(path.wrist) == 21 and path.dt == 0.01
+    np.testing.assert_allclose(path.wrist[::10], wrist, atol=1e-15)
+    np.testing.assert_allclose(path.wrist[15], (wrist[1] + wrist[2]) / 2, atol=1e-15)
+    with pytest.raises(ValueError, match="whole number"):
+        resample_path(np.zeros((3, 3)), wrist, 0.105)
