@@ -274,7 +274,14 @@ def tone_section(tone_rows: list[dict[str, Any]]) -> list[str]:
         cells = [median(target, f"gap_{axis}_axis_deg") for axis in ("hand", "wrist")
                  for target in ("start", "transmitted")]
         lines.append(f"| {env_id} | " + " | ".join(f"{c:.2f}" for c in cells) + " |")
-    return [*lines, ""]
+    return [*lines, "", TONE_READING, ""]
+
+
+TONE_READING = """\
+The target is the unaffected arm's swivel at the same neural tick, held by the same weak tone (swivel_stiffness,
+3 N m/rad) against the strapped hand, gravity and damping, so the affected arm follows it with a lag: the
+transmission helps where the two arms' swivels drift apart on their own (the long arcs), and costs a little
+where, held at mirrored start values, they would stay together anyway (a small square)."""
 
 
 def report_text(rows: list[dict[str, Any]], tone_rows: list[dict[str, Any]], command: str, seconds: float) -> str:
