@@ -37,6 +37,7 @@ SUBCOMMANDS = {
     "search-references": ("benchmarks.search_references", "search the best fixed gains and the oracle's table"),
     "ipam-report": ("benchmarks.ipam_report", "paper 004's Table IV cases: cyclograms, tracking errors"),
     "records": ("benchmarks.ipam_records", "paper 004's patient records (SQLite): list, show, replay, add"),
+    "swivel-report": ("benchmarks.swivel_report", "002's swivel-angle predictors against the simulated patient"),
 }
 
 
