@@ -12,6 +12,7 @@ from bilateral_env.config import ConfigError, replace_checked
 from bilateral_env.ipam import arm_model as am
 from bilateral_env.ipam import control, loop, movement, watchdog
 from bilateral_env.ipam.env import IpamEnv, table_iv_action
+from bilateral_env.ipam.episode import run_fixed, tracking_errors
 from bilateral_env.ipam.physics import IpamPhysics, default_config, subject_arm
 
 
@@ -221,3 +222,20 @@ def test_movement_yaml_round_trip_and_validation(tmp_path):
         movement.Movement.from_plain(bad)
     with pytest.raises(ConfigError, match="finite"):
         movement.Movement("x", 50.0, np.full((3, 6), np.nan))
+
+
+def test_a_movement_recorded_with_the_robots_passive_replays_on_percentile_arms():
+    """004 IV.A.1: the therapist moves the arm while iPAM is passive (eq. 5, K = 0: the robots yield,
+    so the cuffs carry little force); the recording is eq. 4's estimate, off the true arm only by the
+    cuffs' deflection; replayed at high assistance on the 5th and 95th percentile arms, it is tracked."""
+    cfg = default_config()
+    physics = IpamPhysics(cfg, subject_arm("P50M"), cfg.arm.rest_q)
+    recorded, extra = movement.record_passive(physics, 8.0, 50.0)
+    assert recorded.q.shape == (401, 6) and extra["peak_force"] < cfg.watchdog.soft_force / 2
+    rotations = np.rad2deg(recorded.q - extra["q_true"])[:, 2:]
+    assert np.abs(rotations).max() < 10.0 and np.sqrt(np.mean(rotations**2)) < 5.0
+    assert np.rad2deg(np.ptp(extra["q_true"][:, am.ELBOW])) > 60.0     # the therapist did move the arm
+    for subject in ("P05F", "P95M"):
+        episode = run_fixed(IpamEnv(subject=subject, movement=recorded), table_iv_action(cfg, 1), seed=0)
+        rms, _ = tracking_errors(episode.q_true, episode.q_prescribed)
+        assert episode.stop is None and rms[2:].max() < 15.0 and rms[am.ELBOW] < 5.0

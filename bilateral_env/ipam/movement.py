@@ -9,11 +9,13 @@ recording is replayed on arms of other sizes (FK with that arm's L_u1, L_u2, L_l
   pad and back, mainly shoulder flexion (theta4) and elbow flexion (theta6), the elbow's flexion
   concentrated about the midpoint, a little abduction, internal rotation, and shoulder elevation
   and protraction within 004 VI's +-20 mm.
-- ``record_therapist``: the scripted therapist leads the orthoses along the script (the robots in
-  position mode) while the arm's weight and Table V impedance act on the cuffs; the recording is
-  eq. 4's estimate of q from the robots' orthosis positions, as iPAM records it. NOT 004's passive
-  robots: recordings with the robots yielding to the cuff forces (a task-space damper, a joint-space
-  damper admittance, or servos off) went unstable near the top of the movement in this model; open.
+- ``record_passive``: 004's procedure. The robots are passive, eq. 5 with no stiffness (a pure
+  joint-space damper at Table IV's damping: they follow the cuff forces), while the scripted therapist
+  moves the arm with their hands (a PD on the arm's coordinates toward the script, with the arm's
+  weight held, applied as joint torques); the recording is eq. 4's estimate of q from the robots'
+  orthosis positions, as iPAM records it, so it carries eq. 4's error from the cuffs' deflection.
+- ``record_therapist``: the variant with the therapist leading the robots' orthosis centres along the
+  script (the robots in position mode), kept beside it: the committed recording was made with it.
 - ``Movement``: a recording (rate, samples) with linear interpolation, to and from YAML.
 """
 
@@ -98,6 +100,50 @@ def hand_to_mouth_script(t: np.ndarray, duration: float, rest_q: np.ndarray) -> 
     return np.asarray(rest_q, float) + delta
 
 
+# The scripted therapist's hands (record_passive): a PD on the arm coordinates (d1, d2 in N/m; the
+# rotations in N m/rad), stiff enough to lead the arm against its Table V impedance and the robots'
+# damping, with damping ratios below 1 as a person's hands have. Stated assumptions.
+THERAPIST_KP = np.array([2e4, 2e4, 200.0, 200.0, 200.0, 60.0])
+THERAPIST_ZETA = np.array([1.0, 1.0, 0.3, 0.3, 0.3, 0.15])
+
+
+def _sample_ticks(rate: float, h: float) -> int:
+    ticks = int(round(1.0 / (rate * h)))
+    if abs(ticks * rate * h - 1.0) > 1e-9:
+        raise ValueError(f"record rate {rate} Hz must divide the control rate {1 / h:g} Hz")
+    return ticks
+
+
+def record_passive(physics, duration: float, rate: float, name: str = "hand_to_mouth") -> tuple[Movement, dict]:
+    """Record the scripted therapist's movement with the robots passive (004 IV.A.1; module docstring):
+    eq. 5 with K = 0 at Table IV's damping, the therapist's PD (THERAPIST_KP, THERAPIST_ZETA) plus the
+    arm's gravity torques moving the arm along the script. Stores eq. 4's estimate at ``rate``; also
+    returns, at the same instants, the script, the true coordinates and the peak orthosis force."""
+    from .loop import LoopState, loop_params, run_ticks
+
+    h = physics.dt
+    n = int(round(duration / h))
+    ticks_per_sample = _sample_ticks(rate, h)
+    script = hand_to_mouth_script(np.arange(n + 1) * h, duration, physics.start_q)
+    kd = 2.0 * np.sqrt(THERAPIST_KP) * THERAPIST_ZETA
+
+    def therapist(p, tick: int) -> np.ndarray:
+        return p.gravity_torques() + THERAPIST_KP * (script[tick + 1] - p.arm_q()) - kd * p.arm_qd()
+
+    physics.reset()
+    damping, _ = physics.cfg.assistance.table_iv(np.ones(N_JOINTS))
+    log = run_ticks(physics, LoopState.start(physics), loop_params(physics, watchdog_on=False),
+                    np.repeat(physics.start_q[None], n, 0), damping, np.zeros(N_JOINTS), external=therapist)
+    if not np.all(np.isfinite(log.q_true)):
+        raise RuntimeError("the passive recording went unstable (non-finite arm coordinates)")
+    keep = slice(ticks_per_sample - 1, None, ticks_per_sample)
+    samples = np.vstack([physics.start_q, log.q_est[keep]])
+    movement = Movement(name, rate, samples, source=f"scripted therapist, iPAM passive (eq. 5, K = 0), arm "
+                        f"L_u1={physics.arm.upper_arm:.3f} m")
+    return movement, {"script": script[::ticks_per_sample], "q_true": np.vstack([physics.start_q, log.q_true[keep]]),
+                      "peak_force": float(np.abs(log.force).max())}
+
+
 def record_therapist(physics, duration: float, rate: float, name: str = "hand_to_mouth") -> tuple[Movement, dict]:
     """Record the scripted therapist's movement: the therapist leads the robots' orthosis centres along
     the script (FK of the script's coordinates, the robots in position mode) while the arm's own
@@ -106,9 +152,7 @@ def record_therapist(physics, duration: float, rate: float, name: str = "hand_to
     and the true arm coordinates (for the tests)."""
     h = physics.dt
     n = int(round(duration / h))
-    ticks_per_sample = int(round(1.0 / (rate * h)))
-    if abs(ticks_per_sample * rate * h - 1.0) > 1e-9:
-        raise ValueError(f"record rate {rate} Hz must divide the control rate {1 / h:g} Hz")
+    ticks_per_sample = _sample_ticks(rate, h)
     script = hand_to_mouth_script(np.arange(n + 1) * h, duration, physics.start_q)
     control = physics.cfg.control
     physics.reset()
