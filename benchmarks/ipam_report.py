@@ -31,14 +31,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="a Movement YAML to run instead of the committed hand-to-mouth recording")
 
 
-def run_case(env_id: str, case: int, movement=None) -> dict:
+def run_case(env_id: str, case: int | str, movement=None) -> dict:
+    """A Table IV case (1, 2, 3: its fixed gains) or "fuzzy" (controllers/joint_fuzzy.py) on the movement."""
     import gymnasium as gym
 
     from bilateral_env.ipam.env import table_iv_action
-    from bilateral_env.ipam.episode import run_fixed, tracking_errors
+    from bilateral_env.ipam.episode import run_policy, tracking_errors
+    from controllers.joint_fuzzy import JointFuzzyScheduler
 
     env = gym.make(env_id, movement=movement).unwrapped   # None: the committed recording
-    episode = run_fixed(env, table_iv_action(env.cfg, case), seed=0)
+    if case == "fuzzy":
+        scheduler = JointFuzzyScheduler(env.cfg)
+        episode = run_policy(env, lambda obs: scheduler.predict(obs)[0], seed=0)
+    else:
+        action = table_iv_action(env.cfg, case)
+        episode = run_policy(env, lambda obs: action, seed=0)
     env.close()
     rms, max_abs = tracking_errors(episode.q_true, episode.q_prescribed)
     return {"case": case, "steps": episode.steps, "steps_per_s": episode.steps / episode.elapsed,
@@ -55,9 +62,9 @@ def cyclogram_png(results: list[dict]) -> bytes:
     ax = fig.subplots()
     sh, el = clinical_degrees(results[0]["q_prescribed"])
     ax.plot(sh, el, "k:", label="prescribed (recording)")
-    for res, style in zip(results, ("C0-", "C1-", "C2-")):
+    for res, style in zip(results, ("C0-", "C1-", "C2-", "C3--")):
         sh, el = clinical_degrees(res["q_true"])
-        ax.plot(sh, el, style, label=f"case {res['case']}")
+        ax.plot(sh, el, style, label=f"case {res['case']}" if res["case"] != "fuzzy" else "fuzzy (joint space)")
         ax.plot(sh[0], el[0], "kD", ms=5)
     ax.set_xlabel("shoulder flexion theta4 (deg)")
     ax.set_ylabel("elbow flexion (deg, theta6 + 90)")
@@ -87,12 +94,17 @@ def markdown(results: list[dict], env_id: str, movement) -> str:
     for r in results:
         sh, el = clinical_degrees(r["q_true"])
         lines.append(f"| {r['case']} | {sh.max():.1f} | {el.max():.1f} | {r['stop']} | {r['steps_per_s']:.0f} |")
-    peaks = [clinical_degrees(r["q_true"]) for r in results]
+    peaks = [clinical_degrees(r["q_true"]) for r in results[:3]]
     (s1, e1), (s2, e2), (s3, e3) = ((a.max(), b.max()) for a, b in peaks)
     lines += ["", "![cyclograms](cyclograms.png)", "", FIG6_SHAPE, "",
               f"Measured here: case 2 lowers the peak shoulder flexion by {s1 - s2:.1f} deg and changes the "
               f"elbow's by {e2 - e1:+.1f} deg; case 3 changes the peak elbow flexion by {e3 - e1:+.1f} deg and "
-              f"the shoulder's by {s3 - s1:+.1f} deg.", ""]
+              f"the shoulder's by {s3 - s1:+.1f} deg.", "",
+              "Row *fuzzy*: paper 000's fuzzy adaptive admittance adapted to the joint space "
+              "(controllers/joint_fuzzy.py: Table 1 on each rotation's joint force and its rate moves the "
+              "stiffness between Table IV's low and high assistance; d1, d2 and the damping at Table IV's "
+              "values). On this passive arm it yields to the arm's own resistance, so it tracks between "
+              "cases 1 and 2.", ""]
     return "\n".join(lines)
 
 
@@ -101,7 +113,7 @@ def main(args: argparse.Namespace) -> int:
 
     check_output_dir(args.out, "--out")
     movement = Movement.load(args.movement_file)
-    results = [run_case(args.env_id, case, movement) for case in (1, 2, 3)]
+    results = [run_case(args.env_id, case, movement) for case in (1, 2, 3, "fuzzy")]
     with atomic_directory(args.out) as tmp:
         (tmp / "report.md").write_text(markdown(results, args.env_id, movement))
         (tmp / "cyclograms.png").write_bytes(cyclogram_png(results))

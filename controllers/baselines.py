@@ -15,7 +15,7 @@ import numpy as np
 
 from bilateral_env.admittance import AdmittanceConfig
 from bilateral_env.layout import ACTION_SIZE, OBS_SIZE, ROLES, action_from_gains, obs_field
-from controllers.fuzzy import FuzzyConfig, FuzzyInference, InputRanges
+from controllers.fuzzy import FuzzyConfig, FuzzyInference, InputRanges, push_inputs
 
 
 def _batch_shape(obs: np.ndarray) -> tuple[int, ...]:
@@ -35,9 +35,7 @@ def scheduler_inputs(force: np.ndarray, dforce: np.ndarray,
     arm_ranges = [getattr(ranges, arm) for arm in ROLES]
     force_n = np.array([[r.force_n] for r in arm_ranges])  # (2 arms, 1)
     dforce_n_per_s = np.array([[r.dforce_n_per_s] for r in arm_ranges])
-    e = np.abs(force) / force_n
-    ec = np.sign(force) * dforce / dforce_n_per_s
-    return e, ec
+    return push_inputs(force, dforce, force_n, dforce_n_per_s)
 
 
 class FuzzyGainScheduler:

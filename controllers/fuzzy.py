@@ -136,6 +136,16 @@ class FuzzyConfig:
         return from_mapping(cls, load_yaml(path), where=path.name)
 
 
+def push_inputs(force: np.ndarray, rate: np.ndarray, force_range: np.ndarray,
+                rate_range: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """E and EC of Table 1 from a force (or joint force) and its rate, per channel (stated assumption,
+    configs/fuzzy.yaml): E = |f| / force_range and EC = sign(f) df/dt / rate_range, so that the rules act
+    on the magnitude of the push and on whether it grows (EC > 0) or is released (EC < 0), alike in
+    either direction."""
+    force = np.asarray(force, float)
+    return np.abs(force) / force_range, np.sign(force) * np.asarray(rate, float) / rate_range
+
+
 def gaussian_membership(x: np.ndarray, centres: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
     """mu[..., k] = exp(-(x - c_k)^2 / (2 sigma_k^2)), the Gaussian curve of 000 Fig. 4(b)."""
     return np.exp(-0.5 * np.square((np.asarray(x)[..., None] - centres) / sigmas))

@@ -11,8 +11,8 @@ import bilateral_env
 from bilateral_env.config import ConfigError, replace_checked
 from bilateral_env.ipam import arm_model as am
 from bilateral_env.ipam import control, loop, movement, watchdog
-from bilateral_env.ipam.env import IpamEnv, table_iv_action
-from bilateral_env.ipam.episode import run_fixed, tracking_errors
+from bilateral_env.ipam.env import OBS_SIZE, IpamEnv, obs_slice, table_iv_action
+from bilateral_env.ipam.episode import run_fixed, run_policy, tracking_errors
 from bilateral_env.ipam.physics import IpamPhysics, default_config, subject_arm
 
 
@@ -239,3 +239,39 @@ def test_a_movement_recorded_with_the_robots_passive_replays_on_percentile_arms(
         episode = run_fixed(IpamEnv(subject=subject, movement=recorded), table_iv_action(cfg, 1), seed=0)
         rms, _ = tracking_errors(episode.q_true, episode.q_prescribed)
         assert episode.stop is None and rms[2:].max() < 15.0 and rms[am.ELBOW] < 5.0
+
+
+def test_joint_space_fuzzy_scheduler_is_table_1_on_each_rotation():
+    """controllers/joint_fuzzy.py: no force gives U = 0, the geometric middle of Table IV's assistance
+    (A = sqrt(0.1)); a growing push lowers it, a release raises it; d1, d2 and c stay at Table IV's."""
+    from controllers.joint_fuzzy import JointFuzzyScheduler
+
+    cfg = default_config()
+    scheduler = JointFuzzyScheduler(cfg)
+    obs = np.zeros(OBS_SIZE)
+    force = obs_slice("joint_force")
+
+    def gains(obs):
+        action = scheduler.predict(obs.astype(np.float32))[0].astype(np.float64)
+        return cfg.assistance.gains(action[:6], action[6:])
+
+    c, k = gains(obs)                                   # t / T = 0: the episode's first observation
+    c_iv, k_high = cfg.assistance.table_iv(np.ones(6))
+    np.testing.assert_allclose(c, c_iv, rtol=1e-6)
+    np.testing.assert_allclose(k[:2], k_high[:2], rtol=1e-6)
+    np.testing.assert_allclose(k[2:], k_high[2:] * np.sqrt(0.1), rtol=1e-6)
+    obs[-1], obs[force] = 0.1, 0.5 * np.asarray(cfg.fuzzy.force_range)     # a push, growing from 0
+    _, k_push = gains(obs)
+    obs[-1], obs[force] = 0.2, 0.1 * np.asarray(cfg.fuzzy.force_range)     # released
+    _, k_release = gains(obs)
+    assert np.all(k_push[2:] < k[2:]) and np.all(k_release[2:] > k_push[2:])
+    np.testing.assert_allclose(k_push[:2], k_high[:2], rtol=1e-6)
+
+
+def test_joint_space_fuzzy_completes_hand_to_mouth_without_a_stop():
+    from controllers.joint_fuzzy import JointFuzzyScheduler
+
+    env = IpamEnv()
+    scheduler = JointFuzzyScheduler(env.cfg)
+    episode = run_policy(env, lambda obs: scheduler.predict(obs)[0], seed=0)
+    assert episode.stop is None and episode.steps == env.n_nominal

@@ -24,7 +24,7 @@ def test_ipam_report_writes_its_files_on_a_short_movement(tmp_path, monkeypatch,
     assert sorted(p.name for p in out.iterdir()) == ["cyclograms.png", "report.md", "results.json"]
 
     results = json.loads((out / "results.json").read_text())
-    assert results["movement"] == "first_1s" and [c["case"] for c in results["cases"]] == [1, 2, 3]
+    assert results["movement"] == "first_1s" and [c["case"] for c in results["cases"]] == [1, 2, 3, "fuzzy"]
     assert all(c["steps"] == 10 and c["stop"] is None for c in results["cases"])
     rms = np.array([c["rms"] for c in results["cases"]])
     # Table IV case 2 lowers the shoulder-flexion assistance: theta4 lags the recording most there

@@ -29,6 +29,13 @@ assistance:
   # (u = 0); below 1/2 the admittance and the cuffs' springs oscillate at 500 Hz (measured).
   stiffness_ratio_range: [0.01, 1.0]
   damping_ratio_range: [0.5, 2.0]
+fuzzy:
+  # The joint-space fuzzy scheduler (controllers/joint_fuzzy.py): 000 Table 1 on each arm coordinate's
+  # joint force qF (eq. 6) and its rate. E = 1 at force_range (N for d1, d2; N m for theta3-theta6),
+  # EC = 1 at force_rate_range (N/s; N m/s). Stated assumptions: the 95th percentiles of |qF| and of
+  # its step-to-step rate under Table IV case 1 on hand-to-mouth (P50M, seed 0), rounded.
+  force_range: [120.0, 50.0, 4.0, 28.0, 11.0, 3.5]
+  force_rate_range: [55.0, 30.0, 3.0, 12.0, 6.0, 4.0]
 control:
   control_rate: 500.0          # Hz, 004 III.A
   scheduler_rate: 10.0         # Hz, one env step = 50 control ticks

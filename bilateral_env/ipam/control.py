@@ -76,6 +76,20 @@ class AssistanceConfig:
                 _geometric_inverse(np.asarray(stiffness) / k_high, self.stiffness_ratio_range, "stiffness"))
 
 
+@dataclass(frozen=True)
+class JointFuzzyRanges:
+    """ipam.yaml ``fuzzy``: the joint-space fuzzy scheduler's input ranges per arm coordinate
+    (controllers/joint_fuzzy.py): joint force at E = 1 (N | N m) and its rate at EC = 1 (N/s | N m/s)."""
+
+    force_range: tuple[float, ...] = field(metadata=bounds(0.0, 1e4, open_lo=True))
+    force_rate_range: tuple[float, ...] = field(metadata=bounds(0.0, 1e6, open_lo=True))
+
+    def __post_init__(self) -> None:
+        for name in ("force_range", "force_rate_range"):
+            if len(getattr(self, name)) != N_JOINTS:
+                raise ConfigError(f"ipam.yaml: fuzzy.{name} needs {N_JOINTS} values (one per joint)")
+
+
 def case_assistance(case: int) -> np.ndarray:
     """A per joint of a Table IV test case: shoulder flexion (theta4) and elbow (theta6) as listed,
     the remaining DoFs high."""

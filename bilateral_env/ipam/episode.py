@@ -9,6 +9,7 @@ over the episode, in 004's units (mm for d1, d2; degrees for theta3-theta6).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -40,10 +41,15 @@ def assistance_action(env: IpamEnv, damping: np.ndarray, stiffness: np.ndarray) 
 
 def run_fixed(env: IpamEnv, action: np.ndarray, seed: int) -> Episode:
     """Reset with ``seed`` and step the whole movement with one action (until a stop completes)."""
-    env.reset(seed=seed)
+    return run_policy(env, lambda obs: action, seed)
+
+
+def run_policy(env: IpamEnv, act: Callable[[np.ndarray], np.ndarray], seed: int) -> Episode:
+    """Reset with ``seed`` and step the whole movement with ``act(obs)`` (until a stop completes)."""
+    obs, _ = env.reset(seed=seed)
     q_true, q_p, steps, stop, start = [], [], 0, None, time.perf_counter()
     for _ in range(env.n_nominal):
-        _, _, terminated, _, info = env.step(action)
+        obs, _, terminated, _, info = env.step(act(obs))
         q_true.append(env.last_log.q_true)
         q_p.append(env.last_log.q_prescribed)
         steps += 1

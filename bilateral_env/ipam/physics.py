@@ -17,7 +17,7 @@ from ..anthropometry import ArmGeometry, Subject, SubjectsConfig, arm_geometry
 from ..config import ConfigError, bounds, config_path, from_mapping, load_yaml
 from ..robots import IK_DAMPING, IK_MAX_STEP, JOINT_NAMES, RobotKinematics, RobotsConfig, serial_chain_ik
 from .arm_model import N_JOINTS, PRISMATIC, ArmParams, arm_params, orthosis_positions
-from .control import PER_DEG, AssistanceConfig
+from .control import PER_DEG, AssistanceConfig, JointFuzzyRanges
 from .scene import ROBOTS, ArmBody, IpamSceneConfig, build_scene
 from .watchdog import PatientStopConfig, WatchdogConfig
 
@@ -74,6 +74,7 @@ class ControlConfig:
 class IpamConfig:
     arm: ArmConfig
     assistance: AssistanceConfig
+    fuzzy: JointFuzzyRanges
     control: ControlConfig
     scene: IpamSceneConfig
     watchdog: WatchdogConfig
