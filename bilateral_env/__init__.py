@@ -1,8 +1,9 @@
 """bilateral-rehab: Gymnasium envs of paper 000's bilateral rehabilitation system.
 
 Importing the package registers the env ids; entry points are strings, so nothing heavy (MuJoCo,
-pinocchio) is imported until an env is made. Where there is no display and ``MUJOCO_GL`` is unset, it
-also sets ``MUJOCO_GL=osmesa`` (rendering.choose_headless_gl), so that rgb_array rendering works headless.
+pinocchio) is imported until an env is made. Where there is no display and ``MUJOCO_GL`` is unset, the
+first rgb_array frame switches MuJoCo to OSMesa (rendering.ensure_offscreen_gl): rendering works headless,
+and a process that does not render does not load the OSMesa stack.
 """
 
 from __future__ import annotations
@@ -11,11 +12,9 @@ import warnings
 
 from gymnasium.envs.registration import register, registry
 
-from . import rendering, trajectories
+from . import trajectories
 from .protocols import PROTOCOLS
 from .trajectories import ExercisesConfig
-
-rendering.choose_headless_gl()  # before any env imports MuJoCo: OSMesa where there is no display
 
 # v0 (the paper's patient) and v1 (the adaptive patient) are two patients, not an old and a new version:
 # Gymnasium's "is out of date, consider upgrading to v1" warning on every v0 make would mislead.

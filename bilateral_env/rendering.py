@@ -2,9 +2,11 @@
 offscreen renderer that is closed before the interpreter tears its modules down.
 
 MuJoCo picks its OpenGL backend once, from ``MUJOCO_GL``, when it is imported; with the variable unset it
-picks GLFW, which needs a display. :func:`choose_headless_gl` (called by ``import bilateral_env``, before
-anything imports MuJoCo) selects OSMesa where no display exists and ``MUJOCO_GL`` is unset. This module
-imports MuJoCo only inside the functions that draw, so that importing the package stays light.
+picks GLFW, which needs a display. Where there is no display and ``MUJOCO_GL`` chose nothing,
+:func:`ensure_offscreen_gl` switches MuJoCo's offscreen context to OSMesa at the first rgb_array frame,
+so that only a process that renders loads the OSMesa stack (about 60 MB of resident memory; perf's peak
+memory and every training worker would carry it otherwise). This module imports MuJoCo only inside the
+functions that draw, so that importing the package stays light.
 """
 
 from __future__ import annotations
@@ -32,18 +34,6 @@ def display_available() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def choose_headless_gl() -> None:
-    """Set ``MUJOCO_GL=osmesa`` (and PyOpenGL's platform) where there is no display and none is chosen.
-
-    Too late once MuJoCo is imported (it has chosen its backend): then nothing is set, and
-    :func:`check_offscreen_gl` explains the failure at the first render instead.
-    """
-    if "mujoco" in sys.modules or display_available() or os.environ.get("MUJOCO_GL"):
-        return
-    os.environ["MUJOCO_GL"] = HEADLESS_GL
-    os.environ.setdefault("PYOPENGL_PLATFORM", HEADLESS_GL)
-
-
 def check_human_rendering() -> None:
     """render_mode="human" opens MuJoCo's GLFW viewer window: refuse before GLFW fails inside C, which
     ends the process with only "ERROR: could not initialize GLFW"."""
@@ -53,18 +43,25 @@ def check_human_rendering() -> None:
                            "(rendered headless with MUJOCO_GL=osmesa or egl), or run where a display exists")
 
 
-def check_offscreen_gl() -> None:
-    """rgb_array frames need an OpenGL context: refuse with the fix when MuJoCo chose GLFW and there is
-    no display (MuJoCo was imported before bilateral_env, with MUJOCO_GL unset)."""
-    from mujoco import gl_context
+def ensure_offscreen_gl() -> None:
+    """rgb_array frames need an OpenGL context. Without a display, where MuJoCo chose GLFW (``MUJOCO_GL``
+    unset), point MuJoCo's offscreen context at OSMesa (``mujoco.osmesa``, which sets PyOpenGL's platform);
+    refuse with the fix where PyOpenGL is already set up for another platform, as OSMesa cannot then load."""
+    from mujoco.rendering.classic import gl_context  # the module mujoco.Renderer takes its context from
 
     backend = getattr(gl_context, "GLContext", None)
-    if display_available() or backend is None or not backend.__module__.startswith("mujoco.glfw"):
+    if display_available() or (backend is not None and backend.__module__.startswith(("mujoco.osmesa",
+                                                                                       "mujoco.egl"))):
         return
-    raise RuntimeError("render_mode='rgb_array' found no OpenGL backend: there is no display (DISPLAY and "
-                       "WAYLAND_DISPLAY are unset) and MuJoCo chose GLFW, which needs one, because it was "
-                       "imported before bilateral_env with MUJOCO_GL unset. Set MUJOCO_GL=osmesa (or egl) in "
-                       "the environment before Python starts, or import bilateral_env before mujoco")
+    platform = os.environ.get("PYOPENGL_PLATFORM")
+    if "OpenGL" in sys.modules and platform != HEADLESS_GL:
+        raise RuntimeError("render_mode='rgb_array' found no OpenGL backend: there is no display (DISPLAY and "
+                           "WAYLAND_DISPLAY are unset), MuJoCo chose GLFW (MUJOCO_GL unset), and PyOpenGL was "
+                           f"already imported for platform {platform or 'its default'!r}, so OSMesa cannot load. "
+                           "Set MUJOCO_GL=osmesa (or egl) in the environment before Python starts")
+    from mujoco.osmesa import GLContext
+
+    gl_context.GLContext = GLContext
 
 
 def framed_camera(model: Any, data: Any, aspect: float, also: np.ndarray | None = None,
@@ -124,7 +121,7 @@ class OffscreenRenderer:
         """The camera frames the scene in ``data`` and the points ``also`` (framed_camera), once."""
         import mujoco
 
-        check_offscreen_gl()
+        ensure_offscreen_gl()
         height, width = FRAME_SIZE
         self._renderer = mujoco.Renderer(model, height, width)
         self._close = weakref.finalize(self, self._renderer.close)

@@ -33,17 +33,20 @@ def assert_quiet(result: subprocess.CompletedProcess, cwd: Path) -> None:
 
 
 def test_headless_rgb_array_works_by_default_and_exits_quietly_unclosed(tmp_path):
-    """Items 3 and 4: with neither a display nor MUJOCO_GL, ``import bilateral_env`` selects OSMesa; the
-    env is left unclosed, and the interpreter's exit frees its renderer without a traceback. Gymnasium's
-    check_env with its render check gets a Python error for "human", naming the cause."""
+    """Items 3 and 4: with neither a display nor MUJOCO_GL, the first rgb_array frame switches MuJoCo to
+    OSMesa, and only then (a process that does not render never loads it); the env is left unclosed, and
+    the interpreter's exit frees its renderer without a traceback. Gymnasium's check_env with its render
+    check gets a Python error for "human", naming the cause."""
     result = run_headless("""
         import os
         import numpy as np, gymnasium as gym, bilateral_env
         from gymnasium.utils.env_checker import check_env
+        import sys
         env = gym.make("BilateralActive-v1", render_mode="rgb_array")
         env.reset(seed=0)
+        print("osmesa_before_render", "mujoco.osmesa" in sys.modules)
         frame = env.render()
-        print("MUJOCO_GL", os.environ["MUJOCO_GL"])
+        print("osmesa_after_render", "mujoco.osmesa" in sys.modules)
         print("frame", frame.shape, frame.dtype, len(np.unique(frame.reshape(-1, 3), axis=0)))
         try:
             check_env(gym.make("BilateralActive-v1").unwrapped)
@@ -52,7 +55,7 @@ def test_headless_rgb_array_works_by_default_and_exits_quietly_unclosed(tmp_path
     """, tmp_path)
     assert_quiet(result, tmp_path)
     lines = dict(line.split(maxsplit=1) for line in result.stdout.splitlines())
-    assert lines["MUJOCO_GL"] == "osmesa"
+    assert (lines["osmesa_before_render"], lines["osmesa_after_render"]) == ("False", "True")
     shape, dtype, colours = lines["frame"].rsplit(maxsplit=2)
     assert (shape, dtype) == ("(480, 640, 3)", "uint8")
     assert int(colours) > 1000   # a shaded scene, not a blank frame
@@ -60,15 +63,17 @@ def test_headless_rgb_array_works_by_default_and_exits_quietly_unclosed(tmp_path
 
 
 def test_without_a_display_rendering_raises_errors_that_name_cause_and_fix(tmp_path):
-    """Item 2, and item 3 where MuJoCo was imported first (it chose GLFW, too late to choose OSMesa)."""
+    """Item 2; and item 3 where MuJoCo was imported first (it chose GLFW: the frame still comes, through
+    OSMesa) and where PyOpenGL was already set up for another platform (OSMesa cannot load: the fix)."""
     result = run_headless("""
+        import os
         import mujoco
         import gymnasium as gym, bilateral_env
         for mode in ("human", "rgb_array"):
             try:
                 env = gym.make("BilateralActive-v1", render_mode=mode)
                 env.reset(seed=0)
-                env.render()
+                print(mode, env.render().shape)
             except RuntimeError as exc:
                 print(mode, exc)
     """, tmp_path)
@@ -76,8 +81,23 @@ def test_without_a_display_rendering_raises_errors_that_name_cause_and_fix(tmp_p
     human, rgb_array = result.stdout.splitlines()
     assert human.startswith(f"human {HEADLESS_ERROR} to open MuJoCo's viewer window; none found (DISPLAY and "
                             "WAYLAND_DISPLAY are unset). Use render_mode='rgb_array'")
-    assert rgb_array.startswith("rgb_array render_mode='rgb_array' found no OpenGL backend")
-    assert "MuJoCo chose GLFW" in rgb_array and "Set MUJOCO_GL=osmesa" in rgb_array
+    assert rgb_array == "rgb_array (480, 640, 3)"
+    result = run_headless("""
+        import os
+        os.environ["PYOPENGL_PLATFORM"] = "glx"
+        import OpenGL
+        import gymnasium as gym, bilateral_env
+        env = gym.make("BilateralActive-v1", render_mode="rgb_array")
+        env.reset(seed=0)
+        try:
+            env.render()
+        except RuntimeError as exc:
+            print(exc)
+    """, tmp_path)
+    assert_quiet(result, tmp_path)
+    assert result.stdout.startswith("render_mode='rgb_array' found no OpenGL backend")
+    assert "PyOpenGL was already imported for platform 'glx'" in result.stdout
+    assert "Set MUJOCO_GL=osmesa" in result.stdout
 
 
 def geoms_of(model: mujoco.MjModel, part: str) -> list[int]:
