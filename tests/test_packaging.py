@@ -80,7 +80,7 @@ def test_wheel_installs_and_runs_outside_the_checkout(tmp_path):
         "import gymnasium as gym, numpy as np, bilateral_env, benchmarks, controllers\n"
         "from bilateral_env.config import CONFIG_DIR\n"
         "assert 'site-packages' in str(CONFIG_DIR), CONFIG_DIR\n"
-        "ids = [i for i in gym.registry if i.startswith('Bilateral')]\n"
+        "ids = [i for i, spec in gym.registry.items() if str(spec.entry_point).startswith('bilateral_env')]\n"
         "for i in ids:\n"
         "    e = gym.make(i); e.reset(seed=0); e.step(e.action_space.sample()); e.close()\n"
         "from controllers.baselines import FuzzyGainScheduler\n"
@@ -94,7 +94,9 @@ def test_wheel_installs_and_runs_outside_the_checkout(tmp_path):
                          capture_output=True, text=True, timeout=900)
     assert run.returncode == 0, run.stderr[-3000:]
     n_ids, n_steps, stopped = run.stdout.split()
-    assert int(n_ids) == len([i for i in __import__("gymnasium").registry if i.startswith("Bilateral")])
+    registry = __import__("gymnasium").registry
+    ours = [i for i, spec in registry.items() if str(spec.entry_point).startswith("bilateral_env")]
+    assert int(n_ids) == len(ours) and any(i.startswith("Ipam") for i in ours)
     assert (int(n_steps), stopped) == (1040, "None")          # no watchdog stop (its reason, else None)
 
     cli = venv / "bin" / "bilateral-bench"
