@@ -90,7 +90,7 @@ class BilateralRehabEnv(gym.Env):
       of the arm's weight not carried by the patient that the system compensates (002 2.3.4).
       ``session``: 1..12 sets both by 002's programme (1.0 falling 0.1 per session to 0).
     - ``render_mode``: None, "rgb_array" (480 x 640 x 3 uint8 frames from a camera framed on both robots,
-      both handles and the patient; headless, ``import bilateral_env`` sets ``MUJOCO_GL=osmesa`` where no
+      both handles and the patient; headless, the first frame switches MuJoCo to OSMesa where no
       display exists and MUJOCO_GL is unset) or "human" (MuJoCo's viewer window; RuntimeError at
       construction where there is no display).
 
