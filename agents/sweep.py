@@ -26,7 +26,7 @@ from benchmarks.scaleout import LOCAL, add_ray_argument, run_tasks
 from bilateral_env.config import ConfigError
 
 from .config import AgentConfig
-from .train import RunPaths, train
+from .train import RunPaths, check_resumable, train
 
 
 @dataclass(frozen=True)
@@ -42,7 +42,9 @@ class SweepRun:
 
 def sweep_runs(config_names: Sequence[str], seeds: Sequence[int], root: Path,
                timesteps: int | None) -> dict[str, tuple[SweepRun, AgentConfig]]:
-    """Every (config, seed) run, validated before any starts: run folder name -> (run, its config)."""
+    """Every (config, seed) run, validated before any starts: run folder name -> (run, its config). A run
+    folder that holds a run of another config (anything but total_timesteps differs) is refused, so that
+    neither a skip nor a resume reuses it."""
     runs = {}
     budget = {} if timesteps is None else {"total_timesteps": timesteps}
     for name in config_names:
@@ -51,7 +53,10 @@ def sweep_runs(config_names: Sequence[str], seeds: Sequence[int], root: Path,
             folder = f"{Path(name).stem}_seed{seed}"
             if folder in runs:
                 raise ConfigError(f"two runs would share the folder {folder}: configs with the same file name")
-            runs[folder] = (SweepRun(name, seed, str((root / folder).resolve())), config)
+            run = SweepRun(name, seed, str((root / folder).resolve()))
+            if RunPaths(Path(run.run_dir)).file("config.json").is_file():
+                check_resumable(RunPaths(Path(run.run_dir)), config)   # a run of another config is refused
+            runs[folder] = (run, config)
     return runs
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.atomic import atomic_directory, check_output_dir, check_output_file
+from benchmarks.atomic import atomic_write_bytes, check_output_dir, check_output_file
 
 ACTIONS = ("add-patient", "add-session", "list", "show", "replay")
 
@@ -167,11 +167,10 @@ def _replay(store, args) -> int:
     if tuple(calibration) != tuple(stored.calibration):
         print(f"note: the arm's calibration is now {calibration}, stored {stored.calibration} (arm config changed)")
     if args.out is not None:
-        with atomic_directory(args.out) as tmp:
-            (tmp / "replay.json").write_text(json.dumps({
-                "db": str(args.db), "session_id": args.session_id, "seed": stored.seed, "bit_equal": same,
-                "joints": list(JOINTS), "units": list(ERROR_UNITS),
-                "stored": _plain(old, stored.calibration), "replay": _plain(new, calibration)}, indent=2))
+        atomic_write_bytes(Path(args.out) / "replay.json", json.dumps({
+            "db": str(args.db), "session_id": args.session_id, "seed": stored.seed, "bit_equal": same,
+            "joints": list(JOINTS), "units": list(ERROR_UNITS),
+            "stored": _plain(old, stored.calibration), "replay": _plain(new, calibration)}, indent=2).encode())
         print(f"wrote {args.out}/replay.json")
     return 0
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.atomic import atomic_directory, check_output_dir
+from benchmarks.atomic import atomic_write_bytes, check_output_dir
 
 JOINT_LABELS = ("d1 (mm)", "d2 (mm)", "theta3 abd (deg)", "theta4 sh. flex (deg)", "theta5 rot (deg)",
                 "theta6 elbow (deg)")
@@ -25,7 +25,7 @@ FIG6_SHAPE = ("004 Fig. 6 (text, V): case 2's cyclogram is shifted left and comp
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", type=Path, required=True, help="output directory (replaced atomically)")
+    parser.add_argument("--out", type=Path, required=True, help="output folder (each file written atomically)")
     parser.add_argument("--env-id", default="IpamHandToMouth-v0")
     parser.add_argument("--movement-file", type=Path, default=None,
                         help="a Movement YAML to run instead of the committed hand-to-mouth recording")
@@ -114,11 +114,14 @@ def main(args: argparse.Namespace) -> int:
     check_output_dir(args.out, "--out")
     movement = Movement.load(args.movement_file)
     results = [run_case(args.env_id, case, movement) for case in (1, 2, 3, "fuzzy")]
-    with atomic_directory(args.out) as tmp:
-        (tmp / "report.md").write_text(markdown(results, args.env_id, movement))
-        (tmp / "cyclograms.png").write_bytes(cyclogram_png(results))
-        plain = [{k: v for k, v in r.items() if not isinstance(v, np.ndarray)} for r in results]
-        (tmp / "results.json").write_text(json.dumps({"env_id": args.env_id, "movement": movement.name,
-                                                      "joints": JOINT_LABELS, "cases": plain}, indent=2))
+    # Every file made first, then each written atomically into --out, beside whatever else the folder
+    # holds (the folder is never replaced): a failure while making them leaves the old report whole.
+    plain = [{k: v for k, v in r.items() if not isinstance(v, np.ndarray)} for r in results]
+    files = {"results.json": json.dumps({"env_id": args.env_id, "movement": movement.name, "joints": JOINT_LABELS,
+                                         "cases": plain}, indent=2).encode(),
+             "cyclograms.png": cyclogram_png(results),
+             "report.md": markdown(results, args.env_id, movement).encode()}
+    for name, data in files.items():
+        atomic_write_bytes(Path(args.out) / name, data)
     print(f"wrote {args.out}/report.md, cyclograms.png, results.json")
     return 0

@@ -14,7 +14,8 @@ the same way in either mode):
 
 Per episode, of the affected (paretic) arm, as 002 compares only the paretic arms: range of motion of
 each joint (deg, max - min), peak hand speed (m/s), 002 eq. 63 intensity (velocity, deg/s) and eq. 62
-joint proportions, the score and safety stops. The episodes go through the evaluation runner's
+joint proportions, and safety stops (not the score: unilateral training scores the affected hand only,
+so the two modes' scores are not like for like). The episodes go through the evaluation runner's
 machinery (resumable per-episode files, process pool or Ray); written under ``--out``: ``episodes/``,
 ``modes.csv``, ``programme.csv``, ``report.md`` and ``figures/*.png``, each atomically.
 """
@@ -35,9 +36,10 @@ from benchmarks import episodes, runner
 from benchmarks.atomic import atomic_write_bytes, check_output_dir
 from benchmarks.scaleout import add_ray_argument
 from bilateral_env.scene import ARM_JOINTS
-from bilateral_env.training import MODES, N_SESSIONS, session_factor
+from bilateral_env.training import MODES, N_SESSIONS, TrainingSetup
 
 ENV_ID = "BilateralActive-v1"
+POLICY = "fuzzy"
 MODES_STAGE, PROGRAMME_SUBJECT, PROGRAMME_STAGE = 6, "S5", 5
 ALL_SUBJECTS = tuple(f"S{i}" for i in range(1, 11))
 QUICK_SUBJECTS, QUICK_SESSIONS = ("S1", "S5"), (1, 6, 12)
@@ -49,8 +51,8 @@ MEASURES = {  # column -> what it is (the affected arm)
     "affected_speed_peak_m_s": "peak hand speed, m/s",
     "affected_vel_intensity_deg_s": "intensity (002 eq. 63, velocity), deg/s",
     f"affected_vel_proportion_q{ELBOW}": "elbow share of movement (002 eq. 62)",
-    "score": "benchmark score",
-}
+}  # not the score: unilateral training weighs the affected hand only (training.handle_weights), so the
+# two modes' scores are not like for like
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,8 @@ class ModeEpisode:
     """Everything that determines one episode's result (configs/ enters its key separately)."""
 
     design: str              # "modes" or "programme"
+    env_id: str
+    policy: str
     mode: str
     subject: str
     stage: int
@@ -70,8 +74,8 @@ def design_episodes(quick: bool, subject: str = PROGRAMME_SUBJECT,
     """The modes design, then the programme's for ``subject`` at ``stage``."""
     subjects = QUICK_SUBJECTS if quick else ALL_SUBJECTS
     sessions = QUICK_SESSIONS if quick else tuple(range(1, N_SESSIONS + 1))
-    modes = [ModeEpisode("modes", m, s, MODES_STAGE, 0, None) for s in subjects for m in MODES]
-    programme = [ModeEpisode("programme", m, subject, stage, k, k) for m in MODES for k in sessions]
+    modes = [ModeEpisode("modes", ENV_ID, POLICY, m, s, MODES_STAGE, 0, None) for s in subjects for m in MODES]
+    programme = [ModeEpisode("programme", ENV_ID, POLICY, m, subject, stage, k, k) for m in MODES for k in sessions]
     return modes + programme
 
 
@@ -83,7 +87,7 @@ def run_episode_files(key: str, config: ModeEpisode) -> dict[str, bytes]:
     kwargs = {"subject": config.subject, "stage": config.stage, "mode": config.mode}
     if config.session is not None:
         kwargs["session"] = config.session
-    record, _ = episodes.run_episode(ENV_ID, runner.cached_policy("fuzzy", ""), config.seed, **kwargs)
+    record, _ = episodes.run_episode(config.env_id, runner.cached_policy(config.policy, ""), config.seed, **kwargs)
     metrics = episode_metrics(record)
     document = {"hash": key, "config": dataclasses.asdict(config), "metrics": metrics,
                 "wall_s": time.perf_counter() - start}
@@ -114,10 +118,9 @@ def run(out_dir: Path, quick: bool, workers: int, progress: bool, ray: str | Non
         document, problem = read_result(out_dir, key, config)
         if document is None:
             raise RuntimeError(f"episode {key} ({config}) has no valid result after the run: {problem}")
-        factor = session_factor(config.session) if config.session is not None else None
-        rows.append({**dataclasses.asdict(config), "hash": key,
-                     "coupling": (0.0 if config.mode == "unilateral" else factor if factor is not None else 1.0),
-                     "gravity_support": factor if factor is not None else 0.0, **document["metrics"]})
+        setup = TrainingSetup.validated(config.mode, None, None, config.session, has_reference=True)
+        rows.append({**dataclasses.asdict(config), "hash": key, "coupling": setup.coupling,
+                     "gravity_support": setup.gravity_support, **document["metrics"]})
     frame = pd.DataFrame(rows)
     frame.attrs.update(episodes_run=len(todo), episodes_reused=len(keyed) - len(todo))
     return frame

@@ -82,11 +82,12 @@ def _register_all() -> None:
 
 _register_all()
 
-# Paper 004's system (bilateral_env/ipam): one arm held by two robots; the committed hand-to-mouth
-# recording lasts 8 s, 80 steps at the 10 Hz scheduler (a test holds the env to it).
+# Paper 004's system (bilateral_env/ipam): one arm held by two robots. Like the bilateral ids, no
+# max_episode_steps: the env truncates at its movement's end (the committed hand-to-mouth recording:
+# 8 s, IPAM_STEPS at the 10 Hz scheduler; a test holds the env to it).
 IPAM_ENTRY_POINT = "bilateral_env.ipam.env:IpamEnv"
 IPAM_IDS = {"IpamHandToMouth-v0": "P50M", "IpamHandToMouth-P05F-v0": "P05F", "IpamHandToMouth-P95M-v0": "P95M"}
 IPAM_STEPS = 80
 for _id, _subject in IPAM_IDS.items():
     if _id not in registry:
-        register(id=_id, entry_point=IPAM_ENTRY_POINT, kwargs={"subject": _subject}, max_episode_steps=IPAM_STEPS)
+        register(id=_id, entry_point=IPAM_ENTRY_POINT, kwargs={"subject": _subject})

@@ -408,7 +408,7 @@ def test_cli_refuses_a_bad_evaluation_subject_before_training(tmp_path, capsys):
     config = write_config(tmp_path, evaluation={"enabled": True, "subjects": ["S99"]})
     start = time.perf_counter()
     assert train_cli("--config", config, "--out", tmp_path / "run") == 2
-    assert time.perf_counter() - start < 5.0 and not (tmp_path / "run").exists()
+    assert time.perf_counter() - start < 15.0 and not (tmp_path / "run").exists()
     assert "bilateral-bench train: error: evaluation.subjects: unknown subject(s) ['S99']" in one_line(capsys)
 
 

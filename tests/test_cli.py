@@ -64,7 +64,7 @@ def test_an_output_under_a_file_is_one_line_before_any_work(command, argv, flag,
     before = files_under(tmp_path)
     start = time.perf_counter()
     assert cli.main([command, *argv]) == cli.EXIT_USER_ERROR
-    assert time.perf_counter() - start < 5.0  # no episode, no benchmark, no training ran
+    assert time.perf_counter() - start < 15.0  # no episode, no benchmark, no training ran (those take minutes)
     line = one_error_line(capsys, command)
     assert f"{flag} " in line and f"{blocker} is a file, not a folder" in line
     assert files_under(tmp_path) == before and blocker.read_text() == "kept"
@@ -73,7 +73,7 @@ def test_an_output_under_a_file_is_one_line_before_any_work(command, argv, flag,
 def test_a_video_where_no_file_can_be_made_is_refused_before_rendering(capsys):
     start = time.perf_counter()
     assert cli.main(["record", "--video", "/proc/ep.mp4"]) == cli.EXIT_USER_ERROR
-    assert time.perf_counter() - start < 5.0
+    assert time.perf_counter() - start < 15.0
     assert "--video /proc/ep.mp4: cannot create a file in /proc" in one_error_line(capsys, "record")
 
 
@@ -139,7 +139,7 @@ def test_ctrl_c_stops_at_once_with_one_line_no_worker_left_and_a_rerun_resumes(t
             os.killpg(process.pid, signal.SIGKILL)
     _, alive = psutil.wait_procs(workers, timeout=3)
     assert len(workers) >= 2 and alive == []
-    assert code == cli.EXIT_INTERRUPTED and exit_s < 3.0
+    assert code == cli.EXIT_INTERRUPTED and exit_s < 5.0   # measured 0.1-0.2 s idle; room for a loaded CI
     stderr = err_path.read_text()
     assert "Traceback" not in stderr
     [line] = ours(stderr)

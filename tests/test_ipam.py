@@ -193,7 +193,7 @@ def test_env_contract():
     from gymnasium.utils.env_checker import check_env
 
     env = gym.make("IpamHandToMouth-v0")
-    assert env.unwrapped.n_nominal == bilateral_env.IPAM_STEPS == env.spec.max_episode_steps
+    assert env.unwrapped.n_nominal == bilateral_env.IPAM_STEPS and env.spec.max_episode_steps is None
     check_env(env.unwrapped, skip_render_check=True)
     with pytest.raises(ValueError, match="NaN"):
         env.reset(seed=0)
@@ -275,3 +275,23 @@ def test_joint_space_fuzzy_completes_hand_to_mouth_without_a_stop():
     scheduler = JointFuzzyScheduler(env.cfg)
     episode = run_policy(env, lambda obs: scheduler.predict(obs)[0], seed=0)
     assert episode.stop is None and episode.steps == env.n_nominal
+
+
+def test_ipam_episodes_end_with_their_movement_and_need_a_reset():
+    """The env truncates at the end of the movement it was made with, whatever its length; a step
+    before reset, or past the end, raises Gymnasium's ResetNeeded."""
+    from gymnasium.error import ResetNeeded
+
+    recorded = movement.Movement.load()
+    short = movement.Movement("first_1s", recorded.rate, recorded.q[:51], recorded.source)
+    env = gym.make("IpamHandToMouth-v0", movement=short)
+    with pytest.raises(ResetNeeded, match="before calling env.reset"):
+        env.unwrapped.step(np.zeros(12, np.float32))
+    env.reset(seed=0)
+    action, flags = table_iv_action(env.unwrapped.cfg, 1), []
+    for _ in range(env.unwrapped.n_nominal):
+        _, _, terminated, truncated, _ = env.step(action)
+        flags.append((terminated, truncated))
+    assert env.unwrapped.n_nominal == 10 and flags == [(False, False)] * 9 + [(False, True)]
+    with pytest.raises(ResetNeeded, match="movement is over after 10 steps"):
+        env.unwrapped.step(action)

@@ -21,7 +21,8 @@ def test_ipam_report_writes_its_files_on_a_short_movement(tmp_path, monkeypatch,
     out.mkdir()
     (out / "stale.txt").write_text("from an earlier run")
     assert cli.main(["ipam-report", "--out", str(out), "--movement-file", str(movement_file)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["cyclograms.png", "report.md", "results.json"]
+    # its files beside what the folder already held: another command's results are never removed
+    assert sorted(p.name for p in out.iterdir()) == ["cyclograms.png", "report.md", "results.json", "stale.txt"]
 
     results = json.loads((out / "results.json").read_text())
     assert results["movement"] == "first_1s" and [c["case"] for c in results["cases"]] == [1, 2, 3, "fuzzy"]

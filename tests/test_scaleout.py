@@ -129,3 +129,40 @@ def test_train_sweep_refuses_a_run_the_local_ray_cannot_place(tmp_path):
     with pytest.raises(ConfigError, match="needs 4 CPUs"):
         sweep.train_sweep([str(config)], [0], tmp_path / "runs", ray="local", cpus=2)
     assert not (tmp_path / "runs").exists()
+
+
+def test_train_sweep_refuses_a_run_folder_of_another_config(tmp_path):
+    """A finished run trained with other settings is neither skipped as done nor resumed: refused first."""
+    import json
+
+    from agents import sweep
+    from bilateral_env.config import ConfigError, to_plain
+
+    config = _tiny_config_file(tmp_path)
+    run_dir = tmp_path / "runs" / "tiny_active_seed0"
+    run_dir.mkdir(parents=True)
+    other = sweep.AgentConfig.load(str(config), {"seed": 0, "ppo.learning_rate": 1e-3})
+    assert other != sweep.AgentConfig.load(str(config), {"seed": 0})
+    (run_dir / "config.json").write_text(json.dumps(to_plain(other)))
+    (run_dir / "metadata.json").write_text('{"timesteps": 64}')
+    with pytest.raises(ConfigError, match="ppo"):
+        sweep.train_sweep([str(config)], [0], tmp_path / "runs")
+
+
+def test_ray_flag_alone_starts_a_local_ray_for_the_run_and_shuts_it_down(tmp_path):
+    """--ray without an address in a process with no Ray: evaluate starts one (--workers CPUs), runs on
+    it, and leaves none running (a subprocess: this module's other tests share an initialised Ray)."""
+    import subprocess
+    import textwrap
+
+    script = textwrap.dedent(f"""
+        import ray
+        from benchmarks import runner
+        design = runner.Design(subjects=("S1",), protocols=("self_mimic",), exercises=("square",), seeds=(0,))
+        assert not ray.is_initialized()
+        frame = runner.evaluate("fuzzy", design, {str(tmp_path)!r}, workers=1, progress=False, ray="local")
+        print(len(frame), frame.attrs["episodes_run"], ray.is_initialized())
+    """)
+    run = subprocess.run([sys.executable, "-W", "ignore", "-c", script], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.split() == ["1", "1", "False"]

@@ -11,6 +11,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 
 from ..rendering import OffscreenRenderer
 from .arm_model import N_JOINTS, PRISMATIC, clinical_degrees
@@ -76,7 +77,9 @@ class IpamEnv(gym.Env):
     The two sum exactly to the reward.
 
     ## Episode end
-    Truncation only by ``max_episode_steps`` (the movement's length). Termination when a stop
+    Truncation at the movement's end, by the env itself (``n_nominal`` steps, from the movement's
+    length, so a ``movement=`` given to ``gym.make`` sets it; the ids register no ``max_episode_steps``);
+    ``step`` before ``reset`` or past the end raises ``gymnasium.error.ResetNeeded``. Termination when a stop
     completes: hard (at once), soft (demand at rest) or the patient's (arm at the rest posture);
     ``info["stop"]`` names its kind and reason.
 
@@ -91,8 +94,8 @@ class IpamEnv(gym.Env):
                  config: IpamConfig | None = None):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode {render_mode!r} is not one of {self.metadata['render_modes']}")
-        if patient_stop_time is not None and not (isinstance(patient_stop_time, int | float)
-                                                  and patient_stop_time >= 0):
+        if patient_stop_time is not None and (isinstance(patient_stop_time, bool) or not (
+                isinstance(patient_stop_time, int | float) and patient_stop_time >= 0)):
             raise ValueError(f"patient_stop_time must be None or >= 0 s, got {patient_stop_time!r}")
         self.render_mode = render_mode
         self.cfg = cfg = config or default_config()
@@ -130,15 +133,18 @@ class IpamEnv(gym.Env):
 
     # ------------------------------------------------------------------------------ step
     def step(self, action):
+        if getattr(self, "step_count", None) is None:
+            raise ResetNeeded("Cannot call env.step() before calling env.reset()")
         if self.step_count >= self.n_nominal:
-            raise ValueError(f"the movement is over after {self.n_nominal} steps; reset the env")
+            raise ResetNeeded(f"the movement is over after {self.n_nominal} steps; call env.reset()")
         a = validated_action(action)
         if self.state.mode == RUN:   # a stop in progress ignores the scheduler
             self.u_damping, self.u_stiffness = a[:N_JOINTS].copy(), a[N_JOINTS:].copy()
         c, k = self.cfg.assistance.gains(self.u_damping, self.u_stiffness)
         n = self.ticks_per_step
         t = (self.step_count * n + np.arange(1, n + 1)) * self.physics.dt
-        if self.patient_stop_time is not None and t[-1] >= self.patient_stop_time:
+        # The press is seen by the next scheduler period (never before it happens: up to 100 ms after).
+        if self.patient_stop_time is not None and t[0] - self.physics.dt >= self.patient_stop_time - 1e-12:
             self.state.patient_request = True
         log = run_ticks(self.physics, self.state, self.params, self.movement.at(t), c, k)
         self.last_log = log
@@ -153,7 +159,8 @@ class IpamEnv(gym.Env):
             self.stop = {"kind": MODES[self.state.mode], "reason": self.state.reason,
                          "time": self.state.tick * self.physics.dt}
         info = self._info(terms)
-        return self._observation(), float(sum(terms.values())), bool(terminated), False, info
+        truncated = not terminated and self.step_count == self.n_nominal   # the movement's end
+        return self._observation(), float(sum(terms.values())), bool(terminated), truncated, info
 
     # ------------------------------------------------------------------------------ outputs
     def _observation(self) -> np.ndarray:

@@ -467,8 +467,10 @@ def run_measures(patient: Patient, movement: Movement, assistance: Assistance, s
     except ValueError as exc:   # an unknown arm (ConfigError), gains outside the action's ranges
         raise RecordsError(f"cannot run {movement.name!r} with {assistance.name!r} on arm {patient.arm!r}: "
                            f"{exc}") from None
-    episode = run_fixed(env, action, seed)
-    env.close()
+    try:
+        episode = run_fixed(env, action, seed)
+    finally:
+        env.close()
     arm = env.physics.arm
     return Measures.of(episode), (arm.upper_arm, arm.upper_orthosis, arm.forearm_orthosis)
 
