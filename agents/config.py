@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from bilateral_env import ENV_IDS
+from bilateral_env import ADAPTIVE_IDS, ENV_IDS
 from bilateral_env.config import CONFIG_DIR, ConfigError, bounds, from_mapping, load_yaml
 
 ALGORITHMS = ("ppo", "sac")
@@ -131,9 +131,10 @@ class AgentConfig:
     sac: SACParams | None = None
 
     def __post_init__(self) -> None:
-        unknown = [e for e in self.env_ids if e not in ENV_IDS]
+        trainable = {**ENV_IDS, **ADAPTIVE_IDS}   # the paper's patient (v0) or the benchmark's adaptive one (v1)
+        unknown = [e for e in self.env_ids if e not in trainable]
         if not self.env_ids or unknown:
-            raise ConfigError(f"env_ids: unknown id(s) {unknown}; valid ids are {sorted(ENV_IDS)}")
+            raise ConfigError(f"env_ids: unknown id(s) {unknown}; valid ids are {sorted(trainable)}")
         if getattr(self, self.algorithm) is None:
             raise ConfigError(f"algorithm {self.algorithm!r} needs a '{self.algorithm}:' section of "
                               "hyperparameters")

@@ -84,6 +84,14 @@ def test_shipped_configs_cover_every_family():
     assert families == set(FAMILIES.values())
 
 
+def test_training_takes_the_benchmarks_adaptive_ids_and_refuses_unknown_ones():
+    """The benchmark scores the adaptive patient (v1): an agent must be trainable on it, as on v0."""
+    assert AgentConfig.from_dict(tiny_dict(env_ids=["BilateralActiveAbduction-v1"])).env_ids == \
+        ("BilateralActiveAbduction-v1",)
+    with pytest.raises(ConfigError, match=r"unknown id\(s\) \['BilateralActive-v9'\].*BilateralActive-v1"):
+        AgentConfig.from_dict(tiny_dict(env_ids=["BilateralActive-v9"]))
+
+
 def test_unknown_algorithm_is_refused_naming_the_valid_ones():
     with pytest.raises(ConfigError, match=r"unknown algorithm 'td3'.*\['ppo', 'sac'\]"):
         AgentConfig.from_dict(tiny_dict(algorithm="td3"))
