@@ -167,14 +167,7 @@ def run_episode_files(key: str, config: BenchmarkEpisode) -> dict[str, bytes]:
 
 def read_result(out_dir: Path, key: str, config: BenchmarkEpisode) -> tuple[dict[str, Any] | None, str]:
     """(the stored result document, "") if its file is there and belongs to ``config``; else (None, why not)."""
-    document, problem = runner.read_result_json(result_path(out_dir, key))
-    if problem:
-        return None, problem
-    if not isinstance(document, dict) or not isinstance(document.get("result"), dict):
-        return None, "not a benchmark result file"
-    if document.get("hash") != key or document.get("config") != dataclasses.asdict(config):
-        return None, "result file belongs to another episode config"
-    return document, ""
+    return runner.read_keyed_result(result_path(out_dir, key), key, config, "result", "not a benchmark result file")
 
 
 # ------------------------------------------------------------------------------------- statistics

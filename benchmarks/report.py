@@ -341,10 +341,15 @@ def figures_markdown(frame, results_dir: Path, figures_dir: Path) -> str:
     return "\n".join(lines)
 
 
+def ordered_subjects(subjects) -> list[str]:
+    """Subject ids in 000 Table 3's order (S1 .. S10), any others after them by name."""
+    order = {s: i for i, s in enumerate(SUBJECTS)}
+    return sorted(set(subjects), key=lambda s: (order.get(s, len(order)), s))
+
+
 def patients_of(frame) -> str:
     """The subjects and each protocol's Brunnstrom stage(s) that a results table holds: two title lines."""
-    order = {s: i for i, s in enumerate(SUBJECTS)}
-    subjects = sorted(frame["subject"].unique(), key=lambda s: (order.get(s, len(order)), s))
+    subjects = ordered_subjects(frame["subject"].unique())
     stages = "; ".join(f"{protocol} {', '.join(map(str, sorted(group['stage'].unique())))}"
                        for protocol, group in frame.groupby("protocol", sort=False))
     return f"subjects {', '.join(subjects)}\nBrunnstrom stage: {stages}"

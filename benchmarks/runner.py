@@ -234,6 +234,20 @@ def read_result_json(path: Path) -> tuple[Any, str]:
         return None, f"unreadable result file ({exc})"
 
 
+def read_keyed_result(path: Path, key: str, config: Any, field: str,
+                      not_ours: str = "not a result file of this command") -> tuple[dict[str, Any] | None, str]:
+    """(the result document at ``path``, "") if it is a mapping whose ``field`` is a mapping and whose hash
+    and config are ``key``'s and ``config``'s; else (None, why not). For per-episode JSON results."""
+    document, problem = read_result_json(path)
+    if problem:
+        return None, problem
+    if not isinstance(document, dict) or not isinstance(document.get(field), dict):
+        return None, not_ours
+    if document.get("hash") != key or document.get("config") != dataclasses.asdict(config):
+        return None, "result file belongs to another episode config"
+    return document, ""
+
+
 def _document_problem(document: Any, key: str, config: EpisodeConfig, npz_path: Path) -> str:
     if not isinstance(document, dict) or not isinstance(document.get("metrics"), dict):
         return "result file is not an episode result"

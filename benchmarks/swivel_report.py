@@ -285,8 +285,10 @@ where, held at mirrored start values, they would stay together anyway (a small s
 
 
 def report_text(rows: list[dict[str, Any]], tone_rows: list[dict[str, Any]], command: str, seconds: float) -> str:
+    from benchmarks.report import ordered_subjects
+
     envs = sorted({r["env_id"] for r in rows})
-    subjects = sorted({r["subject"] for r in rows}, key=lambda s: int(s[1:]) if s[1:].isdigit() else 0)
+    subjects = ordered_subjects(r["subject"] for r in rows)
     measured = np.array([r["measured_sd_deg"] for r in rows if r["predictor"] == "hold"])
     lines = [
         "# Swivel-angle prediction (paper 002 2.4-2.5, Fig. 9) on the simulated patient",

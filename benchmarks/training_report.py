@@ -95,12 +95,7 @@ def run_episode_files(key: str, config: ModeEpisode) -> dict[str, bytes]:
 
 
 def read_result(out_dir: Path, key: str, config: ModeEpisode) -> tuple[dict[str, Any] | None, str]:
-    document, problem = runner.read_result_json(runner.episode_json_path(out_dir, key))
-    if problem:
-        return None, problem
-    if not isinstance(document, dict) or document.get("config") != dataclasses.asdict(config):
-        return None, "result file belongs to another episode config"
-    return document, ""
+    return runner.read_keyed_result(runner.episode_json_path(out_dir, key), key, config, "metrics")
 
 
 def run(out_dir: Path, quick: bool, workers: int, progress: bool, ray: str | None,
@@ -130,7 +125,9 @@ def run(out_dir: Path, quick: bool, workers: int, progress: bool, ray: str | Non
 
 def subject_list(frame) -> str:
     """The frame's subjects in their number order (S1, S2, ..., S10)."""
-    return ", ".join(sorted(frame["subject"].unique(), key=lambda s: (len(s), s)))
+    from benchmarks.report import ordered_subjects
+
+    return ", ".join(ordered_subjects(frame["subject"]))
 
 
 def modes_table(modes) -> list[dict[str, Any]]:

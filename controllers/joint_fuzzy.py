@@ -26,6 +26,7 @@ from bilateral_env.ipam.physics import IpamConfig, default_config
 from controllers.fuzzy import FuzzyConfig, FuzzyInference, push_inputs
 
 PHASE_INDEX = OBS_SIZE - 1     # t / T: 0 at an episode's first observation
+TRANSLATIONS = np.asarray(PRISMATIC)   # d1, d2: kept at Table IV's high assistance
 
 
 class JointFuzzyScheduler:
@@ -58,5 +59,5 @@ class JointFuzzyScheduler:
         self._last_force = force.copy()
         e, ec = push_inputs(force, rate, np.asarray(self.ranges.force_range), np.asarray(self.ranges.force_rate_range))
         u = np.clip(self.inference.infer(e, ec), -1.0, 1.0)   # Table 1's output universe is [-1, 1]
-        u[np.asarray(PRISMATIC)] = 1.0                        # d1, d2 at Table IV's high assistance
+        u[TRANSLATIONS] = 1.0
         return np.concatenate([self.u_damping, self.stiffness_u(u)]).astype(np.float32), state
