@@ -16,9 +16,10 @@ from . import trajectories
 from .protocols import PROTOCOLS
 from .trajectories import ExercisesConfig
 
-# v0 (the paper's patient) and v1 (the adaptive patient) are two patients, not an old and a new version:
-# Gymnasium's "is out of date, consider upgrading to v1" warning on every v0 make would mislead.
-warnings.filterwarnings("ignore", message=r".*The environment Bilateral\S*-v0 is out of date",
+# v0 (the paper's patient), v1 (the adaptive patient) and v2 (the spastic patient) are three patients, not
+# old and new versions: Gymnasium's "is out of date, consider upgrading" warning on every v0 or v1 make
+# would mislead.
+warnings.filterwarnings("ignore", message=r".*The environment Bilateral\S*-v[01] is out of date",
                         category=DeprecationWarning)
 
 ENTRY_POINT = "bilateral_env.env:BilateralRehabEnv"
@@ -40,6 +41,12 @@ ENV_IDS = {
 # holds, changes its target, has spasms and tires, so that no fixed gain suits it. The benchmark's ids.
 ADAPTIVE_IDS = {env_id.replace("-v0", "-v1"): combo for env_id, combo in ENV_IDS.items()}
 
+# v2: the spastic patient (issue 20; bilateral_env/spasticity.py): the adaptive patient's schedule, keyed
+# by the patient as well as the seed, with a stretch reflex that catches, releases and beats in clonus,
+# spasms that are muscles, end-range resistance, tone that declines, and an affected arm that slacks.
+SPASTIC_IDS = {env_id.replace("-v0", "-v2"): combo for env_id, combo in ENV_IDS.items()}
+BEHAVIOUR_OF_VERSION = {"v0": "paper", "v1": "adaptive", "v2": "spastic"}
+
 # The benchmark's episode families: one per protocol family of 000 II.C, each over its exercises.
 FAMILIES = {
     "passive": ("BilateralPassive-v1", "BilateralPassiveAbduction-v1"),
@@ -57,7 +64,7 @@ def _stage_variant(env_id: str, stage: int) -> str:
 # Patient variants are registered ids (as MyoSuite registers its impairments): every protocol and
 # exercise with the affected arm at each Brunnstrom stage, e.g. "BilateralActive-Stage5-v0".
 STAGE_VARIANT_IDS = {_stage_variant(env_id, stage): (protocol, exercise, stage)
-                     for env_id, (protocol, exercise) in (ENV_IDS | ADAPTIVE_IDS).items()
+                     for env_id, (protocol, exercise) in (ENV_IDS | ADAPTIVE_IDS | SPASTIC_IDS).items()
                      for stage in BRUNNSTROM_STAGES}
 
 
@@ -68,11 +75,12 @@ def episode_steps(exercise: str, control_rate: float = CONTROL_RATE, exercises: 
 
 def _register_all() -> None:
     variants = {env_id: {"protocol": p, "exercise": e} for env_id, (p, e) in ENV_IDS.items()}
-    variants |= {env_id: {"protocol": p, "exercise": e} for env_id, (p, e) in ADAPTIVE_IDS.items()}
+    variants |= {env_id: {"protocol": p, "exercise": e} for env_id, (p, e) in (ADAPTIVE_IDS | SPASTIC_IDS).items()}
     variants |= {env_id: {"protocol": p, "exercise": e, "stage": s} for env_id, (p, e, s) in STAGE_VARIANT_IDS.items()}
     for env_id in variants:
-        if env_id.endswith("-v1"):
-            variants[env_id]["behaviour"] = "adaptive"
+        behaviour = BEHAVIOUR_OF_VERSION[env_id.rsplit("-", 1)[1]]
+        if behaviour != "paper":
+            variants[env_id]["behaviour"] = behaviour
     for env_id, kwargs in variants.items():
         if kwargs["protocol"] not in PROTOCOLS:
             raise KeyError(f"{env_id}: unknown protocol {kwargs['protocol']!r}")

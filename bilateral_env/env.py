@@ -7,6 +7,7 @@ simulator, the protocol (protocols.py) what differs between the exercises.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -21,6 +22,7 @@ from .admittance import AdmittanceState
 from .config import ConfigError, replace_checked
 from .intention import fatigue_capacity, spasm_levels
 from .patient import Behaviour, PatientConfig, PatientModel, spasm_dofs
+from .spasticity import empty_state, spastic_params
 from .physics import Configs, Physics, default_configs
 from .protocols import BEHAVIOURS, Protocol, get_protocol
 from .rendering import OffscreenRenderer, check_human_rendering
@@ -172,7 +174,7 @@ class BilateralRehabEnv(gym.Env):
         self.render_mode = render_mode
         self.configs = configs or default_configs()
         self.patient_cfg = patient_config_with(self.configs.patient, patient or {})
-        self.score_cfg = metrics.load_score_config()
+        self.score_cfg = metrics.score_config_for(opts.behaviour)
         self.arm_profiles = (self.patient_cfg.unaffected, self.patient_cfg.stage(opts.stage))   # (unaffected, affected)
         self.physics = Physics(self.configs, subject=opts.subject, master=opts.master,
                                affected=self.patient_cfg.stage(opts.stage), patient_cfg=self.patient_cfg,
@@ -207,17 +209,38 @@ class BilateralRehabEnv(gym.Env):
         physics, rng = self.physics, self.np_random
         physics.reset()
         physics.sensors.draw_bias(rng)
-        intended = self._draw_intention(rng)
-        self.behaviour = self._draw_behaviour(rng, len(intended) + 1)
+        schedule = self._schedule_rng(rng)
+        intended = self._draw_intention(schedule)
+        self.behaviour = self._draw_behaviour(schedule, len(intended) + 1)
         self.patient = PatientModel(self.patient_cfg, self.arm_profiles, physics.neural_dt, physics.q_arm0,
                                     self.protocol.voluntary_path(intended), rng, len(intended) + 1,
-                                    self.options.subject, self.behaviour, swivel_mirror=self._swivel_mirror())
+                                    self.options.subject, self.behaviour, swivel_mirror=self._swivel_mirror(),
+                                    spastic=self._spastic(len(intended) + 1))
         physics.settle_and_tare()
         self._start_controller()
         signals = self._signals()
         obs = self._observation(signals)
         self._last_obs = obs.copy()
         return obs, self._info(signals, stopped=None, terms=None)
+
+    def _schedule_rng(self, rng: np.random.Generator) -> np.random.Generator:
+        """The generator of the patient's schedule (intention, spasms). The spastic patient's depends on
+        the patient as well as the seed (issue 20: a schedule fixed by the seed alone lets the exercise's
+        clock give the patient's state away across subjects); the others' is the env's own."""
+        if self.options.behaviour != "spastic":
+            return rng
+        return schedule_generator(int(rng.integers(2**63)), self.options.subject, self.options.stage)
+
+    def _spastic(self, n_ticks: int):
+        """The spastic physiology's records (spasticity.py) for the spastic patient, else None."""
+        if self.options.behaviour != "spastic":
+            return None
+        cfg, physics = self.patient_cfg, self.physics
+        params = spastic_params(cfg.spastic, cfg.spastic_stage(self.options.stage), self.options.subject,
+                                physics.neural_dt, int(round(cfg.reflex_delay / physics.neural_dt)), physics.shoulders,
+                                physics.q_arm0, self.intended, self.protocol.plane(self.configs.exercises,
+                                                                                   self.options.exercise), physics.sides)
+        return params, empty_state(n_ticks)
 
     def _swivel_mirror(self) -> float:
         """What carries the unaffected arm's swivel to the affected arm's tone target (patient.yaml
@@ -246,6 +269,7 @@ class BilateralRehabEnv(gym.Env):
         effort = np.concatenate([self.intention.effort, self.intention.effort[-1:]])   # (n_ticks, 2)
         if self.options.behaviour == "paper":
             return Behaviour.none(n_ticks)._replace(effort=effort)
+        # The adaptive (v1) and the spastic (v2) patient: fatigue and spasms.
         t = np.arange(n_ticks) * self.physics.neural_dt
         span = exercise_duration(self.configs.exercises, self.options.exercise)
         profiles = self.arm_profiles
@@ -299,6 +323,8 @@ class BilateralRehabEnv(gym.Env):
         if stop is not None and stop.startswith("simulator_instability"):
             # The state is not finite: no reward is earned and the last valid observation is returned.
             errors = dict.fromkeys(metrics.ERROR_TERMS, 0.0)
+            if self.score_cfg.force_comfort_n is not None:
+                errors["force_above"] = 0.0
             obs = self._last_obs.copy()
         else:
             errors = self._errors(signals)
@@ -309,6 +335,8 @@ class BilateralRehabEnv(gym.Env):
         self._last_obs = obs.copy()
         info = self._info(signals, stopped=stop, terms=terms)
         info.update({f"metric_{term}_{unit}": errors[term] for term, unit in metrics.ERROR_UNITS.items()})
+        if "force_above" in errors:   # score v2: the hands' share above the comfort force
+            info["metric_force_above_frac"] = errors["force_above"]
         if self.render_mode == "human":
             self.render()
         # The env's own time limit: the exercise's reference ends here, whatever kwargs set its length.
@@ -340,7 +368,8 @@ class BilateralRehabEnv(gym.Env):
         reference = self.protocol.reference_sample(self.reference_path, min(self.step_count, self.n_nominal))
         errors = metrics.step_errors(reference=reference, master=s["master"], slave_mapped=s["slave_mapped"],
                                      intended=s["intended"], force=s["force"], jerk=jerk,
-                                     handle_weights=self.training.handle_weights())
+                                     handle_weights=self.training.handle_weights(),
+                                     force_comfort=self.score_cfg.force_comfort_n)
         return {term: float(value) for term, value in errors.items()}
 
     def _observation(self, signals: dict[str, np.ndarray]) -> np.ndarray:
@@ -371,9 +400,18 @@ class BilateralRehabEnv(gym.Env):
             "phase": self.intention.phase[s["tick"]].copy(), "effort": self.behaviour.effort[s["tick"]].copy(),
             "capacity": self.behaviour.capacity[s["tick"]].copy(), "spasm": self.behaviour.spasm[s["tick"]].copy(),
         }
+        if self.options.behaviour == "spastic":
+            info.update(self._spastic_truth())
         if terms is not None:
             info.update({f"reward_{name}": value for name, value in terms.items()})
         return info
+
+    def _spastic_truth(self) -> dict[str, np.ndarray]:
+        """The spastic patient's state per arm (spasticity.SpasticState), the oracle's to read."""
+        s = self.patient.state.spastic
+        k = max(min(self.patient.tick, len(s.stretch_hist)) - 1, 0)
+        return {"reflex": s.reflex.copy(), "end_range": s.end_range.copy(), "clonus": s.held > 0.0,
+                "drive": s.drive.copy(), "tone": s.tone.copy(), "stretch": s.stretch_hist[k, :, 0].copy()}
 
     # ------------------------------------------------------------------------------ rendering
     def render(self):
@@ -410,6 +448,13 @@ class BilateralRehabEnv(gym.Env):
         state["_renderer"] = None
         state["_viewer"] = None
         return state
+
+
+def schedule_generator(entropy: int, subject: str, stage: int) -> np.random.Generator:
+    """A generator keyed by the episode's draw and the patient (subject, stage): SeedSequence's spawn
+    key, so that one seed gives different subjects and stages different schedules."""
+    key = int.from_bytes(hashlib.sha256(f"{subject}/stage{stage}".encode()).digest()[:8], "little")
+    return np.random.default_rng(np.random.SeedSequence(entropy, spawn_key=(key,)))
 
 
 def patient_config_with(base: PatientConfig, overrides: dict[str, Any]) -> PatientConfig:

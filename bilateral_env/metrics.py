@@ -414,6 +414,9 @@ class ScoreConfig:
     families: dict[str, TermWeights]
     scales: TermScales
     stop_cost: float = field(metadata=_POSITIVE)
+    # v2 (score_v2.yaml): each step a hand's force is above this comfort force costs that force again
+    # (the force term counts the time above comfort beside the mean); None: the mean force alone.
+    force_comfort_n: float | None = field(default=None, metadata=_POSITIVE)
 
     def __post_init__(self) -> None:
         for family, weights in self.families.items():
@@ -437,8 +440,23 @@ def _default_score_config() -> ScoreConfig:
     return load_score_config()
 
 
+# Each patient's score: the paper's and the adaptive patient's (v0, v1) score.yaml; the spastic
+# patient's (v2) score_v2.yaml, reviewed once before any policy was scored on it (issue 20).
+SCORE_FILES = {"paper": "score.yaml", "adaptive": "score.yaml", "spastic": "score_v2.yaml"}
+
+
+@functools.lru_cache(maxsize=4)
+def score_config_for(behaviour: str) -> ScoreConfig:
+    """The shipped score of a patient behaviour (protocols.BEHAVIOURS)."""
+    if behaviour not in SCORE_FILES:
+        raise ValueError(f"no score for behaviour {behaviour!r}; behaviours: {sorted(SCORE_FILES)}")
+    name = SCORE_FILES[behaviour]
+    return from_mapping(ScoreConfig, load_yaml(config_path(name)), name)
+
+
 def step_errors(*, reference: Any | None, master: Any, slave_mapped: Any, intended: Any, force: Any,
-                jerk: Any, handle_weights: tuple[float, float] = (0.5, 0.5)) -> dict[str, Any]:
+                jerk: Any, handle_weights: tuple[float, float] = (0.5, 0.5),
+                force_comfort: float | None = None) -> dict[str, Any]:
     """The score's errors in physical units (ERROR_UNITS) of one step or of a series of steps.
 
     Shapes: positions (..., 3), intended paths and forces per handle (..., 2, 3), the hands' jerk
@@ -446,7 +464,8 @@ def step_errors(*, reference: Any | None, master: Any, slave_mapped: Any, intend
     protocols) gives a tracking error of 0. Each error is the mean over the two handles weighted by
     ``handle_weights`` (master, slave; bilateral_env.training.handle_weights: both alike, or the
     affected hand only in unilateral training), the slave's mapped into the master's frame, except
-    master_slave, which is their distance.
+    master_slave, which is their distance. With ``force_comfort`` (N) also ``force_above``: the hands'
+    weighted share above that force (ScoreConfig.force_comfort_n).
     """
     w_master, w_slave = handle_weights
     master, slave_mapped = np.asarray(master, np.float64), np.asarray(slave_mapped, np.float64)
@@ -461,9 +480,22 @@ def step_errors(*, reference: Any | None, master: Any, slave_mapped: Any, intend
 
     tracking = per_hand(lengths[..., 5], lengths[..., 6]) if reference is not None else np.zeros_like(lengths[..., 0])
     jerk = np.asarray(jerk, np.float64)
-    return {"tracking": tracking * MM_PER_M, "intention": per_hand(lengths[..., 0], lengths[..., 1]) * MM_PER_M,
-            "master_slave": lengths[..., 4] * MM_PER_M, "force": per_hand(lengths[..., 2], lengths[..., 3]),
-            "jerk": per_hand(jerk[..., 0], jerk[..., 1])}
+    errors = {"tracking": tracking * MM_PER_M, "intention": per_hand(lengths[..., 0], lengths[..., 1]) * MM_PER_M,
+              "master_slave": lengths[..., 4] * MM_PER_M, "force": per_hand(lengths[..., 2], lengths[..., 3]),
+              "jerk": per_hand(jerk[..., 0], jerk[..., 1])}
+    if force_comfort is not None:
+        above = (lengths[..., 2:4] > force_comfort).astype(np.float64)
+        errors["force_above"] = per_hand(above[..., 0], above[..., 1])
+    return errors
+
+
+def _term_error(cfg: ScoreConfig, term: str, errors: Mapping[str, Any]) -> Any:
+    """The error a term costs: the force's with its time above comfort (score v2), else as measured."""
+    if term == "force" and cfg.force_comfort_n is not None:
+        if "force_above" not in errors:
+            raise ValueError("this score counts the time above the comfort force: give step_errors force_comfort")
+        return np.asarray(errors["force"], np.float64) + cfg.force_comfort_n * np.asarray(errors["force_above"])
+    return errors[term]
 
 
 def _check_nominal(n_nominal: int) -> None:
@@ -484,7 +516,7 @@ def step_reward_terms(cfg: ScoreConfig, family: str, errors: Mapping[str, float]
     weights = cfg.weights(family)
     terms = {}
     for term in ERROR_TERMS:
-        value = float(errors[term])
+        value = float(_term_error(cfg, term, errors))
         if not math.isfinite(value):
             raise ValueError(f"{term} error: must be finite, got {value!r}")
         terms[term] = -getattr(weights, term) * value / _scale(cfg, term) / n_nominal
@@ -498,7 +530,7 @@ def episode_score(cfg: ScoreConfig, family: str, errors: Mapping[str, Any], *, n
     :func:`step_reward_terms` over its steps, ``score`` <= 0 and ``score_<term>`` summing to it.
     ``stopped``: whether its last step was a protective stop. More than ``n_nominal`` steps is refused."""
     _check_nominal(n_nominal)
-    arrays = {term: _series(term, np.atleast_1d(np.asarray(errors[term], np.float64)), ndim=1)
+    arrays = {term: _series(term, np.atleast_1d(np.asarray(_term_error(cfg, term, errors), np.float64)), ndim=1)
               for term in ERROR_TERMS}
     n_steps = _same_length(**arrays)
     if n_steps > n_nominal:
@@ -540,13 +572,13 @@ def _validated_record(record: Mapping[str, Any]) -> dict[str, Any]:
     return rec
 
 
-def record_errors(rec: Mapping[str, Any], dt: float) -> dict[str, np.ndarray]:
+def record_errors(rec: Mapping[str, Any], dt: float, force_comfort: float | None = None) -> dict[str, np.ndarray]:
     """Per-step score errors (T,) of a validated record, exactly as the env computes them per step."""
     jerk = np.stack([np.linalg.norm(backward_jerk(rec[key], dt), axis=-1) for key in ("master", "slave_mapped")],
                     axis=-1)
     return step_errors(reference=rec["reference"], master=rec["master"], slave_mapped=rec["slave_mapped"],
                        intended=rec["intended"], force=rec["force"], jerk=jerk,
-                       handle_weights=handle_weights(rec["mode"]))
+                       handle_weights=handle_weights(rec["mode"]), force_comfort=force_comfort)
 
 
 def _named_stats(prefix: str, stats_mm: dict[str, float] | None) -> dict[str, float]:
@@ -584,7 +616,7 @@ def episode_metrics(record: Mapping[str, Any], cfg: ScoreConfig | None = None) -
     out |= {f"affected_rom_deg_q{j}": float(v) for j, v in enumerate(range_of_motion_deg(rec["arm_q_affected"]))}
     out |= _movement_training_flat("affected", rec["arm_q_affected"], dt)
     out |= _movement_training_flat("unaffected", rec["arm_q_unaffected"], dt)
-    errors = record_errors(rec, dt)
+    errors = record_errors(rec, dt, cfg.force_comfort_n)
     out |= {f"metric_{term}_{unit}": float(np.mean(errors[term])) for term, unit in ERROR_UNITS.items()}
     out |= episode_score(cfg, family_of(rec["protocol"]), errors, n_nominal=rec["n_nominal"],
                          stopped=rec["safety_stop"] is not None)

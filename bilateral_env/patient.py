@@ -33,6 +33,8 @@ from .anthropometry import subject_rng
 from .arm import dof_parameters, posture_difference, relax_posture
 from .config import ConfigError, bounds, config_path, from_mapping, load_yaml
 from .sensors import SensorModel
+from .spasticity import SpasticModel, SpasticParams, SpasticStage, SpasticState, spastic_torques
+from .spasticity import disabled as spastic_disabled
 
 # Dofs of the arm (arm.py order) where spasticity acts: shoulder abduction, flexion, elbow.
 SPASTIC_DOFS = (0, 1, 3)
@@ -147,10 +149,19 @@ class PatientConfig:
     active_program: ActiveProgram
     self_program: SelfProgram
     spasm: SpasmModel
+    spastic: SpasticModel | None = None   # the spastic patient (v2 ids; spasticity.py)
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> PatientConfig:
         return from_mapping(cls, load_yaml(path or config_path("patient.yaml")), "patient.yaml")
+
+    def spastic_stage(self, stage: int) -> SpasticStage:
+        if self.spastic is None:
+            raise ConfigError("patient.yaml has no 'spastic' section: the spastic patient (v2 ids) needs it")
+        if str(stage) not in self.spastic.stages:
+            raise ConfigError(f"patient.yaml spastic.stages: no Brunnstrom stage {stage!r}; stages are "
+                              f"{sorted(int(s) for s in self.spastic.stages)}")
+        return self.spastic.stages[str(stage)]
 
     def stage(self, stage: int) -> ArmProfile:
         if str(stage) not in self.stages:
@@ -185,7 +196,7 @@ class PatientParams(NamedTuple):
     h: float                      # s, the neural period
     stiffness: np.ndarray         # (2, 7) passive stiffness per dof (004 Table V)
     postural: np.ndarray          # (2, 7) postural tone about the starting posture
-    relax: float                  # fraction of the way the rest posture relaxes per tick
+    relax: np.ndarray             # (2,) fraction of the way each arm's rest posture relaxes per tick
     q_rest: np.ndarray            # (2, 8) the starting postures
     swivel_stiffness: float       # N m/rad about the shoulder-hand axis
     swivel_mirror: float          # x the unaffected arm's swivel = the affected arm's tone target; 0: its start
@@ -210,6 +221,7 @@ class PatientParams(NamedTuple):
     capacity: np.ndarray          # (n_ticks, 2) fraction of strength left (fatigue)
     spasm: np.ndarray             # (n_ticks, 2) spasm level in [0, 1]
     spasm_dofs: np.ndarray        # (2, 7) N m per dof at spasm level 1
+    spastic: SpasticParams        # the spastic physiology (enabled only for the v2 patient)
 
 
 class PatientState(NamedTuple):
@@ -221,6 +233,7 @@ class PatientState(NamedTuple):
     qd_hist: np.ndarray           # (n_ticks, 2, 7) dof velocities (the reflex's delayed input)
     swivel_rest: np.ndarray       # (2,) rad, NaN until the first tick
     tau: np.ndarray               # (2, 7) the last torques
+    spastic: SpasticState
 
 
 class ArmReadouts(NamedTuple):
@@ -232,11 +245,12 @@ class ArmReadouts(NamedTuple):
     jac: np.ndarray               # (2, 3, 7) the hands' translational Jacobians over the arm dofs
     joints: np.ndarray            # (2, 2, 3) shoulder and elbow centres
     jac_upper: np.ndarray         # (2, 3, 7) the upper arms' rotational Jacobians
+    gravcomp: np.ndarray          # (2, 7) the weight each arm's muscles carry (MuJoCo's qfrc_gravcomp)
 
     @staticmethod
     def empty() -> ArmReadouts:
         return ArmReadouts(np.empty((2, 3)), np.empty((2, 8)), np.empty((2, 7)), np.empty((2, 3, 7)),
-                           np.empty((2, 2, 3)), np.empty((2, 3, 7)))
+                           np.empty((2, 2, 3)), np.empty((2, 3, 7)), np.empty((2, 7)))
 
 
 class ArmIndices(NamedTuple):
@@ -275,7 +289,8 @@ class PatientModel:
 
     def __init__(self, cfg: PatientConfig, profiles: tuple[ArmProfile, ArmProfile], neural_dt: float,
                  q_rest: np.ndarray, intended: np.ndarray | None, rng: np.random.Generator, n_ticks: int,
-                 subject_id: str, behaviour: Behaviour | None = None, swivel_mirror: float = 0.0):
+                 subject_id: str, behaviour: Behaviour | None = None, swivel_mirror: float = 0.0,
+                 spastic: tuple[SpasticParams, SpasticState] | None = None):
         traits = subject_traits(cfg.subject_variation, subject_id)
         vol = cfg.voluntary
         tremor_phase = rng.uniform(0, 2 * np.pi, 2)
@@ -285,11 +300,17 @@ class PatientModel:
         intended = np.zeros((0, 2, 3)) if intended is None else np.ascontiguousarray(intended, dtype=float)
         intended_vel = np.gradient(intended, neural_dt, axis=0) if len(intended) > 1 else np.zeros_like(intended)
         q_rest = np.array(q_rest, dtype=float)
+        spastic_params, spastic_state = spastic or spastic_disabled()
+        # The spastic patient's affected arm's tone relaxes over seconds (spasticity.py), the other arms'
+        # in tens of ms.
+        relax_time = np.full(2, cfg.passive.relax_time)
+        if spastic_params.enabled:
+            relax_time[1] = cfg.spastic.relax_time
         # Stiffnesses are given per 002 angle (configs/patient.yaml); the torques act on the dofs.
         self.params = PatientParams(
             h=neural_dt, stiffness=dof_parameters(cfg.passive.stiffness)[None].repeat(2, 0),
             postural=dof_parameters(cfg.passive.postural_stiffness)[None].repeat(2, 0),
-            relax=float(1.0 - np.exp(-neural_dt / (cfg.passive.relax_time * traits["relax_time_factor"]))),
+            relax=1.0 - np.exp(-neural_dt / (relax_time * traits["relax_time_factor"])),
             q_rest=q_rest, swivel_stiffness=cfg.passive.swivel_stiffness, swivel_mirror=float(swivel_mirror),
             spastic_gain=np.array([p.spasticity_gain for p in profiles]),
             spastic_threshold=np.array([p.spasticity_threshold for p in profiles]),
@@ -303,10 +324,11 @@ class PatientModel:
             voluntary_mask=np.isin(np.arange(7), cfg.voluntary_joints),
             reaction_lag=int(round(cfg.reaction_delay / neural_dt)),
             reflex_lag=int(round(cfg.reflex_delay / neural_dt)),
-            intended=intended, intended_vel=intended_vel, **(behaviour or Behaviour.none(n_ticks))._asdict())
+            intended=intended, intended_vel=intended_vel, **(behaviour or Behaviour.none(n_ticks))._asdict(),
+            spastic=spastic_params)
         self.state = PatientState(q_eq=q_rest.copy(), hand_hist=np.zeros((n_ticks, 2, 3)),
                                   hand_vel_hist=np.zeros((n_ticks, 2, 3)), qd_hist=np.zeros((n_ticks, 2, 7)),
-                                  swivel_rest=np.full(2, np.nan), tau=np.zeros((2, 7)))
+                                  swivel_rest=np.full(2, np.nan), tau=np.zeros((2, 7)), spastic=spastic_state)
         self.tick = 0
 
     def start(self, hands: np.ndarray) -> None:
@@ -339,6 +361,7 @@ def arm_readouts(mj, arms, out):
             out.jac[r, 2, i] = d[5] + (d[0] * oy - d[1] * ox)
             for a in range(3):
                 out.jac_upper[r, a, i] = d[a] if i < N_BALL_DOF else 0.0
+            out.gravcomp[r, i] = mj.qfrc_gravcomp[arms.dof[r, i]]
 
 
 @njit(cache=True)
@@ -393,6 +416,8 @@ def patient_torques(tick, sensed, p, s):
     k = min(tick, s.hand_hist.shape[0] - 1)
     to_eq, to_rest = np.empty(7), np.empty(7)
     axis, f, f_vol, seen_p, seen_v = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    error = np.full(2, np.nan)   # each hand's perceived intention error (the spastic patient's slacking)
+    spastic = p.spastic.enabled
     jr, js = max(k - p.reaction_lag, 0), max(k - p.reflex_lag, 0)
     hands, tau = sensed.hands, s.tau
     unaffected_swivel = 0.0
@@ -404,10 +429,13 @@ def patient_torques(tick, sensed, p, s):
         # Passive stiffness toward a rest posture that relaxes toward the current one (slerp leaves
         # exactly (1 - relax) of the displacement), and postural tone about the starting posture.
         posture_difference(sensed.q[r], s.q_eq[r], to_eq)
-        relax_posture(s.q_eq[r], to_eq, p.relax)
+        relax_posture(s.q_eq[r], to_eq, p.relax[r])
         posture_difference(sensed.q[r], p.q_rest[r], to_rest)
         for i in range(7):
-            tau[r, i] = -p.stiffness[r, i] * (1.0 - p.relax) * to_eq[i] - p.postural[r, i] * to_rest[i]
+            tau[r, i] = -p.stiffness[r, i] * (1.0 - p.relax[r]) * to_eq[i] - p.postural[r, i] * to_rest[i]
+        if spastic:   # tone declines over repeated movements (spasticity.py)
+            for i in range(7):
+                tau[r, i] -= (s.spastic.tone[r] - 1.0) * p.stiffness[r, i] * (1.0 - p.relax[r]) * to_eq[i]
         # Tone holds the elbow's swivel about the shoulder-hand axis (002 eqs. 1-2, 51-55): a torque
         # about that axis, applied to the upper arm.
         swivel = swivel_angle(sensed.joints[r, 0], sensed.joints[r, 1], hands[r], axis)
@@ -421,7 +449,8 @@ def patient_torques(tick, sensed, p, s):
         for i in range(7):
             tau[r, i] += m * (sensed.jac_upper[r, 0, i] * axis[0] + sensed.jac_upper[r, 1, i] * axis[1]
                               + sensed.jac_upper[r, 2, i] * axis[2])
-        spasticity(s.qd_hist[js, r], p.spastic_gain[r], p.spastic_threshold[r], tau[r])
+        if not spastic:   # the v0/v1 reflex; the spastic patient's is spasticity.reflex_torque
+            spasticity(s.qd_hist[js, r], p.spastic_gain[r], p.spastic_threshold[r], tau[r])
         # The hand force: tremor, plus the voluntary push toward the intention with the hand's state
         # seen reaction_lag ticks ago and signal-dependent noise; joint torques J^T F.
         amp = p.tremor_amp[r] * math.sin(p.tremor_omega[r] * k * p.h + p.tremor_phase[r])
@@ -436,13 +465,20 @@ def patient_torques(tick, sensed, p, s):
                 seen_v[a] = p.intrinsic * s.hand_vel_hist[k, r, a] + (1.0 - p.intrinsic) * s.hand_vel_hist[jr, r, a]
             hand_force(p.intended[ki, r], p.intended_vel[ki, r], seen_p, seen_v,
                        p.hand_stiffness, p.hand_damping, p.max_force, p.strength[r] * p.capacity[k, r], f_vol)
+            drive = s.spastic.drive[r] if spastic else 1.0
             for a in range(3):
-                f[a] += f_vol[a] * (1.0 + p.force_noise[k, r]) * p.effort[k, r]
+                f[a] += f_vol[a] * (1.0 + p.force_noise[k, r]) * p.effort[k, r] * drive
+            if spastic and p.effort[k, r] > 0.0:
+                error[r] = math.sqrt((p.intended[ki, r, 0] - seen_p[0]) ** 2 + (p.intended[ki, r, 1] - seen_p[1]) ** 2
+                                     + (p.intended[ki, r, 2] - seen_p[2]) ** 2)
         jac = sensed.jac
         for i in range(7):
-            tau[r, i] += p.spasm[k, r] * p.spasm_dofs[r, i]
+            if not spastic:   # the spastic patient's spasm is a muscle (spasticity.spastic_torques)
+                tau[r, i] += p.spasm[k, r] * p.spasm_dofs[r, i]
             if p.voluntary_mask[i]:
                 tau[r, i] += jac[r, 0, i] * f[0] + jac[r, 1, i] * f[1] + jac[r, 2, i] * f[2]
+    if spastic:
+        spastic_torques(k, sensed, p.spasm[k], p.spasm_dofs, error, sensed.gravcomp, p.spastic, s.spastic, tau)
 
 
 @njit(cache=True)

@@ -19,7 +19,7 @@ slave forces and paths map back into the master's frame with the same R.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -33,7 +33,10 @@ if TYPE_CHECKING:
     from .patient import PatientConfig
 
 SAGITTAL_REFLECTION = np.diag([1.0, -1.0, 1.0])
-BEHAVIOURS = ("paper", "adaptive")   # the patient of 000's experiment (v0 ids), the benchmark's (v1 ids)
+# The patient of 000's experiment (v0 ids); the adaptive patient (v1 ids, issue 11); the spastic patient
+# (v2 ids, issue 20: the adaptive patient's schedule with spasticity.py's physiology).
+BEHAVIOURS = ("paper", "adaptive", "spastic")
+SCHEDULED = ("adaptive", "spastic")   # behaviours with the adaptive patient's schedule (intention.py)
 ENVELOPE_END_DEG, ENVELOPE_TAPER_DEG = 10.0, 20.0   # adaptive excursions fade out near the arc's ends
 PLANE_AXES = {"sagittal": (0, 2), "horizontal": (0, 1), "frontal": (1, 2)}
 
@@ -160,7 +163,7 @@ class ActiveProtocol(Protocol):
         ia = patient.active_intention
         amplitude = subject_rng(subject).uniform(*ia.amplitude_range)
         axes = PLANE_AXES[self.plane(cfg, exercise)]
-        if behaviour == "adaptive":
+        if behaviour in SCHEDULED:
             # Both hands make the same excursion (symmetric bilateral movement, mirrored by the map):
             # the two robots share one desired trajectory (000 eq. 7), so hands with different
             # intentions could never both be followed.
@@ -198,8 +201,11 @@ class SelfProtocol(Protocol):
     family = "self"
 
     def intention(self, t, reference, cfg, exercise, patient, subject, behaviour, rng):
-        if behaviour == "adaptive":
-            move = self_program(t, cfg.square, patient.self_program, side_sign("master"), rng)
+        if behaviour in SCHEDULED:
+            program = patient.self_program
+            if behaviour == "spastic":   # a wider pace range: some sides fast (spasticity.py)
+                program = replace(program, side_time_factor=patient.spastic.side_time_factor)
+            move = self_program(t, cfg.square, program, side_sign("master"), rng)
             return Intention.of(reference, move, move)   # both hands draw the same square
         path = reference + square_path(t, cfg.square, side_sign("master"))
         return Intention.constant(path, path, MOVE, 1.0)

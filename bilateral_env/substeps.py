@@ -83,11 +83,13 @@ class MjViews(NamedTuple):
     act: np.ndarray
     ctrl: np.ndarray
     sensordata: np.ndarray
+    qfrc_gravcomp: np.ndarray
 
     @staticmethod
     def of(model: mujoco.MjModel, data: mujoco.MjData) -> MjViews:
         return MjViews(MJ_STEP, model._address, data._address, data.qpos, data.qvel, data.site_xpos, data.xpos,
-                       data.cdof, data.subtree_com, data.qfrc_applied, data.act, data.ctrl, data.sensordata)
+                       data.cdof, data.subtree_com, data.qfrc_applied, data.act, data.ctrl, data.sensordata,
+                       data.qfrc_gravcomp)
 
 
 class PeriodTiming(NamedTuple):

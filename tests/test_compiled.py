@@ -44,7 +44,7 @@ def _hand_force(p_int, v_int, p_hand, v_hand, gains, strength):
     return f * np.minimum(1.0, max_force * strength[:, None] / np.maximum(norm, 1e-12))
 
 
-def reference_torques(patient: PatientModel, hands, q, qd, jac, joints, jac_upper) -> np.ndarray:
+def reference_torques(patient: PatientModel, hands, q, qd, jac, joints, jac_upper, gravcomp=None) -> np.ndarray:
     """patient.patient_torques written with vectorised NumPy (tests/reference_models.py); advances ``patient``."""
     p, s = patient.params, patient.state
     k = min(patient.tick, len(s.hand_hist) - 1)
@@ -52,8 +52,8 @@ def reference_torques(patient: PatientModel, hands, q, qd, jac, joints, jac_uppe
     if k > 0:
         s.hand_vel_hist[k] = (hands - s.hand_hist[k - 1]) / p.h
     to_eq = posture_difference(q, s.q_eq)
-    s.q_eq[:] = relax_posture(s.q_eq, q, p.relax, to_eq)
-    tau = -p.stiffness * (1 - p.relax) * to_eq - p.postural * posture_difference(q, p.q_rest)
+    s.q_eq[:] = relax_posture(s.q_eq, q, p.relax[:, None], to_eq)
+    tau = -p.stiffness * (1 - p.relax[:, None]) * to_eq - p.postural * posture_difference(q, p.q_rest)
     swivel, axis = _swivel_angle(joints[:, 0], joints[:, 1], hands)
     s.swivel_rest[:] = np.where(np.isnan(s.swivel_rest), swivel, s.swivel_rest)
     if p.swivel_mirror != 0.0:   # the affected arm's tone holds the unaffected arm's swivel, mirrored
@@ -96,7 +96,8 @@ def _mujoco_readouts(env):
         mujoco.mj_jacBody(model, data, None, jacr, idx.upper_body[r])
         jac_upper[r] = jacr[:, idx.all_arm_dof[r]]
     return (data.site_xpos[idx.hand_site].copy(), data.qpos[idx.all_arm_qpos].copy(),
-            data.qvel[idx.all_arm_dof].copy(), jac, data.xpos[idx.arm_chain].copy(), jac_upper)
+            data.qvel[idx.all_arm_dof].copy(), jac, data.xpos[idx.arm_chain].copy(), jac_upper,
+            data.qfrc_gravcomp[idx.all_arm_dof].copy())
 
 
 @pytest.fixture(scope="module", params=["BilateralActive-v0", "BilateralPassive-v0"])

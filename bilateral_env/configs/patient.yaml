@@ -114,3 +114,68 @@ self_program:
 spasm:
   duration: [1.0, 3.0]
   pattern: [0.0, 0.5, 0.0, 1.0, 0.0, 0.3, 0.0]
+# ------------------------------------------------------------------ the spastic patient (v2 ids, issue 20)
+# The adaptive patient's schedule (above) with the physiology of bilateral_env/spasticity.py on the
+# affected arm. Sources per element; numbers that no source pins down are stated assumptions within the
+# reported ranges, and every one is bounded where the patient stays stable (tests/test_spasticity.py
+# runs the bounds' edges).
+spastic:
+  # Tonic stretch reflex threshold (Levin & Feldman 1994; Calota, Feldman & Levin 2008): the reflex
+  # recruits the stretched group once its stretch x > lambda - mu v; mu (s) is the slope of the dynamic
+  # threshold over stretch velocity (assumption: 0.1 s moves the catch 2 deg earlier at 20 deg/s, 9 deg
+  # at 90 deg/s, as a faster Tardieu V3 stretch catches earlier than V1).
+  reflex_velocity_gain: 0.1
+  # Muscle mechanics: Hill's hyperbola shortening (a/F0 = 0.25, Hill 1938), a lengthening plateau of
+  # 1.5 x isometric (Katz 1939: 1.5-1.8), reached at half by 0.5 rad/s; joint-level maximum shortening
+  # speed 10 rad/s (assumption: elbow flexion peaks ~ 10-15 rad/s in healthy adults).
+  max_shortening_speed: 10.0
+  hill_curvature: 0.25
+  eccentric_max: 1.5
+  eccentric_speed: 0.5
+  # The elbow works near 137 deg of flexion, where the flexors' torque-angle curve falls steeply toward
+  # full flexion (peak near 90 deg, some 40-50 % less toward the ends of the range): 1.5 per rad of
+  # elbow extension from the start (a flexor let shorten pulls less, one stretched pulls harder).
+  spasm_length_gain: 1.5
+  # Clonus (Modified Tardieu grade 3: fatigable, < 10 s while the stretch is held): 6 Hz (upper-limb
+  # clonus 5-8 Hz), decaying with 2 s; a stretch counts as held below 0.05 rad/s (3 deg/s).
+  clonus_frequency: 6.0
+  clonus_decay: 2.0
+  hold_speed: 0.05
+  # End range: the passive moment rises exponentially toward the range's limit (Riener & Edrich 1999);
+  # 20 N m/rad at the limit, some 10-50 x the 0.4-1.8 N m/rad of a relaxed elbow in mid-range
+  # (Wiegner & Watts 1986), over an 8 deg width (assumption).
+  end_range_stiffness: 20.0
+  end_range_width_deg: 8.0
+  # Tone declines over repeated passive movements (Nuyens et al. 2002: the resistance of spastic knees
+  # fell over 10 repetitions, most in the first): by up to 30 %, 63 % of it after 240 deg of cumulative
+  # stretch (two sweeps of the flexion arc). Assumption within that report.
+  tone_decline: 0.3
+  tone_decline_stretch_deg: 240.0
+  # Passive tone relaxes over seconds in spastic muscle (stress relaxation; the adaptive patient's 30 ms
+  # makes a held arm stop loading the handle at once): 0.3 s on the affected arm (assumption; with 004
+  # Table V's 30 N m/rad at the shoulder, 1 s would make the arm's tone a 30 N m s/rad brake that no
+  # admittance moves at the exercise's pace).
+  relax_time: 0.3
+  # Slacking (Emken et al. 2007; Reinkensmeyer et al. 2007, 2009): the drive relaxes toward the error
+  # the patient perceives (full drive at 10 mm, the hand-position sense of Goble 2010) with 4 s, and
+  # returns with 0.3 s when the error grows (assumptions: Emken's forgetting factor ~0.8 per 1-2 s trial).
+  slack_time: 4.0
+  recover_time: 0.3
+  slack_error_mm: 10.0
+  # The square at a wider pace than the adaptive patient's [1.3, 2.0]: some sides fast (002: a fast
+  # unaffected arm aggravates spasticity). 0.85 keeps the fastest side's peak (1.875 x 0.15 m / (0.85 x
+  # 1.5 s) = 0.22 m/s) under the watchdog's 0.25 m/s.
+  side_time_factor: [0.85, 2.0]
+  # Per Brunnstrom stage (the affected arm): reflex stiffness and strength of the stretched groups
+  # (shoulder, elbow; reflex torques of several N m at the elbow in spastic stroke, McPherson et al.
+  # 2018), the catch as a fraction of the exercise's span of stretch (inside the arc below 1), the elbow's
+  # threshold (extension from the start), the first clonic beat, where the range ends beyond the
+  # exercise's span (negative: a contracture inside it), and the least drive slacking leaves.
+  stages:
+    5: {reflex_stiffness: [10.0, 6.0], reflex_max_torque: [6.0, 4.0], catch_fraction: 0.5,
+        elbow_threshold_deg: 10.0, clonus_torque: 1.5, end_range_margin_deg: -5.0, slack_floor: 0.3}
+    6: {reflex_stiffness: [10.0, 4.0], reflex_max_torque: [5.0, 2.5], catch_fraction: 0.6,
+        elbow_threshold_deg: 20.0, clonus_torque: 0.0, end_range_margin_deg: 5.0, slack_floor: 0.4}
+    7: {reflex_stiffness: [3.0, 1.0], reflex_max_torque: [2.0, 1.0], catch_fraction: 0.9,
+        elbow_threshold_deg: 30.0, clonus_torque: 0.0, end_range_margin_deg: 20.0, slack_floor: 0.5}
+  subject_variation: {catch_factor: [0.8, 1.2], reflex_factor: [0.7, 1.3]}
