@@ -48,6 +48,7 @@ from .scene import (
 )
 from .sensors import ForceSensors, handle_forces
 from .servo import ServoRamps, arrival_substeps
+from .spasticity import range_violation
 from .substeps import MjViews, PeriodTiming, SensingState, SensorChannels, simulate_period
 from .trajectories import ExercisesConfig
 
@@ -402,10 +403,13 @@ class Physics:
         ticks, measured, true, substep, check, value = simulate_period(
             MjViews.of(model, data), timing, self.substep_sensordata, arrivals, q_new, self.ramps, patient.tick,
             idx.arms, self._sensed, patient.params, patient.state, idx.channels, sensing, self.limits)
+        first_tick = patient.tick
         patient.tick += ticks
         self.handle_velocity = self.substep_sensordata[-1, idx.sens_grip_vel]
         reason = instability(data.qpos, data.qvel, data.warning.number, self.configs.safety.stop_on_mujoco_warning)
-        return PeriodResult(measured, true, reason or describe_violation(substep, check, value))
+        reason = reason or describe_violation(substep, check, value)
+        reason = reason or range_violation(patient.params.spastic, patient.state.spastic, first_tick, ticks)
+        return PeriodResult(measured, true, reason)
 
     # ------------------------------------------------------------------------------ readouts
     def handle_positions(self) -> np.ndarray:

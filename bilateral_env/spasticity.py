@@ -53,7 +53,7 @@ ELBOW_QPOS, ELBOW_DOF = 4, 3    # the elbow hinge in an arm's posture (8) and do
 class SpasticStage:
     """The affected arm's spasticity at one Brunnstrom stage (configs/patient.yaml spastic.stages)."""
 
-    reflex_stiffness: tuple[float, float] = field(metadata=bounds(0.0, 40.0))      # N m/rad, shoulder, elbow
+    reflex_stiffness: tuple[float, float] = field(metadata=bounds(0.0, 20.0))      # N m/rad, shoulder, elbow
     reflex_max_torque: tuple[float, float] = field(metadata=bounds(0.0, 20.0))     # N m, the group's strength
     catch_fraction: float = field(metadata=bounds(0.05, 1.5))                      # lambda / the exercise's span
     elbow_threshold_deg: float = field(metadata=bounds(0.0, 90.0))                 # elbow extension to lambda
@@ -66,13 +66,14 @@ class SpasticStage:
 class SpasticSubjectVariation:
     """Seed-independent factors drawn once per subject id on the stage's values."""
 
-    catch_factor: tuple[float, float] = field(metadata=bounds(0.1, 10.0))
-    reflex_factor: tuple[float, float] = field(metadata=bounds(0.0, 10.0))
+    catch_factor: tuple[float, float] = field(metadata=bounds(0.5, 2.0))
+    reflex_factor: tuple[float, float] = field(metadata=bounds(0.0, 1.5))
+    end_range_offset_deg: tuple[float, float] = field(default=(0.0, 0.0), metadata=bounds(-5.0, 5.0))
 
 
 @dataclass(frozen=True)
 class SpasticModel:
-    reflex_velocity_gain: float = field(metadata=bounds(0.0, 0.5))        # s, mu of the TSRT model
+    reflex_velocity_gain: float = field(metadata=bounds(0.0, 0.2))        # s, mu of the TSRT model
     max_shortening_speed: float = field(metadata=bounds(0.5, 30.0))       # rad/s, Hill's v_max
     hill_curvature: float = field(metadata=bounds(0.1, 1.0))              # a / F0
     eccentric_max: float = field(metadata=bounds(1.0, 2.0))               # lengthening force plateau / F0
@@ -82,14 +83,15 @@ class SpasticModel:
     clonus_decay: float = field(metadata=bounds(0.1, 10.0))               # s (fatigable: grade 3)
     hold_speed: float = field(metadata=bounds(0.0, 1.0))                  # rad/s below which a stretch is held
     end_range_stiffness: float = field(metadata=bounds(0.0, 100.0))       # N m/rad at the limit
-    end_range_width_deg: float = field(metadata=bounds(1.0, 30.0))        # exponential's width
+    end_range_width_deg: float = field(metadata=bounds(2.0, 30.0))        # exponential's width
     tone_decline: float = field(metadata=bounds(0.0, 0.9))                # the most tone repetition removes
     tone_decline_stretch_deg: float = field(metadata=bounds(1.0, 10000.0))  # cumulative stretch to 63 %
-    relax_time: float = field(metadata=bounds(0.001, 100.0))              # s, passive tone's relaxation
+    relax_time: float = field(metadata=bounds(0.001, 5.0))              # s, passive tone's relaxation
     slack_time: float = field(metadata=bounds(0.1, 60.0))                 # s, effort's forgetting
     recover_time: float = field(metadata=bounds(0.01, 10.0))              # s, effort's return on error
     slack_error_mm: float = field(metadata=bounds(0.1, 100.0))            # the error that keeps full drive
-    side_time_factor: tuple[float, float] = field(metadata=bounds(0.85, 5.0))  # the square's pace (x side_time)
+    side_time_factor: tuple[float, float] = field(metadata=bounds(1.0, 5.0))  # the square's pace (x side_time)
+    rom_guard_deg: float = field(metadata=bounds(0.0, 30.0))              # the watchdog's margin past the end range
     stages: dict[str, SpasticStage] = field(default_factory=dict)
     subject_variation: SpasticSubjectVariation | None = None
 
@@ -125,6 +127,7 @@ class SpasticParams(NamedTuple):
     recover_rate: float          # per tick, toward more
     slack_error: float           # m
     reflex_lag: int              # ticks
+    rom_guard: float             # rad past end_limit at which the watchdog stops the robots
 
 
 class SpasticState(NamedTuple):
@@ -143,7 +146,7 @@ def disabled() -> tuple[SpasticParams, SpasticState]:
     """The records of a patient without the spastic physiology (v0, v1): nothing is computed."""
     z2, z22, z23 = np.zeros(2), np.zeros((2, 2)), np.zeros((2, 3))
     params = SpasticParams(False, 1.0, z23, z23, z2, z22, z22, z22, 0.0, 1.0, 0.25, 1.0, 1.0, 0.0, z2, 0.0, 1.0,
-                           0.0, z2, z2, 1.0, z2, 1.0, np.ones(2), 0.0, 0.0, 1.0, 0)
+                           0.0, z2, z2, 1.0, z2, 1.0, np.ones(2), 0.0, 0.0, 1.0, 0, 0.0)
     return params, empty_state(1)
 
 
@@ -181,7 +184,8 @@ def spastic_params(model: SpasticModel, stage: SpasticStage, subject: str, h: fl
     whose span of stretch sets the catch and the range's end; the affected arm is row 1."""
     rng = subject_rng(subject + "/spastic")
     var = model.subject_variation
-    catch_f, reflex_f = (rng.uniform(*var.catch_factor), rng.uniform(*var.reflex_factor)) if var else (1.0, 1.0)
+    catch_f, reflex_f, end_offset = ((rng.uniform(*var.catch_factor), rng.uniform(*var.reflex_factor),
+                                      rng.uniform(*var.end_range_offset_deg)) if var else (1.0, 1.0, 0.0))
     start = unit(path_hands[0] - shoulders)
     axes = np.stack([stretch_axis(start[r], plane, sides[r]) for r in range(2)])
     span = np.array([stretch_angle(unit(path_hands[:, r] - shoulders[r]), start[r], axes[r]).max() for r in range(2)])
@@ -198,12 +202,33 @@ def spastic_params(model: SpasticModel, stage: SpasticStage, subject: str, h: fl
         ecc_speed=model.eccentric_speed, length_gain=model.spasm_length_gain,
         clonus_torque=affected * stage.clonus_torque, clonus_omega=2 * np.pi * model.clonus_frequency,
         clonus_decay=model.clonus_decay, hold_speed=model.hold_speed,
-        end_limit=span + np.deg2rad(stage.end_range_margin_deg), end_stiffness=affected * model.end_range_stiffness,
+        end_limit=span + np.deg2rad(stage.end_range_margin_deg + end_offset), end_stiffness=affected * model.end_range_stiffness,
         end_width=np.deg2rad(model.end_range_width_deg), tone_decline=affected * model.tone_decline,
         tone_stretch=np.deg2rad(model.tone_decline_stretch_deg),
         slack_floor=1.0 - affected * (1.0 - stage.slack_floor),
         slack_rate=float(1.0 - np.exp(-h / model.slack_time)), recover_rate=float(1.0 - np.exp(-h / model.recover_time)),
-        slack_error=model.slack_error_mm / 1000.0, reflex_lag=reflex_lag)
+        slack_error=model.slack_error_mm / 1000.0, reflex_lag=reflex_lag, rom_guard=np.deg2rad(model.rom_guard_deg))
+
+
+AFFECTED = 1
+
+
+def range_violation(p: SpasticParams, s: SpasticState, first_tick: int, n_ticks: int) -> str | None:
+    """The watchdog's guard of the affected arm's own range (the patient's, with its contracture): the
+    reason of a stop if its shoulder's stretch passed the end range's limit by more than rom_guard in the
+    ticks [first_tick, first_tick + n_ticks), else None. A therapist sets a rehabilitation robot's range
+    to the patient's measured range; a robot that drags the arm past it is stopped, whatever its gains."""
+    if not p.enabled or p.end_stiffness[AFFECTED] == 0.0:
+        return None
+    last = min(first_tick + n_ticks, len(s.stretch_hist))
+    stretch = s.stretch_hist[first_tick:last, AFFECTED, SHOULDER]
+    over = np.flatnonzero(stretch > p.end_limit[AFFECTED] + p.rom_guard)
+    if len(over) == 0:
+        return None
+    deg = np.rad2deg
+    return (f"affected_range_of_motion (shoulder stretch {deg(stretch[over[0]]):.1f} deg, limit "
+            f"{deg(p.end_limit[AFFECTED] + p.rom_guard):.1f} deg: its end of range "
+            f"{deg(p.end_limit[AFFECTED]):.1f} + guard {deg(p.rom_guard):.1f}) at tick {first_tick + over[0]}")
 
 
 # ----------------------------------------------------------------------------- the compiled tick

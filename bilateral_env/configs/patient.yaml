@@ -142,10 +142,11 @@ spastic:
   clonus_decay: 2.0
   hold_speed: 0.05
   # End range: the passive moment rises exponentially toward the range's limit (Riener & Edrich 1999);
-  # 20 N m/rad at the limit, some 10-50 x the 0.4-1.8 N m/rad of a relaxed elbow in mid-range
-  # (Wiegner & Watts 1986), over an 8 deg width (assumption).
-  end_range_stiffness: 20.0
-  end_range_width_deg: 8.0
+  # 30 N m/rad at the limit, some 15-75 x the 0.4-1.8 N m/rad of a relaxed elbow in mid-range
+  # (Wiegner & Watts 1986), e-fold every 3 deg beyond it: the firm end feel of a contracture
+  # (assumption). A robot that holds the exercise's arc past a contracture meets it.
+  end_range_stiffness: 30.0
+  end_range_width_deg: 3.0
   # Tone declines over repeated passive movements (Nuyens et al. 2002: the resistance of spastic knees
   # fell over 10 repetitions, most in the first): by up to 30 %, 63 % of it after 240 deg of cumulative
   # stretch (two sweeps of the flexion arc). Assumption within that report.
@@ -163,19 +164,25 @@ spastic:
   recover_time: 0.3
   slack_error_mm: 10.0
   # The square at a wider pace than the adaptive patient's [1.3, 2.0]: some sides fast (002: a fast
-  # unaffected arm aggravates spasticity). 0.85 keeps the fastest side's peak (1.875 x 0.15 m / (0.85 x
-  # 1.5 s) = 0.22 m/s) under the watchdog's 0.25 m/s.
-  side_time_factor: [0.85, 2.0]
+  # unaffected arm aggravates spasticity). 1.0 keeps the fastest side's peak (1.875 x 0.15 m / 1.5 s =
+  # 0.19 m/s) under the watchdog's 0.25 m/s with room for the arm's own disturbances (the config's bound).
+  side_time_factor: [1.0, 2.0]
+  # The watchdog guards the affected arm's own range (a therapist sets a rehabilitation robot's range to
+  # the patient's measured one): a robot that drags the shoulder 8 deg past its end range is stopped
+  # (bilateral_env/spasticity.range_violation), whatever its gains.
+  rom_guard_deg: 8.0
   # Per Brunnstrom stage (the affected arm): reflex stiffness and strength of the stretched groups
   # (shoulder, elbow; reflex torques of several N m at the elbow in spastic stroke, McPherson et al.
   # 2018), the catch as a fraction of the exercise's span of stretch (inside the arc below 1), the elbow's
   # threshold (extension from the start), the first clonic beat, where the range ends beyond the
   # exercise's span (negative: a contracture inside it), and the least drive slacking leaves.
   stages:
-    5: {reflex_stiffness: [10.0, 6.0], reflex_max_torque: [6.0, 4.0], catch_fraction: 0.5,
-        elbow_threshold_deg: 10.0, clonus_torque: 1.5, end_range_margin_deg: -5.0, slack_floor: 0.3}
-    6: {reflex_stiffness: [10.0, 4.0], reflex_max_torque: [5.0, 2.5], catch_fraction: 0.6,
-        elbow_threshold_deg: 20.0, clonus_torque: 0.0, end_range_margin_deg: 5.0, slack_floor: 0.4}
-    7: {reflex_stiffness: [3.0, 1.0], reflex_max_torque: [2.0, 1.0], catch_fraction: 0.9,
-        elbow_threshold_deg: 30.0, clonus_torque: 0.0, end_range_margin_deg: 20.0, slack_floor: 0.5}
-  subject_variation: {catch_factor: [0.8, 1.2], reflex_factor: [0.7, 1.3]}
+    5: {reflex_stiffness: [10.0, 6.0], reflex_max_torque: [10.0, 4.0], catch_fraction: 0.5,
+        elbow_threshold_deg: 10.0, clonus_torque: 1.5, end_range_margin_deg: -15.0, slack_floor: 0.3}
+    6: {reflex_stiffness: [6.0, 3.0], reflex_max_torque: [6.0, 2.5], catch_fraction: 0.6,
+        elbow_threshold_deg: 20.0, clonus_torque: 0.0, end_range_margin_deg: -5.0, slack_floor: 0.4}
+    7: {reflex_stiffness: [2.0, 1.0], reflex_max_torque: [2.0, 1.0], catch_fraction: 0.9,
+        elbow_threshold_deg: 30.0, clonus_torque: 0.0, end_range_margin_deg: 10.0, slack_floor: 0.5}
+  # Subjects differ (factors and offsets drawn once per subject id): the catch's angle, the reflex's
+  # stiffness, and the range's end (deg added to the stage's margin).
+  subject_variation: {catch_factor: [0.8, 1.2], reflex_factor: [0.7, 1.3], end_range_offset_deg: [-4.0, 4.0]}
