@@ -48,7 +48,7 @@ from benchmarks.atomic import atomic_write_bytes, check_output_dir
 from benchmarks.rollout import FAMILY_REFERENCES, REFERENCE_NAMES, Rollout, load_policy, rollout_by_id
 from benchmarks.runner import BadInputError, file_sha256, policy_name
 from benchmarks.scaleout import add_ray_argument
-from bilateral_env import BRUNNSTROM_STAGES, FAMILIES
+from bilateral_env import BRUNNSTROM_STAGES, FAMILIES, PATIENT_FAMILIES, patient_of
 
 HELD_OUT_SUBJECTS = ("S8", "S9", "S10")  # issue 5: S1-S7 train, S8-S10 evaluate
 REFERENCE_POLICIES = ("limp", "nominal", "stiff", "best_fixed", "fuzzy", "oracle")
@@ -62,6 +62,18 @@ COMPARISONS = (("fuzzy", "best_fixed"), ("oracle", BEST_OF_SCHEDULERS), ("limp",
 UNIT_SUFFIXES = {"mm": "mm", "m": "m", "n": "N", "s": "s", "deg": "deg", "rad": "rad", "j": "J", "w": "W",
                  "pct": "%", "percent": "%", "frac": "fraction"}
 FIGURE_NAME = "benchmark.png"
+# The spastic patient's (v2) held-out seeds come from their own stream (issue 20, item 5): a
+# SeedSequence spawn key that no training default reaches (training seeds are small integers: a
+# config's seed plus the env's index, the reference search's 1000-1001), so no training episode starts
+# from a benchmark seed. The v1 design keeps its seeds 0-9.
+SEED_ENTROPY, SEED_SPAWN_KEY = 20, (2,)
+
+
+def benchmark_seeds(n: int) -> tuple[int, ...]:
+    """The first ``n`` held-out seeds of the v2 benchmark (32-bit words of SeedSequence(SEED_ENTROPY,
+    spawn_key=SEED_SPAWN_KEY)); the first n of any larger draw."""
+    words = np.random.SeedSequence(SEED_ENTROPY, spawn_key=SEED_SPAWN_KEY).generate_state(max(n, 1), np.uint32)
+    return tuple(int(w) for w in words[:n])
 
 
 # ------------------------------------------------------------------------------------- the design
@@ -74,10 +86,18 @@ class BenchmarkDesign:
     stages: tuple[int, ...] = BRUNNSTROM_STAGES
     seeds: tuple[int, ...] = tuple(range(10))
     max_steps: int | None = None
+    patient: str = "v1"      # bilateral_env.PATIENT_FAMILIES: v1 the adaptive patient, v2 the spastic one
+
+    @property
+    def families(self) -> dict[str, tuple[str, ...]]:
+        return PATIENT_FAMILIES[self.patient]
 
 
 FULL = BenchmarkDesign()
 QUICK = BenchmarkDesign(subjects=("S8",), stages=(5, 7), seeds=(0, 1))
+FULL_V2 = BenchmarkDesign(seeds=benchmark_seeds(10), patient="v2")
+QUICK_V2 = BenchmarkDesign(subjects=("S8",), stages=(5, 7), seeds=benchmark_seeds(2), patient="v2")
+DESIGNS = {("v1", False): FULL, ("v1", True): QUICK, ("v2", False): FULL_V2, ("v2", True): QUICK_V2}
 
 
 @dataclass(frozen=True)
@@ -100,7 +120,7 @@ PAIR_COLUMNS = ("env_id", "subject", "stage", "seed")  # an episode of a family,
 def family_episodes(policy_spec: str, family: str, design: BenchmarkDesign, policy_sha256: str = "") -> list[
         BenchmarkEpisode]:
     """The family's episodes under one policy: subjects x stages x seeds, env ids alternating by seed."""
-    env_ids = FAMILIES[family]
+    env_ids = design.families[family]
     return [BenchmarkEpisode(policy_spec, policy_sha256, family, env_ids[seed % len(env_ids)], subject, stage, seed,
                              design.max_steps)
             for subject in design.subjects for stage in design.stages for seed in design.seeds]
@@ -129,7 +149,7 @@ def validate(policies: Sequence[str], families: Sequence[str], design: Benchmark
     for spec in policies:
         for family in families if spec in FAMILY_REFERENCES else families[:1]:
             try:
-                load_policy(spec, family)
+                load_policy(spec, family, design.patient)
             except (ValueError, FileNotFoundError, ImportError) as exc:
                 raise BadInputError(f"policy {spec!r}: {exc}") from exc
 
@@ -157,7 +177,7 @@ def run_episode_files(key: str, config: BenchmarkEpisode) -> dict[str, bytes]:
     """Run one episode; its result file (relative path -> bytes). Top-level, so that spawned workers and
     Ray tasks import it."""
     start = time.perf_counter()
-    policy = runner.cached_policy(config.policy, config.policy_sha256, config.family)
+    policy = runner.cached_policy(config.policy, config.policy_sha256, config.family, patient_of(config.env_id))
     episode = rollout_by_id(config.env_id, policy, config.seed, max_steps=config.max_steps,
                             subject=config.subject, stage=config.stage)
     document = {"hash": key, "config": dataclasses.asdict(config), "result": episode_result(episode),
@@ -302,9 +322,9 @@ def _with_ci(mean: float, ci: tuple[float, float]) -> str:
 def report_markdown(stats, comparisons, notes, normalisers, metric_names, design: BenchmarkDesign,
                     wall_s: float, episodes_run: int) -> str:
     lines = ["# Benchmark: gain schedulers on held-out patients", "",
-             f"Design: subjects {', '.join(design.subjects)}; Brunnstrom stages "
-             f"{', '.join(map(str, design.stages))}; seeds {min(design.seeds)}-{max(design.seeds)} "
-             f"({len(design.seeds)}), each family's two env ids alternating by seed"
+             f"Design: the {design.patient} patient; subjects {', '.join(design.subjects)}; Brunnstrom stages "
+             f"{', '.join(map(str, design.stages))}; {_seeds_text(design)}, each family's two env ids alternating "
+             "by seed"
              + (f"; episodes cut at {design.max_steps} steps (not comparable with full episodes)"
                 if design.max_steps else "") + ".",
              f"Normalised score: 0 = the worse of limp's and stiff's mean raw score, 1 = the oracle's (per family); "
@@ -314,7 +334,7 @@ def report_markdown(stats, comparisons, notes, normalisers, metric_names, design
              f"This run computed {episodes_run} episodes in {wall_s:.0f} s (the rest were reused).", ""]
     for family, by_policy in stats.items():
         normaliser = normalisers[family]
-        lines += [f"## {family} ({', '.join(FAMILIES[family])})", ""]
+        lines += [f"## {family} ({', '.join(design.families[family])})", ""]
         if isinstance(normaliser, Normaliser):
             lines += [f"Scale: 0 = {normaliser.worst_policy} ({normaliser.worst:.4f} raw), "
                       f"1 = oracle ({normaliser.oracle:.4f} raw).", ""]
@@ -341,6 +361,13 @@ def report_markdown(stats, comparisons, notes, normalisers, metric_names, design
         lines.append("")
     lines += [f"![normalised score per policy and family](figures/{FIGURE_NAME})", ""]
     return "\n".join(lines)
+
+
+def _seeds_text(design: BenchmarkDesign) -> str:
+    if design.patient == "v1":
+        return f"seeds {min(design.seeds)}-{max(design.seeds)} ({len(design.seeds)})"
+    return (f"{len(design.seeds)} seeds, the first of SeedSequence({SEED_ENTROPY}, spawn_key={SEED_SPAWN_KEY})'s "
+            "32-bit words (a stream no training default reaches)")
 
 
 def _figure_bytes(stats, normalisers, design: BenchmarkDesign) -> bytes:
@@ -445,11 +472,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-steps", type=int, default=None,
                         help="cut every episode after N steps (for tests; scores not comparable)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--patient", choices=sorted({p for p, _ in DESIGNS}), default="v1",
+                        help="v1: the adaptive patient (seeds 0-9); v2: the spastic patient (issue 20; its own "
+                             "seed stream and references_v2.yaml)")
     add_ray_argument(parser)
 
 
 def main(args: argparse.Namespace) -> int:
-    design = dataclasses.replace(QUICK if args.quick else FULL, max_steps=args.max_steps)
+    design = dataclasses.replace(DESIGNS[args.patient, args.quick], max_steps=args.max_steps)
     result = benchmark(args.policies, args.families, design, check_output_dir(args.out, "--out"), args.workers,
                        progress=not args.no_progress, ray=args.ray)
     print(f"{len(result.frame)} episodes ({result.episodes_run} run, {result.episodes_reused} reused) -> "

@@ -32,7 +32,7 @@ class Policy(Protocol):
                 deterministic: bool = True) -> tuple[np.ndarray, Any]: ...
 
 
-def load_policy(spec: str | os.PathLike, family: str | None = None) -> Policy:
+def load_policy(spec: str | os.PathLike, family: str | None = None, patient: str = "v1") -> Policy:
     """A policy from a spec: a baseline name (``BASELINE_NAMES``), a benchmark reference
     (``REFERENCE_NAMES``) or the path of an agent's ``.zip``.
 
@@ -45,7 +45,7 @@ def load_policy(spec: str | os.PathLike, family: str | None = None) -> Policy:
     """
     text = os.fspath(spec)
     if text in REFERENCE_NAMES and (text not in BASELINE_NAMES or family is not None):
-        return _reference(text, family)
+        return _reference(text, family, patient)
     if text in BASELINE_NAMES:
         from controllers.baselines import make_policy
 
@@ -60,7 +60,8 @@ def load_policy(spec: str | os.PathLike, family: str | None = None) -> Policy:
     return load_agent(Path(text))
 
 
-def _reference(name: str, family: str | None) -> Policy:
+def _reference(name: str, family: str | None, patient: str = "v1") -> Policy:
+    """A benchmark reference; ``patient`` "v2": the spastic patient's (configs/references_v2.yaml)."""
     if name in FAMILY_REFERENCES and family is None:
         raise ValueError(f"reference policy {name!r} is per episode family: give family= (one of the "
                          "bilateral_env.FAMILIES)")
@@ -75,6 +76,10 @@ def _reference(name: str, family: str | None) -> Policy:
             return ConstantActionPolicy(CONSTANT_REFERENCES[name])
         raise ValueError(f"reference policy {name!r} needs controllers/references.py (make_reference), which "
                          "this checkout does not have") from exc
+    if patient == "v2":
+        from controllers.references import make_spastic_reference
+
+        return make_spastic_reference(name, family)
     return make_reference(name, family)
 
 

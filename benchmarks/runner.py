@@ -301,16 +301,16 @@ def load_results(results_dir: str | Path):
 
 # Per process, so that a worker loads each policy once; keyed by the model file's digest too, so that
 # a model file rewritten between two evaluations in one process is loaded again.
-_POLICY_CACHE: dict[tuple[str, str, str | None], Policy] = {}
+_POLICY_CACHE: dict[tuple[str, str, str | None, str], Policy] = {}
 
 
-def cached_policy(spec: str, sha256: str, family: str | None = None) -> Policy:
-    """``load_policy(spec, family)``, loaded once per process. A privileged policy (the oracle) is not
-    kept: it holds what it observed of an episode, and no result may depend on the episodes before."""
-    key = (spec, sha256, family)
+def cached_policy(spec: str, sha256: str, family: str | None = None, patient: str = "v1") -> Policy:
+    """``load_policy(spec, family, patient)``, loaded once per process. A privileged policy (the oracle) is
+    not kept: it holds what it observed of an episode, and no result may depend on the episodes before."""
+    key = (spec, sha256, family, patient)
     if key in _POLICY_CACHE:
         return _POLICY_CACHE[key]
-    policy = load_policy(spec, family)
+    policy = load_policy(spec, family, patient)
     if not getattr(policy, "privileged", False):
         _POLICY_CACHE[key] = policy
     return policy

@@ -143,13 +143,35 @@ def search(families: Sequence[str], out: Path, workers: int = 2, sweeps: int = 1
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--families", nargs="+", default=list(FAMILIES), choices=list(FAMILIES))
-    parser.add_argument("--out", type=Path, default=CONFIG_DIR / "references.yaml")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="references file (default: the package's references.yaml, or references_v2.yaml "
+                             "with --patient v2)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--sweeps", type=int, default=1, help="coordinate-descent sweeps over the oracle's states")
+    parser.add_argument("--patient", choices=("v1", "v2"), default="v1",
+                        help="v1: the adaptive patient's grid and coordinate descent; v2: the spastic patient's "
+                             "CMA-ES search (benchmarks/spastic_search.py)")
+    parser.add_argument("--checkpoints", type=Path, default=Path("results/search_v2"),
+                        help="v2: folder of the per-generation CMA checkpoints (a rerun resumes from them)")
+    parser.add_argument("--popsize", type=int, nargs=2, default=[8, 12], metavar=("FIXED", "ORACLE"),
+                        help="v2: CMA-ES population of the best_fixed and the oracle search")
+    parser.add_argument("--generations", type=int, nargs=2, default=[20, 30], metavar=("FIXED", "ORACLE"),
+                        help="v2: CMA-ES generations of the best_fixed and the oracle search")
 
 
 def main(args: argparse.Namespace) -> int:
-    check_output_file(args.out, "--out")
-    search(args.families, args.out, args.workers, args.sweeps)
-    print(f"wrote {args.out}")
+    if args.patient == "v2":
+        from benchmarks import spastic_search
+
+        out = args.out or spastic_search.DEFAULT_OUT
+        check_output_file(out, "--out")
+        budgets = {kind: spastic_search.Budget(popsize=p, generations=g)
+                   for kind, p, g in zip(spastic_search.KINDS, args.popsize, args.generations)}
+        spastic_search.search(args.families, out, args.checkpoints, budgets, args.workers)
+        print(f"wrote {out}")
+        return 0
+    out = args.out or CONFIG_DIR / "references.yaml"
+    check_output_file(out, "--out")
+    search(args.families, out, args.workers, args.sweeps)
+    print(f"wrote {out}")
     return 0

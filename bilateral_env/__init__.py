@@ -53,7 +53,18 @@ FAMILIES = {
     "active": ("BilateralActive-v1", "BilateralActiveAbduction-v1"),
     "self": ("BilateralSelfMimic-v1", "BilateralSelfCooperative-v1"),
 }
+# The spastic patient's families (issue 20), the same protocols on the v2 ids.
+SPASTIC_FAMILIES = {family: tuple(env_id.replace("-v1", "-v2") for env_id in ids) for family, ids in FAMILIES.items()}
+PATIENT_FAMILIES = {"v1": FAMILIES, "v2": SPASTIC_FAMILIES}   # the benchmark's families per patient
 BRUNNSTROM_STAGES = (5, 6, 7)   # 000 Table 2
+
+
+def patient_of(env_id: str) -> str:
+    """The patient version of a bilateral env id ("v0", "v1" or "v2", its suffix)."""
+    version = env_id.rsplit("-", 1)[-1]
+    if version not in BEHAVIOUR_OF_VERSION:
+        raise ValueError(f"{env_id!r} is not a bilateral env id of a patient version {sorted(BEHAVIOUR_OF_VERSION)}")
+    return version
 
 
 def _stage_variant(env_id: str, stage: int) -> str:

@@ -22,10 +22,10 @@ from .admittance import AdmittanceState
 from .config import ConfigError, replace_checked
 from .intention import fatigue_capacity, spasm_levels
 from .patient import Behaviour, PatientConfig, PatientModel, spasm_dofs
-from .spasticity import empty_state, spastic_params
 from .physics import Configs, Physics, default_configs
 from .protocols import BEHAVIOURS, Protocol, get_protocol
 from .rendering import OffscreenRenderer, check_human_rendering
+from .spasticity import empty_state, spastic_params
 from .swivel import transmission_sign
 from .training import TrainingSetup
 from .trajectories import episode_steps, exercise_duration
@@ -236,10 +236,10 @@ class BilateralRehabEnv(gym.Env):
         if self.options.behaviour != "spastic":
             return None
         cfg, physics = self.patient_cfg, self.physics
+        plane = self.protocol.plane(self.configs.exercises, self.options.exercise)
         params = spastic_params(cfg.spastic, cfg.spastic_stage(self.options.stage), self.options.subject,
-                                physics.neural_dt, int(round(cfg.reflex_delay / physics.neural_dt)), physics.shoulders,
-                                physics.q_arm0, self.intended, self.protocol.plane(self.configs.exercises,
-                                                                                   self.options.exercise), physics.sides)
+                                physics.neural_dt, int(round(cfg.reflex_delay / physics.neural_dt)),
+                                physics.shoulders, physics.q_arm0, self.intended, plane, physics.sides)
         return params, empty_state(n_ticks)
 
     def _swivel_mirror(self) -> float:

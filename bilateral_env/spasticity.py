@@ -202,12 +202,14 @@ def spastic_params(model: SpasticModel, stage: SpasticStage, subject: str, h: fl
         ecc_speed=model.eccentric_speed, length_gain=model.spasm_length_gain,
         clonus_torque=affected * stage.clonus_torque, clonus_omega=2 * np.pi * model.clonus_frequency,
         clonus_decay=model.clonus_decay, hold_speed=model.hold_speed,
-        end_limit=span + np.deg2rad(stage.end_range_margin_deg + end_offset), end_stiffness=affected * model.end_range_stiffness,
+        end_limit=span + np.deg2rad(stage.end_range_margin_deg + end_offset),
+        end_stiffness=affected * model.end_range_stiffness,
         end_width=np.deg2rad(model.end_range_width_deg), tone_decline=affected * model.tone_decline,
         tone_stretch=np.deg2rad(model.tone_decline_stretch_deg),
         slack_floor=1.0 - affected * (1.0 - stage.slack_floor),
-        slack_rate=float(1.0 - np.exp(-h / model.slack_time)), recover_rate=float(1.0 - np.exp(-h / model.recover_time)),
-        slack_error=model.slack_error_mm / 1000.0, reflex_lag=reflex_lag, rom_guard=np.deg2rad(model.rom_guard_deg))
+        slack_rate=float(1.0 - np.exp(-h / model.slack_time)),
+        recover_rate=float(1.0 - np.exp(-h / model.recover_time)), slack_error=model.slack_error_mm / 1000.0,
+        reflex_lag=reflex_lag, rom_guard=np.deg2rad(model.rom_guard_deg))
 
 
 AFFECTED = 1

@@ -118,3 +118,150 @@ def make_reference(name: str, family: str | None = None, config: ReferencesConfi
     if name == "best_fixed":
         return ConstantGains(refs.best_fixed.damping, refs.best_fixed.stiffness)
     return PhaseOracle(refs.oracle)
+
+
+# ----------------------------------------------------------------------------- the spastic patient (v2)
+# References a reviewer can trust (issue 20): each arm and each axis group has its own gains, and the
+# oracle reads the v2 patient's continuous state. Axis groups of the patient frame: horizontal (x, y)
+# and vertical (z), the one the arm's weight, its slacking and its elevation's end range load; fixed
+# axes, as the admittance's are, and the same for every exercise of a family.
+GROUPS = {"horizontal": (0, 1), "vertical": (2,)}
+# The spastic patient's continuous states (info, per arm), each mapped onto [0, 1]: the spasm's level,
+# the stretch reflex's and the end range's torque over FEATURE_TORQUE_NM, the drive slacking has taken.
+FEATURES = ("spasm", "reflex", "end_range", "slack")
+FEATURE_TORQUE_NM = 5.0
+FEATURE_STATE_LEVEL = 0.2            # a feature above this names the arm's state (PhaseStateOracle.state)
+_SLOPE = bounds(-2.0, 2.0)
+
+
+@dataclass(frozen=True)
+class GroupGains:
+    """(U_B, U_K) of each axis group of one arm."""
+
+    horizontal: Gains
+    vertical: Gains
+
+
+@dataclass(frozen=True)
+class Slope:
+    """How much U_B and U_K move per unit of a state feature (both axis groups)."""
+
+    damping: float = field(metadata=_SLOPE)
+    stiffness: float = field(metadata=_SLOPE)
+
+
+@dataclass(frozen=True)
+class ArmSchedule:
+    """One arm's oracle: gains per phase (intention.PHASES), plus a slope per feature (FEATURES)."""
+
+    phases: dict[str, GroupGains]
+    features: dict[str, Slope] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name, known, where in ((set(self.phases), PHASES, "phases"), (set(self.features), FEATURES, "features")):
+            if name - set(known):
+                raise ConfigError(f"references_v2.yaml: unknown oracle {where} {sorted(name - set(known))}; "
+                                  f"valid: {list(known)}")
+
+
+@dataclass(frozen=True)
+class SpasticFamilyReferences:
+    best_fixed: dict[str, GroupGains]        # ROLES -> gains
+    oracle: dict[str, ArmSchedule]           # ROLES -> schedule
+
+
+@dataclass(frozen=True)
+class SpasticReferencesConfig:
+    families: dict[str, SpasticFamilyReferences]
+
+    @classmethod
+    def load(cls, path: str | Path | None = None) -> SpasticReferencesConfig:
+        data = load_yaml(path or config_path("references_v2.yaml"))
+        if not isinstance(data, dict) or "search" not in data:
+            raise ConfigError("references_v2.yaml: expected the 'search' record and 'families' that "
+                              "bilateral-bench search-references --patient v2 writes")
+        return from_mapping(cls, {k: v for k, v in data.items() if k != "search"}, "references_v2.yaml")
+
+    def family(self, family: str) -> SpasticFamilyReferences:
+        if family not in self.families:
+            raise ConfigError(f"references_v2.yaml: no references for family {family!r}; families: "
+                              f"{sorted(self.families)}")
+        return self.families[family]
+
+
+def group_action(per_arm: list[GroupGains]) -> np.ndarray:
+    """The 12-value action of each arm's per-group gains (master, slave)."""
+    u_b, u_k = np.empty((2, 3)), np.empty((2, 3))
+    for r, gains in enumerate(per_arm):
+        for group, axes in GROUPS.items():
+            g = getattr(gains, group)
+            u_b[r, list(axes)], u_k[r, list(axes)] = g.damping, g.stiffness
+    return action_from_gains(u_b, u_k).astype(np.float32)
+
+
+class ArmGroupConstant:
+    """A constant action with per-arm, per-axis-group gains: the v2 best_fixed."""
+
+    def __init__(self, per_arm: dict[str, GroupGains]) -> None:
+        self.action = group_action([per_arm["master"], per_arm["slave"]])
+
+    def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        obs = np.asarray(obs)
+        return (np.broadcast_to(self.action, (*obs.shape[:-1], self.action.size)).copy(), state)
+
+
+def state_features(info: dict[str, Any]) -> np.ndarray:
+    """The spastic patient's FEATURES of each arm from an info, (2, 4) in [0, 1]."""
+    torque = FEATURE_TORQUE_NM
+    return np.clip(np.stack([np.asarray(info["spasm"], float), np.asarray(info["reflex"], float) / torque,
+                             np.asarray(info["end_range"], float) / torque, 1.0 - np.asarray(info["drive"], float)],
+                            axis=1), 0.0, 1.0)
+
+
+class PhaseStateOracle:
+    """The v2 oracle: each arm's gains from its phase (info["phase"]) by a table, moved by a slope per
+    continuous state feature (state_features), per axis group, clipped to [-1, 1]. Privileged like
+    PhaseOracle: ``observe(info)`` before each ``predict``. ``state`` names each arm's state: its
+    strongest feature above FEATURE_STATE_LEVEL, else its phase."""
+
+    privileged = True
+
+    def __init__(self, schedule: dict[str, ArmSchedule]) -> None:
+        self.schedule = [schedule["master"], schedule["slave"]]
+        self.state: list[str] | None = None
+        self._phase = self._features = None
+
+    def observe(self, info: dict[str, Any]) -> None:
+        self._phase = [PHASES[int(p)] for p in np.asarray(info["phase"])]
+        self._features = state_features(info)
+        strongest = self._features.argmax(axis=1)
+        self.state = [FEATURES[strongest[r]] if self._features[r, strongest[r]] > FEATURE_STATE_LEVEL
+                      else self._phase[r] for r in range(2)]
+
+    def _arm_gains(self, r: int) -> GroupGains:
+        arm = self.schedule[r]
+        if self._phase[r] not in arm.phases:
+            raise KeyError(f"the oracle's table has no gains for the phase {self._phase[r]!r} (references_v2.yaml)")
+        base = arm.phases[self._phase[r]]
+        d_b = sum(arm.features[f].damping * self._features[r, i] for i, f in enumerate(FEATURES) if f in arm.features)
+        d_k = sum(arm.features[f].stiffness * self._features[r, i] for i, f in enumerate(FEATURES) if f in arm.features)
+        def moved(g: Gains) -> Gains:
+            return Gains(float(np.clip(g.damping + d_b, -1, 1)), float(np.clip(g.stiffness + d_k, -1, 1)))
+        return GroupGains(moved(base.horizontal), moved(base.vertical))
+
+    def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        if self.state is None:
+            raise RuntimeError("the oracle is privileged: call observe(info) after reset and each step")
+        return group_action([self._arm_gains(0), self._arm_gains(1)]), state
+
+
+def make_spastic_reference(name: str, family: str, config: SpasticReferencesConfig | None = None):
+    """A v2 reference policy by name: the constants, or the family's searched best_fixed / oracle."""
+    if name in CONSTANTS:
+        return CONSTANTS[name]()
+    if name not in ("best_fixed", "oracle"):
+        raise ValueError(f"unknown reference policy {name!r}; valid: {[*CONSTANTS, 'best_fixed', 'oracle']}")
+    refs = (config or SpasticReferencesConfig.load()).family(family)
+    return ArmGroupConstant(refs.best_fixed) if name == "best_fixed" else PhaseStateOracle(refs.oracle)

@@ -214,7 +214,7 @@ def test_stage_variants_are_registered_ids():
     from bilateral_env import ENV_IDS, STAGE_VARIANT_IDS
     from bilateral_env.physics import default_configs
 
-    assert len(STAGE_VARIANT_IDS) == 3 * 2 * len(ENV_IDS)   # v0 (paper patient) and v1 (adaptive)
+    assert len(STAGE_VARIANT_IDS) == 3 * 3 * len(ENV_IDS)   # v0 (paper), v1 (adaptive) and v2 (spastic)
     stages = default_configs().patient.stages
     for env_id, stage in (("BilateralActive-Stage5-v0", 5), ("BilateralSelfMimic-Stage6-v0", 6)):
         env = gym.make(env_id)

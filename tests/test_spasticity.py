@@ -15,7 +15,6 @@ from bilateral_env.config import ConfigError
 from bilateral_env.layout import action_from_gains
 from bilateral_env.patient import PatientConfig
 from bilateral_env.spasticity import (
-    ELBOW,
     SHOULDER,
     disabled,
     empty_state,

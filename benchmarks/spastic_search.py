@@ -1,0 +1,278 @@
+"""``bilateral-bench search-references --patient v2``: the spastic patient's references, found by CMA-ES.
+
+Issue 20's references a reviewer can trust: each is searched with a real optimiser (CMA-ES, Hansen's
+``cma`` package) on the training population, with its budget and convergence recorded.
+
+- ``best_fixed``: the best constant action with per-arm, per-axis-group gains (controllers.references
+  ArmGroupConstant: master and slave, horizontal and vertical, U_B and U_K; U_B alone in the self
+  family, where K has no effect).
+- ``oracle``: per arm, gains per phase and axis group moved by a slope per continuous state feature of
+  the spastic patient (PhaseStateOracle: spasm level, stretch reflex, end range, slacking), started
+  from the best fixed gains (so it can only match or beat them on the training episodes).
+
+Training episodes: subjects S1-S7 x stages 5-7 x TRAINING_SEEDS, the family's env ids alternating; the
+benchmark holds out S8-S10 and draws its seeds from a stream no training default reaches. Each
+generation of each search is checkpointed (the CMA state, pickled, written atomically), so an
+interrupted search resumes where it stopped; the result goes to configs/references_v2.yaml.
+"""
+
+from __future__ import annotations
+
+import itertools
+import pickle
+import subprocess
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from benchmarks.atomic import atomic_write_bytes
+from bilateral_env import SPASTIC_FAMILIES
+from bilateral_env.config import CONFIG_DIR
+from bilateral_env.layout import GAINS, ROLES
+from controllers.references import FEATURES, GROUPS
+
+TRAINING_SUBJECTS = ("S1", "S2", "S3", "S4", "S5", "S6", "S7")
+TRAINING_STAGES = (5, 6, 7)
+TRAINING_SEEDS = (1000, 1001)
+FAMILY_PHASES = {"passive": ("rest",), "active": ("rest", "move", "hold"), "self": ("move", "hold")}
+FAMILY_GAINS = {"passive": GAINS, "active": GAINS, "self": ("damping",)}   # self: K has no effect
+FAMILY_FEATURES = {"passive": ("spasm", "reflex", "end_range"), "active": FEATURES, "self": FEATURES}
+KINDS = ("best_fixed", "oracle")
+SLOPE_BOUND = 2.0
+
+
+@dataclass(frozen=True)
+class TrainingEpisode:
+    env_id: str
+    subject: str
+    stage: int
+    seed: int
+
+
+def training_episodes(family: str) -> list[TrainingEpisode]:
+    """Every training subject x stage x seed (42), the family's env ids alternating."""
+    ids = SPASTIC_FAMILIES[family]
+    combos = itertools.product(TRAINING_SUBJECTS, TRAINING_STAGES, TRAINING_SEEDS)
+    return [TrainingEpisode(ids[i % len(ids)], s, st, seed) for i, (s, st, seed) in enumerate(combos)]
+
+
+# ----------------------------------------------------------------------------- the search space
+def _group_gains(values: dict[str, float]) -> dict:
+    return {"damping": values.get("damping", 0.0), "stiffness": values.get("stiffness", 0.0)}
+
+
+def decode_best_fixed(family: str, x: Sequence[float]) -> dict:
+    """references_v2.yaml's best_fixed mapping from a search vector (ROLES x GROUPS x the family's gains)."""
+    gains = FAMILY_GAINS[family]
+    it = iter(np.asarray(x, float).tolist())
+    return {role: {group: _group_gains({g: next(it) for g in gains}) for group in GROUPS} for role in ROLES}
+
+
+def decode_oracle(family: str, x: Sequence[float]) -> dict:
+    """references_v2.yaml's oracle mapping: per arm, phases x GROUPS x gains; the slave also a slope per
+    feature and gain (the unaffected arm has no spastic state)."""
+    gains, it = FAMILY_GAINS[family], iter(np.asarray(x, float).tolist())
+    out = {}
+    for role in ROLES:
+        phases = {p: {group: _group_gains({g: next(it) for g in gains}) for group in GROUPS}
+                  for p in FAMILY_PHASES[family]}
+        features = {f: _group_gains({g: next(it) for g in gains}) for f in FAMILY_FEATURES[family]} \
+            if role == "slave" else {}
+        out[role] = {"phases": phases, "features": features}
+    return out
+
+
+def dimension(family: str, kind: str) -> int:
+    n_gains = len(FAMILY_GAINS[family])
+    if kind == "best_fixed":
+        return len(ROLES) * len(GROUPS) * n_gains
+    return len(ROLES) * len(FAMILY_PHASES[family]) * len(GROUPS) * n_gains + len(FAMILY_FEATURES[family]) * n_gains
+
+
+def oracle_start(family: str, best_fixed: Sequence[float]) -> np.ndarray:
+    """The oracle's vector that acts as the best fixed gains: every phase the arm's constant, no slope."""
+    n_gains = len(FAMILY_GAINS[family])
+    per_arm = np.asarray(best_fixed, float).reshape(len(ROLES), len(GROUPS) * n_gains)
+    parts = []
+    for r, role in enumerate(ROLES):
+        parts += [per_arm[r]] * len(FAMILY_PHASES[family])
+        if role == "slave":
+            parts.append(np.zeros(len(FAMILY_FEATURES[family]) * n_gains))
+    return np.concatenate(parts)
+
+
+def bounds_of(family: str, kind: str) -> tuple[np.ndarray, np.ndarray]:
+    n = dimension(family, kind)
+    lo, hi = np.full(n, -1.0), np.full(n, 1.0)
+    if kind == "oracle":   # the slopes are the last entries
+        k = len(FAMILY_FEATURES[family]) * len(FAMILY_GAINS[family])
+        lo[-k:], hi[-k:] = -SLOPE_BOUND, SLOPE_BOUND
+    return lo, hi
+
+
+def policy_of(family: str, kind: str, x: Sequence[float]):
+    """The reference policy of a search vector (controllers.references)."""
+    from bilateral_env.config import from_mapping
+    from controllers.references import ArmGroupConstant, ArmSchedule, GroupGains, PhaseStateOracle
+
+    if kind == "best_fixed":
+        decoded = decode_best_fixed(family, x)
+        return ArmGroupConstant({r: from_mapping(GroupGains, v, "best_fixed") for r, v in decoded.items()})
+    decoded = decode_oracle(family, x)
+    return PhaseStateOracle({r: from_mapping(ArmSchedule, v, "oracle") for r, v in decoded.items()})
+
+
+# ----------------------------------------------------------------------------- evaluation
+def episode_score(job: tuple[str, str, tuple[float, ...], TrainingEpisode]) -> float:
+    """One training episode's score under a candidate (worker process)."""
+    import gymnasium as gym
+
+    from benchmarks.rollout import rollout
+
+    family, kind, x, ep = job
+    env = gym.make(ep.env_id, subject=ep.subject, stage=ep.stage)
+    try:
+        return rollout(env, policy_of(family, kind, x), ep.seed).score
+    finally:
+        env.close()
+
+
+def mean_scores(pool: ProcessPoolExecutor, family: str, kind: str, candidates: Sequence[np.ndarray],
+                episodes: Sequence[TrainingEpisode]) -> list[float]:
+    """Each candidate's mean training score; all candidate x episode jobs in one pool map."""
+    jobs = [(family, kind, tuple(map(float, x)), ep) for x in candidates for ep in episodes]
+    scores = np.array(list(pool.map(episode_score, jobs, chunksize=1))).reshape(len(candidates), len(episodes))
+    return scores.mean(axis=1).tolist()
+
+
+# ----------------------------------------------------------------------------- CMA-ES with checkpoints
+@dataclass(frozen=True)
+class Budget:
+    popsize: int
+    generations: int
+    sigma0: float = 0.3
+    seed: int = 1
+
+
+def checkpoint_path(folder: Path, family: str, kind: str) -> Path:
+    return folder / f"{family}_{kind}.pkl"
+
+
+def run_cma(pool: ProcessPoolExecutor, family: str, kind: str, x0: np.ndarray, budget: Budget, folder: Path,
+            log: Callable[[str], None], episodes: Sequence[TrainingEpisode]) -> dict:
+    """CMA-ES on the family's training episodes (maximising the mean score), resumed from its checkpoint;
+    returns the search's record: the best vector and score, and the per-generation convergence."""
+    import cma
+
+    path = checkpoint_path(folder, family, kind)
+    if path.is_file():
+        state = pickle.loads(path.read_bytes())
+        log(f"{family} {kind}: resuming at generation {len(state['history'])}")
+    else:
+        lo, hi = bounds_of(family, kind)
+        es = cma.CMAEvolutionStrategy(np.clip(x0, lo, hi), budget.sigma0,
+                                      {"bounds": [lo.tolist(), hi.tolist()], "popsize": budget.popsize,
+                                       "seed": budget.seed, "verbose": -9})
+        state = {"es": es, "history": [], "best_x": np.asarray(x0, float), "best_score": -np.inf,
+                 "evaluations": 0, "wall_s": 0.0}
+    if not state["history"] and kind == "oracle":   # the start (the best fixed gains) is a candidate too
+        state["best_score"] = mean_scores(pool, family, kind, [state["best_x"]], episodes)[0]
+        state["evaluations"] += 1
+    es = state["es"]
+    while len(state["history"]) < budget.generations and not es.stop():
+        start = time.perf_counter()
+        candidates = es.ask()
+        scores = mean_scores(pool, family, kind, candidates, episodes)
+        es.tell(candidates, [-s for s in scores])
+        best = int(np.argmax(scores))
+        if scores[best] > state["best_score"]:
+            state["best_score"], state["best_x"] = scores[best], np.asarray(candidates[best], float)
+        state["evaluations"] += len(candidates)
+        state["wall_s"] += time.perf_counter() - start
+        state["history"].append({"generation": len(state["history"]) + 1, "best": round(max(scores), 6),
+                                 "mean": round(float(np.mean(scores)), 6), "sigma": round(float(es.sigma), 6),
+                                 "best_so_far": round(state["best_score"], 6)})
+        atomic_write_bytes(path, pickle.dumps(state))
+        log(f"{family} {kind}: generation {len(state['history'])}/{budget.generations} best {max(scores):.4f} "
+            f"(so far {state['best_score']:.4f}) sigma {es.sigma:.3f} in {time.perf_counter() - start:.0f} s")
+    return {"best_x": state["best_x"], "best_score": state["best_score"], "history": state["history"],
+            "evaluations": state["evaluations"], "wall_s": state["wall_s"],
+            "stop": {k: str(v) for k, v in es.stop().items()}}
+
+
+def search_family(pool: ProcessPoolExecutor, family: str, budgets: dict[str, Budget], folder: Path,
+                  log: Callable[[str], None], episodes: Sequence[TrainingEpisode] | None = None) -> dict:
+    episodes = episodes or training_episodes(family)
+    fixed = run_cma(pool, family, "best_fixed", np.zeros(dimension(family, "best_fixed")), budgets["best_fixed"],
+                    folder, log, episodes)
+    oracle = run_cma(pool, family, "oracle", oracle_start(family, fixed["best_x"]), budgets["oracle"], folder, log,
+                     episodes)
+    return {"best_fixed": fixed, "oracle": oracle}
+
+
+# ----------------------------------------------------------------------------- the references file
+def _commit() -> str:
+    out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False)
+    return out.stdout.strip() or "unknown"
+
+
+def _rounded(tree):
+    if isinstance(tree, dict):
+        return {k: _rounded(v) for k, v in tree.items()}
+    return round(float(tree), 4)
+
+
+def references_document(results: dict[str, dict], budgets: dict[str, Budget]) -> dict:
+    """references_v2.yaml's contents: the search record (design, budget, convergence) and the families."""
+    families, record = {}, {}
+    for family, found in results.items():
+        families[family] = {"best_fixed": _rounded(decode_best_fixed(family, found["best_fixed"]["best_x"])),
+                            "oracle": _rounded(decode_oracle(family, found["oracle"]["best_x"]))}
+        record[family] = {kind: {"training_score": round(found[kind]["best_score"], 6),
+                                 "evaluations": found[kind]["evaluations"], "wall_s": round(found[kind]["wall_s"], 1),
+                                 "generations": len(found[kind]["history"]), "stop": found[kind]["stop"],
+                                 "convergence": found[kind]["history"]} for kind in KINDS}
+    search = {"command": "bilateral-bench search-references --patient v2", "commit": _commit(),
+              "optimiser": "CMA-ES (cma package), maximising the mean training score",
+              "budgets": {k: vars(b) for k, b in budgets.items()},
+              "subjects": list(TRAINING_SUBJECTS), "stages": list(TRAINING_STAGES), "seeds": list(TRAINING_SEEDS),
+              "episodes_per_evaluation": len(TRAINING_SUBJECTS) * len(TRAINING_STAGES) * len(TRAINING_SEEDS),
+              "families": record}
+    return {"search": search, "families": families}
+
+
+def write_references(out: Path, results: dict[str, dict], budgets: dict[str, Budget]) -> dict:
+    """Write the families searched, keeping the other families of an existing file."""
+    document = references_document(results, budgets)
+    if out.is_file():
+        previous = yaml.safe_load(out.read_text())
+        for family in set(previous.get("families", {})) - set(results):
+            document["families"][family] = previous["families"][family]
+            document["search"]["families"][family] = previous["search"]["families"][family]
+    order = [f for f in SPASTIC_FAMILIES if f in document["families"]]
+    document["families"] = {f: document["families"][f] for f in order}
+    document["search"]["families"] = {f: document["search"]["families"][f] for f in order}
+    header = ("# The spastic patient's (v2) searched references (controllers/references.py), written by\n"
+              "# `bilateral-bench search-references --patient v2` (benchmarks/spastic_search.py: the search\n"
+              "# space, the training patients and the CMA-ES budget are described there). Do not edit by hand.\n")
+    atomic_write_bytes(out, (header + yaml.safe_dump(document, sort_keys=False)).encode())
+    return document
+
+
+DEFAULT_OUT = CONFIG_DIR / "references_v2.yaml"
+
+
+def search(families: Sequence[str], out: Path, checkpoints: Path, budgets: dict[str, Budget], workers: int = 2,
+           log: Callable[[str], None] = print, episodes: dict[str, Sequence[TrainingEpisode]] | None = None) -> dict:
+    """Search each family (best_fixed, then the oracle from it) and write ``out``. ``episodes``: per family,
+    training episodes other than the default design (tests)."""
+    checkpoints.mkdir(parents=True, exist_ok=True)
+    with ProcessPoolExecutor(workers) as pool:
+        results = {family: search_family(pool, family, budgets, checkpoints, log, (episodes or {}).get(family))
+                   for family in families}
+    return write_references(out, results, budgets)

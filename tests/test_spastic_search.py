@@ -1,0 +1,102 @@
+"""The v2 references (controllers/references.py, benchmarks/spastic_search.py) and the v2 benchmark's seeds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from benchmarks import spastic_search as ss
+from benchmarks.benchmark import FULL_V2, QUICK_V2, benchmark_seeds, family_episodes
+from bilateral_env.layout import gains_from_action
+from controllers.references import (
+    FEATURE_TORQUE_NM,
+    FEATURES,
+    SpasticReferencesConfig,
+    make_spastic_reference,
+    state_features,
+)
+
+
+def info(phase=(0, 1), spasm=(0.0, 0.0), reflex=(0.0, 0.0), end_range=(0.0, 0.0), drive=(1.0, 1.0)):
+    return {"phase": np.array(phase), "spasm": np.array(spasm), "reflex": np.array(reflex),
+            "end_range": np.array(end_range), "drive": np.array(drive)}
+
+
+@pytest.mark.parametrize("family", ["passive", "active", "self"])
+def test_the_oracle_started_from_best_fixed_acts_as_best_fixed_in_every_state(family):
+    rng = np.random.default_rng(0)
+    x = rng.uniform(-1, 1, ss.dimension(family, "best_fixed"))
+    fixed = ss.policy_of(family, "best_fixed", x)
+    oracle = ss.policy_of(family, "oracle", ss.oracle_start(family, x))
+    obs = np.zeros(45, np.float32)
+    phases = [p for p in ({"passive": (0,), "active": (0, 1, 2), "self": (1, 2)}[family])]
+    for phase in phases:
+        oracle.observe(info(phase=(phase, phase), spasm=(0.0, 0.9), reflex=(0.0, 3.0), drive=(1.0, 0.4)))
+        np.testing.assert_array_equal(oracle.predict(obs)[0], fixed.predict(obs)[0])
+
+
+def test_best_fixed_has_its_own_gains_per_arm_and_axis_group():
+    x = np.arange(8) / 10 - 0.35   # master h(B, K), master v(B, K), slave h(B, K), slave v(B, K)
+    u_b, u_k = gains_from_action(ss.policy_of("active", "best_fixed", x).predict(np.zeros(45))[0])
+    np.testing.assert_allclose(u_b, [[-0.35, -0.35, -0.15], [0.05, 0.05, 0.25]], atol=1e-6)
+    np.testing.assert_allclose(u_k, [[-0.25, -0.25, -0.05], [0.15, 0.15, 0.35]], atol=1e-6)
+    # self: U_B alone is searched, U_K held at 0 (K has no effect there)
+    u_b, u_k = gains_from_action(ss.policy_of("self", "best_fixed", [0.1, 0.2, 0.3, 0.4]).predict(np.zeros(45))[0])
+    np.testing.assert_allclose(u_b, [[0.1, 0.1, 0.2], [0.3, 0.3, 0.4]], atol=1e-6)
+    assert np.all(u_k == 0.0)
+
+
+def test_a_feature_slope_moves_the_slave_gains_by_slope_times_feature_clipped():
+    family = "passive"
+    x = ss.oracle_start(family, np.zeros(ss.dimension(family, "best_fixed")))
+    x[-6:] = [0.0, 0.0, 0.0, 0.0, -1.5, -2.0]   # end_range: U_B -1.5, U_K -2.0 per unit
+    oracle = ss.policy_of(family, "oracle", x)
+    half = 0.5 * FEATURE_TORQUE_NM
+    oracle.observe(info(phase=(0, 0), end_range=(0.0, half)))
+    u_b, u_k = gains_from_action(oracle.predict(np.zeros(45))[0])
+    np.testing.assert_allclose(u_b[1], -0.75, atol=1e-6)
+    np.testing.assert_allclose(u_k[1], -1.0, atol=1e-6)
+    assert np.all(u_b[0] == 0.0) and oracle.state == ["rest", "end_range"]
+    oracle.observe(info(phase=(0, 0), end_range=(0.0, 10 * FEATURE_TORQUE_NM)))
+    assert np.all(gains_from_action(oracle.predict(np.zeros(45))[0])[1][1] == -1.0)   # clipped
+    features = state_features(info(spasm=(0.0, 0.3), reflex=(0.0, 10.0), drive=(1.0, 0.25)))
+    np.testing.assert_allclose(features[1], [0.3, 1.0, 0.0, 0.75])
+    assert len(FEATURES) == features.shape[1]
+
+
+def test_a_search_runs_resumes_from_its_checkpoint_and_writes_loadable_references(tmp_path):
+    episodes = {"self": [ss.TrainingEpisode("BilateralSelfMimic-v2", "S1", 7, 1000)]}
+    out = tmp_path / "references_v2.yaml"
+    one = {"best_fixed": ss.Budget(popsize=3, generations=1), "oracle": ss.Budget(popsize=3, generations=1)}
+    ss.search(["self"], out, tmp_path / "ck", one, workers=2, log=lambda _: None, episodes=episodes)
+    two = {k: ss.Budget(popsize=3, generations=2) for k in ss.KINDS}
+    document = ss.search(["self"], out, tmp_path / "ck", two, workers=2, log=lambda _: None, episodes=episodes)
+    record = document["search"]["families"]["self"]
+    for kind in ss.KINDS:
+        history = record[kind]["convergence"]
+        assert [h["generation"] for h in history] == [1, 2]   # resumed: generation 1 was not rerun
+        best = [h["best_so_far"] for h in history]
+        assert best == sorted(best)
+    # The oracle starts from best_fixed (its first evaluation), so it scores at least as well on training.
+    assert record["oracle"]["training_score"] >= record["best_fixed"]["training_score"]
+    assert record["oracle"]["evaluations"] == 1 + 2 * 3
+    config = SpasticReferencesConfig.load(out)
+    policy = make_spastic_reference("oracle", "self", config)
+    policy.observe(info(phase=(1, 2)))
+    assert policy.predict(np.zeros(45))[0].shape == (12,)
+
+
+def test_the_v2_benchmark_seeds_come_from_a_stream_no_training_default_reaches():
+    from agents.config import AgentConfig
+    from bilateral_env.config import CONFIG_DIR
+
+    seeds = set(FULL_V2.seeds)
+    assert len(seeds) == 10 and QUICK_V2.seeds == FULL_V2.seeds[:2] == benchmark_seeds(2)
+    training = set(ss.TRAINING_SEEDS) | set(range(2**16))   # configs' seeds plus env indices, small integers
+    for path in sorted((CONFIG_DIR / "agents").glob("*.yaml")):
+        cfg = AgentConfig.load(path.name)
+        training |= {cfg.seed + i for i in range(64)}
+    assert not seeds & training
+    episodes = family_episodes("best_fixed", "active", FULL_V2)
+    assert {e.env_id for e in episodes} == {"BilateralActive-v2", "BilateralActiveAbduction-v2"}
+    assert {e.seed for e in episodes} == seeds
