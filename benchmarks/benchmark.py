@@ -455,8 +455,32 @@ def _write_outputs(frame, design: BenchmarkDesign, out_dir: Path, wall_s: float,
     atomic_write_bytes(out_dir / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
     atomic_write_bytes(out_dir / "figures" / FIGURE_NAME, _figure_bytes(stats, normalisers, design))
     report = report_markdown(stats, comparisons, notes, normalisers, metric_names, design, wall_s, episodes_run)
+    if design.patient == "v2":
+        report += example_episodes_markdown(list(stats), design, out_dir)
     atomic_write_bytes(out_dir / "report.md", report.encode())
     return frame, stats, summary
+
+
+def example_episodes_markdown(families: Sequence[str], design: BenchmarkDesign, out_dir: Path) -> str:
+    """The v2 report's example episodes (benchmarks/patient_timeline.py): per family a figure of the
+    patient's states beside each reference's gains, written under figures/, and a table of the states."""
+    from benchmarks import patient_timeline as timeline
+    from bilateral_env.metrics import score_config_for
+
+    comfort = score_config_for("spastic").force_comfort_n
+    lines = ["", "## What the patient did: one example episode per family", "",
+             "The design's first subject at stage 5, its first seed, the family's first env id, under "
+             f"{', '.join(timeline.TIMELINE_POLICIES)}: the affected arm's states as the oracle reads them (a "
+             f"state is marked where its feature exceeds {timeline.ACTIVE_LEVEL}), the slave's force against the "
+             "comfort force, and the slave's gains (mean over the axes).", ""]
+    for family in families:
+        env_id, subject, seed = design.families[family][0], design.subjects[0], design.seeds[0]
+        title = f"{env_id}, {subject}, stage 5, seed {seed}"
+        runs = timeline.example_episodes(env_id, subject, 5, seed, family)
+        name = f"timeline_{family}.png"
+        atomic_write_bytes(out_dir / "figures" / name, timeline.timeline_figure(family, title, runs, comfort))
+        lines += [f"### {family}: {title}", "", f"![{family}](figures/{name})", "", timeline.state_summary(runs), ""]
+    return "\n".join(lines)
 
 
 # ------------------------------------------------------------------------------------- command line

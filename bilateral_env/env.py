@@ -79,8 +79,11 @@ class BilateralRehabEnv(gym.Env):
     - ``subject``: an id of configs/subjects.yaml ("S1".."S10" of 000 Table 3, "P50M" of 004 Table V).
     - ``stage``: Brunnstrom stage 5, 6 or 7 of the affected arm (default: the protocol's, 000 Table 2).
     - ``master``: "ur10" (default) or "ur5"; the other robot is the slave.
-    - ``behaviour``: "paper" (v0 ids: the patient of 000's experiment) or "adaptive" (v1 ids, the
-      benchmark's: rests and moves, holds, changes its target, has spasms and tires; intention.py).
+    - ``behaviour``: "paper" (v0 ids: the patient of 000's experiment), "adaptive" (v1 ids: rests and
+      moves, holds, changes its target, has spasms and tires; intention.py) or "spastic" (v2 ids: the
+      adaptive patient's schedule, keyed by the patient as well as the seed, with spasticity.py's
+      stretch reflex, catch, clonus, muscle spasms, end range and contracture, tone decline and
+      slacking, the watchdog guarding the affected arm's own range, and configs/score_v2.yaml).
     - ``patient``: overrides of configs/patient.yaml, e.g. ``{"reaction_delay": 0.2}``; nested keys
       as nested dicts. Validated: a misspelt key or out-of-range value raises ConfigError.
     - ``control_rate``: high-level loop rate, Hz (default 10); ``servo_rate``: 500 or 125 Hz.
@@ -118,7 +121,10 @@ class BilateralRehabEnv(gym.Env):
     ## Ground truth
     ``info["intended"]`` (both hands' intended positions, master frame), ``info["phase"]`` (per hand,
     intention.PHASES: rest, move, hold), ``info["effort"]``, ``info["capacity"]`` (fatigue) and
-    ``info["spasm"]`` (per arm): what a privileged oracle reads; no policy observes them.
+    ``info["spasm"]`` (per arm): what a privileged oracle reads; no policy observes them. The spastic
+    patient adds, per arm (spasticity.SpasticState): ``reflex`` and ``end_range`` (N m), ``clonus``
+    (bool), ``drive`` (what slacking left of the voluntary drive and weight support), ``tone`` and the
+    shoulder's ``stretch`` (rad from the start, about the exercise's stretch axis).
 
     ## Starting state
     Deterministic: the handles at the reference's start, the patient's arms settled there at rest, the
@@ -149,6 +155,9 @@ class BilateralRehabEnv(gym.Env):
     - The benchmark's score replaces the composite exp(-e) score (issue 11); the action's gain range
       widens (geometric map); the hand impedance has an undelayed intrinsic share.
     - v1: the adaptive patient (``behaviour="adaptive"``), the benchmark's ids.
+    - v2: the spastic patient (``behaviour="spastic"``, issue 20), with score v2 (time above the
+      comfort force; master-slave at 10 mm) and ``info["metric_force_above_frac"]``; v0 and v1
+      rollouts bit-identical.
     - v0 and v1, interface only (issue 14; rollouts bit-identical): the env truncates at its exercise's
       end instead of a registered TimeLimit (``env.spec.max_episode_steps`` is None; the length is
       ``env.unwrapped.n_nominal``), ``step`` before ``reset`` raises ResetNeeded, "human" rendering
