@@ -133,7 +133,7 @@ class BilateralRehabEnv(gym.Env):
     ``gym.make(..., max_episode_steps=N)`` adds a TimeLimit that ends episodes earlier, never later
     (the exercise has no reference beyond its end). ``step`` past the end, or before the first
     ``reset``, raises ``gymnasium.error.ResetNeeded``. Termination only by the safety watchdog, with the
-    reason in ``info["safety_stop"]``.
+    reason in ``info["safety_stop"]``; the stop is final: ``step`` after it raises ``ResetNeeded``.
 
     ## Version History
     - v0: initial release. Later in v0, the same model compiled with numba: rollouts move at the IK
@@ -152,6 +152,8 @@ class BilateralRehabEnv(gym.Env):
       ``env.unwrapped.n_nominal``), ``step`` before ``reset`` raises ResetNeeded, "human" rendering
       without a display raises at construction, rgb_array frames come from a camera framed on the
       scene (the model's "overview" camera is gone) at a lighter shadow and multisampling quality.
+    - v0 and v1, interface only (issue 23; rollouts that do not stop bit-identical): ``step`` after a
+      protective stop (``terminated``) raises ResetNeeded; the episode no longer resumes after it.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
@@ -258,6 +260,7 @@ class BilateralRehabEnv(gym.Env):
     def _start_controller(self) -> None:
         nominal = self.configs.admittance
         self.step_count = 0
+        self.stop_reason: str | None = None   # set by a protective stop; final until reset
         self.admittance.reset()
         self.damping = np.full((2, 3), nominal.damping_nominal)
         self.stiffness = np.full((2, 3), self.protocol.effective_stiffness(nominal.stiffness_nominal))
@@ -290,7 +293,7 @@ class BilateralRehabEnv(gym.Env):
         self.q_target_previous, self.q_target = self.q_target, q_new
         self.dforce_obs = (result.force_measured - self.force_obs) / self.dt
         self.force_obs, self.force_true, stop = result.force_measured, result.force_true, result.stop
-        self.step_count = k
+        self.step_count, self.stop_reason = k, stop
         signals = self._signals()
         # The first post-step sample stands for the ones before it, as metrics.backward_jerk pads the
         # episode's series, so the summed jerk reward equals the episode score's term exactly.
@@ -318,6 +321,9 @@ class BilateralRehabEnv(gym.Env):
     def _check_episode_running(self) -> None:
         if self.step_count is None:
             raise ResetNeeded("Cannot call env.step() before calling env.reset()")
+        if self.stop_reason is not None:   # a protective stop is final until reset, as on the robots
+            raise ResetNeeded(f"Cannot call env.step() after a protective stop ({self.stop_reason}, "
+                              f"terminated at step {self.step_count}); call env.reset()")
         if self.step_count >= self.n_nominal:
             raise ResetNeeded(f"Cannot call env.step() after the episode's end: the {self.options.exercise!r} "
                               f"exercise ended after {self.n_nominal} steps (truncated); call env.reset()")

@@ -15,7 +15,7 @@ from gymnasium.error import ResetNeeded
 
 from ..rendering import OffscreenRenderer
 from .arm_model import N_JOINTS, PRISMATIC, clinical_degrees
-from .loop import LoopState, loop_params, run_ticks
+from .loop import LoopState, TickLog, concat_logs, loop_params, run_ticks
 from .movement import Movement
 from .physics import IpamConfig, IpamPhysics, default_config, subject_arm
 from .watchdog import MODES, RUN
@@ -24,6 +24,7 @@ ACTION_SIZE = 2 * N_JOINTS            # (damping u, stiffness u) per joint: acti
 OBS_FIELDS = ("track_err", "joint_force", "deviation", "u_damping", "u_stiffness")
 OBS_SIZE = len(OBS_FIELDS) * N_JOINTS + 3   # + sin, cos of the phase and t / T
 ERROR_SCALE = np.where(PRISMATIC, 1000.0, 180.0 / math.pi)   # m -> mm, rad -> deg
+STOP_COMPLETION_LIMIT = 30.0   # s: a stop profile that has not come to rest by then is a defect
 STOP_COST = 50.0      # per forfeited step: above any step's tracking cost seen (deg + mm/10)
 TRANSLATION_WEIGHT = 0.1   # 1 mm of shoulder translation error costs as 0.1 deg
 
@@ -79,9 +80,11 @@ class IpamEnv(gym.Env):
     ## Episode end
     Truncation at the movement's end, by the env itself (``n_nominal`` steps, from the movement's
     length, so a ``movement=`` given to ``gym.make`` sets it; the ids register no ``max_episode_steps``);
-    ``step`` before ``reset`` or past the end raises ``gymnasium.error.ResetNeeded``. Termination when a stop
-    completes: hard (at once), soft (demand at rest) or the patient's (arm at the rest posture);
-    ``info["stop"]`` names its kind and reason.
+    ``step`` before ``reset``, past the end or after a stop raises ``gymnasium.error.ResetNeeded``.
+    Termination in the step in which a stop begins: that step runs the stop to its completion, hard (at
+    once), soft (demand at rest) or the patient's (arm at the rest posture), so ``info["mode"]`` is
+    "run" in every step that is not terminal and no action is ignored; ``info["stop"]`` names its
+    kind and reason (quantity, value, limit and unit).
 
     ## Version History
     - v0: initial release (issue 16).
@@ -133,13 +136,9 @@ class IpamEnv(gym.Env):
 
     # ------------------------------------------------------------------------------ step
     def step(self, action):
-        if getattr(self, "step_count", None) is None:
-            raise ResetNeeded("Cannot call env.step() before calling env.reset()")
-        if self.step_count >= self.n_nominal:
-            raise ResetNeeded(f"the movement is over after {self.n_nominal} steps; call env.reset()")
+        self._check_episode_running()
         a = validated_action(action)
-        if self.state.mode == RUN:   # a stop in progress ignores the scheduler
-            self.u_damping, self.u_stiffness = a[:N_JOINTS].copy(), a[N_JOINTS:].copy()
+        self.u_damping, self.u_stiffness = a[:N_JOINTS].copy(), a[N_JOINTS:].copy()
         c, k = self.cfg.assistance.gains(self.u_damping, self.u_stiffness)
         n = self.ticks_per_step
         t = (self.step_count * n + np.arange(1, n + 1)) * self.physics.dt
@@ -147,9 +146,11 @@ class IpamEnv(gym.Env):
         if self.patient_stop_time is not None and t[0] - self.physics.dt >= self.patient_stop_time - 1e-12:
             self.state.patient_request = True
         log = run_ticks(self.physics, self.state, self.params, self.movement.at(t), c, k)
+        if self.state.mode != RUN:   # the stop ends the episode in this step: run it to its completion
+            log = concat_logs(log, self._complete_stop(c, k))
         self.last_log = log
         self.step_count += 1
-        terminated = self.state.done
+        terminated = self.state.mode != RUN
         err = (log.q_true - log.q_prescribed) * ERROR_SCALE
         weights = np.where(PRISMATIC, TRANSLATION_WEIGHT, 1.0)
         cost = float(np.sqrt(np.mean(np.sum((err * weights) ** 2, axis=1))))
@@ -161,6 +162,28 @@ class IpamEnv(gym.Env):
         info = self._info(terms)
         truncated = not terminated and self.step_count == self.n_nominal   # the movement's end
         return self._observation(), float(sum(terms.values())), bool(terminated), truncated, info
+
+    def _check_episode_running(self) -> None:
+        if getattr(self, "step_count", None) is None:
+            raise ResetNeeded("Cannot call env.step() before calling env.reset()")
+        if self.stop is not None:   # a protective stop is final until reset, as on the robots
+            raise ResetNeeded(f"Cannot call env.step() after a {self.stop['kind']} ({self.stop['reason']}, "
+                              f"terminated at step {self.step_count}); call env.reset()")
+        if self.step_count >= self.n_nominal:
+            raise ResetNeeded(f"the movement is over after {self.n_nominal} steps; call env.reset()")
+
+    def _complete_stop(self, c: np.ndarray, k: np.ndarray) -> TickLog:
+        """The ticks from the end of this period until the stop in progress completes (the demand at rest,
+        at the rest posture or frozen); the stop profiles ignore the gains and the prescribed movement."""
+        limit = int(math.ceil(STOP_COMPLETION_LIMIT / self.physics.dt))
+        logs, ticks = [], 0
+        while not self.state.done:
+            if ticks >= limit:
+                raise RuntimeError(f"the {MODES[self.state.mode]} did not complete within {STOP_COMPLETION_LIMIT} s")
+            t = (self.state.tick + np.arange(1, self.ticks_per_step + 1)) * self.physics.dt
+            logs.append(run_ticks(self.physics, self.state, self.params, self.movement.at(t), c, k))
+            ticks += self.ticks_per_step
+        return concat_logs(*logs) if logs else None
 
     # ------------------------------------------------------------------------------ outputs
     def _observation(self) -> np.ndarray:

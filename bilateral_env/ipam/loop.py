@@ -60,6 +60,12 @@ class TickLog(NamedTuple):
     mode: np.ndarray           # (n,) watchdog.MODES index
 
 
+def concat_logs(*logs: TickLog | None) -> TickLog:
+    """One log of consecutive periods (None entries skipped)."""
+    logs = [log for log in logs if log is not None]
+    return TickLog(*(np.concatenate(fields) for fields in zip(*logs)))
+
+
 @dataclass(frozen=True)
 class LoopParams:
     """What the loop needs besides the physics (from ipam.yaml)."""

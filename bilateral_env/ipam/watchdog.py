@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..config import ConfigError, bounds
-from .arm_model import PRISMATIC
+from .arm_model import JOINTS, PRISMATIC
 
 MODES = ("run", "soft_stop", "hard_stop", "patient_stop")
 RUN, SOFT, HARD, PATIENT = range(4)
@@ -74,12 +74,22 @@ def check_events(force: np.ndarray, demand_velocity: np.ndarray, ik_residual: fl
         return HARD, f"orthosis force {peak:.1f} N > {cfg.hard_force:g} N"
     fast = np.flatnonzero(np.abs(robot_qd) > cfg.robot_speed_fraction * robot_qd_limit)
     if fast.size:
-        return HARD, f"robot joint {int(fast[0])} speed {abs(robot_qd[fast[0]]):.2f} rad/s"
+        j = int(fast[0])
+        return HARD, (f"robot joint {j} speed {abs(robot_qd[j]):.3g} rad/s > "
+                      f"{cfg.robot_speed_fraction * robot_qd_limit[j]:.3g} rad/s")
     if peak > cfg.soft_force:
         return SOFT, f"orthosis force {peak:.1f} N > {cfg.soft_force:g} N"
     quick = np.flatnonzero(np.abs(demand_velocity) > soft_speed)
     if quick.size:
-        return SOFT, f"demand speed of joint {int(quick[0])}: {abs(demand_velocity[quick[0]]):.3g}"
+        return SOFT, demand_speed_reason(int(quick[0]), float(demand_velocity[quick[0]]), float(soft_speed[quick[0]]))
     if ik_residual > cfg.ik_residual:
-        return SOFT, f"orthosis positions inconsistent with the arm model (eq. 4 residual {ik_residual:.3g} m)"
+        return SOFT, (f"orthosis positions inconsistent with the arm model (eq. 4 residual {ik_residual:.3g} m "
+                      f"> {cfg.ik_residual:g} m)")
     return RUN, None
+
+
+def demand_speed_reason(joint: int, velocity: float, limit: float) -> str:
+    """The soft stop's reason for a demand too fast, in the YAML's units (m/s | deg/s)."""
+    if PRISMATIC[joint]:
+        return f"demand speed of {JOINTS[joint]} {abs(velocity):.3g} m/s > {limit:.3g} m/s"
+    return f"demand speed of {JOINTS[joint]} {np.rad2deg(abs(velocity)):.3g} deg/s > {np.rad2deg(limit):.3g} deg/s"
