@@ -1,6 +1,6 @@
 """``bilateral-bench ipam-report --out DIR``: paper 004's three Table IV cases on the hand-to-mouth movement.
 
-Runs IpamHandToMouth-v0 (P50M) with each case's fixed gains (Table IV), and writes atomically:
+Runs IpamHandToMouth-v1 (P50M) with each case's fixed gains (Table IV), and writes atomically:
 ``report.md`` (joint RMS tracking errors per case, peaks, steps/s), ``cyclograms.png`` (shoulder
 flexion vs elbow flexion, 004 Fig. 6) and ``results.json``. Errors: true arm coordinates (MuJoCo)
 minus the prescribed movement, per 500 Hz tick, RMS over the movement, mm (d1, d2) and deg.
@@ -26,7 +26,7 @@ FIG6_SHAPE = ("004 Fig. 6 (text, V): case 2's cyclogram is shifted left and comp
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True, help="output folder (each file written atomically)")
-    parser.add_argument("--env-id", default="IpamHandToMouth-v0")
+    parser.add_argument("--env-id", default="IpamHandToMouth-v1")
     parser.add_argument("--movement-file", type=Path, default=None,
                         help="a Movement YAML to run instead of the committed hand-to-mouth recording")
 

@@ -86,7 +86,7 @@ _register_all()
 # max_episode_steps: the env truncates at its movement's end (the committed hand-to-mouth recording:
 # 8 s, IPAM_STEPS at the 10 Hz scheduler; a test holds the env to it).
 IPAM_ENTRY_POINT = "bilateral_env.ipam.env:IpamEnv"
-IPAM_IDS = {"IpamHandToMouth-v0": "P50M", "IpamHandToMouth-P05F-v0": "P05F", "IpamHandToMouth-P95M-v0": "P95M"}
+IPAM_IDS = {"IpamHandToMouth-v1": "P50M", "IpamHandToMouth-P05F-v1": "P05F", "IpamHandToMouth-P95M-v1": "P95M"}
 IPAM_STEPS = 80
 for _id, _subject in IPAM_IDS.items():
     if _id not in registry:

@@ -40,7 +40,8 @@ class JointFuzzyScheduler:
         self.step_s = 1.0 / self.config.control.scheduler_rate
         high = table_iv_action(self.config, 1)
         self.u_damping = high[:ACTION_SIZE // 2].astype(np.float64)   # Table IV's constant damping
-        low_u = self.config.assistance.actions(*self.config.assistance.table_iv(np.full(6, LOW_ASSISTANCE)))[1]
+        low = np.where(TRANSLATIONS, 1.0, LOW_ASSISTANCE)   # d1, d2 have no low level (Table IV's key)
+        low_u = self.config.assistance.actions(*self.config.assistance.table_iv(low))[1]
         self.u_low, self.u_high = low_u, high[ACTION_SIZE // 2:].astype(np.float64)
         self._last_force: np.ndarray | None = None
 

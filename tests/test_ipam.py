@@ -172,7 +172,7 @@ def test_patient_stop_returns_to_rest():
     assert expected - 0.1 <= info["stop"]["time"] <= expected + 0.1
 
 
-@pytest.mark.parametrize("env_id", ["IpamHandToMouth-P05F-v0", "IpamHandToMouth-P95M-v0"])
+@pytest.mark.parametrize("env_id", ["IpamHandToMouth-P05F-v1", "IpamHandToMouth-P95M-v1"])
 def test_recorded_movement_replays_on_percentile_arms(env_id):
     """004 IV.B.4: the P50M recording, replayed in arm coordinates on the 5th and 95th percentile arms,
     is tracked at high assistance (Table IV case 1) as well as on the arm it was recorded on."""
@@ -192,7 +192,7 @@ def test_recorded_movement_replays_on_percentile_arms(env_id):
 def test_env_contract():
     from gymnasium.utils.env_checker import check_env
 
-    env = gym.make("IpamHandToMouth-v0")
+    env = gym.make("IpamHandToMouth-v1")
     assert env.unwrapped.n_nominal == bilateral_env.IPAM_STEPS and env.spec.max_episode_steps is None
     check_env(env.unwrapped, skip_render_check=True)
     with pytest.raises(ValueError, match="NaN"):
@@ -284,7 +284,7 @@ def test_ipam_episodes_end_with_their_movement_and_need_a_reset():
 
     recorded = movement.Movement.load()
     short = movement.Movement("first_1s", recorded.rate, recorded.q[:51], recorded.source)
-    env = gym.make("IpamHandToMouth-v0", movement=short)
+    env = gym.make("IpamHandToMouth-v1", movement=short)
     with pytest.raises(ResetNeeded, match="before calling env.reset"):
         env.unwrapped.step(np.zeros(12, np.float32))
     env.reset(seed=0)

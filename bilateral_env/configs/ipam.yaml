@@ -29,6 +29,9 @@ assistance:
   # (u = 0); below 1/2 the admittance and the cuffs' springs oscillate at 500 Hz (measured).
   stiffness_ratio_range: [0.01, 1.0]
   damping_ratio_range: [0.5, 2.0]
+  # d1, d2: Table IV's key gives them k = 10 000 N/m with no A, and every case keeps them high; halving
+  # it at most keeps the arm's weight (up to 120 N on d1) within 24 mm of the movement (control.py).
+  translation_stiffness_ratio_range: [0.5, 1.0]
 fuzzy:
   # The joint-space fuzzy scheduler (controllers/joint_fuzzy.py): 000 Table 1 on each arm coordinate's
   # joint force qF (eq. 6) and its rate. E = 1 at force_range (N for d1, d2; N m for theta3-theta6),
@@ -47,6 +50,9 @@ control:
   demand_range_deg: [[-30.0, 90.0], [-20.0, 120.0], [-60.0, 60.0], [-90.0, 55.0]]
   demand_translation: [-0.05, 0.05]
   settle_time: 0.3             # s held at the start posture before the episode
+  # The demand's speed is bounded too (loop.bounded_demand), below the watchdog's soft speed limit, so
+  # that the scheduler's gain changes slew the demand instead of stopping the robots.
+  demand_speed_fraction: 0.5
 scene:
   timestep: 0.002              # s: one step per 500 Hz control tick
   # UR5 bases (world, m) at the patient's left, beside the arm; IK seeds found by a search over the

@@ -8,7 +8,7 @@
 - ``watchdog``: 004 III.C's soft and hard shutdowns and the patient's stop.
 - ``episode``: one episode at fixed gains and its measures (the Table IV report's and the records').
 - ``records``: the patients' records in SQLite (004 II.A.1, III.A).
-- ``env``: the Gymnasium env (``IpamHandToMouth-v0``).
+- ``env``: the Gymnasium env (``IpamHandToMouth-v1``).
 
 Nothing heavy is imported here.
 """

@@ -11,8 +11,16 @@ high stiffness), the damping c is constant. Table IV's key lists d1, d2 and thet
 
 The scheduler's action is per-joint (damping, stiffness) in [-1, 1], mapped geometrically like
 admittance.py's: k = k_high r_lo (r_hi / r_lo)^((u + 1) / 2) over the ratio range of ipam.yaml, so that
-equal steps of u are equal ratios. With the shipped range [0.01, 1] for k, A = 1 is u = +1 and A = 0.1
-(Table IV's low) is u = 0; with [0.25, 4] for c, Table IV's c is u = 0.
+equal steps of u are equal ratios. For theta3-theta6, with the shipped range [0.01, 1] for k, A = 1 is
+u = +1 and A = 0.1 (Table IV's low) is u = 0; with [0.5, 2] for c, Table IV's c is u = 0.
+
+The shoulder's translations d1, d2 take k over [0.5, 1] of Table IV's 10 000 N/m. Table IV's key gives
+them k = 10 000 N/m with no factor A (only theta3-theta5 have k = 3 A N m/deg), and its three cases keep
+every DoF but shoulder and elbow flexion at "High: A = 1": in 004 the shoulder girdle is never made
+compliant. Down to 1 % (100 N/m) the arm's weight on d1 (qF_d1 up to 120 N on hand-to-mouth, measured)
+would move the demand by F / k = 1.2 m, against the demand's bound and at once faster than the
+watchdog's 0.2 m/s; at 0.5 the deviation stays within F / k = 24 mm, about 004 VI's +-20 mm of
+shoulder translation. The demand's speed is bounded besides (loop.bounded_demand).
 """
 
 from __future__ import annotations
@@ -43,12 +51,14 @@ class AssistanceConfig:
     stiffness_high: tuple[float, ...] = field(metadata=bounds(0.0, 1e6, open_lo=True))  # N/m | N m/deg
     stiffness_ratio_range: tuple[float, float] = field(metadata=bounds(0.0, 10.0, open_lo=True))
     damping_ratio_range: tuple[float, float] = field(metadata=bounds(0.0, 100.0, open_lo=True))
+    # d1, d2 (the shoulder's translations) have a stiffness range of their own (module docstring).
+    translation_stiffness_ratio_range: tuple[float, float] = field(metadata=bounds(0.0, 10.0, open_lo=True))
 
     def __post_init__(self) -> None:
         for name in ("damping_high", "stiffness_high"):
             if len(getattr(self, name)) != N_JOINTS:
                 raise ConfigError(f"ipam.yaml: assistance.{name} needs {N_JOINTS} values (one per joint)")
-        for name in ("stiffness_ratio_range", "damping_ratio_range"):
+        for name in ("stiffness_ratio_range", "damping_ratio_range", "translation_stiffness_ratio_range"):
             lo, hi = getattr(self, name)
             if not lo < hi:
                 raise ConfigError(f"ipam.yaml: assistance.{name} must be increasing, got [{lo}, {hi}]")
@@ -58,6 +68,12 @@ class AssistanceConfig:
         scale = np.where(PRISMATIC, 1.0, PER_DEG)
         return np.asarray(self.damping_high) * scale, np.asarray(self.stiffness_high) * scale
 
+    def ratio_ranges(self) -> tuple[np.ndarray, np.ndarray]:
+        """(damping, stiffness) ratio ranges per joint, each (2, 6): row 0 the low end, row 1 the high."""
+        trans, col = np.asarray(PRISMATIC)[None, :], lambda pair: np.asarray(pair, float)[:, None]
+        return (np.repeat(col(self.damping_ratio_range), N_JOINTS, axis=1),
+                np.where(trans, col(self.translation_stiffness_ratio_range), col(self.stiffness_ratio_range)))
+
     def table_iv(self, assistance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(c, k) for an assistance value A per joint (Table IV: k = A k_high, c constant)."""
         c_high, k_high = self.si()
@@ -65,15 +81,14 @@ class AssistanceConfig:
 
     def gains(self, u_damping: np.ndarray, u_stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Denormalise the action's u in [-1, 1] per joint into (c, k), SI."""
-        c_high, k_high = self.si()
-        return c_high * _geometric(u_damping, self.damping_ratio_range), k_high * _geometric(
-            u_stiffness, self.stiffness_ratio_range)
+        (c_high, k_high), (c_range, k_range) = self.si(), self.ratio_ranges()
+        return c_high * _geometric(u_damping, c_range), k_high * _geometric(u_stiffness, k_range)
 
     def actions(self, damping: np.ndarray, stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Inverse of :meth:`gains`; ValueError for gains outside the action's ranges."""
-        c_high, k_high = self.si()
-        return (_geometric_inverse(np.asarray(damping) / c_high, self.damping_ratio_range, "damping"),
-                _geometric_inverse(np.asarray(stiffness) / k_high, self.stiffness_ratio_range, "stiffness"))
+        (c_high, k_high), (c_range, k_range) = self.si(), self.ratio_ranges()
+        return (_geometric_inverse(np.asarray(damping) / c_high, c_range, "damping"),
+                _geometric_inverse(np.asarray(stiffness) / k_high, k_range, "stiffness"))
 
 
 @dataclass(frozen=True)
@@ -101,16 +116,19 @@ def case_assistance(case: int) -> np.ndarray:
     return a
 
 
-def _geometric(u, range_: tuple[float, float]) -> np.ndarray:
+def _geometric(u, range_: np.ndarray) -> np.ndarray:
     lo, hi = range_
     return lo * (hi / lo) ** ((np.asarray(u, float) + 1.0) / 2.0)
 
 
-def _geometric_inverse(ratio, range_: tuple[float, float], name: str) -> np.ndarray:
+def _geometric_inverse(ratio, range_: np.ndarray, name: str) -> np.ndarray:
     lo, hi = range_
     ratio = np.asarray(ratio, float)
-    if np.any(ratio < lo * (1 - 1e-12)) or np.any(ratio > hi * (1 + 1e-12)):
-        raise ValueError(f"{name} ratio {ratio} is outside the action's range [{lo}, {hi}]")
+    outside = (ratio < lo * (1 - 1e-12)) | (ratio > hi * (1 + 1e-12))
+    if np.any(outside):
+        j = int(np.flatnonzero(outside)[0])
+        raise ValueError(f"{name} ratio {ratio[j]:.4g} of joint {j} is outside the action's range "
+                         f"[{lo[j]:g}, {hi[j]:g}]")
     return 2.0 * np.log(ratio / lo) / np.log(hi / lo) - 1.0
 
 

@@ -88,6 +88,10 @@ class IpamEnv(gym.Env):
 
     ## Version History
     - v0: initial release (issue 16).
+    - v1 (issue 23): the action's stiffness range for d1, d2 is [0.5, 1] of Table IV's (no longer 1 %);
+      the demand's speed is bounded below the watchdog's soft limit (loop.bounded_demand); a stop
+      terminates the step it begins in (run to completion there), and ``step`` after it raises
+      ResetNeeded. Every action in the space completes hand-to-mouth on P50M, P05F and P95M.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}

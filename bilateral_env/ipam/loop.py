@@ -78,6 +78,7 @@ class LoopParams:
     demand_hi: np.ndarray
     watchdog: WatchdogConfig
     soft_speed: np.ndarray
+    demand_speed: np.ndarray       # the bound on the demand's speed, below soft_speed (m/s | rad/s)
     soft_decel: np.ndarray
     robot_qd_limit: np.ndarray
     rest_q: np.ndarray
@@ -93,8 +94,19 @@ def loop_params(physics: IpamPhysics, watchdog_on: bool = True) -> LoopParams:
     return LoopParams(h=physics.dt, ik_gain=cfg.control.ik_gain, ik_tol=cfg.control.ik_tol,
                       ik_iters=cfg.control.ik_iters_per_tick, demand_lo=lo, demand_hi=hi, watchdog=wd,
                       soft_speed=wd.per_joint(wd.soft_speed), soft_decel=wd.per_joint(wd.soft_decel),
+                      demand_speed=cfg.control.demand_speed_fraction * wd.per_joint(wd.soft_speed),
                       robot_qd_limit=speed, rest_q=cfg.arm.rest_q, patient_stop_duration=cfg.patient_stop.duration,
                       watchdog_on=watchdog_on)
+
+
+def bounded_demand(raw: np.ndarray, q_demand: np.ndarray, params: LoopParams) -> np.ndarray:
+    """004 III.C.2's bounded demand: within the safe range, and moving no faster than
+    ``demand_speed`` from the last demand. A change of gains moves eq. 5's equilibrium x = qF / k at
+    once (from low to high stiffness the demand would snap back to q_p at x k / c, hundreds of deg/s);
+    the bound makes that a slew the watchdog's soft speed limit accepts."""
+    q = np.minimum(np.maximum(raw, params.demand_lo), params.demand_hi)
+    step = params.demand_speed * params.h
+    return q_demand + np.minimum(np.maximum(q - q_demand, -step), step)
 
 
 def run_ticks(physics: IpamPhysics, state: LoopState, params: LoopParams, prescribed: np.ndarray,
@@ -131,7 +143,7 @@ def run_ticks(physics: IpamPhysics, state: LoopState, params: LoopParams, prescr
         if state.mode == RUN:
             state.x = admittance_tick(state.x, q_force, damping, stiffness, params.h)
             raw = prescribed[i] + state.x
-            q_new = np.minimum(np.maximum(raw, params.demand_lo), params.demand_hi)
+            q_new = bounded_demand(raw, state.q_demand, params)
             bounded = bool(np.any(q_new != raw))
         elif state.mode == SOFT:
             v = soft_stop_velocity(state.v_demand, params.soft_decel, params.h)

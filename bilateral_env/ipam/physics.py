@@ -61,6 +61,7 @@ class ControlConfig:
     demand_range_deg: tuple[tuple[float, float], ...]   # 004 III.C.2's bounded demand, theta3-theta6
     demand_translation: tuple[float, float] = field(metadata=bounds(-0.2, 0.2))   # m, d1 and d2
     settle_time: float = field(metadata=bounds(0.0, 5.0))   # s held at the start before the episode
+    demand_speed_fraction: float = field(metadata=bounds(0.1, 1.0, open_hi=True))   # of watchdog.soft_speed
 
     def demand_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         if len(self.demand_range_deg) != 4:
