@@ -23,7 +23,8 @@ import sys
 import time
 from pathlib import Path
 
-PERF_IDS = ("BilateralPassive-v0", "BilateralActive-v0", "BilateralSelfMimic-v0", "BilateralSelfCooperative-v0")
+PERF_IDS = ("BilateralPassive-v0", "BilateralActive-v0", "BilateralSelfMimic-v0", "BilateralSelfCooperative-v0",
+            "IpamHandToMouth-v1")
 MEMORY_SCRIPT = """
 import sys, numpy as np, gymnasium as gym, bilateral_env
 env = gym.make(sys.argv[1]); env.reset(seed=0)
@@ -62,18 +63,18 @@ def _time_interleaved(env, steps: int, block: int) -> tuple[float, float, float]
     import numpy as np
 
     u = env.unwrapped
-    model, n_sub = u.model, substeps(env)
+    model, data, n_sub = u.physics.model, u.physics.data, substeps(env)
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     action = np.zeros(env.action_space.shape, np.float32)
     env.reset(seed=0)
     replay, static = mujoco.MjData(model), mujoco.MjData(model)
-    mujoco.mj_copyData(static, model, u.data)
+    mujoco.mj_copyData(static, model, data)
     states = np.empty((block, mujoco.mj_stateSize(model, spec)))
     env_s = floor_s = static_s = 0.0
     for start in range(0, steps, block):
         n = min(block, steps - start)
         for k in range(n):
-            mujoco.mj_getState(model, u.data, states[k], spec)
+            mujoco.mj_getState(model, data, states[k], spec)
             t0 = time.perf_counter()
             env.step(action)
             env_s += time.perf_counter() - t0
@@ -92,10 +93,10 @@ def _time_interleaved(env, steps: int, block: int) -> tuple[float, float, float]
 def substeps(env) -> int:
     """Physics steps per env step, from the control period and the MuJoCo timestep."""
     u = env.unwrapped
-    n = round(u.dt / u.model.opt.timestep)
-    if n < 1 or abs(n * u.model.opt.timestep - u.dt) > 1e-9 * u.dt:
+    n = round(u.dt / u.physics.model.opt.timestep)
+    if n < 1 or abs(n * u.physics.model.opt.timestep - u.dt) > 1e-9 * u.dt:
         raise ValueError(f"the control period {u.dt} s is not a whole number of physics steps "
-                         f"({u.model.opt.timestep} s)")
+                         f"({u.physics.model.opt.timestep} s)")
     return n
 
 

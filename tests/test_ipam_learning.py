@@ -45,7 +45,7 @@ def test_actions_complete_the_movement_without_a_stop(env_id, name):
 
 def test_demand_bound_slews_a_step_at_the_speed_limit():
     """A demand 10 deg away is reached at demand_speed per tick, no faster, and no slower."""
-    params = loop.loop_params(IpamEnv().physics)
+    params = loop.tick_params(loop.loop_params(IpamEnv().physics))
     q = np.zeros(6)
     target = np.r_[0.0, 0.0, np.deg2rad([0.0, 10.0, 0.0, 0.0])]
     ticks = 0
@@ -54,3 +54,30 @@ def test_demand_bound_slews_a_step_at_the_speed_limit():
         assert abs(q_next[3] - q[3]) <= params.demand_speed[3] * params.h * (1 + 1e-12)
         q, ticks = q_next, ticks + 1
     assert ticks == int(np.ceil(np.deg2rad(10.0) / (params.demand_speed[3] * params.h)))
+
+
+def test_ppo_trains_on_the_ipam_env():
+    """SB3 PPO, a tiny budget: the rollouts under the initial (random) policy stop nowhere, their
+    rewards are finite and negative (a tracking cost), and an update changes the policy."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Watch(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.stops, self.rewards = [], []
+
+        def _on_step(self) -> bool:
+            self.stops += [info["stop"] for info in self.locals["infos"] if info["stop"] is not None]
+            self.rewards += list(self.locals["rewards"])
+            return True
+
+    env = gym.make("IpamHandToMouth-v1")
+    model = PPO("MlpPolicy", env, n_steps=80, batch_size=40, n_epochs=2, seed=0, device="cpu")
+    before = [p.detach().clone() for p in model.policy.parameters()]
+    watch = Watch()
+    model.learn(total_timesteps=160, callback=watch)
+    assert len(watch.rewards) == 160 and watch.stops == []
+    assert np.all(np.isfinite(watch.rewards)) and np.all(np.asarray(watch.rewards) < 0.0)
+    assert any(not torch.equal(a, b) for a, b in zip(before, model.policy.parameters()))

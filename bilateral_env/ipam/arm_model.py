@@ -26,12 +26,15 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from ..robots import damped_step
+
 JOINTS = ("d1", "d2", "theta3", "theta4", "theta5", "theta6")
 N_JOINTS = len(JOINTS)
 PRISMATIC = (True, True, False, False, False, False)
 # Clinical descriptors of 004 Fig. 3 (and the signs of this left arm, module docstring).
 CLINICAL_NAMES = ("shoulder elevation", "shoulder protraction", "shoulder abduction", "shoulder flexion",
                   "humeral rotation", "elbow flexion")
+NEWTON_DAMPING, NEWTON_MAX_STEP = 1e-12, 0.5   # newton_ik: a singular J only; steps (m | rad) capped
 ELBOW_OFFSET = math.pi / 2   # clinical elbow flexion = theta6 + pi/2
 SHOULDER_FLEXION, ELBOW = 3, 5   # indices of theta4 and theta6 (004 Table IV's main DoFs)
 
@@ -163,6 +166,17 @@ def joint_forces(q, arm, force_world):
 
 
 @njit(cache=True)
+def _orthosis_error(q, arm, target, J, p, err):
+    """J and p = FK(q) at q, err = target - p; returns |err| (m)."""
+    orthosis_jacobian(q, arm, J, p)
+    s = 0.0
+    for i in range(6):
+        err[i] = target[i] - p[i]
+        s += err[i] * err[i]
+    return math.sqrt(s)
+
+
+@njit(cache=True)
 def jt_ik(target, q_seed, arm, gain, tol, max_iter):
     """004 eq. 4: q_t = q_(t-1) + K J^T(q_(t-1)) (P - FK(q_(t-1))), from ``q_seed`` until the orthoses
     are within ``tol`` (m, Euclidean norm of the 6-vector) or ``max_iter`` steps are taken.
@@ -172,15 +186,9 @@ def jt_ik(target, q_seed, arm, gain, tol, max_iter):
     for the iteration not to oscillate (004 IV.B.4); ``stable_gain_bound`` gives that bound."""
     q = q_seed.copy()
     J, p, err = np.empty((6, 6)), np.empty(6), np.empty(6)
-    residual = np.inf
-    it = 0
+    residual, it = np.inf, 0
     for it in range(max_iter + 1):
-        orthosis_jacobian(q, arm, J, p)
-        s = 0.0
-        for i in range(6):
-            err[i] = target[i] - p[i]
-            s += err[i] * err[i]
-        residual = math.sqrt(s)
+        residual = _orthosis_error(q, arm, target, J, p, err)
         if residual < tol or it == max_iter:
             break
         for j in range(6):
@@ -188,6 +196,24 @@ def jt_ik(target, q_seed, arm, gain, tol, max_iter):
             for i in range(6):
                 step += J[i, j] * err[i]
             q[j] += gain * step
+    return q, residual, it
+
+
+@njit(cache=True)
+def newton_ik(target, q_seed, arm, tol, max_iter, J):
+    """Eq. 4's fixed point P = FK(q) by Newton steps (J is square, 6 x 6): the q that ``jt_ik``
+    converges to, reached in 1-3 steps from a warm start where eq. 4's J^T iteration needs hundreds
+    (its rate is set by J's weak mode, sigma_min ~0.02) and stops at the iteration cap short of the
+    tolerance. Returns (q, residual, iterations) as jt_ik, and leaves the Jacobian at q in ``J`` (for
+    eq. 6); the damping only guards a singular J."""
+    q = q_seed.copy()
+    p, err = np.empty(6), np.empty(6)
+    residual, it = np.inf, 0
+    for it in range(max_iter + 1):
+        residual = _orthosis_error(q, arm, target, J, p, err)
+        if residual < tol or it == max_iter:
+            break
+        q += damped_step(J, err, NEWTON_DAMPING, NEWTON_MAX_STEP)
     return q, residual, it
 
 

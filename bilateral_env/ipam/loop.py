@@ -1,25 +1,51 @@
 """004 Fig. 2's control loop at 500 Hz: one loop for the env, the therapist's recording and the report.
 
-Each tick: the orthosis forces 0F and the robots' orthosis positions are read; eq. 4 (J^T IK, warm
-started) estimates the arm coordinates q from those positions, as iPAM does; eq. 6 maps 0F to the
-joint forces qF = J^T(q) 0F; eq. 5 moves the demand q_d = q_p + x; the demand is bounded to safe
-limits (004 III.C.2; every tick that bounds it is logged); FK (eq. 2) gives the orthosis targets,
-each UR5's IK its joint targets, and MuJoCo steps once. The watchdog checks every tick
-(watchdog.py); a stop changes how the demand moves, never the physics.
+Each tick: the orthosis forces 0F and the robots' orthosis positions are read; eq. 4 estimates the arm
+coordinates q from those positions, as iPAM does (its fixed point, by Newton steps warm-started from
+the last estimate: arm_model.newton_ik); eq. 6 maps 0F to the joint forces qF = J^T(q) 0F; eq. 5 moves
+the demand q_d = q_p + x; the demand is bounded to safe limits and speeds (004 III.C.2; every tick
+that bounds it is logged); FK (eq. 2) gives the orthosis targets, each UR5's IK its joint targets,
+and MuJoCo steps once. The watchdog checks every tick (watchdog.py); a stop changes how the demand
+moves, never the physics.
+
+The controller's tick is one compiled kernel (control_tick) on named records; Python keeps only
+the loop around it and mj_step, so a period costs little more than its physics.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
+import mujoco
 import numpy as np
+from numba import njit
 
-from .arm_model import joint_forces, jt_ik
+from ..robots import serial_chain_ik
+from .arm_model import newton_ik, orthosis_positions
 from .control import admittance_tick
 from .physics import IpamPhysics
-from .watchdog import HARD, PATIENT, RUN, SOFT, WatchdogConfig, check_events, min_jerk, soft_stop_velocity
+from .rawdata import mj_step_function, raw_data
+from .watchdog import (
+    EVENT_MODES,
+    HARD,
+    NO_EVENT,
+    PATIENT,
+    PATIENT_REQUEST,
+    RUN,
+    SOFT,
+    WatchdogConfig,
+    WatchdogLimits,
+    check_events,
+    event_reason,
+    min_jerk,
+    soft_stop_velocity,
+    watchdog_limits,
+)
+
+EQUALITY = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
 
 
 @dataclass
@@ -44,6 +70,18 @@ class LoopState:
         q0 = physics.start_q.copy()
         return cls(np.zeros(6), q0.copy(), q0.copy(), np.zeros(6), physics.q_robot_seed.copy())
 
+    def arrays(self) -> StateArrays:
+        """The state as the compiled tick takes it (the arrays themselves, updated in place)."""
+        for name in ("x", "q_est", "q_demand", "v_demand", "robot_cmd", "stop_from"):
+            setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
+        flags = np.array([self.mode, self.stop_ticks, self.patient_request, self.done], np.int64)
+        return StateArrays(self.x, self.q_est, self.q_demand, self.v_demand, self.robot_cmd, self.stop_from, flags)
+
+    def take(self, st: StateArrays) -> None:
+        """The integers back from the compiled tick's flags (the arrays are this state's own)."""
+        self.mode, self.stop_ticks = int(st.flags[MODE]), int(st.flags[STOP_TICKS])
+        self.patient_request, self.done = bool(st.flags[PATIENT_FLAG]), bool(st.flags[DONE])
+
 
 class TickLog(NamedTuple):
     """Per tick of a period: (n, 6) arm coordinates unless named otherwise."""
@@ -58,6 +96,10 @@ class TickLog(NamedTuple):
     robot_cmd: np.ndarray      # (n, 12)
     bounded: np.ndarray        # (n,) the demand was bounded this tick
     mode: np.ndarray           # (n,) watchdog.MODES index
+
+
+LOG_LAYOUT = (((6,), float), ((6,), float), ((6,), float), ((6,), float), ((6,), float), ((6,), float), ((), float),
+              ((12,), float), ((), np.bool_), ((), np.int64))   # TickLog's fields in order: (shape per tick, dtype)
 
 
 def concat_logs(*logs: TickLog | None) -> TickLog:
@@ -99,7 +141,46 @@ def loop_params(physics: IpamPhysics, watchdog_on: bool = True) -> LoopParams:
                       watchdog_on=watchdog_on)
 
 
-def bounded_demand(raw: np.ndarray, q_demand: np.ndarray, params: LoopParams) -> np.ndarray:
+class TickParams(NamedTuple):
+    """LoopParams as the compiled tick reads them (SI per joint)."""
+
+    h: float
+    ik_tol: float
+    ik_iters: int
+    demand_lo: np.ndarray
+    demand_hi: np.ndarray
+    demand_speed: np.ndarray
+    soft_decel: np.ndarray
+    rest_q: np.ndarray
+    patient_stop_duration: float
+    watchdog_on: bool
+    limits: WatchdogLimits
+
+
+class StateArrays(NamedTuple):
+    """LoopState's arrays, updated in place by the compiled tick; ``flags`` holds its integers
+    (mode, stop_ticks, patient_request, done)."""
+
+    x: np.ndarray
+    q_est: np.ndarray
+    q_demand: np.ndarray
+    v_demand: np.ndarray
+    robot_cmd: np.ndarray
+    stop_from: np.ndarray
+    flags: np.ndarray
+
+
+MODE, STOP_TICKS, PATIENT_FLAG, DONE = range(4)
+
+
+def tick_params(params: LoopParams) -> TickParams:
+    return TickParams(params.h, params.ik_tol, params.ik_iters, params.demand_lo, params.demand_hi,
+                      params.demand_speed, params.soft_decel, params.rest_q, params.patient_stop_duration,
+                      params.watchdog_on, watchdog_limits(params.watchdog, params.robot_qd_limit))
+
+
+@njit(cache=True)
+def bounded_demand(raw, q_demand, params):
     """004 III.C.2's bounded demand: within the safe range, and moving no faster than
     ``demand_speed`` from the last demand. A change of gains moves eq. 5's equilibrium x = qF / k at
     once (from low to high stiffness the demand would snap back to q_p at x k / c, hundreds of deg/s);
@@ -109,66 +190,172 @@ def bounded_demand(raw: np.ndarray, q_demand: np.ndarray, params: LoopParams) ->
     return q_demand + np.minimum(np.maximum(q - q_demand, -step), step)
 
 
+@njit(cache=True)
+def _orthosis_forces(efc_type, efc_id, efc_force, cuffs, out):
+    """0F of 004 eq. 6 (6,): each cuff's connect-constraint rows; the constraint's force acts on the
+    arm's site (its first object) as +f, so the robot's orthosis takes -f."""
+    for r in range(2):
+        n = 0
+        for row in range(efc_force.shape[0]):
+            if efc_type[row] == EQUALITY and efc_id[row] == cuffs[r] and n < 3:
+                out[3 * r + n] = -efc_force[row]
+                n += 1
+
+
+@njit(cache=True)
+def _all_finite(a):
+    for v in a:   # noqa: SIM110 (numba compiles no generator expression)
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _robot_targets(q_arm, seed, arm, rik):
+    """Both UR5s' joint targets (12,) putting their orthosis centres at FK(q_arm) (004 eq. 2)."""
+    p, out = np.empty(6), np.empty(12)
+    orthosis_positions(q_arm, arm, p)
+    for r in range(2):
+        chain = rik.upper if r == 0 else rik.lower
+        q, _ = serial_chain_ik(seed[6 * r:6 * r + 6], rik.tool_R, p[3 * r:3 * r + 3], chain, rik.iters, rik.tol,
+                               rik.damping, rik.max_step)
+        out[6 * r:6 * r + 6] = q
+    return out
+
+
+@njit(cache=True)
+def _next_demand(st, q_p, c, k, q_force, params):
+    """The demand of this tick by mode: eq. 5 bounded (run), the soft stop's ramp, the patient stop's
+    minimum-jerk path to rest, or held (hard). Returns (q_new, bounded)."""
+    mode, h = st.flags[MODE], params.h
+    if mode == RUN:
+        st.x[:] = admittance_tick(st.x, q_force, c, k, h)
+        raw = q_p + st.x
+        q_new = bounded_demand(raw, st.q_demand, params)
+        return q_new, bool(np.any(q_new != raw))
+    if mode == SOFT:
+        v = soft_stop_velocity(st.v_demand, params.soft_decel, h)
+        st.flags[DONE] = not np.any(v)
+        return st.q_demand + v * h, False
+    if mode == PATIENT:
+        s = (st.flags[STOP_TICKS] + 1) * h / params.patient_stop_duration
+        st.flags[DONE] = s >= 1.0
+        return min_jerk(st.stop_from, params.rest_q, s), False
+    return st.q_demand.copy(), False
+
+
+@njit(cache=True)
+def control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, idx, q_p, c, k, arm, rik, params,
+                 st, log):
+    """One 500 Hz tick of the controller up to the robots' joint targets (written to ``ctrl``); fills
+    row i of ``log`` (and q_true of row i - 1: the state this tick reads). Returns the watchdog's
+    (event, joint, value), NO_EVENT when none began this tick."""
+    force, p_robot = log.force[i], np.empty(6)
+    _orthosis_forces(efc_type, efc_id, efc_force, idx.cuffs, force)
+    for r in range(2):
+        p_robot[3 * r:3 * r + 3] = site_xpos[idx.orthosis_sites[r]]
+    if i > 0:
+        log.q_true[i - 1] = qpos[idx.arm_qpos]
+    # eq. 4 warm-started from the last estimate moved by the last tick's demand change (the robots
+    # moved the arm by about that much): the iteration then only corrects what the arm did itself.
+    J = np.empty((6, 6))
+    q_est, residual, _ = newton_ik(p_robot, st.q_est + st.v_demand * params.h, arm, params.ik_tol, params.ik_iters, J)
+    st.q_est[:] = q_est
+    q_force = np.zeros(6)   # eq. 6: qF = J^T(q) 0F (arm_model.joint_forces, with eq. 4's last J)
+    for j in range(6):
+        for r in range(6):
+            q_force[j] += J[r, j] * force[r]
+    event, joint, value = NO_EVENT, -1, 0.0
+    if st.flags[MODE] == RUN:
+        if params.watchdog_on:
+            finite = _all_finite(qpos) and _all_finite(qvel)
+            event, joint, value = check_events(force, st.v_demand, residual, qvel[idx.robot_dof], finite,
+                                               params.limits)
+        if event == NO_EVENT and st.flags[PATIENT_FLAG]:
+            event = PATIENT_REQUEST
+        if event != NO_EVENT:
+            st.flags[MODE], st.flags[STOP_TICKS] = EVENT_MODES[event], 0
+            st.stop_from[:] = st.q_demand
+            if EVENT_MODES[event] == HARD:   # immediate: the targets freeze where the robots are
+                st.robot_cmd[:] = qpos[idx.robot_qpos]
+                st.flags[DONE] = 1
+    mode = st.flags[MODE]
+    q_new, bounded = _next_demand(st, q_p, c, k, q_force, params)
+    if mode != RUN:
+        st.flags[STOP_TICKS] += 1
+    if mode == HARD:
+        st.v_demand[:] = 0.0
+    else:
+        st.v_demand[:] = (q_new - st.q_demand) / params.h
+        st.robot_cmd[:] = _robot_targets(q_new, st.robot_cmd, arm, rik)
+    st.q_demand[:] = q_new
+    ctrl[idx.actuators] = st.robot_cmd
+    log.q_est[i], log.q_demand[i], log.joint_force[i] = q_est, q_new, q_force
+    log.ik_residual[i], log.robot_cmd[i], log.bounded[i], log.mode[i] = residual, st.robot_cmd, bounded, mode
+    return event, joint, value
+
+
+@njit(cache=True)
+def _constraint_rows(raw, n):
+    """The first n rows of efc_type, efc_id, efc_force, read through mjData's pointers (rawdata.py);
+    the cuffs' equality rows come first (MuJoCo orders equality constraints before all others)."""
+    t = (raw.pointers[raw.efc_type] - raw.arena_address) // 4
+    j = (raw.pointers[raw.efc_id] - raw.arena_address) // 4
+    f = (raw.pointers[raw.efc_force] - raw.arena_address) // 8
+    return raw.arena_i32[t:t + n], raw.arena_i32[j:j + n], raw.arena_f64[f:f + n]
+
+
+CUFF_ROWS = 6   # two connect constraints, three rows each
+
+
+@njit(cache=True)
+def run_period(n, mj_step, model_address, data_address, raw, qpos, qvel, ctrl, site_xpos, idx, prescribed, c, k,
+               arm, rik, params, st, log, first):
+    """Ticks first .. first + n - 1 of ``log``, each control_tick then mj_step. Returns (tick, event,
+    joint, value) of the stop that began (tick -1: none), or tick -2 where the cuffs' constraint rows
+    were not where expected."""
+    for i in range(first, first + n):
+        efc_type, efc_id, efc_force = _constraint_rows(raw, CUFF_ROWS)
+        for r in range(2):
+            if efc_type[3 * r] != EQUALITY or efc_id[3 * r] != idx.cuffs[r] or efc_id[3 * r + 2] != idx.cuffs[r]:
+                return -2, NO_EVENT, -1, 0.0
+        event, joint, value = control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, idx,
+                                           prescribed[i], c, k, arm, rik, params, st, log)
+        mj_step(model_address, data_address)
+        if event != NO_EVENT:
+            return i, event, joint, value
+    return -1, NO_EVENT, -1, 0.0
+
+
 def run_ticks(physics: IpamPhysics, state: LoopState, params: LoopParams, prescribed: np.ndarray,
               damping: np.ndarray, stiffness: np.ndarray,
               external: Callable[[IpamPhysics, int], np.ndarray] | None = None) -> TickLog:
     """Run len(prescribed) ticks with gains (c, k) per joint; ``external(physics, tick)`` returns joint
-    torques on the arm (the scripted therapist's hands), applied for that tick."""
+    torques on the arm (the scripted therapist's hands), applied for that tick (one compiled call per
+    tick then; without it, one for the whole run up to a stop's first tick)."""
     n = len(prescribed)
-    log = {name: [] for name in TickLog._fields}
-    arm = physics.arm
-    for i in range(n):
-        force = physics.orthosis_forces()
-        # eq. 4 warm-started from the last estimate moved by the last tick's demand change (the robots
-        # moved the arm by about that much): the iteration then only corrects what the arm did itself.
-        seed = state.q_est + state.v_demand * params.h
-        q_est, residual, _ = jt_ik(physics.robot_orthosis_positions(), seed, arm, params.ik_gain,
-                                   params.ik_tol, params.ik_iters)
-        state.q_est = q_est
-        q_force = joint_forces(q_est, arm, force)
-        if state.mode == RUN:
-            mode, reason = RUN, None
-            if params.watchdog_on:
-                mode, reason = check_events(force, state.v_demand, residual, physics.robot_qd(),
-                                            params.robot_qd_limit, physics.finite(), params.watchdog,
-                                            params.soft_speed)
-            if mode == RUN and state.patient_request:
-                mode, reason = PATIENT, "patient stop"
-            if mode != RUN:
-                state.mode, state.reason, state.stop_ticks, state.stop_from = mode, reason, 0, state.q_demand.copy()
-                if mode == HARD:   # immediate: the targets freeze where the robots are
-                    state.robot_cmd = physics.robot_q()
-                    state.done = True
-        bounded = False
-        if state.mode == RUN:
-            state.x = admittance_tick(state.x, q_force, damping, stiffness, params.h)
-            raw = prescribed[i] + state.x
-            q_new = bounded_demand(raw, state.q_demand, params)
-            bounded = bool(np.any(q_new != raw))
-        elif state.mode == SOFT:
-            v = soft_stop_velocity(state.v_demand, params.soft_decel, params.h)
-            q_new = state.q_demand + v * params.h
-            state.done = not np.any(v)
-        elif state.mode == PATIENT:
-            s = (state.stop_ticks + 1) * params.h / params.patient_stop_duration
-            q_new = min_jerk(state.stop_from, params.rest_q, s)
-            state.done = s >= 1.0
-        else:
-            q_new = state.q_demand
-        if state.mode != RUN:
-            state.stop_ticks += 1
-        state.v_demand = (q_new - state.q_demand) / params.h if state.mode != HARD else np.zeros(6)
-        state.q_demand = q_new
-        if state.mode != HARD:
-            state.robot_cmd = physics.robot_targets(q_new, state.robot_cmd)
-        physics.set_robot_targets(state.robot_cmd)
+    prescribed = np.ascontiguousarray(prescribed, dtype=float)
+    log = TickLog(*(np.zeros((n, *shape), dtype) for shape, dtype in LOG_LAYOUT))
+    log.q_prescribed[:] = prescribed
+    st, tp = state.arrays(), tick_params(params)
+    m, d = physics.model, physics.data
+    fixed = (mj_step_function(), m._address, d._address, raw_data(m, d), d.qpos, d.qvel, d.ctrl, d.site_xpos,
+             physics.index, prescribed, np.asarray(damping, float), np.asarray(stiffness, float), physics.arm,
+             physics.robot_ik, tp, st, log)
+    i = 0
+    while i < n:
         if external is not None:
             physics.apply_arm_torques(external(physics, state.tick))
-        physics.step()
-        state.tick += 1
-        for name, value in (("q_true", physics.arm_q()), ("q_est", q_est), ("q_demand", q_new),
-                            ("q_prescribed", prescribed[i]), ("joint_force", q_force), ("force", force),
-                            ("ik_residual", residual), ("robot_cmd", state.robot_cmd.copy()), ("bounded", bounded),
-                            ("mode", state.mode)):
-            log[name].append(value)
-    return TickLog(**{name: np.array(values) for name, values in log.items()})
+        chunk = 1 if external is not None else n - i
+        tick, event, joint, value = run_period(chunk, *fixed, i)
+        if tick == -2:
+            raise RuntimeError("the cuffs' constraint rows are not the first rows of mjData.efc_*")
+        if event != NO_EVENT:
+            state.reason = event_reason(event, joint, value, tp.limits)
+        done = chunk if tick < 0 else tick - i + 1
+        i, state.tick = i + done, state.tick + done
+        if i > 0 and i < n:
+            log.q_true[i - 1] = d.qpos[physics.arm_qpos]
+    log.q_true[n - 1] = d.qpos[physics.arm_qpos]
+    state.take(st)
+    return log

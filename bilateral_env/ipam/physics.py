@@ -9,19 +9,48 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
 from ..anthropometry import ArmGeometry, Subject, SubjectsConfig, arm_geometry
 from ..config import ConfigError, bounds, config_path, from_mapping, load_yaml
-from ..robots import IK_DAMPING, IK_MAX_STEP, JOINT_NAMES, RobotKinematics, RobotsConfig, serial_chain_ik
+from ..robots import IK_DAMPING, IK_MAX_STEP, JOINT_NAMES, RobotKinematics, RobotsConfig, SerialChain, serial_chain_ik
 from .arm_model import N_JOINTS, PRISMATIC, ArmParams, arm_params, orthosis_positions
 from .control import PER_DEG, AssistanceConfig, JointFuzzyRanges
 from .scene import ROBOTS, ArmBody, IpamSceneConfig, build_scene
 from .watchdog import PatientStopConfig, WatchdogConfig
 
 SEED_IK_ITERS, SEED_IK_TOL = 300, 1e-10
+TRACK_IK_ITERS = 8   # per tick, warm-started from the last targets (robot_targets' default)
+# The compiled loop's per-tick IK: one Newton step from the last tick's targets toward this tick's
+# (absolute) orthosis positions leaves about 1 um (measured), 5 mN on the 5000 N/m cuff, and the next
+# tick's step corrects it, so nothing accumulates; checking convergence would cost another FK.
+TRACK_IK_STEPS, TRACK_IK_TOL = 1, 0.0
+
+
+class DataIndex(NamedTuple):
+    """Where the compiled tick reads and writes MjData (loop.control_tick)."""
+
+    arm_qpos: np.ndarray
+    robot_qpos: np.ndarray
+    robot_dof: np.ndarray
+    actuators: np.ndarray
+    orthosis_sites: np.ndarray   # the robots' orthosis centres, upper then lower
+    cuffs: np.ndarray            # the connect equalities, upper then lower
+
+
+class RobotIK(NamedTuple):
+    """Both UR5s' per-tick IK as the compiled tick runs it (robots.serial_chain_ik)."""
+
+    upper: SerialChain
+    lower: SerialChain
+    tool_R: np.ndarray
+    iters: int
+    tol: float
+    damping: float
+    max_step: float
 
 
 @dataclass(frozen=True)
@@ -138,17 +167,22 @@ class IpamPhysics:
         self.arm_sites = np.array([m.site(f"arm_{r}_orthosis").id for r in ROBOTS])
         self.cuffs = np.array([m.equality(f"{r}_cuff").id for r in ROBOTS])
         self.dt = m.opt.timestep
+        self.index = DataIndex(self.arm_qpos, self.robot_qpos, self.robot_dof, self.actuators, self.orthosis_sites,
+                               self.cuffs)
+        self.robot_ik = RobotIK(self.kinematics[ROBOTS[0]].chain, self.kinematics[ROBOTS[1]].chain,
+                                np.ascontiguousarray(self.tool_R, dtype=float), TRACK_IK_STEPS, TRACK_IK_TOL,
+                                IK_DAMPING, IK_MAX_STEP)
         self.q_robot_seed = self.robot_targets(start_q, np.concatenate([seeds[r] for r in ROBOTS]),
                                                iters=SEED_IK_ITERS)
         self.start_q = np.asarray(start_q, float).copy()
 
-    def robot_targets(self, q_arm: np.ndarray, seed: np.ndarray, iters: int = 8) -> np.ndarray:
+    def robot_targets(self, q_arm: np.ndarray, seed: np.ndarray, iters: int = TRACK_IK_ITERS) -> np.ndarray:
         """Both UR5s' joint targets (12,) that put their orthosis centres at FK(q_arm) (004 eq. 2)."""
         p = np.empty(6)
         orthosis_positions(np.asarray(q_arm, float), self.arm, p)
         return self.robot_targets_at(p, seed, iters)
 
-    def robot_targets_at(self, p: np.ndarray, seed: np.ndarray, iters: int = 8) -> np.ndarray:
+    def robot_targets_at(self, p: np.ndarray, seed: np.ndarray, iters: int = TRACK_IK_ITERS) -> np.ndarray:
         """Joint targets (12,) putting the orthosis centres at p (6,), world, the tool at its fixed
         orientation; damped least squares from ``seed`` (robots.serial_chain_ik)."""
         out = np.empty(12)

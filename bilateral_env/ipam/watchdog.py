@@ -16,9 +16,12 @@ The stop profiles are plain functions of the demand's state, tested on their own
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from ..config import ConfigError, bounds
 from .arm_model import JOINTS, PRISMATIC
@@ -52,40 +55,79 @@ class PatientStopConfig:
     duration: float = field(metadata=bounds(0.2, 20.0))   # s, from the stop to the rest posture
 
 
+@njit(cache=True)
 def soft_stop_velocity(v: np.ndarray, decel: np.ndarray, h: float) -> np.ndarray:
     """One tick of the soft stop: each joint's demand velocity moves toward 0 by at most decel h."""
     return np.sign(v) * np.maximum(np.abs(v) - decel * h, 0.0)
 
 
+@njit(cache=True)
 def min_jerk(start: np.ndarray, end: np.ndarray, s: float) -> np.ndarray:
     """The minimum-jerk path (Flash & Hogan) from start to end at phase s in [0, 1]."""
     s = min(max(s, 0.0), 1.0)
     return start + (end - start) * (10 * s**3 - 15 * s**4 + 6 * s**5)
 
 
-def check_events(force: np.ndarray, demand_velocity: np.ndarray, ik_residual: float, robot_qd: np.ndarray,
-                 robot_qd_limit: np.ndarray, finite: bool, cfg: WatchdogConfig,
-                 soft_speed: np.ndarray) -> tuple[int, str | None]:
-    """(mode, reason) of one tick's signals: HARD for critical events, SOFT for non-critical, RUN."""
-    peak = max(float(np.linalg.norm(force[:3])), float(np.linalg.norm(force[3:])))
+# The watchdog's events, most critical first (check_events' order); EVENT_MODES[event] is its stop.
+NO_EVENT, NON_FINITE, HARD_FORCE, ROBOT_SPEED, SOFT_FORCE, DEMAND_SPEED, IK_RESIDUAL, PATIENT_REQUEST = range(8)
+EVENT_MODES = (RUN, HARD, HARD, HARD, SOFT, SOFT, SOFT, PATIENT)
+
+
+class WatchdogLimits(NamedTuple):
+    """The limits as the compiled check reads them, SI per joint (WatchdogConfig's, resolved)."""
+
+    soft_force: float          # N per orthosis
+    hard_force: float
+    soft_speed: np.ndarray     # (6,) the demand: m/s | rad/s
+    ik_residual: float         # m
+    robot_qd_max: np.ndarray   # (12,) rad/s: the fraction of the UR5s' limits
+
+
+def watchdog_limits(cfg: WatchdogConfig, robot_qd_limit: np.ndarray) -> WatchdogLimits:
+    return WatchdogLimits(float(cfg.soft_force), float(cfg.hard_force), cfg.per_joint(cfg.soft_speed),
+                          float(cfg.ik_residual), cfg.robot_speed_fraction * np.asarray(robot_qd_limit, float))
+
+
+@njit(cache=True)
+def check_events(force, demand_velocity, ik_residual, robot_qd, finite, limits):
+    """(event, joint, value) of one tick's signals, the most critical first: value is what exceeded its
+    limit (N, rad/s, m/s | rad/s, m); joint is -1 where none applies. NO_EVENT when all hold."""
+    peak = max(math.sqrt(force[0] ** 2 + force[1] ** 2 + force[2] ** 2),
+               math.sqrt(force[3] ** 2 + force[4] ** 2 + force[5] ** 2))
     if not finite:
-        return HARD, "non-finite state"
-    if peak > cfg.hard_force:
-        return HARD, f"orthosis force {peak:.1f} N > {cfg.hard_force:g} N"
-    fast = np.flatnonzero(np.abs(robot_qd) > cfg.robot_speed_fraction * robot_qd_limit)
-    if fast.size:
-        j = int(fast[0])
-        return HARD, (f"robot joint {j} speed {abs(robot_qd[j]):.3g} rad/s > "
-                      f"{cfg.robot_speed_fraction * robot_qd_limit[j]:.3g} rad/s")
-    if peak > cfg.soft_force:
-        return SOFT, f"orthosis force {peak:.1f} N > {cfg.soft_force:g} N"
-    quick = np.flatnonzero(np.abs(demand_velocity) > soft_speed)
-    if quick.size:
-        return SOFT, demand_speed_reason(int(quick[0]), float(demand_velocity[quick[0]]), float(soft_speed[quick[0]]))
-    if ik_residual > cfg.ik_residual:
-        return SOFT, (f"orthosis positions inconsistent with the arm model (eq. 4 residual {ik_residual:.3g} m "
-                      f"> {cfg.ik_residual:g} m)")
-    return RUN, None
+        return NON_FINITE, -1, 0.0
+    if peak > limits.hard_force:
+        return HARD_FORCE, -1, peak
+    for j in range(robot_qd.shape[0]):
+        if abs(robot_qd[j]) > limits.robot_qd_max[j]:
+            return ROBOT_SPEED, j, abs(robot_qd[j])
+    if peak > limits.soft_force:
+        return SOFT_FORCE, -1, peak
+    for j in range(demand_velocity.shape[0]):
+        if abs(demand_velocity[j]) > limits.soft_speed[j]:
+            return DEMAND_SPEED, j, abs(demand_velocity[j])
+    if ik_residual > limits.ik_residual:
+        return IK_RESIDUAL, -1, ik_residual
+    return NO_EVENT, -1, 0.0
+
+
+def event_reason(event: int, joint: int, value: float, limits: WatchdogLimits) -> str:
+    """The stop's reason: the quantity, its value, its limit and unit."""
+    if event == NON_FINITE:
+        return "non-finite state"
+    if event in (HARD_FORCE, SOFT_FORCE):
+        limit = limits.hard_force if event == HARD_FORCE else limits.soft_force
+        return f"orthosis force {value:.1f} N > {limit:g} N"
+    if event == ROBOT_SPEED:
+        return f"robot joint {joint} speed {value:.3g} rad/s > {limits.robot_qd_max[joint]:.3g} rad/s"
+    if event == DEMAND_SPEED:
+        return demand_speed_reason(joint, value, float(limits.soft_speed[joint]))
+    if event == IK_RESIDUAL:
+        return (f"orthosis positions inconsistent with the arm model (eq. 4 residual {value:.3g} m "
+                f"> {limits.ik_residual:g} m)")
+    if event == PATIENT_REQUEST:
+        return "patient stop"
+    raise ValueError(f"no reason for event {event}")
 
 
 def demand_speed_reason(joint: int, velocity: float, limit: float) -> str:

@@ -1,0 +1,55 @@
+"""The iPAM loop's compiled period (issue 23) against the readouts and the iteration it replaces."""
+
+import gymnasium as gym
+import numpy as np
+
+from bilateral_env.ipam import arm_model as am
+from bilateral_env.ipam import loop
+from bilateral_env.ipam.rawdata import raw_data
+
+
+def _moving_env():
+    env = gym.make("IpamHandToMouth-v1")
+    env.reset(seed=0)
+    for _ in range(15):   # mid-movement: the cuffs loaded, the arm moving
+        env.step(np.zeros(12, np.float32))
+    return env.unwrapped
+
+
+def test_constraint_rows_through_mjdata_pointers_are_the_bindings_rows():
+    u = _moving_env()
+    m, d = u.physics.model, u.physics.data
+    efc_type, efc_id, efc_force = loop._constraint_rows(raw_data(m, d), loop.CUFF_ROWS)
+    np.testing.assert_array_equal(efc_force, d.efc_force[:loop.CUFF_ROWS])
+    np.testing.assert_array_equal(efc_id, d.efc_id[:loop.CUFF_ROWS])
+    out = np.empty(6)
+    loop._orthosis_forces(efc_type, efc_id, efc_force, u.physics.cuffs, out)
+    np.testing.assert_array_equal(out, u.physics.orthosis_forces())
+    assert np.linalg.norm(out[:3]) > 5.0   # the arm's weight on the upper cuff: real rows, not zeros
+
+
+def test_newton_estimate_is_eq_4_fixed_point():
+    """newton_ik reaches the q that eq. 4's J^T iteration converges to, in a few steps."""
+    u = _moving_env()
+    arm, target = u.physics.arm, u.physics.robot_orthosis_positions()
+    seed = u.state.q_est + np.r_[0.002, -0.002, np.deg2rad([1.0, -1.0, 1.0, 1.0])]
+    J = np.empty((6, 6))
+    q_newton, residual, steps = am.newton_ik(target, seed, arm, 1e-10, 20, J)
+    q_jt, residual_jt, _ = am.jt_ik(target, seed, arm, 0.5, 1e-10, 400000)
+    assert residual < 1e-10 and residual_jt < 1e-10 and steps <= 4
+    np.testing.assert_allclose(q_newton, q_jt, atol=1e-7)
+    J_ref, p = np.empty((6, 6)), np.empty(6)
+    am.orthosis_jacobian(q_newton, arm, J_ref, p)
+    np.testing.assert_array_equal(J, J_ref)   # the Jacobian left for eq. 6 is at the returned q
+
+
+def test_one_compiled_call_per_tick_or_per_period_give_the_same_log():
+    """Ticks run one compiled call each (the therapist's path) and all in one call give the same log."""
+    logs = []
+    for external in (None, lambda physics, tick: np.zeros(6)):
+        u = _moving_env()
+        c, k = u.cfg.assistance.gains(np.zeros(6), np.zeros(6))
+        t = (u.state.tick + np.arange(1, 51)) * u.physics.dt
+        logs.append(loop.run_ticks(u.physics, u.state, u.params, u.movement.at(t), c, k, external=external))
+    for a, b in zip(*logs):
+        np.testing.assert_array_equal(a, b)
