@@ -2,9 +2,10 @@
 
 - ``add-patient --name NAME --arm KEY [--notes TEXT]``: a patient (creates the file if there is none);
   KEY is the arm: a subjects.yaml id or ipam.yaml's percentile arm (P05F, P95M).
-- ``add-session --patient NAME|ID --case N [--movement-file YAML] [--seed S]``: run 004 Table IV's
-  case N on the patient's arm with the committed hand-to-mouth recording (or a Movement YAML), and store
-  the movement and assistance (reusing bit-equal stored ones) and the session with its measures.
+- ``add-session --patient NAME | --patient-id ID --case N [--movement-file YAML] [--seed S]``: run 004
+  Table IV's case N on the patient's arm with the committed hand-to-mouth recording (or a Movement
+  YAML), then store the movement and assistance (reusing bit-equal stored ones) and the session with
+  its measures, in one transaction (a run that fails stores nothing).
 - ``list [patients|movements|assistance|sessions]``, ``show SESSION_ID``: plain tables.
 - ``replay SESSION_ID [--out DIR]``: re-run the stored movement with the stored assistance and seed on
   the stored patient's arm; prints the new measures beside the stored ones (and whether they are
@@ -30,13 +31,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p = sub.add_parser("add-patient", help="add a patient (creates the database if missing)")
     p.add_argument("--name", required=True, help="the patient's (pseudonymous) name, unique")
     p.add_argument("--arm", required=True, help="arm: subjects.yaml id or P05F/P95M (ipam.yaml)")
-    p.add_argument("--notes", default="")
+    p.add_argument("--notes", default="", help="free text about the patient (one line, printed by list)")
     p = sub.add_parser("add-session", help="run a Table IV case on a patient and store the session")
-    p.add_argument("--patient", required=True, help="patient name or id")
+    who = p.add_mutually_exclusive_group(required=True)
+    who.add_argument("--patient", help="the patient's name (a name of digits is a name too)")
+    who.add_argument("--patient-id", type=int, help="the patient's id (list patients shows it)")
     p.add_argument("--case", type=int, required=True, choices=(1, 2, 3), help="004 Table IV test case")
     p.add_argument("--movement-file", type=Path, default=None,
                    help="a Movement YAML (default: the committed hand-to-mouth recording)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="the episode's seed, 0 to 2^63 - 1 (default 0)")
     p = sub.add_parser("list", help="list patients, movements, assistance settings or sessions")
     p.add_argument("kind", nargs="?", default="sessions", choices=("patients", "movements", "assistance", "sessions"))
     p = sub.add_parser("show", help="a session: patient, movement, assistance per joint, measures per joint")
@@ -67,6 +70,7 @@ def main(args: argparse.Namespace) -> int:
     create = args.action == "add-patient"
     if create:
         check_output_file(args.db, "--db")
+        records.Patient(args.name, args.arm, args.notes)   # a bad name is refused before the file is made
     if getattr(args, "out", None) is not None:   # refused before the replay runs
         check_output_dir(args.out, "--out")
     with records.RecordStore(args.db, create=create) as store:
@@ -93,17 +97,23 @@ def _add_patient(store, args) -> int:
 def _add_session(store, args) -> int:
     from bilateral_env.ipam.movement import Movement
     from bilateral_env.ipam.physics import default_config
-    from bilateral_env.ipam.records import Assistance, record_session
+    from bilateral_env.ipam.records import Assistance, run_session, sqlite_int
 
-    patient_id = store.patient_id(args.patient)
+    if args.patient_id is not None:
+        patient_id = sqlite_int("--patient-id", args.patient_id, 1)
+        store.patient(patient_id)   # refuses an unknown id before the run
+    else:
+        patient_id = store.patient_id(args.patient)
+    seed = sqlite_int("--seed", args.seed, 0)
     movement = Movement.load(args.movement_file)
-    movement_id = store.find_movement(movement) or store.add_movement(movement)
     assistance = Assistance.table_iv(default_config(), args.case)
-    assistance_id = store.find_assistance(assistance) or store.add_assistance(assistance)
-    session_id = record_session(store, patient_id, movement_id, assistance_id, args.seed)
-    print(f"session {session_id}: patient {patient_id}, movement {movement_id} ({movement.name}), "
-          f"assistance {assistance_id} ({assistance.name}), seed {args.seed}")
-    print(_measures_table(store.session(session_id).measures))
+    print(f"running {movement.name} ({movement.duration:g} s) with {assistance.name} for patient {patient_id} ...",
+          flush=True)
+    session_id = run_session(store, patient_id, movement, assistance, seed)
+    s = store.session(session_id)
+    print(f"session {session_id}: patient {patient_id}, movement {s.movement_id} ({movement.name}), "
+          f"assistance {s.assistance_id} ({assistance.name}), seed {seed}")
+    print(_measures_table(s.measures))
     return 0
 
 

@@ -26,7 +26,8 @@ FIG6_SHAPE = ("004 Fig. 6 (text, V): case 2's cyclogram is shifted left and comp
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True, help="output folder (each file written atomically)")
-    parser.add_argument("--env-id", default="IpamHandToMouth-v1")
+    parser.add_argument("--env-id", default="IpamHandToMouth-v1",
+                        help="an iPAM env id (bilateral_env.IPAM_IDS: the P50M, P05F and P95M arms)")
     parser.add_argument("--movement-file", type=Path, default=None,
                         help="a Movement YAML to run instead of the committed hand-to-mouth recording")
 
@@ -109,8 +110,12 @@ def markdown(results: list[dict], env_id: str, movement) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
+    import bilateral_env
+    from bilateral_env.config import UserError
     from bilateral_env.ipam.movement import Movement
 
+    if args.env_id not in bilateral_env.IPAM_IDS:
+        raise UserError(f"--env-id {args.env_id!r} is not an iPAM env id; one of {sorted(bilateral_env.IPAM_IDS)}")
     check_output_dir(args.out, "--out")
     movement = Movement.load(args.movement_file)
     results = [run_case(args.env_id, case, movement) for case in (1, 2, 3, "fuzzy")]

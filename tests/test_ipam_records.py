@@ -64,7 +64,7 @@ def test_every_record_kind_round_trips_exactly(tmp_path):
     with RecordStore(tmp_path / "r.db") as again:   # from the file, not from a cache
         patient_id, _ = made["patient"]
         assert again.patient(patient_id) == made["patient_in"]
-        assert again.patient_id("alice") == patient_id == again.patient_id(str(patient_id))
+        assert again.patient_id("alice") == patient_id
 
         movement_id, movement = made["movement"]
         back = again.movement(movement_id)
@@ -143,7 +143,7 @@ def test_only_a_records_database_of_this_or_an_older_schema_opens(tmp_path):
     with sqlite3.connect(path) as con:
         assert con.execute("PRAGMA user_version").fetchone()[0] == records.SCHEMA_VERSION
         con.execute(f"PRAGMA user_version = {records.SCHEMA_VERSION + 1}")
-    with pytest.raises(RecordsError, match="schema version 2 is newer than this code's"):
+    with pytest.raises(RecordsError, match=f"schema version {records.SCHEMA_VERSION + 1} is newer than this code"):
         RecordStore(path)
     assert issubclass(RecordsError, UserError)
 

@@ -86,8 +86,13 @@ class Movement:
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> Movement:
+        """A Movement YAML (default: the committed recording); ConfigError, one line, for one that is not
+        (malformed YAML, wrong keys or values)."""
         path = Path(path or config_path(HAND_TO_MOUTH_FILE))
-        return cls.from_plain(yaml.safe_load(path.read_text()))
+        try:
+            return cls.from_plain(yaml.safe_load(path.read_text()))
+        except (yaml.YAMLError, ConfigError, TypeError, ValueError) as exc:
+            raise ConfigError(f"{path}: not a movement file: {' '.join(str(exc).split())}") from None
 
 
 def hand_to_mouth_script(t: np.ndarray, duration: float, rest_q: np.ndarray) -> np.ndarray:

@@ -16,17 +16,24 @@ assistance settings, and performance measures)". Here:
   (episode.py's measures: per-joint RMS and max abs tracking error in mm and deg, the peaks of 004
   Fig. 6's shoulder and elbow flexion, the safety stop if any, the duration of movement run).
 
-Every write is one transaction (``with connection:``): an error part way leaves no half record.
-Foreign keys are on; queries are parameterised. The file carries ``PRAGMA application_id`` (so another
-SQLite file is refused as "not a records database") and ``PRAGMA user_version`` (the schema version; a
-newer one is refused, as this code cannot know what it would break). Errors in what the user gave
+Every write is one transaction, begun IMMEDIATE (it takes the write lock first, so two writers that
+find-then-insert the same movement serialise, and a UNIQUE index refuses a duplicate besides); a
+session is stored after its simulation, movement, assistance and session rows in one transaction, so
+a failed run leaves no rows. Foreign keys are on; queries are parameterised. The file carries
+``PRAGMA application_id`` (so another SQLite file is refused as "not a records database") and
+``PRAGMA user_version`` (the schema version; a newer one is refused, as this code cannot know what it
+would break; version 1 files are migrated to 2, the movements' UNIQUE index, unless they already hold
+duplicates, which are named). Errors in what the user gave
 (unknown ids, bad values, a wrong file) raise :class:`RecordsError`, a ``UserError``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sqlite3
+import unicodedata
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -38,7 +45,9 @@ from .arm_model import JOINTS, N_JOINTS
 from .episode import ERROR_UNITS
 from .movement import Movement
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2   # 2: movements UNIQUE (name, rate, samples, source)
+SQLITE_INT_MAX = 2**63 - 1   # SQLite's INTEGER range, which ids and seeds are stored in
+MAX_NAME_LENGTH, MAX_NOTES_LENGTH = 100, 2000   # characters: a name is a row of ``list patients``
 APPLICATION_ID = int.from_bytes(b"iPAM", "big")   # PRAGMA application_id of a records file
 SAMPLE_DTYPE = np.dtype("<f8")                     # movement samples: little-endian float64, C order
 
@@ -104,6 +113,8 @@ CREATE TABLE session_measures (
     PRIMARY KEY (session_id, joint_index)
 );
 """
+MOVEMENT_IDENTITY = "CREATE UNIQUE INDEX movements_identity ON movements (name, rate, samples, source);"
+SCHEMA += MOVEMENT_IDENTITY
 TABLES = ("patients", "movements", "assistance", "assistance_gains", "sessions", "session_measures")
 
 
@@ -126,6 +137,29 @@ def _finite(name: str, value) -> float:
     return out
 
 
+def _text(what: str, value, max_length: int, blank_ok: bool = False) -> str:
+    """A string of at most ``max_length`` characters with no control or format characters (ANSI escapes
+    start with one, and the CLI prints these fields to a terminal); not blank unless ``blank_ok``."""
+    if not isinstance(value, str):
+        raise RecordsError(f"{what} must be a string, got {value!r}")
+    if not blank_ok and not value.strip():
+        raise RecordsError(f"{what} must not be empty or blank, got {value!r}")
+    if len(value) > max_length:
+        raise RecordsError(f"{what} is {len(value)} characters long; at most {max_length}")
+    if bad := sorted({c for c in value if unicodedata.category(c) in ("Cc", "Cf")}):
+        raise RecordsError(f"{what} holds control or format characters {[hex(ord(c)) for c in bad]}")
+    return value
+
+
+def sqlite_int(what: str, value, lo: int) -> int:
+    """An integer in [lo, SQLite's INTEGER maximum]: ids (lo 1) and seeds (lo 0)."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise RecordsError(f"{what} must be an integer, got {value!r}")
+    if not lo <= int(value) <= SQLITE_INT_MAX:
+        raise RecordsError(f"{what} must lie in [{lo}, {SQLITE_INT_MAX}] (SQLite's integers), got {value}")
+    return int(value)
+
+
 def _joint_array(name: str, values) -> np.ndarray:
     a = np.array(values, dtype=float)
     if a.shape != (N_JOINTS,):
@@ -144,9 +178,9 @@ class Patient:
     notes: str = ""
 
     def __post_init__(self) -> None:
-        for key in ("name", "arm"):
-            if not isinstance(getattr(self, key), str) or not getattr(self, key):
-                raise RecordsError(f"patient {key} must be a non-empty string, got {getattr(self, key)!r}")
+        _text("patient name", self.name, MAX_NAME_LENGTH)
+        _text("patient arm", self.arm, MAX_NAME_LENGTH)
+        _text("patient notes", self.notes, MAX_NOTES_LENGTH, blank_ok=True)
 
 
 @dataclass(frozen=True)
@@ -275,12 +309,36 @@ class RecordStore:
         if version > SCHEMA_VERSION:
             raise RecordsError(f"{self.path}: records schema version {version} is newer than this code's "
                                f"({SCHEMA_VERSION}); use the newer bilateral-rehab that wrote it")
-        if version < SCHEMA_VERSION:   # no older schema has existed: a damaged or hand-made file
+        if version < 1:   # no schema before 1 has existed: a damaged or hand-made file
             raise RecordsError(f"{self.path}: records schema version {version} is unknown (this code has "
                                f"{SCHEMA_VERSION})")
         present = {row[0] for row in con.execute("SELECT name FROM sqlite_schema WHERE type = 'table'")}
         if missing := [t for t in TABLES if t not in present]:
             raise RecordsError(f"{self.path}: records database lacks tables {missing}")
+        if version == 1:
+            self._migrate_to_2()
+
+    def _migrate_to_2(self) -> None:
+        """Version 1 had no UNIQUE index on movements: add it, unless duplicates are already there."""
+        duplicates = self.connection.execute("SELECT group_concat(id) FROM movements GROUP BY name, rate, samples, "
+                                             "source HAVING count(*) > 1").fetchall()
+        if duplicates:
+            raise RecordsError(f"{self.path}: schema version 1 with duplicate movement rows (ids "
+                               f"{'; '.join(row[0] for row in duplicates)}); merge them before this version opens it")
+        with self._write() as con:
+            con.execute(MOVEMENT_IDENTITY)
+            con.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+
+    @contextmanager
+    def _write(self):
+        """One write transaction, begun IMMEDIATE (the write lock first); a file that cannot be written
+        (read-only, locked past the timeout) is a RecordsError naming it."""
+        try:
+            with self.connection as con:
+                con.execute("BEGIN IMMEDIATE")
+                yield con
+        except sqlite3.OperationalError as exc:
+            raise RecordsError(f"{self.path}: cannot write the records database: {exc}") from None
 
     def close(self) -> None:
         self.connection.close()
@@ -293,7 +351,7 @@ class RecordStore:
 
     # -- patients -------------------------------------------------------------------------------------
     def add_patient(self, patient: Patient) -> int:
-        with self.connection as con:
+        with self._write() as con:
             try:
                 cur = con.execute("INSERT INTO patients (name, arm, notes, created) VALUES (?, ?, ?, ?)",
                                   (patient.name, patient.arm, patient.notes, _now()))
@@ -305,27 +363,31 @@ class RecordStore:
         row = self._one("SELECT name, arm, notes FROM patients WHERE id = ?", patient_id, "patient")
         return Patient(*row)
 
-    def patient_id(self, name_or_id: str) -> int:
-        """A patient's id from its id (digits) or its name."""
-        if str(name_or_id).isdigit():
-            self.patient(int(name_or_id))
-            return int(name_or_id)
-        row = self.connection.execute("SELECT id FROM patients WHERE name = ?", (name_or_id,)).fetchone()
+    def patient_id(self, name: str) -> int:
+        """A patient's id from its name (a name of digits is a name: ids are given as ids)."""
+        row = self.connection.execute("SELECT id FROM patients WHERE name = ?", (name,)).fetchone()
         if row is None:
-            raise RecordsError(f"no patient named {name_or_id!r} in {self.path}")
+            hint = " (a patient id is given as --patient-id)" if str(name).strip().isdecimal() else ""
+            raise RecordsError(f"no patient named {name!r} in {self.path}{hint}")
         return row[0]
 
     # -- movements ------------------------------------------------------------------------------------
     def add_movement(self, movement: Movement, patient_id: int | None = None) -> int:
+        with self._write() as con:
+            return self._insert_movement(con, movement, patient_id)
+
+    def _insert_movement(self, con, movement: Movement, patient_id: int | None = None) -> int:
         q = np.ascontiguousarray(movement.q, dtype=SAMPLE_DTYPE)
-        with self.connection as con:
-            if patient_id is not None:
-                self._require("patients", patient_id, "patient")
-            cur = con.execute("INSERT INTO movements (name, rate, n_samples, samples, source, patient_id, created) "
-                              "VALUES (?, ?, ?, ?, ?, ?, ?)",
-                              (movement.name, _finite("movement rate", movement.rate), len(q), q.tobytes(),
-                               movement.source, patient_id, _now()))
-        return cur.lastrowid
+        if patient_id is not None:
+            self._require("patients", patient_id, "patient")
+        try:
+            return con.execute("INSERT INTO movements (name, rate, n_samples, samples, source, patient_id, created) "
+                               "VALUES (?, ?, ?, ?, ?, ?, ?)",
+                               (movement.name, _finite("movement rate", movement.rate), len(q), q.tobytes(),
+                                movement.source, patient_id, _now())).lastrowid
+        except sqlite3.IntegrityError:   # movements_identity: this movement is stored already
+            raise RecordsError(f"movement {movement.name!r} is in {self.path} already (id "
+                               f"{self.find_movement(movement)})") from None
 
     def movement(self, movement_id: int) -> Movement:
         name, rate, n, blob, source = self._one("SELECT name, rate, n_samples, samples, source FROM movements "
@@ -343,13 +405,16 @@ class RecordStore:
 
     # -- assistance -----------------------------------------------------------------------------------
     def add_assistance(self, assistance: Assistance) -> int:
-        with self.connection as con:
-            cur = con.execute("INSERT INTO assistance (name, table_iv_case, created) VALUES (?, ?, ?)",
-                              (assistance.name, assistance.table_iv_case, _now()))
-            con.executemany("INSERT INTO assistance_gains (assistance_id, joint_index, joint, damping, stiffness) "
-                            "VALUES (?, ?, ?, ?, ?)",
-                            [(cur.lastrowid, j, JOINTS[j], float(assistance.damping[j]), float(assistance.stiffness[j]))
-                             for j in range(N_JOINTS)])
+        with self._write() as con:
+            return self._insert_assistance(con, assistance)
+
+    def _insert_assistance(self, con, assistance: Assistance) -> int:
+        cur = con.execute("INSERT INTO assistance (name, table_iv_case, created) VALUES (?, ?, ?)",
+                          (assistance.name, assistance.table_iv_case, _now()))
+        con.executemany("INSERT INTO assistance_gains (assistance_id, joint_index, joint, damping, stiffness) "
+                        "VALUES (?, ?, ?, ?, ?)",
+                        [(cur.lastrowid, j, JOINTS[j], float(assistance.damping[j]), float(assistance.stiffness[j]))
+                         for j in range(N_JOINTS)])
         return cur.lastrowid
 
     def assistance(self, assistance_id: int) -> Assistance:
@@ -374,34 +439,47 @@ class RecordStore:
     def add_session(self, session: Session) -> int:
         """One transaction: the session row, then its measures, each checked as it is written (a NaN
         measure refuses the whole record)."""
+        return self.store_session(session)
+
+    def store_session(self, session: Session, movement: Movement | None = None,
+                      assistance: Assistance | None = None) -> int:
+        """The session in one transaction with, where given, its movement and assistance: each reused
+        where a bit-equal one is stored (found under the write lock), else inserted and its id set in
+        the session. Returns the session's id (``session(id)`` has the ids it was stored with)."""
         try:
-            return self._add_session(session)
+            with self._write() as con:
+                ids = {}
+                if movement is not None:
+                    ids["movement_id"] = self.find_movement(movement) or self._insert_movement(con, movement)
+                if assistance is not None:
+                    ids["assistance_id"] = self.find_assistance(assistance) or self._insert_assistance(con, assistance)
+                return self._add_session(con, dataclasses.replace(session, **ids))
         except sqlite3.IntegrityError as exc:   # a value only the schema's CHECKs catch
             raise RecordsError(f"session refused by the records schema: {exc}") from None
 
-    def _add_session(self, session: Session) -> int:
+    def _add_session(self, con, session: Session) -> int:
         m = session.measures
         if len(session.calibration) != 3:
             raise RecordsError(f"calibration needs (L_u1, L_u2, L_l), got {session.calibration!r}")
-        with self.connection as con:
-            self._require("patients", session.patient_id, "patient")
-            self._require("movements", session.movement_id, "movement")
-            self._require("assistance", session.assistance_id, "assistance setting")
-            stop_time = None if m.stop_time is None else _finite("stop_time", m.stop_time)
-            cur = con.execute(
-                "INSERT INTO sessions (patient_id, movement_id, assistance_id, started, seed, upper_arm, "
-                "upper_orthosis, forearm_orthosis, steps, duration, peak_shoulder_flexion, peak_elbow_flexion, "
-                "stop_kind, stop_reason, stop_time) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                (session.patient_id, session.movement_id, session.assistance_id, session.started, int(session.seed),
-                 *(_finite(n, v) for n, v in zip(("L_u1", "L_u2", "L_l"), session.calibration)), int(m.steps),
-                 _finite("duration", m.duration), _finite("peak_shoulder_flexion", m.peak_shoulder_flexion),
-                 _finite("peak_elbow_flexion", m.peak_elbow_flexion), m.stop_kind, m.stop_reason, stop_time))
-            session_id = cur.lastrowid
-            for j, joint in enumerate(JOINTS):
-                con.execute("INSERT INTO session_measures (session_id, joint_index, joint, unit, rms_error, "
-                            "max_abs_error) VALUES (?, ?, ?, ?, ?, ?)",
-                            (session_id, j, joint, ERROR_UNITS[j], _finite(f"rms_error[{joint}]", m.rms_error[j]),
-                             _finite(f"max_abs_error[{joint}]", m.max_abs_error[j])))
+        self._require("patients", session.patient_id, "patient")
+        self._require("movements", session.movement_id, "movement")
+        self._require("assistance", session.assistance_id, "assistance setting")
+        stop_time = None if m.stop_time is None else _finite("stop_time", m.stop_time)
+        cur = con.execute(
+            "INSERT INTO sessions (patient_id, movement_id, assistance_id, started, seed, upper_arm, "
+            "upper_orthosis, forearm_orthosis, steps, duration, peak_shoulder_flexion, peak_elbow_flexion, "
+            "stop_kind, stop_reason, stop_time) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            (session.patient_id, session.movement_id, session.assistance_id, session.started,
+             sqlite_int("seed", session.seed, 0),
+             *(_finite(n, v) for n, v in zip(("L_u1", "L_u2", "L_l"), session.calibration)), int(m.steps),
+             _finite("duration", m.duration), _finite("peak_shoulder_flexion", m.peak_shoulder_flexion),
+             _finite("peak_elbow_flexion", m.peak_elbow_flexion), m.stop_kind, m.stop_reason, stop_time))
+        session_id = cur.lastrowid
+        for j, joint in enumerate(JOINTS):
+            con.execute("INSERT INTO session_measures (session_id, joint_index, joint, unit, rms_error, "
+                        "max_abs_error) VALUES (?, ?, ?, ?, ?, ?)",
+                        (session_id, j, joint, ERROR_UNITS[j], _finite(f"rms_error[{joint}]", m.rms_error[j]),
+                         _finite(f"max_abs_error[{joint}]", m.max_abs_error[j])))
         return session_id
 
     def session(self, session_id: int) -> Session:
@@ -442,14 +520,15 @@ class RecordStore:
 
     # -- helpers --------------------------------------------------------------------------------------
     def _one(self, sql: str, row_id: int, what: str) -> tuple:
-        row = self.connection.execute(sql, (int(row_id),)).fetchone()
+        row = self.connection.execute(sql, (sqlite_int(f"{what} id", row_id, 1),)).fetchone()
         if row is None:
             raise RecordsError(f"no {what} with id {row_id} in {self.path}")
         return row
 
     def _require(self, table: str, row_id: int, what: str) -> None:
         # Foreign keys would refuse the row too, but SQLite's message does not say which id is missing.
-        if self.connection.execute(f"SELECT 1 FROM {table} WHERE id = ?", (int(row_id),)).fetchone() is None:
+        if self.connection.execute(f"SELECT 1 FROM {table} WHERE id = ?",
+                                   (sqlite_int(f"{what} id", row_id, 1),)).fetchone() is None:
             raise RecordsError(f"no {what} with id {row_id} in {self.path}")
 
 
@@ -479,8 +558,17 @@ def record_session(store: RecordStore, patient_id: int, movement_id: int, assist
                    config=None) -> int:
     """Run a session from stored records and store it with its measures; returns its id."""
     measures, calibration = run_measures(store.patient(patient_id), store.movement(movement_id),
-                                         store.assistance(assistance_id), seed, config)
+                                         store.assistance(assistance_id), sqlite_int("seed", seed, 0), config)
     return store.add_session(Session(patient_id, movement_id, assistance_id, seed, calibration, measures))
+
+
+def run_session(store: RecordStore, patient_id: int, movement: Movement, assistance: Assistance, seed: int = 0,
+                config=None) -> int:
+    """Run a movement with an assistance on a stored patient, then store movement, assistance (each
+    reused where stored bit-equal) and session in one transaction: a run that fails stores nothing."""
+    measures, calibration = run_measures(store.patient(patient_id), movement, assistance,
+                                         sqlite_int("seed", seed, 0), config)
+    return store.store_session(Session(patient_id, 0, 0, seed, calibration, measures), movement, assistance)
 
 
 def replay_session(store: RecordStore, session_id: int, config=None) -> tuple[Session, Measures,
