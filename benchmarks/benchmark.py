@@ -23,7 +23,9 @@ differences of the same episodes (same env id, subject, stage and seed).
 Outputs under ``--out``: ``episodes/<key>.json`` (one per policy x episode, written atomically; the key
 is the runner's hash of the episode's config and of every file under configs/, so a rerun reuses what
 is valid and reruns only what is missing, corrupt or stale), ``episodes.csv`` (one row per policy x
-episode), ``summary.json`` (:func:`summary_document`), ``report.md`` and ``figures/benchmark.png``.
+episode), ``summary.json`` (:func:`summary_document`), ``report.md``, ``figures/benchmark.png`` and
+``reference_scores.json`` (this run's reference raw scores, benchmarks/normalisation.py; with
+``--refresh-reference-scores`` a full run also replaces the package's record, the fixed scale).
 An unknown policy or family, or a missing model file, is refused before any episode runs.
 """
 
@@ -45,6 +47,8 @@ import numpy as np
 
 from benchmarks import runner
 from benchmarks.atomic import atomic_write_bytes, check_output_dir
+from benchmarks.compare import MIN_PAIRS
+from benchmarks.normalisation import REFERENCE_FILE, record_from_frame, write_record
 from benchmarks.rollout import FAMILY_REFERENCES, REFERENCE_NAMES, Rollout, load_policy, rollout_by_id
 from benchmarks.runner import BadInputError, file_sha256, policy_name
 from benchmarks.scaleout import add_ray_argument
@@ -59,6 +63,7 @@ CI_LEVEL = 0.95
 # The pairs the report compares (a - b), issue 11's "what it must show"; "best of" resolves per family.
 BEST_OF_SCHEDULERS = ("fuzzy", "best_fixed")
 COMPARISONS = (("fuzzy", "best_fixed"), ("oracle", BEST_OF_SCHEDULERS), ("limp", "fuzzy"), ("stiff", "fuzzy"))
+UNIT_PAIRS = {"m_s3": "m/s^3", "m_s2": "m/s^2", "m_s": "m/s"}   # a metric's last two words, before UNIT_SUFFIXES
 UNIT_SUFFIXES = {"mm": "mm", "m": "m", "n": "N", "s": "s", "deg": "deg", "rad": "rad", "j": "J", "w": "W",
                  "pct": "%", "percent": "%", "frac": "fraction"}
 FIGURE_NAME = "benchmark.png"
@@ -287,20 +292,25 @@ def summary_document(stats: Mapping[str, Mapping[str, PolicyStats]]) -> dict[str
 
 def metric_label(name: str) -> str:
     """A metric's column title: its name, with the unit its last word names (``ms_rms_mm`` -> mm)."""
-    unit = UNIT_SUFFIXES.get(name.rsplit("_", 1)[-1].lower())
+    words = name.lower().split("_")
+    unit = UNIT_PAIRS.get("_".join(words[-2:])) or UNIT_SUFFIXES.get(words[-1])
     return f"{name} ({unit})" if unit else name
 
 
-def _number(x: float, digits: int = 3) -> str:
-    return "n/a" if not np.isfinite(x) else f"{x:.{digits}f}"
+def number_text(x: float, digits: int = 3) -> str:
+    """x at ``digits`` decimals; "n/a" where not finite; never "-0.000" (a value that rounds to zero)."""
+    if not np.isfinite(x):
+        return "n/a"
+    text = f"{x:.{digits}f}"
+    return text[1:] if text.startswith("-") and float(text) == 0.0 else text
 
 
-def _with_ci(mean: float, ci: tuple[float, float]) -> str:
-    return f"{_number(mean)} [{_number(ci[0])}, {_number(ci[1])}]"
+def with_ci(mean: float, ci: tuple[float, float]) -> str:
+    return f"{number_text(mean)} [{number_text(ci[0])}, {number_text(ci[1])}]"
 
 
 def report_markdown(stats, comparisons, notes, normalisers, metric_names, design: BenchmarkDesign,
-                    wall_s: float, episodes_run: int) -> str:
+                    wall_s: float, episodes_run: int, reused: int = 0) -> str:
     lines = ["# Benchmark: gain schedulers on held-out patients", "",
              f"Design: subjects {', '.join(design.subjects)}; Brunnstrom stages "
              f"{', '.join(map(str, design.stages))}; seeds {min(design.seeds)}-{max(design.seeds)} "
@@ -310,8 +320,12 @@ def report_markdown(stats, comparisons, notes, normalisers, metric_names, design
              f"Normalised score: 0 = the worse of limp's and stiff's mean raw score, 1 = the oracle's (per family); "
              f"means with {CI_LEVEL:.0%} percentile bootstrap CIs ({N_RESAMPLES} resamples of the episodes, "
              f"seed {BOOTSTRAP_SEED}). Metrics: the per-episode mean of the env's `metric_*` info keys, "
-             "averaged over episodes. Stops: episodes ended by the safety watchdog.",
-             f"This run computed {episodes_run} episodes in {wall_s:.0f} s (the rest were reused).", ""]
+             "averaged over episodes. Stops: episodes ended by the safety watchdog. Raw: the episode's summed "
+             "reward, in the cost units of bilateral_env/configs/score.yaml (higher is better).",
+             f"This run computed {episodes_run} episodes in {wall_s:.0f} s"
+             + (" (the rest were reused)." if reused else "."), ""]
+    if design == QUICK:
+        lines[:0] = ["**Smoke run (`--quick`): 4 episodes per family and policy; not the benchmark's figures.**", ""]
     for family, by_policy in stats.items():
         normaliser = normalisers[family]
         lines += [f"## {family} ({', '.join(FAMILIES[family])})", ""]
@@ -326,8 +340,8 @@ def report_markdown(stats, comparisons, notes, normalisers, metric_names, design
         header = ["policy", score_title, "raw mean", *map(metric_label, names), "stops / episodes"]
         lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         for policy, s in sorted(by_policy.items(), key=lambda item: -item[1].mean):
-            cells = [policy, _with_ci(s.mean, s.ci), _number(s.raw_mean, 4),
-                     *(_number(s.metrics[m]) for m in names), f"{s.stops} / {s.episodes}"]
+            cells = [policy, with_ci(s.mean, s.ci), number_text(s.raw_mean, 4),
+                     *(number_text(s.metrics[m]) for m in names), f"{s.stops} / {s.episodes}"]
             lines.append("| " + " | ".join(cells) + " |")
         if not names:
             lines += ["", "The env reports no `metric_*` info keys."]
@@ -335,8 +349,9 @@ def report_markdown(stats, comparisons, notes, normalisers, metric_names, design
         if comparisons[family]:
             lines += ["| a - b | mean [95 % CI] | pairs | CI excludes 0 |", "|---|---|---|---|"]
             for c in comparisons[family]:
-                excludes = "yes" if c.ci[0] > 0 or c.ci[1] < 0 else "no"
-                lines.append(f"| {c.a} - {c.b} | {_with_ci(c.mean, c.ci)} | {c.pairs} | {excludes} |")
+                excludes = ("yes" if c.ci[0] > 0 or c.ci[1] < 0 else "no") if c.pairs >= MIN_PAIRS else (
+                    f"no verdict (n < {MIN_PAIRS} pairs, as compare)")
+                lines.append(f"| {c.a} - {c.b} | {with_ci(c.mean, c.ci)} | {c.pairs} | {excludes} |")
         lines += [f"- not compared: {note}" for note in notes[family]]
         lines.append("")
     lines += [f"![normalised score per policy and family](figures/{FIGURE_NAME})", ""]
@@ -427,8 +442,10 @@ def _write_outputs(frame, design: BenchmarkDesign, out_dir: Path, wall_s: float,
     atomic_write_bytes(out_dir / "episodes.csv", frame.to_csv(index=False).encode())
     atomic_write_bytes(out_dir / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
     atomic_write_bytes(out_dir / "figures" / FIGURE_NAME, _figure_bytes(stats, normalisers, design))
-    report = report_markdown(stats, comparisons, notes, normalisers, metric_names, design, wall_s, episodes_run)
+    report = report_markdown(stats, comparisons, notes, normalisers, metric_names, design, wall_s, episodes_run,
+                             reused=len(frame) - episodes_run)
     atomic_write_bytes(out_dir / "report.md", report.encode())
+    write_record(record_from_frame(frame, design), out_dir / "reference_scores.json")
     return frame, stats, summary
 
 
@@ -445,13 +462,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-steps", type=int, default=None,
                         help="cut every episode after N steps (for tests; scores not comparable)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--refresh-reference-scores", action="store_true",
+                        help=f"replace {REFERENCE_FILE.name}, the fixed scale of get_normalized_score, with this "
+                             "run's (a full run of every reference only)")
     add_ray_argument(parser)
 
 
 def main(args: argparse.Namespace) -> int:
     design = dataclasses.replace(QUICK if args.quick else FULL, max_steps=args.max_steps)
+    if args.refresh_reference_scores and (design != FULL or set(args.families) != set(FAMILIES)
+                                          or not {"limp", "stiff", "oracle"} <= set(args.policies)):
+        raise BadInputError("--refresh-reference-scores needs the full design (no --quick, --max-steps), every "
+                            "family and the limp, stiff and oracle policies")
     result = benchmark(args.policies, args.families, design, check_output_dir(args.out, "--out"), args.workers,
                        progress=not args.no_progress, ray=args.ray)
     print(f"{len(result.frame)} episodes ({result.episodes_run} run, {result.episodes_reused} reused) -> "
           f"{Path(args.out) / 'report.md'}")
+    if args.refresh_reference_scores:
+        write_record(record_from_frame(result.frame, design), REFERENCE_FILE)
+        print(f"reference scores refreshed: {REFERENCE_FILE}")
     return 0
