@@ -107,7 +107,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--timesteps", type=int, default=None, help="override every config's total_timesteps")
     parser.add_argument("--root", default="runs", help="the runs' parent folder (default runs/)")
     parser.add_argument("--cpus", type=int, default=2, help="CPUs of the local Ray started by --ray (default 2)")
-    add_ray_argument(parser)
+    add_ray_argument(parser, cpus_flag="--cpus")
 
 
 def main(args: argparse.Namespace) -> int:

@@ -1,6 +1,6 @@
 """``bilateral-bench train``: train a learned gain scheduler with Stable-Baselines3 (PPO or SAC).
 
-    bilateral-bench train --config configs/agents/ppo_active.yaml [--timesteps N] [--out runs/NAME]
+    bilateral-bench train --config bilateral_env/configs/agents/ppo_active.yaml [--timesteps N] [--out runs/NAME]
                           [--resume] [--seed S] [--set KEY=VALUE ...]
 
 Read top to bottom: the command line, the run directory, the vectorised training envs (a new patient of
@@ -40,6 +40,7 @@ import platform
 import random
 import shlex
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -60,7 +61,9 @@ KEEP_CHECKPOINTS = 2  # the newest two: an interruption while writing one leaves
 
 # ------------------------------------------------------------------------------------ command line
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", required=True, help="agent config, e.g. configs/agents/ppo_active.yaml")
+    parser.add_argument("--config", required=True,
+                        help="agent config: a shipped name (ppo_active.yaml) or a path, e.g. "
+                             "bilateral_env/configs/agents/ppo_active.yaml")
     parser.add_argument("--timesteps", type=int, default=None, help="override total_timesteps")
     parser.add_argument("--out", default=None, help="run directory (default runs/<config>_seed<seed>)")
     parser.add_argument("--resume", action="store_true", help="continue from the run's last checkpoint")
@@ -152,11 +155,16 @@ def save_vec_normalize(venv: Any, path: Path) -> None:
 
 
 # ------------------------------------------------------------------------------------ training envs
-def make_env_fn(config: AgentConfig):
-    """A picklable factory of one training env: population -> (residual) -> Monitor."""
+def make_env_fn(config: AgentConfig, worker: bool = False):
+    """A picklable factory of one training env: population -> (residual) -> Monitor. ``worker``: it runs
+    in a SubprocVecEnv process, which then ignores SIGINT: a terminal's Ctrl-C reaches the whole process
+    group, and a worker killed by it would break the parent's close (as benchmarks/runner's workers)."""
 
     def _init():
         from stable_baselines3.common.monitor import Monitor
+
+        if worker:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
 
         from .policy import ResidualFuzzyEnv
         from .population import PopulationEnv
@@ -174,8 +182,9 @@ def make_vec_env(config: AgentConfig) -> Any:
     in-process env (DummyVecEnv) when n_envs is 1."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    fns = [make_env_fn(config) for _ in range(config.n_envs)]
-    return DummyVecEnv(fns) if config.n_envs == 1 else SubprocVecEnv(fns)
+    if config.n_envs == 1:
+        return DummyVecEnv([make_env_fn(config)])
+    return SubprocVecEnv([make_env_fn(config, worker=True) for _ in range(config.n_envs)])
 
 
 def normalized(config: AgentConfig, venv: Any) -> Any:
@@ -364,8 +373,12 @@ def train(config: AgentConfig, run_dir: str | Path, resume: bool = False, comman
     learn_start = time.perf_counter()
     try:
         if start_t < config.total_timesteps:
-            model.learn(config.total_timesteps - start_t, callback=callbacks, tb_log_name="run",
-                        reset_num_timesteps=False)
+            try:
+                model.learn(config.total_timesteps - start_t, callback=callbacks, tb_log_name="run",
+                            reset_num_timesteps=False)
+            except KeyboardInterrupt:
+                raise KeyboardInterrupt(f"{paths.root} keeps its last checkpoint, if one was reached; continue "
+                                        "with --resume") from None
         learn_s = time.perf_counter() - learn_start
         save_model(model, config, paths.model)
         if model.get_vec_normalize_env() is not None:

@@ -117,17 +117,19 @@ def main(args: argparse.Namespace) -> int:
     except (ValueError, ImportError) as exc:
         raise UserError(str(exc)) from exc
     limit = {} if args.max_steps is None else {"max_episode_steps": args.max_steps}
-    env = gym.make(env_id, subject=args.subject, render_mode="rgb_array" if args.video else None, **limit)
-    if args.out is not None or args.spawn:
-        from bilateral_env.recording import RerunRecorder
+    with contextlib.ExitStack() as stack:
+        env = gym.make(env_id, subject=args.subject, render_mode="rgb_array" if args.video else None, **limit)
+        if args.out is not None or args.spawn:
+            from benchmarks.atomic import atomic_path
+            from bilateral_env.recording import RerunRecorder
 
-        if args.out is not None:
-            args.out.parent.mkdir(parents=True, exist_ok=True)
-        env = RerunRecorder(env, path=args.out, spawn=args.spawn)
-    try:
-        episode = record_episode(env, policy, args)
-    finally:
-        env.close()
+            # The .rrd appears at --out only once the recording is closed, whole (never half-written).
+            rrd = None if args.out is None else stack.enter_context(atomic_path(args.out))
+            env = RerunRecorder(env, path=rrd, spawn=args.spawn)
+        try:
+            episode = record_episode(env, policy, args)
+        finally:
+            env.close()   # flushes the recording before atomic_path moves it into place
     written = [str(p) for p in (args.out, args.video) if p is not None]
     print(f"{env_id} {args.subject} {args.policy} seed {args.seed}: {episode.steps} steps, return "
           f"{episode.score:.3f}, safety stop: {episode.safety_stop}; wrote {', '.join(written) or 'nothing'}")

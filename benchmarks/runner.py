@@ -44,9 +44,9 @@ import numpy as np
 
 from benchmarks import episodes
 from benchmarks.atomic import atomic_write_bytes, check_output_dir, remove_temporaries
-from benchmarks.rollout import Policy, load_policy
+from benchmarks.rollout import BASELINE_NAMES, FAMILY_REFERENCES, REFERENCE_NAMES, Policy, load_policy
 from benchmarks.scaleout import add_ray_argument
-from bilateral_env import ENV_IDS
+from bilateral_env import ADAPTIVE_IDS, ENV_IDS, FAMILIES
 from bilateral_env.config import CONFIG_DIR, UserError
 from bilateral_env.protocols import PROTOCOLS
 
@@ -57,6 +57,14 @@ MASTERS = ("ur10", "ur5")
 STAGES = (5, 6, 7)  # Brunnstrom stages of 000 Table 2
 ENV_ID_OF = {combo: env_id for env_id, combo in ENV_IDS.items()}  # (protocol, exercise) -> env id
 KEY_LENGTH = 16  # hex digits of the sha256 used in file names
+# The benchmark's family of each protocol (bilateral_env.FAMILIES): what a per-family reference (the
+# oracle, best_fixed) is loaded for; derived, so the family is no field of an episode's config.
+FAMILY_OF_PROTOCOL = {ADAPTIVE_IDS[env_id][0]: family for family, ids in FAMILIES.items() for env_id in ids}
+
+
+def policy_family(policy_spec: str, protocol: str) -> str | None:
+    """The family a policy is loaded for in a protocol's episodes: only the per-family references have one."""
+    return FAMILY_OF_PROTOCOL[protocol] if policy_spec in FAMILY_REFERENCES else None
 
 
 class BadInputError(UserError, ValueError):
@@ -322,7 +330,7 @@ def run_episode_files(key: str, config: EpisodeConfig) -> dict[str, bytes]:
     from bilateral_env.metrics import episode_metrics
 
     start = time.perf_counter()
-    policy = cached_policy(config.policy, config.policy_sha256)
+    policy = cached_policy(config.policy, config.policy_sha256, policy_family(config.policy, config.protocol))
     record, series = episodes.run_episode(config.env_id, policy, config.seed,
                                           **config.env_kwargs())
     return episode_files(key, config, episode_metrics(record), series, time.perf_counter() - start)
@@ -334,9 +342,10 @@ def run_and_store(job: Callable[[str, Any], dict[str, bytes]], out_dir: str, key
     return key
 
 
-def _check_policy(policy_spec: str) -> None:
+def _check_policy(policy_spec: str, protocols: Sequence[str] = ALL_PROTOCOLS) -> None:
     try:
-        load_policy(policy_spec)
+        for family in {policy_family(policy_spec, p) for p in protocols}:
+            load_policy(policy_spec, family)
     except (ValueError, FileNotFoundError, ImportError) as exc:
         raise BadInputError(f"policy {policy_spec!r}: {exc}") from exc
 
@@ -351,7 +360,7 @@ def evaluate(policy_spec: str, design: Design, out_dir: str | Path, workers: int
     ``ray``: run the episodes as Ray tasks (benchmarks/scaleout.py), same results as the process pool.
     """
     validate_design(design)
-    _check_policy(policy_spec)
+    _check_policy(policy_spec, design.protocols)
     if workers < 1:
         raise BadInputError(f"workers must be at least 1, got {workers}")
     out_dir = Path(out_dir)
@@ -554,7 +563,9 @@ def design_from_args(args: argparse.Namespace) -> Design:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--policy", default="fuzzy", help="fuzzy | fixed | stiff | PATH.zip (an SB3 model)")
+    parser.add_argument("--policy", default="fuzzy",
+                        help=f"{' | '.join(dict.fromkeys((*BASELINE_NAMES, *REFERENCE_NAMES)))} | PATH.zip (an SB3 "
+                             "model); best_fixed and oracle take each protocol's benchmark family")
     parser.add_argument("--out", default=None, help="results folder (default results/evaluate/<policy name>: the "
                                                     "baseline's name, the model file's stem or a run's folder name)")
     add_design_arguments(parser)
@@ -562,8 +573,34 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     out_dir = check_output_dir(args.out or default_out_dir(args.policy), "--out")
-    frame = evaluate(args.policy, design_from_args(args), out_dir, args.workers, progress=not args.no_progress,
-                     ray=args.ray)
+    design = design_from_args(args)
+    print(f"evaluate: {args.policy} on the paper's patient (the v0 ids: "
+          f"{', '.join(ENV_ID_OF[c] for c in design.combos())}); the benchmark's adaptive patient (v1) is "
+          "`bilateral-bench benchmark`'s", flush=True)
+    frame = evaluate(args.policy, design, out_dir, args.workers, progress=not args.no_progress, ray=args.ray)
     print(f"{len(frame)} episodes ({frame.attrs['episodes_run']} run, {frame.attrs['episodes_reused']} reused) "
-          f"-> {out_dir / 'episodes.csv'}; mean score {frame['score'].mean():.3f}")
+          f"-> {out_dir / 'episodes.csv'}; mean raw score {frame['score'].mean():.3f} (summed reward, "
+          "configs/score.yaml)")
+    for line in normalised_lines(frame):
+        print(line)
     return 0
+
+
+def normalised_lines(frame) -> list[str]:
+    """Per family of the frame's protocols: its mean normalised score on the fixed scale
+    (benchmarks/normalisation.py) where the family's recorded env ids are the ones run, else why not."""
+    from benchmarks.normalisation import family_reference, get_normalized_score
+
+    lines = []
+    for family, rows in frame.groupby(frame["protocol"].map(FAMILY_OF_PROTOCOL), sort=False):
+        try:
+            recorded = family_reference(family)["env_ids"]
+        except UserError as exc:
+            lines.append(f"{family}: no normalised score ({exc})")
+            continue
+        if not set(rows["env_id"]) <= set(recorded):
+            lines.append(f"{family}: no normalised score: the fixed scale is of {recorded}, this run is of "
+                         f"{sorted(set(rows['env_id']))}")
+            continue
+        lines.append(f"{family}: mean normalised score {float(get_normalized_score(family, rows['score']).mean()):.3f}")
+    return lines

@@ -21,9 +21,10 @@ LOCAL = "local"  # --ray without an address: a Ray started for this run only
 INSTALL_HINT = "Ray is not installed: pip install 'bilateral-rehab[ray]' (or pip install ray==2.61.0)"
 
 
-def add_ray_argument(parser: argparse.ArgumentParser) -> None:
+def add_ray_argument(parser: argparse.ArgumentParser, cpus_flag: str = "--workers") -> None:
+    """--ray [ADDRESS]; ``cpus_flag``: the command's option that sizes a local Ray."""
     parser.add_argument("--ray", nargs="?", const=LOCAL, default=None, metavar="ADDRESS",
-                        help="run the tasks on Ray: a local Ray started for the run (no ADDRESS, --workers "
+                        help=f"run the tasks on Ray: a local Ray started for the run (no ADDRESS, {cpus_flag} "
                              "CPUs) or the cluster at ADDRESS ('auto' on a node, 'ray://HEAD:10001')")
 
 

@@ -142,9 +142,13 @@ def search(families: Sequence[str], out: Path, workers: int = 2, sweeps: int = 1
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--families", nargs="+", default=list(FAMILIES), choices=list(FAMILIES))
-    parser.add_argument("--out", type=Path, default=CONFIG_DIR / "references.yaml")
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--families", nargs="+", default=list(FAMILIES), choices=list(FAMILIES),
+                        help=f"the episode families to search (default all: {' '.join(FAMILIES)}); a partial search "
+                             "keeps the other families of the --out file")
+    parser.add_argument("--out", type=Path, default=Path("results") / "references" / "references.yaml",
+                        help="the YAML written (default results/references/references.yaml); the benchmark reads "
+                             f"{CONFIG_DIR / 'references.yaml'}: name it to replace the committed references")
+    parser.add_argument("--workers", type=int, default=2, help="worker processes scoring candidates (default 2)")
     parser.add_argument("--sweeps", type=int, default=1, help="coordinate-descent sweeps over the oracle's states")
 
 

@@ -10,6 +10,13 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 import bilateral_env  # noqa: E402,F401  (registers the env ids)
 
 ALL_IDS = sorted(bilateral_env.ENV_IDS)
+
+
+def pytest_configure(config):
+    # bilateral_env's own filter (its __init__) is undone by pytest's per-test warning capture: v0 and
+    # v1 are two patients, not an old and a new version, so Gymnasium's "out of date" notice misleads.
+    config.addinivalue_line("filterwarnings",
+                            r"ignore:.*The environment Bilateral\S*-v0 is out of date:DeprecationWarning")
 PAPER_IDS = ["BilateralPassive-v0", "BilateralActive-v0", "BilateralSelfMimic-v0", "BilateralSelfCooperative-v0"]
 
 
