@@ -118,7 +118,11 @@ def main(args: argparse.Namespace) -> int:
         raise UserError(f"--env-id {args.env_id!r} is not an iPAM env id; one of {sorted(bilateral_env.IPAM_IDS)}")
     check_output_dir(args.out, "--out")
     movement = Movement.load(args.movement_file)
-    results = [run_case(args.env_id, case, movement) for case in (1, 2, 3, "fuzzy")]
+    results = []
+    for case in (1, 2, 3, "fuzzy"):
+        print(f"{args.env_id}: {'Table IV case ' + str(case) if case != 'fuzzy' else 'the fuzzy scheduler'} on "
+              f"{movement.name} ...", flush=True)
+        results.append(run_case(args.env_id, case, movement))
     # Every file made first, then each written atomically into --out, beside whatever else the folder
     # holds (the folder is never replaced): a failure while making them leaves the old report whole.
     plain = [{k: v for k, v in r.items() if not isinstance(v, np.ndarray)} for r in results]
