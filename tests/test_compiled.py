@@ -128,9 +128,10 @@ def test_patient_kernel_equals_the_numpy_model_over_many_ticks(stepped_env):
     compiled, reference = copy.deepcopy(u.patient), copy.deepcopy(u.patient)
     env_copy = copy.deepcopy(u)   # step a copy so the module's env stays untouched
     assert compiled.params.spastic_gain[1] > 0 and compiled.params.tremor_amp[1] > 0
-    n_ticks = 0
+    n_ticks, stopped = 0, False
     for _ in range(6):
-        env_copy.step(np.random.default_rng(n_ticks).uniform(-1, 1, 12).astype(np.float32))
+        if not stopped:   # a protective stop is final (issue 23); mj_step below keeps the arms moving
+            stopped = env_copy.step(np.random.default_rng(n_ticks).uniform(-1, 1, 12).astype(np.float32))[2]
         for _ in range(5):
             readouts = _mujoco_readouts(env_copy)
             expected = reference_torques(reference, *copy.deepcopy(readouts))

@@ -304,7 +304,7 @@ def test_two_agents_get_two_default_output_folders(tmp_path, monkeypatch):
 
     def fake_evaluate(policy, design, out_dir, workers, progress, ray=None):
         written.append(out_dir)
-        frame = pd.DataFrame({"score": [0.0]})
+        frame = pd.DataFrame({"score": [0.0], "protocol": ["active"], "env_id": ["BilateralActive-v0"]})
         frame.attrs.update(episodes_run=1, episodes_reused=0)
         return frame
 

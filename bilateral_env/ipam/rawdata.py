@@ -22,7 +22,6 @@ import numpy as np
 
 POINTER_FIELD = re.compile(r"^\s+\w+\*\s+(\w+);")
 FIRST_POINTER = "buffer"   # mjData's pointer table begins here (mjdata.h)
-SCAN_BYTES = 8192          # from solver_fwdinv, the last inline array before the table (which ends ~2 kB on)
 
 
 class RawData(NamedTuple):
@@ -62,10 +61,12 @@ def mj_step_function():
 def raw_data(model: mujoco.MjModel, data: mujoco.MjData) -> RawData:
     """The live views of ``data`` (RuntimeError where mjdata.h's layout does not match the bindings')."""
     names = _pointer_fields()
-    scan = np.frombuffer(ctypes.string_at(data.solver_fwdinv.ctypes.data, SCAN_BYTES), np.uint64)
-    qvel_slots = np.flatnonzero(scan == data.qvel.ctypes.data)   # the first is mjData's own (others lie beyond it)
-    if len(qvel_slots) == 0:
-        raise RuntimeError(f"mujoco {mujoco.__version__}: mjData's qvel pointer not found")
+    # The table follows solver_fwdinv (the last inline array before it) and is len(names) pointers long,
+    # so this many bytes from there lie inside mjData and hold the table's start (qvel: its 4th entry).
+    scan = np.frombuffer(ctypes.string_at(data.solver_fwdinv.ctypes.data, 8 * len(names)), np.uint64)
+    qvel_slots = np.flatnonzero(scan == data.qvel.ctypes.data)
+    if len(qvel_slots) != 1:
+        raise RuntimeError(f"mujoco {mujoco.__version__}: mjData's qvel pointer not found once ({qvel_slots})")
     start = data.solver_fwdinv.ctypes.data + 8 * (int(qvel_slots[0]) - names.index("qvel"))
     pointers = np.ctypeslib.as_array((ctypes.c_uint64 * len(names)).from_address(start))
     for name in ("qpos", "qvel", "ctrl", "site_xpos", "efc_type", "efc_id", "efc_force"):
