@@ -10,59 +10,18 @@ of its model; this module only sequences them. Every argument is a named record.
 
 from __future__ import annotations
 
-import ctypes
-from pathlib import Path
 from typing import NamedTuple
 
 import mujoco
 import numpy as np
-from llvmlite import ir
-from numba import njit, types
-from numba.extending import intrinsic
+from numba import njit
 
 from .algebra import rotate_into
+from .mujoco_c import MJ_STEP, call_model_data
 from .patient import patient_tick
 from .safety import watchdog_scan
 from .sensors import handle_forces, sensor_filter
 from .servo import servo_tick
-
-
-def _mujoco_function_address(name: str) -> int:
-    """Address of a function of the MuJoCo library that the Python bindings have loaded (the same
-    shared object, so the same global state; checked by asking it its version)."""
-    folder = Path(mujoco.__file__).parent
-    candidates = sorted(folder.glob("libmujoco.so*")) + sorted(folder.glob("libmujoco*.dylib")) \
-        + sorted(folder.glob("mujoco*.dll"))
-    if not candidates:
-        raise ImportError(f"no MuJoCo shared library next to the bindings in {folder}; the compiled substep "
-                          "loop (simulate_period) calls mj_step from it")
-    library = ctypes.CDLL(str(candidates[0]))
-    library.mj_version.restype = ctypes.c_int
-    if library.mj_version() != mujoco.mj_version():
-        raise ImportError(f"{candidates[0]} is MuJoCo {library.mj_version()}, the bindings are "
-                          f"{mujoco.mj_version()}: the compiled substep loop would call the wrong library")
-    return ctypes.cast(getattr(library, name), ctypes.c_void_p).value
-
-
-MJ_STEP = _mujoco_function_address("mj_step")
-
-
-@intrinsic
-def _call_model_data(typingctx, function, model, data):
-    """Call ``void f(const mjModel*, mjData*)`` at address ``function`` (addresses as integers): a plain
-    C call, so the compiled function caches (a ctypes global would not). The callee writes MjData
-    arrays that the caller holds as NumPy views; that is sound because numba treats the call as opaque
-    and does not mark array arguments noalias (do not compile these kernels with no_alias)."""
-    sig = types.void(types.uintp, types.uintp, types.uintp)
-
-    def codegen(context, builder, signature, args):
-        ptr = ir.IntType(8).as_pointer()
-        fn_type = ir.FunctionType(ir.VoidType(), [ptr, ptr])
-        fn = builder.inttoptr(args[0], fn_type.as_pointer())
-        builder.call(fn, [builder.inttoptr(args[1], ptr), builder.inttoptr(args[2], ptr)])
-        return context.get_dummy_value()
-
-    return sig, codegen
 
 
 class MjViews(NamedTuple):
@@ -180,7 +139,7 @@ def simulate_period(mj, timing, sens_buf, arrivals, q_new, ramps, tick, arms, se
         servo_due = held and i >= timing.servo_phase and (i - timing.servo_phase) % timing.servo_hold == 0
         if servo_due or i == arrivals[0] or i == arrivals[1]:
             servo_tick(i, timing.t0 + i * timing.h, arrivals, q_new, ramps, mj.act, mj.ctrl, held)
-        _call_model_data(mj.step_address, mj.model_address, mj.data_address)
+        call_model_data(mj.step_address, mj.model_address, mj.data_address)
         sens_buf[i] = mj.sensordata
     measured, true, substep, check, value = measure_period(sens_buf, channels, sensing, limits)
     return ticks, measured, true, substep, check, value

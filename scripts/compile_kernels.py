@@ -14,4 +14,8 @@ for env_id in ("BilateralPassive-v0", "BilateralActive-v0", "BilateralSelfCooper
         for _ in range(3):
             env.step(np.zeros(env.action_space.shape, np.float32))
         env.close()
+env = gym.make("IpamHandToMouth-v1")   # the iPAM loop's compiled period (bilateral_env/ipam/loop.py)
+env.reset(seed=0)
+env.step(np.zeros(env.action_space.shape, np.float32))
+env.close()
 print("bilateral_env kernels compiled and cached")

@@ -23,11 +23,12 @@ import mujoco
 import numpy as np
 from numba import njit
 
+from ..mujoco_c import MJ_STEP, call_model_data
 from ..robots import serial_chain_ik
 from .arm_model import newton_ik, orthosis_positions
 from .control import admittance_tick
 from .physics import IpamPhysics
-from .rawdata import mj_step_function, raw_data
+from .rawdata import raw_data
 from .watchdog import (
     EVENT_MODES,
     HARD,
@@ -309,7 +310,7 @@ CUFF_ROWS = 6   # two connect constraints, three rows each
 
 
 @njit(cache=True)
-def run_period(n, mj_step, model_address, data_address, raw, qpos, qvel, ctrl, site_xpos, idx, prescribed, c, k,
+def run_period(n, step_address, model_address, data_address, raw, qpos, qvel, ctrl, site_xpos, idx, prescribed, c, k,
                arm, rik, params, st, log, first):
     """Ticks first .. first + n - 1 of ``log``, each control_tick then mj_step. Returns (tick, event,
     joint, value) of the stop that began (tick -1: none), or tick -2 where the cuffs' constraint rows
@@ -321,7 +322,7 @@ def run_period(n, mj_step, model_address, data_address, raw, qpos, qvel, ctrl, s
                 return -2, NO_EVENT, -1, 0.0
         event, joint, value = control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, idx,
                                            prescribed[i], c, k, arm, rik, params, st, log)
-        mj_step(model_address, data_address)
+        call_model_data(step_address, model_address, data_address)
         if event != NO_EVENT:
             return i, event, joint, value
     return -1, NO_EVENT, -1, 0.0
@@ -339,7 +340,7 @@ def run_ticks(physics: IpamPhysics, state: LoopState, params: LoopParams, prescr
     log.q_prescribed[:] = prescribed
     st, tp = state.arrays(), tick_params(params)
     m, d = physics.model, physics.data
-    fixed = (mj_step_function(), m._address, d._address, raw_data(m, d), d.qpos, d.qvel, d.ctrl, d.site_xpos,
+    fixed = (MJ_STEP, m._address, d._address, raw_data(m, d), d.qpos, d.qvel, d.ctrl, d.site_xpos,
              physics.index, prescribed, np.asarray(damping, float), np.asarray(stiffness, float), physics.arm,
              physics.robot_ik, tp, st, log)
     i = 0

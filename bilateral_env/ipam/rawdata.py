@@ -1,11 +1,11 @@
-"""MjData as a compiled loop reads it: mj_step through ctypes and the constraint rows from the arena.
+"""MjData as a compiled loop reads it: the constraint rows through mjData's own pointers.
 
 The Python bindings hand out a new NumPy view of ``efc_force`` on each access (its rows move in the
 arena as constraints come and go), and each call from Python into a compiled function costs more than
 a tick of this model's physics. So the iPAM loop runs a whole period in one compiled call
-(loop.run_period), which steps MuJoCo itself and reads the constraint rows through mjData's own
-pointers: a live view of mjData's pointer table (its field order from the installed MuJoCo's
-mjdata.h) and of the arena they point into. The layout is verified against the bindings' own views
+(loop.run_period), which steps MuJoCo itself (bilateral_env/mujoco_c.py) and reads the constraint
+rows through mjData's own pointers: a live view of mjData's pointer table (its field order from the
+installed MuJoCo's mjdata.h) and of the arena they point into. The layout is verified against the bindings' own views
 when it is built; a MuJoCo whose layout differs raises instead of reading the wrong memory.
 """
 
@@ -45,17 +45,6 @@ def _pointer_fields() -> tuple[str, ...]:
     body = text[text.index("typedef struct mjData_"):text.index("} mjData;")]
     names = [m.group(1) for m in map(POINTER_FIELD.match, body.splitlines()) if m]
     return tuple(names[names.index(FIRST_POINTER):])
-
-
-@functools.cache
-def mj_step_function():
-    """libmujoco's mj_step(const mjModel*, mjData*) as a ctypes function the compiled loop can call."""
-    lib_path = next(iter(sorted(Path(mujoco.__file__).parent.glob("libmujoco.so*"))), None)
-    if lib_path is None:
-        raise RuntimeError(f"mujoco {mujoco.__version__}: libmujoco.so not found beside the bindings")
-    fn = ctypes.CDLL(str(lib_path)).mj_step
-    fn.argtypes, fn.restype = [ctypes.c_void_p, ctypes.c_void_p], None
-    return fn
 
 
 def raw_data(model: mujoco.MjModel, data: mujoco.MjData) -> RawData:
