@@ -91,7 +91,9 @@ class IpamEnv(gym.Env):
     - v1 (issue 23): the action's stiffness range for d1, d2 is [0.5, 1] of Table IV's (no longer 1 %);
       the demand's speed is bounded below the watchdog's soft limit (loop.bounded_demand); a stop
       terminates the step it begins in (run to completion there), and ``step`` after it raises
-      ResetNeeded. Every action in the space completes hand-to-mouth on P50M, P05F and P95M.
+      ResetNeeded. All -1, all 0 and uniformly random actions complete hand-to-mouth on P50M, P05F and
+      P95M (tests/test_ipam_learning.py); +-1 alternating every step can still end in a hard stop (a
+      UR5 joint past its speed limit at about 2.3 s on P50M and P95M).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
