@@ -1,5 +1,6 @@
-"""The iPAM envs can be learned on (issue 23): every action of the action space is one the watchdog
-accepts on the hand-to-mouth movement, the bounded demand holds its speed limit, and PPO trains."""
+"""The iPAM envs can be learned on (issue 23): constant extremes, the nominal action and uniformly random
+actions complete the hand-to-mouth movement without a stop, the bounded demand holds its speed limit,
+and PPO trains."""
 
 import gymnasium as gym
 import numpy as np
