@@ -1,6 +1,6 @@
 """``bilateral-bench ipam-report --out DIR``: paper 004's three Table IV cases on the hand-to-mouth movement.
 
-Runs IpamHandToMouth-v0 (P50M) with each case's fixed gains (Table IV), and writes atomically:
+Runs IpamHandToMouth-v1 (P50M) with each case's fixed gains (Table IV), and writes atomically:
 ``report.md`` (joint RMS tracking errors per case, peaks, steps/s), ``cyclograms.png`` (shoulder
 flexion vs elbow flexion, 004 Fig. 6) and ``results.json``. Errors: true arm coordinates (MuJoCo)
 minus the prescribed movement, per 500 Hz tick, RMS over the movement, mm (d1, d2) and deg.
@@ -26,7 +26,8 @@ FIG6_SHAPE = ("004 Fig. 6 (text, V): case 2's cyclogram is shifted left and comp
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True, help="output folder (each file written atomically)")
-    parser.add_argument("--env-id", default="IpamHandToMouth-v0")
+    parser.add_argument("--env-id", default="IpamHandToMouth-v1",
+                        help="an iPAM env id (bilateral_env.IPAM_IDS: the P50M, P05F and P95M arms)")
     parser.add_argument("--movement-file", type=Path, default=None,
                         help="a Movement YAML to run instead of the committed hand-to-mouth recording")
 
@@ -109,11 +110,19 @@ def markdown(results: list[dict], env_id: str, movement) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
+    import bilateral_env
+    from bilateral_env.config import UserError
     from bilateral_env.ipam.movement import Movement
 
+    if args.env_id not in bilateral_env.IPAM_IDS:
+        raise UserError(f"--env-id {args.env_id!r} is not an iPAM env id; one of {sorted(bilateral_env.IPAM_IDS)}")
     check_output_dir(args.out, "--out")
     movement = Movement.load(args.movement_file)
-    results = [run_case(args.env_id, case, movement) for case in (1, 2, 3, "fuzzy")]
+    results = []
+    for case in (1, 2, 3, "fuzzy"):
+        print(f"{args.env_id}: {'Table IV case ' + str(case) if case != 'fuzzy' else 'the fuzzy scheduler'} on "
+              f"{movement.name} ...", flush=True)
+        results.append(run_case(args.env_id, case, movement))
     # Every file made first, then each written atomically into --out, beside whatever else the folder
     # holds (the folder is never replaced): a failure while making them leaves the old report whole.
     plain = [{k: v for k, v in r.items() if not isinstance(v, np.ndarray)} for r in results]

@@ -141,12 +141,19 @@ def search(families: Sequence[str], out: Path, workers: int = 2, sweeps: int = 1
     return document
 
 
+RESULTS_DIR = Path("results") / "references"   # where a search writes unless --out names another file
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--families", nargs="+", default=list(FAMILIES), choices=list(FAMILIES))
+    parser.add_argument("--families", nargs="+", default=list(FAMILIES), choices=list(FAMILIES),
+                        help=f"the episode families to search (default all: {' '.join(FAMILIES)}); a partial search "
+                             "keeps the other families of the --out file")
     parser.add_argument("--out", type=Path, default=None,
-                        help="references file (default: the package's references.yaml, or references_v2.yaml "
-                             "with --patient v2)")
-    parser.add_argument("--workers", type=int, default=2)
+                        help="the YAML written (default results/references/references.yaml, with --patient v2 "
+                             "references_v2.yaml); the benchmark reads the package's "
+                             f"{CONFIG_DIR / 'references.yaml'} (v2: references_v2.yaml): name it to replace the "
+                             "committed references")
+    parser.add_argument("--workers", type=int, default=2, help="worker processes scoring candidates (default 2)")
     parser.add_argument("--sweeps", type=int, default=1, help="coordinate-descent sweeps over the oracle's states")
     parser.add_argument("--patient", choices=("v1", "v2"), default="v1",
                         help="v1: the adaptive patient's grid and coordinate descent; v2: the spastic patient's "
@@ -159,19 +166,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="v2: CMA-ES generations of the best_fixed and the oracle search")
 
 
+def output_path(args: argparse.Namespace) -> Path:
+    """--out, or by default the results folder's file of the patient (never the package's own)."""
+    return args.out or RESULTS_DIR / ("references_v2.yaml" if args.patient == "v2" else "references.yaml")
+
+
 def main(args: argparse.Namespace) -> int:
+    out = output_path(args)
+    check_output_file(out, "--out")
     if args.patient == "v2":
         from benchmarks import spastic_search
 
-        out = args.out or spastic_search.DEFAULT_OUT
-        check_output_file(out, "--out")
         budgets = {kind: spastic_search.Budget(popsize=p, generations=g)
                    for kind, p, g in zip(spastic_search.KINDS, args.popsize, args.generations)}
         spastic_search.search(args.families, out, args.checkpoints, budgets, args.workers)
         print(f"wrote {out}")
         return 0
-    out = args.out or CONFIG_DIR / "references.yaml"
-    check_output_file(out, "--out")
     search(args.families, out, args.workers, args.sweeps)
     print(f"wrote {out}")
     return 0

@@ -54,8 +54,9 @@ def patch_oracle(mp, better):
     """Make 'oracle' the FakeOracle acting as ``better[family]``, for the benchmark's in-process episodes."""
     real = runner.load_policy
 
-    def load(spec, family=None):
-        return FakeOracle(-1.0 if better[family] == "limp" else 1.0) if spec == "oracle" else real(spec, family)
+    def load(spec, family=None, patient="v1"):
+        return (FakeOracle(-1.0 if better[family] == "limp" else 1.0) if spec == "oracle"
+                else real(spec, family, patient))
 
     mp.setattr(runner, "load_policy", load)
     mp.setattr(bench, "load_policy", load)
