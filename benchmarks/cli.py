@@ -30,6 +30,8 @@ SUBCOMMANDS = {
     "reproduce": ("benchmarks.reproduce", "evaluate the fuzzy baseline on the paper's design, then report"),
     "record": ("benchmarks.record", "record an episode to a rerun .rrd file or an mp4 video"),
     "train": ("agents.train", "train a learned gain scheduler with Stable-Baselines3"),
+    "probe": ("agents.probe", "how well observation history predicts the oracle's state (learnability)"),
+    "distill": ("agents.distill", "distil the privileged oracle into an observation-only student (DAgger)"),
     "train-sweep": ("agents.sweep", "configs x training seeds of train runs, one after another or on Ray"),
     "training-modes": ("benchmarks.training_report", "002's unilateral vs bilateral training and 12-session programme"),
     "compare": ("benchmarks.compare", "compare baselines and trained agents on held-out subjects"),

@@ -18,6 +18,13 @@ Observation (45 values), per robot role (21 values each, master first)::
     stiffness  3  current K per axis, N/m
 
 followed by the phase block (3 values): sin and cos of the exercise phase, and t / T.
+
+Observation v2 (63 values, the env's ``observation="v2"``): v1's 45 followed by, per role (9 each,
+master first; bilateral_env/signal_history.py)::
+
+    velocity    3  measured handle velocity, m/s (the slave's in the master's exercise frame)
+    force_slow  3  the force low-passed over 1 s, N
+    dforce_rms  3  the RMS of its rate over 1 s, N/s
 """
 
 from __future__ import annotations
@@ -49,11 +56,44 @@ def obs_slice(role: str, field: str) -> slice:
 PHASE_SLICE = slice(N_ROLES * ROLE_OBS_SIZE, OBS_SIZE)
 
 
+class ObservationLayout:
+    """One version of the flat observation: per-role blocks of ``role_fields`` (3 axes each), the phase
+    block, then per-role blocks of ``extra_fields``; version v1 has no extra fields (the 45 above)."""
+
+    def __init__(self, version: str, extra_fields: tuple[str, ...] = ()) -> None:
+        self.version = version
+        self.extra_fields = extra_fields
+        self.size = OBS_SIZE + N_ROLES * len(extra_fields) * N_AXES
+
+    def slice(self, role: str, field: str) -> slice:
+        """Slice of ``field`` of ``role`` (one of ROLES) in this version's flat observation."""
+        if field in ROLE_FIELDS:
+            return obs_slice(role, field)
+        if field not in self.extra_fields:
+            raise ValueError(f"observation {self.version} has no field {field!r}; fields: "
+                             f"{[*ROLE_FIELDS, *self.extra_fields]}")
+        start = OBS_SIZE + (ROLES.index(role) * len(self.extra_fields) + self.extra_fields.index(field)) * N_AXES
+        return slice(start, start + N_AXES)
+
+
+OBSERVATIONS = {"v1": ObservationLayout("v1"),
+                "v2": ObservationLayout("v2", ("velocity", "force_slow", "dforce_rms"))}
+
+
+OBSERVATION_SIZES = tuple(o.size for o in OBSERVATIONS.values())
+
+
+def observation_layout(version: str) -> ObservationLayout:
+    if version not in OBSERVATIONS:
+        raise ValueError(f"unknown observation version {version!r}; valid: {sorted(OBSERVATIONS)}")
+    return OBSERVATIONS[version]
+
+
 def obs_field(obs: np.ndarray, field: str) -> np.ndarray:
     """``field`` of both robots, shape ``obs.shape[:-1] + (2, 3)``; works on a batch of observations."""
     obs = np.asarray(obs)
-    if obs.shape[-1] != OBS_SIZE:
-        raise ValueError(f"observation has {obs.shape[-1]} values, the layout has {OBS_SIZE}")
+    if obs.shape[-1] not in OBSERVATION_SIZES:   # every version begins with v1's fields
+        raise ValueError(f"observation has {obs.shape[-1]} values, the layouts have {OBSERVATION_SIZES}")
     return np.stack([obs[..., obs_slice(role, field)] for role in ROLES], axis=-2)
 
 

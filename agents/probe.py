@@ -1,0 +1,341 @@
+"""``bilateral-bench probe``: how much of the oracle's state an observation-only policy can know (issue 21, item 1).
+
+    bilateral-bench probe --family active [--windows 1 4 16] [--observations v1 v2] --out DIR
+                          [--driver best_fixed] [--train-seeds 100 101] [--test-seeds 0 1] [--stages 5 6]
+
+Learnability is measured before any training (DESIGN.md, "The benchmark's objective"). A non-privileged
+driver (the family's best fixed gains) runs the episodes; at every step the probe records the
+observation and the state the oracle reads from the info (``oracle.observe(info); oracle.state``: one
+state name per arm, master then slave, whatever states the oracle has). Classifiers then predict each
+arm's state from the last 1, 4 or 16 observations (agents/history.py: the gain fields, the driver's
+own action, left out; oldest first):
+
+- a linear probe: multinomial logistic regression on standardised features (Alain & Bengio 2016's
+  linear probes), the floor of what is plainly in the observation;
+- gradient boosting (scikit-learn's HistGradientBoostingClassifier), what a nonlinear reader finds.
+
+Both are trained on the training patients (S1-S7) and scored on held-out patients (S8-S10) with
+disjoint seeds: a seed draws the patient's intention schedule whatever the subject, so with shared
+seeds the exercise's clock (``progress``) gives the schedule away. Scores: balanced accuracy (the mean
+of the per-state recalls; chance is 1 / the number of states the arm shows) and each state's recall
+with what it is mostly mistaken for. Classes are not reweighted (scikit-learn's defaults).
+
+Outputs under ``--out``: ``episodes/<name>.npz`` (one per episode, written atomically, reused by a
+rerun: the collection resumes), ``summary.json`` and ``report.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from benchmarks.atomic import atomic_path, atomic_write_bytes, check_output_dir
+from bilateral_env import BRUNNSTROM_STAGES, FAMILIES, layout
+from bilateral_env.config import UserError
+
+from .history import check_frames, observation_columns, observation_features, stack_windows
+
+TRAIN_SUBJECTS = ("S1", "S2", "S3", "S4", "S5", "S6", "S7")   # issue 5: S1-S7 train, S8-S10 evaluate
+HELD_OUT_SUBJECTS = ("S8", "S9", "S10")
+MODELS = ("linear", "boosting")
+RANDOM_STATE = 0
+
+
+@dataclass(frozen=True)
+class Split:
+    """The patients and seeds of one side of the probe; an episode per subject x stage x seed, the
+    family's env ids alternating by seed as in the benchmark (even seeds the first id)."""
+
+    subjects: tuple[str, ...]
+    stages: tuple[int, ...]
+    seeds: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class ProbeEpisode:
+    family: str
+    env_id: str
+    subject: str
+    stage: int
+    seed: int
+    driver: str
+    observation: str
+    max_steps: int | None
+
+    @property
+    def name(self) -> str:
+        cut = "" if self.max_steps is None else f"_n{self.max_steps}"
+        return (f"{self.family}_{self.env_id}_{self.subject}_stage{self.stage}_seed{self.seed}_{self.driver}_"
+                f"{self.observation}{cut}")
+
+
+def check_splits(train: Split, test: Split, allow_shared_seeds: bool = False) -> None:
+    """ValueError where the splits share a subject, or a seed (unless ``allow_shared_seeds``, for the
+    check that the clock gives a shared seed's schedule away), or hold a stage that is not Brunnstrom's."""
+    for name, split in (("train", train), ("test", test)):
+        if not (split.subjects and split.stages and split.seeds):
+            raise ValueError(f"the {name} split needs subjects, stages and seeds")
+        bad = [s for s in split.stages if s not in BRUNNSTROM_STAGES]
+        if bad:
+            raise ValueError(f"{name} stages {bad} are not Brunnstrom stages {BRUNNSTROM_STAGES}")
+    shared_subjects = sorted(set(train.subjects) & set(test.subjects))
+    if shared_subjects:
+        raise ValueError(f"subjects {shared_subjects} are in both splits; held-out patients must not be trained on")
+    shared_seeds = sorted(set(train.seeds) & set(test.seeds))
+    if shared_seeds and not allow_shared_seeds:
+        raise ValueError(f"seeds {shared_seeds} are in both splits: a seed draws the patient's schedule, "
+                         "so the clock would give it away; keep the seeds apart")
+
+
+def split_episodes(family: str, split: Split, driver: str, observation: str,
+                   max_steps: int | None = None) -> list[ProbeEpisode]:
+    env_ids = FAMILIES[family]
+    return [ProbeEpisode(family, env_ids[seed % len(env_ids)], subject, stage, seed, driver, observation, max_steps)
+            for subject in split.subjects for stage in split.stages for seed in split.seeds]
+
+
+# ------------------------------------------------------------------------------------- collection
+
+def run_probe_episode(episode: ProbeEpisode) -> dict[str, np.ndarray]:
+    """The episode's observations (T+1, obs size; the reset's first) and the oracle's state per arm at
+    each of them (T+1, 2), under the driver (a privileged driver, the oracle, observes as in a rollout)."""
+    import gymnasium as gym
+
+    from benchmarks.rollout import load_policy
+    from controllers.references import make_reference
+
+    oracle = make_reference("oracle", episode.family)
+    driver = load_policy(episode.driver, episode.family)
+    kwargs = {} if episode.observation == "v1" else {"observation": episode.observation}
+    env = gym.make(episode.env_id, subject=episode.subject, stage=episode.stage, max_episode_steps=episode.max_steps,
+                   **kwargs)
+    observe = driver.observe if getattr(driver, "privileged", False) else None
+    try:
+        obs, info = env.reset(seed=episode.seed)
+        observations, states, state, start = [], [], None, np.ones(1, dtype=bool)
+        while True:
+            oracle.observe(info)
+            observations.append(obs)
+            states.append(list(oracle.state))
+            if observe is not None:
+                observe(info)
+            action, state = driver.predict(obs, state=state, episode_start=start, deterministic=True)
+            start = np.zeros(1, dtype=bool)
+            obs, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+    finally:
+        env.close()
+    # The state after the last step has no step to act on; it is recorded with its observation all the
+    # same, as the oracle would read it.
+    oracle.observe(info)
+    observations.append(obs)
+    states.append(list(oracle.state))
+    return {"obs": np.array(observations, dtype=np.float32), "state": np.array(states, dtype=str)}
+
+
+def collect(episodes: Sequence[ProbeEpisode], out_dir: Path, log: Any = None) -> list[dict[str, np.ndarray]]:
+    """Each episode's record, from ``out_dir/episodes/<name>.npz`` where a previous run left it,
+    otherwise run and saved there (atomically: an interrupted collection resumes)."""
+    records = []
+    for episode in episodes:
+        path = out_dir / "episodes" / f"{episode.name}.npz"
+        if not path.is_file():
+            start = time.perf_counter()
+            record = run_probe_episode(episode)
+            with atomic_path(path) as tmp:
+                np.savez_compressed(tmp, **record)
+            if log is not None:
+                print(f"{episode.name}: {len(record['obs'])} steps, {time.perf_counter() - start:.1f} s", file=log)
+        with np.load(path) as data:
+            records.append({"obs": data["obs"], "state": data["state"]})
+    return records
+
+
+def design_matrix(records: Sequence[dict[str, np.ndarray]], observation: str, keep_gains: bool, frames: int) -> tuple[
+        np.ndarray, np.ndarray]:
+    """Features (rows of every episode's windows, :func:`agents.history.stack_windows`) and the states
+    (rows, 2 arms); windows never reach across episodes."""
+    features = [stack_windows(observation_features(r["obs"], observation, keep_gains), frames) for r in records]
+    return np.concatenate(features), np.concatenate([r["state"] for r in records])
+
+
+# ------------------------------------------------------------------------------------- classifiers
+
+def make_classifier(model: str):
+    from sklearn.ensemble import HistGradientBoostingClassifier
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    if model == "linear":
+        return make_pipeline(StandardScaler(), LogisticRegression(max_iter=2000))
+    if model == "boosting":
+        return HistGradientBoostingClassifier(random_state=RANDOM_STATE)
+    raise ValueError(f"unknown probe model {model!r}; valid: {list(MODELS)}")
+
+
+def state_scores(truth: np.ndarray, predicted: np.ndarray) -> dict[str, Any]:
+    """Balanced accuracy over the states that ``truth`` holds, each state's recall and support, and what
+    each state is most often mistaken for (None where it never is)."""
+    states = sorted(set(truth.tolist()))
+    per_state = {}
+    for s in states:
+        mask = truth == s
+        wrong = predicted[mask & (predicted != s)]
+        values, counts = np.unique(wrong, return_counts=True)
+        per_state[s] = {"recall": float(np.mean(predicted[mask] == s)), "support": int(mask.sum()),
+                        "mostly_read_as": str(values[np.argmax(counts)]) if len(values) else None}
+    return {"balanced_accuracy": float(np.mean([v["recall"] for v in per_state.values()])),
+            "chance": 1.0 / len(states), "states": per_state}
+
+
+def fit_and_score(model: str, train: tuple[np.ndarray, np.ndarray], test: tuple[np.ndarray, np.ndarray],
+                  arm: int) -> dict[str, Any]:
+    """One classifier of arm ``arm``'s state, fitted on ``train`` and scored on ``test`` (features, states)."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(1):   # the machine's cores are shared: one thread, as the env runs
+        classifier = make_classifier(model).fit(train[0], train[1][:, arm])
+        predicted = classifier.predict(test[0])
+    return state_scores(test[1][:, arm], np.asarray(predicted))
+
+
+@dataclass(frozen=True)
+class ProbeSettings:
+    family: str
+    windows: tuple[int, ...]
+    observations: tuple[str, ...]
+    driver: str
+    train: Split
+    test: Split
+    max_steps: int | None = None
+    keep_gains: bool = False
+    allow_shared_seeds: bool = False
+    models: tuple[str, ...] = MODELS
+
+
+def validate(settings: ProbeSettings) -> None:
+    """UserError naming the first wrong setting, before any episode runs."""
+    try:
+        if settings.family not in FAMILIES:
+            raise ValueError(f"unknown family {settings.family!r}; valid: {list(FAMILIES)}")
+        check_frames(settings.windows)
+        for version in settings.observations:
+            layout.observation_layout(version)
+        unknown = [m for m in settings.models if m not in MODELS]
+        if unknown:
+            raise ValueError(f"unknown probe model(s) {unknown}; valid: {list(MODELS)}")
+        check_splits(settings.train, settings.test, settings.allow_shared_seeds)
+        if settings.max_steps is not None and settings.max_steps < 1:
+            raise ValueError(f"max_steps must be at least 1, got {settings.max_steps}")
+        from benchmarks.rollout import load_policy
+
+        load_policy(settings.driver, settings.family)
+    except (ValueError, FileNotFoundError) as exc:
+        raise UserError(str(exc)) from exc
+
+
+def run_probe(settings: ProbeSettings, out_dir: Path, log: Any = None) -> dict[str, Any]:
+    """Collect the episodes and score every observation version x window x model x arm (module docstring)."""
+    validate(settings)
+    results = {}
+    for version in settings.observations:
+        train = collect(split_episodes(settings.family, settings.train, settings.driver, version,
+                                       settings.max_steps), out_dir, log)
+        test = collect(split_episodes(settings.family, settings.test, settings.driver, version,
+                                      settings.max_steps), out_dir, log)
+        for frames in settings.windows:
+            data_train = design_matrix(train, version, settings.keep_gains, frames)
+            data_test = design_matrix(test, version, settings.keep_gains, frames)
+            for model in settings.models:
+                for arm, role in enumerate(layout.ROLES):
+                    results[f"{version}/{frames}/{model}/{role}"] = fit_and_score(model, data_train, data_test, arm)
+    return {"settings": asdict(settings), "columns": {v: observation_columns(v, settings.keep_gains).tolist()
+                                                      for v in settings.observations},
+            "results": results}
+
+
+# ------------------------------------------------------------------------------------- report
+
+def report_markdown(summary: dict[str, Any]) -> str:
+    s = summary["settings"]
+    lines = [f"# Learnability probe: {s['family']} family", "",
+             f"Driver `{s['driver']}`; train {', '.join(s['train']['subjects'])} x stages {s['train']['stages']} "
+             f"x seeds {s['train']['seeds']}; held out {', '.join(s['test']['subjects'])} x stages "
+             f"{s['test']['stages']} x seeds {s['test']['seeds']}; gains "
+             f"{'kept' if s['keep_gains'] else 'left out'}; max_steps {s['max_steps']}.", "",
+             "Balanced accuracy on the held-out episodes (chance in brackets), then each state's recall "
+             "(-> what it is mostly read as).", "",
+             "| observation | window | model | arm | balanced accuracy | recall per state |",
+             "|---|---|---|---|---|---|"]
+    for key, r in summary["results"].items():
+        version, frames, model, role = key.split("/")
+        recalls = ", ".join(f"{state} {v['recall']:.2f}" + (f" (-> {v['mostly_read_as']})" if v['mostly_read_as']
+                                                              and v['recall'] < 0.5 else "")
+                            for state, v in r["states"].items())
+        lines.append(f"| {version} | {frames} | {model} | {role} | {r['balanced_accuracy']:.3f} "
+                     f"({r['chance']:.2f}) | {recalls} |")
+    lines += _gain_table(summary)
+    return "\n".join(lines) + "\n"
+
+
+def _gain_table(summary: dict[str, Any]) -> list[str]:
+    """Where two observation versions were probed: the second's gain over the first, per state."""
+    versions = summary["settings"]["observations"]
+    if len(versions) < 2:
+        return []
+    base, new = versions[0], versions[-1]
+    lines = ["", f"## {new} against {base}: recall gained per state", "",
+             "| window | model | arm | balanced accuracy | per state |", "|---|---|---|---|---|"]
+    for key, r in summary["results"].items():
+        version, frames, model, role = key.split("/")
+        if version != base or f"{new}/{frames}/{model}/{role}" not in summary["results"]:
+            continue
+        other = summary["results"][f"{new}/{frames}/{model}/{role}"]
+        per_state = ", ".join(f"{state} {other['states'][state]['recall'] - v['recall']:+.2f}"
+                              for state, v in r["states"].items() if state in other["states"])
+        lines.append(f"| {frames} | {model} | {role} | {r['balanced_accuracy']:.3f} -> "
+                     f"{other['balanced_accuracy']:.3f} ({other['balanced_accuracy'] - r['balanced_accuracy']:+.3f}) | "
+                     f"{per_state} |")
+    return lines
+
+
+# ------------------------------------------------------------------------------------- command line
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--family", default="active", help=f"episode family, one of {list(FAMILIES)}")
+    parser.add_argument("--windows", type=int, nargs="+", default=[1, 4, 16], help="window lengths, steps")
+    parser.add_argument("--observations", nargs="+", default=["v1"], help="observation versions (layout.py)")
+    parser.add_argument("--driver", default="best_fixed", help="the policy that drives the episodes")
+    parser.add_argument("--train-seeds", type=int, nargs="+", default=[100, 101])
+    parser.add_argument("--test-seeds", type=int, nargs="+", default=[0, 1])
+    parser.add_argument("--stages", type=int, nargs="+", default=[5, 6], help="Brunnstrom stages of both splits")
+    parser.add_argument("--max-steps", type=int, default=None, help="cut episodes short (tests)")
+    parser.add_argument("--keep-gains", action="store_true", help="keep the gain fields (a check, not a probe)")
+    parser.add_argument("--allow-shared-seeds", action="store_true", help="let the splits share seeds (a check)")
+    parser.add_argument("--out", required=True, help="output folder")
+
+
+def main(args: argparse.Namespace) -> int:
+    import sys
+
+    out = check_output_dir(args.out, "--out")
+    settings = ProbeSettings(args.family, tuple(args.windows), tuple(args.observations), args.driver,
+                             Split(TRAIN_SUBJECTS, tuple(args.stages), tuple(args.train_seeds)),
+                             Split(HELD_OUT_SUBJECTS, tuple(args.stages), tuple(args.test_seeds)),
+                             args.max_steps, args.keep_gains, args.allow_shared_seeds)
+    start = time.perf_counter()
+    summary = run_probe(settings, out, log=sys.stderr)
+    summary["wall_s"] = time.perf_counter() - start
+    atomic_write_bytes(out / "summary.json", json.dumps(summary, indent=1).encode())
+    atomic_write_bytes(out / "report.md", report_markdown(summary).encode())
+    print(report_markdown(summary))
+    return 0

@@ -1,0 +1,91 @@
+"""The learnability probe (agents/probe.py): its input leaves the driver's gains out, its windows run
+in time order, its splits keep seeds apart, and bad input is one line with exit code 2."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from agents import probe
+from agents.history import Window, observation_columns, stack_windows
+from benchmarks import cli
+from bilateral_env import layout
+
+
+def test_windows_stack_oldest_first_and_pad_with_the_first_row():
+    x = np.arange(12, dtype=np.float64).reshape(4, 3)   # 4 steps of 3 features
+    w = stack_windows(x, 3)
+    assert w.shape == (4, 9)
+    np.testing.assert_array_equal(w[0], np.concatenate([x[0], x[0], x[0]]))
+    np.testing.assert_array_equal(w[1], np.concatenate([x[0], x[0], x[1]]))
+    np.testing.assert_array_equal(w[3], np.concatenate([x[1], x[2], x[3]]))
+    np.testing.assert_array_equal(stack_windows(x, 1), x)
+
+
+def test_the_online_window_equals_the_offline_stack():
+    x = np.random.default_rng(0).normal(size=(7, 5)).astype(np.float32)
+    window, online = Window(4, x[0]), [None] * 7
+    online[0] = window.flat()
+    for t in range(1, 7):
+        window.push(x[t])
+        online[t] = window.flat()
+    np.testing.assert_array_equal(np.array(online), stack_windows(x, 4))
+
+
+def test_the_columns_leave_out_exactly_both_arms_gains():
+    columns = set(observation_columns("v1").tolist())
+    gains = {i for role in layout.ROLES for f in ("damping", "stiffness")
+             for i in range(layout.OBS_SIZE)[layout.obs_slice(role, f)]}
+    assert len(gains) == 12 and not columns & gains
+    assert columns | gains == set(range(layout.OBS_SIZE))
+    assert len(observation_columns("v1", keep_gains=True)) == layout.OBS_SIZE
+
+
+def split(subjects, seeds):
+    return probe.Split(tuple(subjects), (5,), tuple(seeds))
+
+
+def test_splits_must_keep_subjects_and_seeds_apart():
+    probe.check_splits(split(["S1"], [100]), split(["S8"], [0]))
+    with pytest.raises(ValueError, match=r"seeds \[0\] are in both splits"):
+        probe.check_splits(split(["S1"], [0, 100]), split(["S8"], [0]))
+    probe.check_splits(split(["S1"], [0]), split(["S8"], [0]), allow_shared_seeds=True)
+    with pytest.raises(ValueError, match=r"subjects \['S8'\] are in both splits"):
+        probe.check_splits(split(["S8"], [100]), split(["S8"], [0]), allow_shared_seeds=True)
+
+
+def test_balanced_accuracy_is_the_mean_recall():
+    truth = np.array(["rest"] * 8 + ["hold"] * 2)
+    predicted = np.array(["rest"] * 8 + ["rest", "hold"])
+    scores = probe.state_scores(truth, predicted)
+    assert scores["balanced_accuracy"] == pytest.approx((1.0 + 0.5) / 2)
+    assert scores["states"]["hold"] == {"recall": 0.5, "support": 2, "mostly_read_as": "rest"}
+    assert scores["chance"] == 0.5
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--windows", "0"], "windows must be distinct step counts >= 1"),
+    (["--train-seeds", "0", "--test-seeds", "0"], "are in both splits"),
+    (["--family", "nope"], "unknown family 'nope'"),
+    (["--observations", "v9"], "unknown observation version 'v9'"),
+])
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):
+    assert cli.main(["probe", *argv, "--out", str(tmp_path / "out")]) == cli.EXIT_USER_ERROR
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("bilateral-bench probe: error: ") and message in err[0], err
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_oracles_own_gains_give_its_state_away(tmp_path):
+    """With the oracle driving, a linear probe on one observation reads the slave arm's state from the
+    gains the oracle set; with the gains left out it reads much less (issue 21: 0.91-0.97 against
+    0.35-0.44 on full episodes). Here the first 300 steps of 6 training and 2 held-out episodes (here:
+    0.83 against 0.68)."""
+    train = probe.Split(("S1",), (5,), tuple(range(100, 106)))
+    test = probe.Split(("S8",), (5,), (0, 1))
+    common = dict(family="active", windows=(1,), observations=("v1",), driver="oracle", train=train, test=test,
+                  max_steps=300, models=("linear",))
+    kept = probe.run_probe(probe.ProbeSettings(**common, keep_gains=True), tmp_path)["results"]["v1/1/linear/slave"]
+    left_out = probe.run_probe(probe.ProbeSettings(**common), tmp_path)["results"]["v1/1/linear/slave"]
+    assert kept["balanced_accuracy"] > 0.78
+    assert left_out["balanced_accuracy"] < kept["balanced_accuracy"] - 0.1
