@@ -24,6 +24,7 @@ from .patient import Behaviour, PatientConfig, PatientModel, spasm_dofs
 from .physics import Configs, Physics, default_configs
 from .protocols import BEHAVIOURS, Protocol, get_protocol
 from .rendering import OffscreenRenderer, check_human_rendering
+from .signal_history import ForceHistory
 from .swivel import transmission_sign
 from .training import TrainingSetup
 from .trajectories import episode_steps, exercise_duration
@@ -89,6 +90,8 @@ class BilateralRehabEnv(gym.Env):
       = RT + c dp_m + dp_s; c = 1 is 000 eq. 7. ``gravity_support``: s in [0, 1] (default 0), the share
       of the arm's weight not carried by the patient that the system compensates (002 2.3.4).
       ``session``: 1..12 sets both by 002's programme (1.0 falling 0.1 per session to 0).
+    - ``observation``: "v1" (default, 45 values) or "v2" (63: v1 followed by each handle's measured
+      velocity and a 1 s force history, layout.py; issue 21's learnability probe).
     - ``render_mode``: None, "rgb_array" (480 x 640 x 3 uint8 frames from a camera framed on both robots,
       both handles and the patient; headless, the first frame switches MuJoCo to OSMesa where no
       display exists and MUJOCO_GL is unset) or "human" (MuJoCo's viewer window; RuntimeError at
@@ -147,6 +150,8 @@ class BilateralRehabEnv(gym.Env):
     - The benchmark's score replaces the composite exp(-e) score (issue 11); the action's gain range
       widens (geometric map); the hand impedance has an undelayed intrinsic share.
     - v1: the adaptive patient (``behaviour="adaptive"``), the benchmark's ids.
+    - ``observation="v2"`` (opt-in; the default v1 keeps every rollout bit-identical): handle velocity,
+      low-passed force and the RMS of the force rate beside v1's fields.
     - v0 and v1, interface only (issue 14; rollouts bit-identical): the env truncates at its exercise's
       end instead of a registered TimeLimit (``env.spec.max_episode_steps`` is None; the length is
       ``env.unwrapped.n_nominal``), ``step`` before ``reset`` raises ResetNeeded, "human" rendering
@@ -160,7 +165,8 @@ class BilateralRehabEnv(gym.Env):
                  stage: int | None = None, master: str = "ur10", patient: dict[str, Any] | None = None,
                  behaviour: str = "paper", control_rate: float = 10.0, servo_rate: float = 500.0,
                  mode: str = "bilateral", coupling: float | None = None, gravity_support: float | None = None,
-                 session: int | None = None, render_mode: str | None = None, configs: Configs | None = None):
+                 session: int | None = None, render_mode: str | None = None, configs: Configs | None = None,
+                 observation: str = "v1"):
         self.protocol = get_protocol(protocol)
         self.options = opts = EnvOptions.validated(self.protocol, exercise, subject, stage, master, behaviour,
                                                    control_rate, servo_rate)
@@ -184,7 +190,9 @@ class BilateralRehabEnv(gym.Env):
         self.reference_path = self._reference_at(np.arange(self.n_nominal + 1) * self.dt)
         self.physics.place_at_start(self.reference_path[0], self.mirror.to_slave(self.reference_path[0]))
         self.admittance = AdmittanceState()
-        self.observation_space = spaces.Box(-np.inf, np.inf, (layout.OBS_SIZE,), np.float32)
+        self.obs_layout = layout.observation_layout(observation)   # ValueError for an unknown version
+        self.force_history = ForceHistory(self.dt)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (self.obs_layout.size,), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (layout.ACTION_SIZE,), np.float32)
         self.step_count: int | None = None   # None until the first reset
         self._renderer = None
@@ -268,6 +276,7 @@ class BilateralRehabEnv(gym.Env):
         self.force_true = np.zeros((2, 3))
         self.desired = np.stack([self.reference_path[0]] * 2)   # (master's, slave's before the mirror map)
         self.handle_history: list[np.ndarray] = []   # the last 4 post-step handle positions, master's frame
+        self.force_history.reset()
         self.patient.start(self.physics.hand_positions())
         self.physics.start_servo(self.q_target)
 
@@ -290,6 +299,7 @@ class BilateralRehabEnv(gym.Env):
         self.q_target_previous, self.q_target = self.q_target, q_new
         self.dforce_obs = (result.force_measured - self.force_obs) / self.dt
         self.force_obs, self.force_true, stop = result.force_measured, result.force_true, result.stop
+        self.force_history.update(self.force_obs, self.dforce_obs)
         self.step_count = k
         signals = self._signals()
         # The first post-step sample stands for the ones before it, as metrics.backward_jerk pads the
@@ -346,7 +356,7 @@ class BilateralRehabEnv(gym.Env):
     def _observation(self, signals: dict[str, np.ndarray]) -> np.ndarray:
         """The layout.py observation, written field by field into a fresh float32 array (a copy)."""
         measured = np.stack([signals["master"], signals["slave_mapped"]])
-        obs = np.empty(layout.OBS_SIZE, np.float32)
+        obs = np.empty(self.obs_layout.size, np.float32)
         per_role = obs[:layout.PHASE_SLICE.start].reshape(2, -1)   # (2, 21) in layout.ROLE_FIELDS order
         fields = (self.force_obs, self.dforce_obs, self.admittance.dp, self.admittance.dv,
                   self.desired - measured, self.damping, self.stiffness)
@@ -354,6 +364,11 @@ class BilateralRehabEnv(gym.Env):
             per_role[:, 3 * j:3 * j + 3] = field
         phase = 2 * np.pi * self.step_count / max(self.n_nominal, 1)
         obs[layout.PHASE_SLICE] = (math.sin(phase), math.cos(phase), self.step_count / self.n_nominal)
+        extra = {"velocity": signals["velocity"], "force_slow": self.force_history.force_slow,
+                 "dforce_rms": self.force_history.dforce_rms}
+        for field in self.obs_layout.extra_fields:
+            for r, role in enumerate(layout.ROLES):
+                obs[self.obs_layout.slice(role, field)] = extra[field][r]
         return obs
 
     def _info(self, s: dict[str, np.ndarray], stopped: str | None, terms: dict[str, float] | None) -> dict[str, Any]:
