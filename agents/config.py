@@ -209,3 +209,74 @@ def _check_subjects(where: str, subjects: tuple[str, ...]) -> None:
     unknown = [s for s in subjects if s not in known]
     if unknown:
         raise ConfigError(f"{where}: unknown subject(s) {unknown}; configs/subjects.yaml has {list(known)}")
+
+
+@dataclass(frozen=True)
+class DistillConfig:
+    """One teacher-student distillation run (agents/distill.py): DAgger with a privileged teacher.
+
+    Iteration i collects ``steps_per_iteration`` env steps (all envs together) with, at each step and
+    env, the teacher's action with probability ``beta_decay ** i`` and the student's otherwise (Ross et
+    al. 2011's mixture; iteration 0 is the teacher alone), labels every visited observation with the
+    teacher's action, and trains the student for ``epochs`` on everything collected so far.
+    """
+
+    family: str                        # bilateral_env.FAMILIES: the env ids, and the teacher's table
+    teacher: str                       # a privileged reference of controllers/references.py ("oracle")
+    observation: str                   # the student's observation version (bilateral_env/layout.py)
+    frames: int = field(metadata=bounds(1, 64))   # window of past observations (agents/history.py)
+    keep_gains: bool                   # feed the student its own gains (issue 21: leave them out)
+    seed: int = field(metadata=bounds(0))
+    n_envs: int = field(metadata=bounds(1, 8))   # DummyVecEnv, stepped in this process
+    iterations: int = field(metadata=bounds(1))
+    steps_per_iteration: int = field(metadata=bounds(1))
+    beta_decay: float = field(metadata=bounds(0.0, 1.0))
+    epochs: int = field(metadata=bounds(1))
+    batch_size: int = field(metadata=bounds(1))
+    learning_rate: float = field(metadata=bounds(0.0, 1.0, open_lo=True))
+    net_arch: tuple[int, ...] = field(metadata=bounds(1))
+    log_std_init: float = field(metadata=bounds(-5.0, 2.0))   # the saved PPO policy's, for fine-tuning
+    torch_threads: int = field(metadata=bounds(1, 64))
+    max_train_minutes: float = field(metadata=bounds(0.0, open_lo=True))   # checked between iterations
+    throughput_steps: int = field(metadata=bounds(0))   # the same VecEnv stepped without learning, first
+    max_episode_steps: int | None = field(metadata=bounds(1))   # cut episodes (tests); null: the exercise
+    population: PopulationConfig
+
+    def __post_init__(self) -> None:
+        from bilateral_env import FAMILIES as BENCHMARK_FAMILIES
+        from bilateral_env import layout
+
+        if self.family not in BENCHMARK_FAMILIES:
+            raise ConfigError(f"family: unknown {self.family!r}; valid are {list(BENCHMARK_FAMILIES)}")
+        if self.teacher != "oracle":
+            raise ConfigError(f"teacher: {self.teacher!r}; the privileged teacher is 'oracle'")
+        if self.observation not in layout.OBSERVATIONS:
+            raise ConfigError(f"observation: unknown version {self.observation!r}; valid are "
+                              f"{sorted(layout.OBSERVATIONS)}")
+        if self.steps_per_iteration % self.n_envs:
+            raise ConfigError(f"steps_per_iteration ({self.steps_per_iteration}) must be a multiple of n_envs "
+                              f"({self.n_envs})")
+        _check_subjects("population.subjects", self.population.subjects)
+
+    @property
+    def env_ids(self) -> tuple[str, ...]:
+        from bilateral_env import FAMILIES as BENCHMARK_FAMILIES
+
+        return BENCHMARK_FAMILIES[self.family]
+
+    @classmethod
+    def load(cls, path: str | Path, overrides: Mapping[str, Any] | None = None) -> DistillConfig:
+        """As :meth:`AgentConfig.load`: a path or a bare name of configs/agents/, dotted overrides."""
+        path = _config_file(path)
+        data = load_yaml(path)
+        for key, value in (overrides or {}).items():
+            if isinstance(data, dict):
+                set_dotted(data, key, value)
+        return from_mapping(cls, data, path.name)
+
+
+def _config_file(path: str | Path) -> Path:
+    path = Path(path)
+    if not path.is_file() and (AGENT_CONFIG_DIR / path.name).is_file() and not path.parent.name:
+        return AGENT_CONFIG_DIR / path.name   # a bare name like "distill_active.yaml"
+    return path

@@ -82,12 +82,19 @@ class LearnedPolicy:
 
     Takes raw env observations (one, or a batch), normalises them with the saved statistics, and returns
     float32 actions in [-1, 1] (SAC squashes, PPO's Gaussian is clipped; the env refuses anything else).
+    A distilled student (agents/distill.py, ``student``: an agents.history.StudentInput) reads a window
+    of past observations of one episode: the window is the ``state`` it returns, to be passed back with
+    the next observation (as benchmarks.rollout does); ``state`` None or ``episode_start`` true starts
+    a new episode's window at ``obs``.
     """
 
-    def __init__(self, model: Any, obs_norm: ObsNormalization | None, residual_scale: float | None) -> None:
+    def __init__(self, model: Any, obs_norm: ObsNormalization | None, residual_scale: float | None,
+                 student: Any = None) -> None:
         self.model = model
         self.obs_norm = obs_norm
         self.residual_scale = residual_scale
+        self.student = student
+        self.observation = "v1" if student is None else student.observation   # the env's observation= to make
         self._fuzzy = None
         if residual_scale is not None:
             from controllers.baselines import make_policy
@@ -97,8 +104,12 @@ class LearnedPolicy:
     def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
         obs = np.asarray(obs, dtype=np.float32)
-        if obs.shape[-1:] != (layout.OBS_SIZE,):
-            raise ValueError(f"observation must end in {layout.OBS_SIZE} values, got shape {obs.shape}")
+        size = layout.observation_layout(self.observation).size
+        if obs.shape[-1:] != (size,):
+            raise ValueError(f"observation must end in {size} values (observation {self.observation}), "
+                             f"got shape {obs.shape}")
+        if self.student is not None:
+            return self._predict_student(obs, state, episode_start, deterministic)
         model_obs = obs if self.obs_norm is None else self.obs_norm.apply(obs)
         action, _ = self.model.predict(model_obs, deterministic=deterministic)
         action = np.clip(action, -1.0, 1.0).astype(np.float32)
@@ -107,16 +118,31 @@ class LearnedPolicy:
         return action, state
 
 
+    def _predict_student(self, obs: np.ndarray, window: Any, episode_start: Any,
+                         deterministic: bool) -> tuple[np.ndarray, Any]:
+        if obs.ndim != 1:
+            raise ValueError(f"a student with a window of past observations takes one observation, got {obs.shape}")
+        if window is None or (episode_start is not None and bool(np.asarray(episode_start).any())):
+            window = self.student.start(obs)
+        else:
+            window.push(self.student.features(obs))
+        model_obs = self.student.normalise(window.flat())
+        action, _ = self.model.predict(model_obs, deterministic=deterministic)
+        return np.clip(action, -1.0, 1.0).astype(np.float32), window
+
+
 def save_agent(model: Any, path: Path, algorithm: str, obs_norm: ObsNormalization | None,
-               residual_scale: float | None, config: dict[str, Any] | None = None) -> None:
-    """Save ``model`` with its agent record, atomically (a reader never sees half a file)."""
+               residual_scale: float | None, config: dict[str, Any] | None = None,
+               student: dict[str, Any] | None = None) -> None:
+    """Save ``model`` with its agent record, atomically (a reader never sees half a file); ``student``
+    is a distilled student's input (agents.history.StudentInput.to_json)."""
     from benchmarks.atomic import atomic_write_bytes
 
     buffer = io.BytesIO()
     model.save(buffer)
     record = {"format": FORMAT_VERSION, "layout": layout_fingerprint(), "algorithm": algorithm,
               "obs_normalization": None if obs_norm is None else obs_norm.to_json(),
-              "residual_scale": residual_scale, "config": config}
+              "residual_scale": residual_scale, "config": config, "student": student}
     with zipfile.ZipFile(buffer, "a") as archive:
         archive.writestr(AGENT_ENTRY, json.dumps(record, indent=1))
     atomic_write_bytes(Path(path), buffer.getvalue())
@@ -134,8 +160,8 @@ def _read_archive(path: Path) -> tuple[list[str], dict[str, Any] | None]:
     return names, record
 
 
-def _check_spaces(path: Path, data: dict[str, Any]) -> None:
-    for name, size in (("observation", layout.OBS_SIZE), ("action", layout.ACTION_SIZE)):
+def _check_spaces(path: Path, data: dict[str, Any], obs_size: int = layout.OBS_SIZE) -> None:
+    for name, size in (("observation", obs_size), ("action", layout.ACTION_SIZE)):
         space = data.get(f"{name}_space")
         shape = getattr(space, "shape", None)
         if shape != (size,):
@@ -164,7 +190,12 @@ def load_agent(path: str | os.PathLike) -> LearnedPolicy:
     from stable_baselines3.common.save_util import load_from_zip_file
 
     data, _, _ = load_from_zip_file(path, device="cpu", print_system_info=False)
-    _check_spaces(path, data)
+    student = None
+    if record is not None and record.get("student") is not None:   # a distilled student's window
+        from .history import StudentInput
+
+        student = StudentInput.from_json(record["student"])
+    _check_spaces(path, data, layout.OBS_SIZE if student is None else student.size)
     _check_record(path, record)
     algorithms = {"ppo": sb3.PPO, "sac": sb3.SAC}
     if record.get("algorithm") not in algorithms:
@@ -172,7 +203,7 @@ def load_agent(path: str | os.PathLike) -> LearnedPolicy:
     model = algorithms[record["algorithm"]].load(path, device="cpu")
     norm = record.get("obs_normalization")
     obs_norm = None if norm is None else ObsNormalization.from_json(norm)
-    return LearnedPolicy(model, obs_norm, record.get("residual_scale"))
+    return LearnedPolicy(model, obs_norm, record.get("residual_scale"), student)
 
 
 

@@ -24,7 +24,7 @@ from bilateral_env.patient import PatientConfig
 
 pytest.importorskip("stable_baselines3")
 
-SHIPPED = sorted(AGENT_CONFIG_DIR.glob("*.yaml"))
+SHIPPED = sorted(p for p in AGENT_CONFIG_DIR.glob("*.yaml") if not p.name.startswith("distill_"))  # DistillConfig
 BASE_PATIENT = PatientConfig.load()
 
 

@@ -1,0 +1,99 @@
+"""Teacher-student distillation (agents/distill.py) on tiny budgets: the student's error to the teacher
+falls, the saved zip reloads to the same actions through load_policy (window and normalisation
+included), and --resume continues a run rather than restarting it."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from agents.config import AGENT_CONFIG_DIR, DistillConfig
+from agents.distill import distill, student_actions
+from agents.history import stack_windows
+from benchmarks import cli
+from benchmarks.rollout import load_policy, rollout
+from bilateral_env.config import ConfigError
+
+TINY = {"frames": 4, "iterations": 3, "steps_per_iteration": 300, "epochs": 30, "batch_size": 64,
+        "net_arch": [64, 64], "throughput_steps": 50, "max_episode_steps": 150, "population.stages": [5]}
+
+
+def tiny(**overrides) -> DistillConfig:
+    return DistillConfig.load("distill_active.yaml", {**TINY, **overrides})
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("distill")
+    return out, distill(tiny(), out)
+
+
+def test_the_students_error_to_the_teacher_falls(run):
+    out, result = run
+    rows = json.loads((out / "checkpoints" / "state.json").read_text())["curve"]
+    assert [r["beta"] for r in rows] == [1.0, 0.5, 0.25]
+    untrained = rows[0]["error_new_before"]   # the initial student on the teacher's own visits
+    assert untrained > 0.1                    # the teacher's gains span [-1, 1]: far from a near-zero mean
+    assert rows[-1]["error_all_after"] < 0.4 * untrained
+    assert rows[-1]["error_new_before"] < 0.6 * untrained   # also on the student's own visits, before fitting them
+    assert result.summary["iterations"] == 3 and result.summary["steps"] == 900
+    assert json.loads((out / "metadata.json").read_text())["steps"] == 900
+
+
+def test_the_saved_student_reloads_to_identical_actions(run):
+    out, result = run
+    policy = load_policy(out / "model.zip")
+    env = gym.make("BilateralActive-v1", subject="S8", stage=5, max_episode_steps=60)
+    episode = rollout(env, policy, seed=0)
+    obs, _ = env.reset(seed=0)   # the same seed and actions replay the episode's observations
+    observations = [obs]
+    for action in episode.actions[:-1]:
+        obs, *_ = env.step(action.astype(np.float32))
+        observations.append(obs)
+    windows = stack_windows(result.student_input.features(np.array(observations)), result.student_input.frames)
+    in_memory = student_actions(result.model.policy, result.student_input, windows)
+    np.testing.assert_allclose(episode.actions, in_memory, atol=1e-6)
+    assert np.ptp(episode.actions, axis=0).max() > 0.05   # the student acted, not one constant
+
+
+def test_resume_continues_the_run(run, tmp_path):
+    full_dir, full = run
+    distill(tiny(iterations=2), tmp_path)
+    before = json.loads((tmp_path / "checkpoints" / "state.json").read_text())["curve"]
+    first_data = tmp_path / "checkpoints" / "data_000.npz"
+    stamp = os.stat(first_data).st_mtime_ns
+    with pytest.raises(FileExistsError, match="pass --resume"):
+        distill(tiny(iterations=3), tmp_path)
+    resumed = distill(tiny(iterations=3), tmp_path, resume=True)
+    assert os.stat(first_data).st_mtime_ns == stamp          # iteration 0 was not collected again
+    state = json.loads((tmp_path / "checkpoints" / "state.json").read_text())
+    assert [r["iteration"] for r in state["curve"]] == [0, 1, 2]
+    assert state["curve"][:2] == before                      # the first two iterations kept as they were
+    # From iteration 2 on the resumed run did what the uninterrupted one did: the same student.
+    probe = np.random.default_rng(0).normal(size=(32, full.student_input.size)).astype(np.float32)
+    np.testing.assert_allclose(student_actions(resumed.model.policy, resumed.student_input, probe),
+                               student_actions(full.model.policy, full.student_input, probe), atol=1e-6)
+    with pytest.raises(ConfigError, match=r"differs from the run's in \['frames'\]"):
+        distill(tiny(iterations=4, frames=2), tmp_path, resume=True)
+
+
+def test_config_rejects_unknown_keys_and_bad_values():
+    assert (AGENT_CONFIG_DIR / "distill_active.yaml").is_file()
+    with pytest.raises(ConfigError, match="framez"):
+        DistillConfig.load("distill_active.yaml", {"framez": 3})
+    with pytest.raises(ConfigError, match="multiple of n_envs"):
+        DistillConfig.load("distill_active.yaml", {"n_envs": 2, "steps_per_iteration": 301})
+    with pytest.raises(ConfigError, match="unknown 'nope'"):
+        DistillConfig.load("distill_active.yaml", {"family": "nope"})
+
+
+def test_bad_config_is_one_line_and_exit_2(tmp_path, capsys):
+    argv = ["distill", "--config", "distill_active.yaml", "--set", "frames=0", "--out", str(tmp_path / "run")]
+    assert cli.main(argv) == cli.EXIT_USER_ERROR
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("bilateral-bench distill: error: ") and "frames" in err[0], err
+    assert not (tmp_path / "run").exists()
