@@ -102,7 +102,8 @@ def make_vec_env(config: DistillConfig, student_input: StudentInput) -> Any:
 
     def make(rank: int):
         def _init() -> gym.Env:
-            env: gym.Env = PopulationEnv(config.env_ids, config.population)
+            kwargs = {} if config.observation == "v1" else {"observation": config.observation}
+            env: gym.Env = PopulationEnv(config.env_ids, config.population, env_kwargs=kwargs)
             if config.max_episode_steps is not None:
                 env = gym.wrappers.TimeLimit(env, config.max_episode_steps)
             return StudentEnv(env, student_input, make_reference(config.teacher, config.family))

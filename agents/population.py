@@ -86,11 +86,12 @@ class PopulationEnv(gym.Wrapper):
     ``np_random`` is the wrapper's own generator (not the inner env's): it draws the env id, the
     patient and the inner env's reset seed. ``reset(seed=s)`` re-seeds it; a reset without a seed
     continues its stream, so a vectorised env's auto-resets stay deterministic. ``info["patient"]``
-    of each reset names the patient drawn.
+    of each reset names the patient drawn. ``env_kwargs`` go to every inner ``gym.make`` (e.g.
+    ``{"observation": "v2"}``), the same for every patient.
     """
 
     def __init__(self, env_ids: Sequence[str], population: PopulationConfig,
-                 base_patient: PatientConfig | None = None) -> None:
+                 base_patient: PatientConfig | None = None, env_kwargs: dict[str, Any] | None = None) -> None:
         if not env_ids:
             raise ValueError("PopulationEnv needs at least one env id")
         from bilateral_env.physics import default_configs  # heavy (MuJoCo) only once an env is built
@@ -99,13 +100,14 @@ class PopulationEnv(gym.Wrapper):
         self.population = population
         self.base_patient = base_patient or PatientConfig.load()
         self._configs = default_configs()  # shared by every inner env: parsed once, not per episode
+        self.env_kwargs = dict(env_kwargs or {})
         self._rng: np.random.Generator | None = None
         first = PatientVariant(population.subjects[0], population.stages[0])
         super().__init__(self._make(self.env_ids[0], first))
         self.current: tuple[str, PatientVariant] = (self.env_ids[0], first)
 
     def _make(self, env_id: str, variant: PatientVariant) -> gym.Env:
-        return gym.make(env_id, configs=self._configs, **variant.env_kwargs())
+        return gym.make(env_id, configs=self._configs, **self.env_kwargs, **variant.env_kwargs())
 
     @property
     def np_random(self) -> np.random.Generator:

@@ -126,7 +126,9 @@ def run_probe_episode(episode: ProbeEpisode) -> dict[str, np.ndarray]:
             states.append(list(oracle.state))
             if observe is not None:
                 observe(info)
-            action, state = driver.predict(obs, state=state, episode_start=start, deterministic=True)
+            # Every version begins with v1's fields: a driver of v1 (every reference) reads those.
+            driver_obs = obs[:layout.OBS_SIZE] if getattr(driver, "observation", "v1") == "v1" else obs
+            action, state = driver.predict(driver_obs, state=state, episode_start=start, deterministic=True)
             start = np.zeros(1, dtype=bool)
             obs, _, terminated, truncated, info = env.step(action)
             if terminated or truncated:

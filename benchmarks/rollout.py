@@ -133,11 +133,16 @@ def rollout(env: Any, policy: Policy, seed: int, *, max_steps: int | None = None
 
 def rollout_by_id(env_id: str, policy: Policy, seed: int, *, max_steps: int | None = None,
                   **env_kwargs: Any) -> Rollout:
-    """:func:`rollout` on a fresh ``gym.make(env_id, **env_kwargs)``, closed afterwards."""
+    """:func:`rollout` on a fresh ``gym.make(env_id, **env_kwargs)``, closed afterwards; a policy that reads
+    another observation version than v1 (its ``observation``, a distilled student's) gets the env's
+    ``observation=`` set to it."""
     import gymnasium as gym
 
     import bilateral_env  # noqa: F401  (registers the env ids)
 
+    observation = getattr(policy, "observation", "v1")
+    if observation != "v1":
+        env_kwargs = {"observation": observation, **env_kwargs}
     env = gym.make(env_id, **env_kwargs)
     try:
         return rollout(env, policy, seed, max_steps=max_steps)

@@ -15,7 +15,7 @@ from agents.config import AGENT_CONFIG_DIR, DistillConfig
 from agents.distill import distill, student_actions
 from agents.history import stack_windows
 from benchmarks import cli
-from benchmarks.rollout import load_policy, rollout
+from benchmarks.rollout import load_policy, rollout, rollout_by_id
 from bilateral_env.config import ConfigError
 
 TINY = {"frames": 4, "iterations": 3, "steps_per_iteration": 300, "epochs": 30, "batch_size": 64,
@@ -97,3 +97,13 @@ def test_bad_config_is_one_line_and_exit_2(tmp_path, capsys):
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and err[0].startswith("bilateral-bench distill: error: ") and "frames" in err[0], err
     assert not (tmp_path / "run").exists()
+
+
+def test_a_student_of_observation_v2_gets_its_observation_in_the_benchmarks_rollout(tmp_path):
+    distill(tiny(observation="v2", iterations=1, throughput_steps=0), tmp_path)
+    policy = load_policy(tmp_path / "model.zip")
+    assert policy.observation == "v2" and policy.student.n_features == 51   # 63 values less the 12 gains
+    episode = rollout_by_id("BilateralActive-v1", policy, seed=0, max_steps=20, subject="S8", stage=5)
+    assert episode.steps == 20
+    with pytest.raises(ValueError, match=r"must end in 63 values \(observation v2\)"):
+        policy.predict(np.zeros(45, np.float32))

@@ -89,3 +89,13 @@ def test_the_oracles_own_gains_give_its_state_away(tmp_path):
     left_out = probe.run_probe(probe.ProbeSettings(**common), tmp_path)["results"]["v1/1/linear/slave"]
     assert kept["balanced_accuracy"] > 0.78
     assert left_out["balanced_accuracy"] < kept["balanced_accuracy"] - 0.1
+
+
+def test_a_second_observation_version_is_probed_beside_the_first(tmp_path):
+    """v2 adds 18 values (layout.py), none of them gains; the report sets its recalls beside v1's."""
+    settings = probe.ProbeSettings("active", (1,), ("v1", "v2"), "best_fixed", probe.Split(("S1",), (5,), (100,)),
+                                   probe.Split(("S8",), (5,), (0,)), max_steps=60, models=("linear",))
+    summary = probe.run_probe(settings, tmp_path)
+    assert len(summary["columns"]["v1"]) == 33 and len(summary["columns"]["v2"]) == 51
+    assert summary["columns"]["v2"][:33] == summary["columns"]["v1"]
+    assert "## v2 against v1: recall gained per state" in probe.report_markdown(summary)
