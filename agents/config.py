@@ -232,6 +232,9 @@ class DistillConfig:
     steps_per_iteration: int = field(metadata=bounds(1))
     beta_decay: float = field(metadata=bounds(0.0, 1.0))
     epochs: int = field(metadata=bounds(1))
+    # null: every epoch over the aggregate (the fit's cost grows with it); a number caps the updates
+    # per iteration, so that each iteration costs the same (the throughput target of issue 21, item 4)
+    max_updates_per_iteration: int | None = field(metadata=bounds(1))
     batch_size: int = field(metadata=bounds(1))
     learning_rate: float = field(metadata=bounds(0.0, 1.0, open_lo=True))
     net_arch: tuple[int, ...] = field(metadata=bounds(1))

@@ -171,23 +171,25 @@ def action_error(policy: Any, student_input: StudentInput, windows: np.ndarray, 
 
 
 def fit(policy: Any, optimizer: Any, student_input: StudentInput, windows: np.ndarray, actions: np.ndarray,
-        epochs: int, batch_size: int, seed: int) -> None:
-    """Regress the policy's mean action onto the teacher's (mean squared error), minibatches drawn by
-    ``seed``; only the actor's weights move (the value head is left for fine-tuning)."""
+        epochs: int, batch_size: int, seed: int, max_updates: int | None = None) -> None:
+    """Regress the policy's mean action onto the teacher's (mean squared error), ``epochs`` passes in
+    minibatches drawn by ``seed``, at most ``max_updates`` of them; only the actor's weights move (the
+    value head is left for fine-tuning)."""
     import torch
 
     generator = torch.Generator().manual_seed(seed)
     x_all = torch.as_tensor(student_input.normalise(windows))
     y_all = torch.as_tensor(actions)
-    for _ in range(epochs):
-        order = torch.randperm(len(x_all), generator=generator)
-        for start in range(0, len(order), batch_size):
-            index = order[start:start + batch_size]
-            mean = policy.get_distribution(x_all[index]).distribution.mean
-            loss = torch.mean((mean - y_all[index]) ** 2)
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
+    starts = [start for _ in range(epochs) for start in range(0, len(x_all), batch_size)][:max_updates]
+    for start in starts:
+        if start == 0:   # a new epoch: a new order
+            order = torch.randperm(len(x_all), generator=generator)
+        index = order[start:start + batch_size]
+        mean = policy.get_distribution(x_all[index]).distribution.mean
+        loss = torch.mean((mean - y_all[index]) ** 2)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
 
 
 # ------------------------------------------------------------------------------------- the run
@@ -229,6 +231,8 @@ def save_checkpoint(paths: RunPaths, model: Any, optimizer: Any, student_input: 
     torch.save(optimizer.state_dict(), buffer)
     atomic_write_bytes(paths.optimizer(state["iterations_done"]), buffer.getvalue())
     train.write_json(paths.state, state)
+    previous = paths.optimizer(state["iterations_done"] - 1)   # state.json no longer names it
+    previous.unlink(missing_ok=True)
 
 
 def check_resumable(paths: RunPaths, config: DistillConfig) -> None:
@@ -274,7 +278,9 @@ class Distilled(NamedTuple):
 
 def distill(config: DistillConfig, run_dir: str | Path, resume: bool = False, command: list[str] | None = None,
             log: Any = None) -> Distilled:
-    """Run (or resume) DAgger to ``config.iterations`` or ``max_train_minutes``."""
+    """Run (or resume) DAgger to ``config.iterations`` or ``max_train_minutes``. Throughput: steps/s over
+    the iterations' collection and fitting beside the same VecEnv stepped by the teacher alone
+    (``throughput_steps``), measured before the first iteration and after the last of each invocation."""
     import torch
 
     torch.set_num_threads(config.torch_threads)
@@ -287,7 +293,7 @@ def distill(config: DistillConfig, run_dir: str | Path, resume: bool = False, co
         train.write_json(paths.file("config.json"), to_plain(config))
         model = new_model(config, venv)
         raw = measure_raw_steps(venv, config.throughput_steps, iteration_seed(config.seed, THROUGHPUT_STREAM))
-        state = {"iterations_done": 0, "elapsed_s": 0.0, "curve": [], "steps": 0, "raw_steps_per_s": raw}
+        state = {"iterations_done": 0, "elapsed_s": 0.0, "curve": [], "steps": 0, "raw_steps_per_s": [raw]}
     else:
         student_input = StudentInput.from_json(state["student_input"])   # the envs' window is the same
         model = sb3.PPO.load(paths.model, env=venv, device="cpu")
@@ -310,6 +316,10 @@ def distill(config: DistillConfig, run_dir: str | Path, resume: bool = False, co
         write_curve(paths, state["curve"])
         if log is not None:
             print(json.dumps(row), file=log)
+    # Measured again at the end: the machine's load drifts over a run (its cores are shared), and the
+    # ratio is taken to the mean of the two.
+    state["raw_steps_per_s"].append(measure_raw_steps(venv, config.throughput_steps,
+                                                      iteration_seed(config.seed, THROUGHPUT_STREAM + 1)))
     venv.close()
     summary = run_summary(config, state, stopped_by, command)
     train.write_json(paths.file("metadata.json"), summary)
@@ -332,7 +342,8 @@ def iteration(config: DistillConfig, paths: RunPaths, model: Any, optimizer: Any
     windows = batch.windows if windows is None else np.concatenate([windows, batch.windows])
     actions = batch.actions if actions is None else np.concatenate([actions, batch.actions])
     t1 = time.perf_counter()
-    fit(model.policy, optimizer, student_input, windows, actions, config.epochs, config.batch_size, seed)
+    fit(model.policy, optimizer, student_input, windows, actions, config.epochs, config.batch_size, seed,
+        config.max_updates_per_iteration)
     row = {"iteration": i, "beta": beta, "steps": len(batch.windows), "episodes": batch.episodes,
            "error_new_before": error_new,
            "error_all_after": action_error(model.policy, student_input, windows, actions),
@@ -357,13 +368,14 @@ def write_curve(paths: RunPaths, rows: list[dict[str, Any]]) -> None:
 
 def run_summary(config: DistillConfig, state: dict[str, Any], stopped_by: str, command: list[str] | None) -> dict:
     curve = state["curve"]
-    work_s = sum(r["collect_s"] + r["fit_s"] for r in curve)
-    steps_per_s = state["steps"] / work_s if work_s else float("nan")
+    collect_s, fit_s = sum(r["collect_s"] for r in curve), sum(r["fit_s"] for r in curve)
+    steps_per_s = state["steps"] / (collect_s + fit_s) if curve else float("nan")
+    raw = float(np.mean(state["raw_steps_per_s"]))
     summary = train.metadata(config, command, state["elapsed_s"])   # the same record as train's runs
     summary.update({"iterations": state["iterations_done"], "steps": state["steps"], "stopped_by": stopped_by,
                     "train_wall_s": state["elapsed_s"], "steps_per_s": steps_per_s,
-                    "raw_vecenv_steps_per_s": state["raw_steps_per_s"],
-                    "ratio_to_raw": steps_per_s / state["raw_steps_per_s"],
+                    "raw_vecenv_steps_per_s": raw, "raw_vecenv_measurements": state["raw_steps_per_s"],
+                    "ratio_to_raw": steps_per_s / raw, "collect_s": collect_s, "fit_s": fit_s,
                     "final_error_all": curve[-1]["error_all_after"] if curve else None})
     return summary
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from agents.config import AGENT_CONFIG_DIR, DistillConfig
-from agents.distill import distill, student_actions
+from agents.distill import distill, fit, student_actions
 from agents.history import stack_windows
 from benchmarks import cli
 from benchmarks.rollout import load_policy, rollout, rollout_by_id
@@ -107,3 +107,17 @@ def test_a_student_of_observation_v2_gets_its_observation_in_the_benchmarks_roll
     assert episode.steps == 20
     with pytest.raises(ValueError, match=r"must end in 63 values \(observation v2\)"):
         policy.predict(np.zeros(45, np.float32))
+
+
+@pytest.mark.parametrize("epochs, cap, updates", [(2, None, 10), (30, 7, 7)])
+def test_the_fit_runs_its_epochs_up_to_the_cap(run, epochs, cap, updates):
+    """300 samples in minibatches of 64: 5 updates per epoch, unless max_updates_per_iteration caps them."""
+    import torch
+    from stable_baselines3 import PPO
+
+    out, result = run
+    data = np.load(out / "checkpoints" / "data_000.npz")
+    policy = PPO.load(out / "model.zip", device="cpu").policy
+    optimizer = torch.optim.Adam(policy.parameters(), lr=1e-3)
+    fit(policy, optimizer, result.student_input, data["windows"], data["actions"], epochs, 64, seed=0, max_updates=cap)
+    assert {int(s["step"]) for s in optimizer.state.values()} == {updates}

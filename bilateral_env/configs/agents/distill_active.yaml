@@ -12,6 +12,7 @@ iterations: 20
 steps_per_iteration: 4096      # about 5 episodes (560 or 1040 steps each)
 beta_decay: 0.5                # teacher share 1, 0.5, 0.25, ... (Ross et al. 2011: beta_i = p^i)
 epochs: 4                      # over everything aggregated so far, each iteration
+max_updates_per_iteration: null   # no cap: the fit's cost grows with the aggregate
 batch_size: 256
 learning_rate: 1.0e-3
 net_arch: [256, 256]
