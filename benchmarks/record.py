@@ -117,6 +117,9 @@ def main(args: argparse.Namespace) -> int:
     except (ValueError, ImportError) as exc:
         raise UserError(str(exc)) from exc
     limit = {} if args.max_steps is None else {"max_episode_steps": args.max_steps}
+    observation = getattr(policy, "observation", "v1")   # a distilled student may read observation v2
+    if observation != "v1":
+        limit["observation"] = observation
     env = gym.make(env_id, subject=args.subject, render_mode="rgb_array" if args.video else None, **limit)
     if args.out is not None or args.spawn:
         from bilateral_env.recording import RerunRecorder
