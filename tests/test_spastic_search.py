@@ -87,14 +87,14 @@ def test_a_search_runs_resumes_from_its_checkpoint_and_writes_loadable_reference
 
 
 def test_the_v2_benchmark_seeds_come_from_a_stream_no_training_default_reaches():
-    from agents.config import AgentConfig
+    from agents.config import AgentConfig, DistillConfig
     from bilateral_env.config import CONFIG_DIR
 
     seeds = set(FULL_V2.seeds)
     assert len(seeds) == 10 and QUICK_V2.seeds == FULL_V2.seeds[:2] == benchmark_seeds(2)
     training = set(ss.TRAINING_SEEDS) | set(range(2**16))   # configs' seeds plus env indices, small integers
     for path in sorted((CONFIG_DIR / "agents").glob("*.yaml")):
-        cfg = AgentConfig.load(path.name)
+        cfg = (DistillConfig if path.name.startswith("distill") else AgentConfig).load(path.name)
         training |= {cfg.seed + i for i in range(64)}
     assert not seeds & training
     episodes = family_episodes("best_fixed", "active", FULL_V2)
