@@ -472,28 +472,35 @@ def _write_outputs(frame, design: BenchmarkDesign, out_dir: Path, wall_s: float,
     report = report_markdown(stats, comparisons, notes, normalisers, metric_names, design, wall_s, episodes_run,
                              reused=len(frame) - episodes_run)
     if design.patient == "v2":
-        report += example_episodes_markdown(list(stats), design, out_dir)
+        policies = sorted({p for by_policy in stats.values() for p in by_policy})
+        report += example_episodes_markdown(list(stats), design, out_dir, policies)
     atomic_write_bytes(out_dir / "report.md", report.encode())
     write_record(record_from_frame(frame, design), out_dir / "reference_scores.json")
     return frame, stats, summary
 
 
-def example_episodes_markdown(families: Sequence[str], design: BenchmarkDesign, out_dir: Path) -> str:
+def example_episodes_markdown(families: Sequence[str], design: BenchmarkDesign, out_dir: Path,
+                              policies: Sequence[str]) -> str:
     """The v2 report's example episodes (benchmarks/patient_timeline.py): per family a figure of the
-    patient's states beside each reference's gains, written under figures/, and a table of the states."""
+    patient's states beside the gains of each reference the run has, written under figures/, and a
+    table of the states."""
     from benchmarks import patient_timeline as timeline
     from bilateral_env.metrics import score_config_for
+
+    shown = [p for p in timeline.TIMELINE_POLICIES if p in policies]
+    if not shown:
+        return ""
 
     comfort = score_config_for("spastic").force_comfort_n
     lines = ["", "## What the patient did: one example episode per family", "",
              "The design's first subject at stage 5, its first seed, the family's first env id, under "
-             f"{', '.join(timeline.TIMELINE_POLICIES)}: the affected arm's states as the oracle reads them (a "
+             f"{', '.join(shown)}: the affected arm's states as the oracle reads them (a "
              f"state is marked where its feature exceeds {timeline.ACTIVE_LEVEL}), the slave's force against the "
              "comfort force, and the slave's gains (mean over the axes).", ""]
     for family in families:
         env_id, subject, seed = design.families[family][0], design.subjects[0], design.seeds[0]
         title = f"{env_id}, {subject}, stage 5, seed {seed}"
-        runs = timeline.example_episodes(env_id, subject, 5, seed, family)
+        runs = timeline.example_episodes(env_id, subject, 5, seed, family, shown, design.max_steps)
         name = f"timeline_{family}.png"
         atomic_write_bytes(out_dir / "figures" / name, timeline.timeline_figure(family, title, runs, comfort))
         lines += [f"### {family}: {title}", "", f"![{family}](figures/{name})", "", timeline.state_summary(runs), ""]

@@ -24,14 +24,16 @@ ACTIVE_LEVEL = 0.2   # a state is marked where its feature (controllers.referenc
 
 
 def example_episodes(env_id: str, subject: str, stage: int, seed: int, family: str,
-                     policies: Sequence[str] = TIMELINE_POLICIES) -> dict[str, dict[str, np.ndarray]]:
+                     policies: Sequence[str] = TIMELINE_POLICIES,
+                     max_steps: int | None = None) -> dict[str, dict[str, np.ndarray]]:
     """Each policy's series of the example episode: time, the affected arm's state features, the slave's
     force and gains, and the stop reason."""
     from controllers.references import state_features
 
     out = {}
     for name in policies:
-        episode = rollout_by_id(env_id, load_policy(name, family, "v2"), seed, subject=subject, stage=stage)
+        episode = rollout_by_id(env_id, load_policy(name, family, "v2"), seed, max_steps=max_steps, subject=subject,
+                                stage=stage)
         infos = episode.infos
         features = np.array([state_features(i)[1] for i in infos])
         u_b, u_k = gains_from_action(episode.actions)

@@ -100,3 +100,24 @@ def test_the_v2_benchmark_seeds_come_from_a_stream_no_training_default_reaches()
     episodes = family_episodes("best_fixed", "active", FULL_V2)
     assert {e.env_id for e in episodes} == {"BilateralActive-v2", "BilateralActiveAbduction-v2"}
     assert {e.seed for e in episodes} == seeds
+
+
+def test_the_v2_benchmark_runs_the_spastic_ids_and_shows_an_example_episode_per_family(tmp_path):
+    import dataclasses
+    import json
+
+    from benchmarks.benchmark import benchmark
+
+    design = dataclasses.replace(QUICK_V2, max_steps=15)
+    result = benchmark(["limp", "stiff"], ["passive", "self"], design, tmp_path, workers=2, progress=False)
+    assert set(result.frame["env_id"]) <= {"BilateralPassive-v2", "BilateralPassiveAbduction-v2",
+                                           "BilateralSelfMimic-v2", "BilateralSelfCooperative-v2"}
+    assert set(result.frame["seed"]) == set(QUICK_V2.seeds)
+    report = (tmp_path / "report.md").read_text()
+    assert "the v2 patient" in report and "SeedSequence(20" in report
+    for family in ("passive", "self"):
+        figure = tmp_path / "figures" / f"timeline_{family}.png"
+        assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert f"### {family}: " in report
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert set(summary["families"]) == {"passive", "self"}
