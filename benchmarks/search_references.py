@@ -53,11 +53,16 @@ class TrainingEpisode:
     seed: int
 
 
+def design_episodes(ids: Sequence[str], subjects: Sequence[str], stages: Sequence[int],
+                    seeds: Sequence[int]) -> list[TrainingEpisode]:
+    """Every subject x stage x seed, the env ids alternating."""
+    combos = itertools.product(subjects, stages, seeds)
+    return [TrainingEpisode(ids[i % len(ids)], subject, stage, seed) for i, (subject, stage, seed) in enumerate(combos)]
+
+
 def training_episodes(family: str) -> list[TrainingEpisode]:
     """Every training subject x stage x seed, the family's env ids alternating."""
-    ids = FAMILIES[family]
-    combos = itertools.product(TRAINING_SUBJECTS, TRAINING_STAGES, TRAINING_SEEDS)
-    return [TrainingEpisode(ids[i % len(ids)], subject, stage, seed) for i, (subject, stage, seed) in enumerate(combos)]
+    return design_episodes(FAMILIES[family], TRAINING_SUBJECTS, TRAINING_STAGES, TRAINING_SEEDS)
 
 
 def episode_score(job: tuple[object, TrainingEpisode]) -> float:

@@ -18,7 +18,6 @@ interrupted search resumes where it stopped; the result goes to configs/referenc
 
 from __future__ import annotations
 
-import itertools
 import pickle
 import subprocess
 import time
@@ -31,6 +30,7 @@ import numpy as np
 import yaml
 
 from benchmarks.atomic import atomic_write_bytes
+from benchmarks.search_references import TrainingEpisode, design_episodes
 from bilateral_env import SPASTIC_FAMILIES
 from bilateral_env.config import CONFIG_DIR
 from bilateral_env.layout import GAINS, ROLES
@@ -46,19 +46,9 @@ KINDS = ("best_fixed", "oracle")
 SLOPE_BOUND = 2.0
 
 
-@dataclass(frozen=True)
-class TrainingEpisode:
-    env_id: str
-    subject: str
-    stage: int
-    seed: int
-
-
 def training_episodes(family: str) -> list[TrainingEpisode]:
     """Every training subject x stage x seed (42), the family's env ids alternating."""
-    ids = SPASTIC_FAMILIES[family]
-    combos = itertools.product(TRAINING_SUBJECTS, TRAINING_STAGES, TRAINING_SEEDS)
-    return [TrainingEpisode(ids[i % len(ids)], s, st, seed) for i, (s, st, seed) in enumerate(combos)]
+    return design_episodes(SPASTIC_FAMILIES[family], TRAINING_SUBJECTS, TRAINING_STAGES, TRAINING_SEEDS)
 
 
 # ----------------------------------------------------------------------------- the search space

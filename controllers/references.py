@@ -57,18 +57,24 @@ class ReferencesConfig:
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> ReferencesConfig:
-        data = load_yaml(path or config_path("references.yaml"))
-        if not isinstance(data, dict) or "search" not in data:
-            raise ConfigError("references.yaml: expected the 'search' record and 'families' that "
-                              "bilateral-bench search-references writes")
-        # 'search' records how the references were found (provenance); the policies need the rest.
-        return from_mapping(cls, {k: v for k, v in data.items() if k != "search"}, "references.yaml")
+        return load_searched(cls, path, "references.yaml", "bilateral-bench search-references")
 
     def family(self, family: str) -> FamilyReferences:
-        if family not in self.families:
-            raise ConfigError(f"references.yaml: no references for family {family!r}; families: "
-                              f"{sorted(self.families)}")
-        return self.families[family]
+        return family_of(self.families, family, "references.yaml")
+
+
+def load_searched(cls, path: str | Path | None, name: str, command: str):
+    """A searched references file: its 'search' record (provenance) checked, the rest validated as cls."""
+    data = load_yaml(path or config_path(name))
+    if not isinstance(data, dict) or "search" not in data:
+        raise ConfigError(f"{name}: expected the 'search' record and 'families' that {command} writes")
+    return from_mapping(cls, {k: v for k, v in data.items() if k != "search"}, name)
+
+
+def family_of(families: dict, family: str, name: str):
+    if family not in families:
+        raise ConfigError(f"{name}: no references for family {family!r}; families: {sorted(families)}")
+    return families[family]
 
 
 class PhaseOracle:
@@ -176,17 +182,10 @@ class SpasticReferencesConfig:
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> SpasticReferencesConfig:
-        data = load_yaml(path or config_path("references_v2.yaml"))
-        if not isinstance(data, dict) or "search" not in data:
-            raise ConfigError("references_v2.yaml: expected the 'search' record and 'families' that "
-                              "bilateral-bench search-references --patient v2 writes")
-        return from_mapping(cls, {k: v for k, v in data.items() if k != "search"}, "references_v2.yaml")
+        return load_searched(cls, path, "references_v2.yaml", "bilateral-bench search-references --patient v2")
 
     def family(self, family: str) -> SpasticFamilyReferences:
-        if family not in self.families:
-            raise ConfigError(f"references_v2.yaml: no references for family {family!r}; families: "
-                              f"{sorted(self.families)}")
-        return self.families[family]
+        return family_of(self.families, family, "references_v2.yaml")
 
 
 def group_action(per_arm: list[GroupGains]) -> np.ndarray:
