@@ -52,7 +52,8 @@ from benchmarks.normalisation import REFERENCE_FILE, record_from_frame, write_re
 from benchmarks.rollout import FAMILY_REFERENCES, REFERENCE_NAMES, Rollout, load_policy, rollout_by_id
 from benchmarks.runner import BadInputError, file_sha256, policy_name
 from benchmarks.scaleout import add_ray_argument
-from bilateral_env import BRUNNSTROM_STAGES, FAMILIES, PATIENT_FAMILIES, patient_of
+from bilateral_env import BEHAVIOUR_OF_VERSION, BRUNNSTROM_STAGES, FAMILIES, PATIENT_FAMILIES, patient_of
+from bilateral_env.metrics import SCORE_FILES
 
 HELD_OUT_SUBJECTS = ("S8", "S9", "S10")  # issue 5: S1-S7 train, S8-S10 evaluate
 REFERENCE_POLICIES = ("limp", "nominal", "stiff", "best_fixed", "fuzzy", "oracle")
@@ -341,7 +342,8 @@ def report_markdown(stats, comparisons, notes, normalisers, metric_names, design
              f"means with {CI_LEVEL:.0%} percentile bootstrap CIs ({N_RESAMPLES} resamples of the episodes, "
              f"seed {BOOTSTRAP_SEED}). Metrics: the per-episode mean of the env's `metric_*` info keys, "
              "averaged over episodes. Stops: episodes ended by the safety watchdog. Raw: the episode's summed "
-             "reward, in the cost units of bilateral_env/configs/score.yaml (higher is better).",
+             f"reward, in the cost units of bilateral_env/configs/{SCORE_FILES[BEHAVIOUR_OF_VERSION[design.patient]]} "
+             "(higher is better).",
              f"This run computed {episodes_run} episodes in {wall_s:.0f} s"
              + (" (the rest were reused)." if reused else "."), ""]
     if design == QUICK:

@@ -114,7 +114,7 @@ def test_the_v2_benchmark_runs_the_spastic_ids_and_shows_an_example_episode_per_
                                            "BilateralSelfMimic-v2", "BilateralSelfCooperative-v2"}
     assert set(result.frame["seed"]) == set(QUICK_V2.seeds)
     report = (tmp_path / "report.md").read_text()
-    assert "the v2 patient" in report and "SeedSequence(20" in report
+    assert "the v2 patient" in report and "SeedSequence(20" in report and "score_v2.yaml" in report
     for family in ("passive", "self"):
         figure = tmp_path / "figures" / f"timeline_{family}.png"
         assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
