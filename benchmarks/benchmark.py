@@ -52,7 +52,7 @@ from benchmarks.normalisation import REFERENCE_FILE, record_from_frame, write_re
 from benchmarks.rollout import FAMILY_REFERENCES, REFERENCE_NAMES, Rollout, load_policy, rollout_by_id
 from benchmarks.runner import BadInputError, file_sha256, policy_name
 from benchmarks.scaleout import add_ray_argument
-from bilateral_env import BEHAVIOUR_OF_VERSION, BRUNNSTROM_STAGES, FAMILIES, PATIENT_FAMILIES, patient_of
+from bilateral_env import BEHAVIOUR_OF_VERSION, BRUNNSTROM_STAGES, FAMILIES, PATIENT_FAMILIES, references_of
 from bilateral_env.metrics import SCORE_FILES
 
 HELD_OUT_SUBJECTS = ("S8", "S9", "S10")  # issue 5: S1-S7 train, S8-S10 evaluate
@@ -125,11 +125,12 @@ PAIR_COLUMNS = ("env_id", "subject", "stage", "seed")  # an episode of a family,
 
 def family_episodes(policy_spec: str, family: str, design: BenchmarkDesign, policy_sha256: str = "") -> list[
         BenchmarkEpisode]:
-    """The family's episodes under one policy: subjects x stages x seeds, env ids alternating by seed."""
+    """The family's episodes under one policy: subjects x stages x seeds, env ids alternating by the seed's
+    position in the design (v1's seeds 0-9 are their own positions; v2's are random words)."""
     env_ids = design.families[family]
-    return [BenchmarkEpisode(policy_spec, policy_sha256, family, env_ids[seed % len(env_ids)], subject, stage, seed,
+    return [BenchmarkEpisode(policy_spec, policy_sha256, family, env_ids[i % len(env_ids)], subject, stage, seed,
                              design.max_steps)
-            for subject in design.subjects for stage in design.stages for seed in design.seeds]
+            for subject in design.subjects for stage in design.stages for i, seed in enumerate(design.seeds)]
 
 
 def validate(policies: Sequence[str], families: Sequence[str], design: BenchmarkDesign) -> None:
@@ -183,7 +184,7 @@ def run_episode_files(key: str, config: BenchmarkEpisode) -> dict[str, bytes]:
     """Run one episode; its result file (relative path -> bytes). Top-level, so that spawned workers and
     Ray tasks import it."""
     start = time.perf_counter()
-    policy = runner.cached_policy(config.policy, config.policy_sha256, config.family, patient_of(config.env_id))
+    policy = runner.cached_policy(config.policy, config.policy_sha256, config.family, references_of(config.env_id))
     episode = rollout_by_id(config.env_id, policy, config.seed, max_steps=config.max_steps,
                             subject=config.subject, stage=config.stage)
     document = {"hash": key, "config": dataclasses.asdict(config), "result": episode_result(episode),
@@ -346,7 +347,7 @@ def report_markdown(stats, comparisons, notes, normalisers, metric_names, design
              "(higher is better).",
              f"This run computed {episodes_run} episodes in {wall_s:.0f} s"
              + (" (the rest were reused)." if reused else "."), ""]
-    if design == QUICK:
+    if design in (QUICK, QUICK_V2):
         lines[:0] = ["**Smoke run (`--quick`): 4 episodes per family and policy; not the benchmark's figures.**", ""]
     for family, by_policy in stats.items():
         normaliser = normalisers[family]

@@ -44,6 +44,9 @@ def load_policy(spec: str | os.PathLike, family: str | None = None, patient: str
     layout that does not match) and needs the 'rl' extra (ImportError with the hint).
     """
     text = os.fspath(spec)
+    if patient not in ("v1", "v2"):
+        raise ValueError(f"patient must be 'v1' (the adaptive patient's references) or 'v2' (the spastic "
+                         f"patient's), got {patient!r}")
     if text in REFERENCE_NAMES and (text not in BASELINE_NAMES or family is not None):
         return _reference(text, family, patient)
     if text in BASELINE_NAMES:

@@ -327,13 +327,16 @@ def cached_policy(spec: str, sha256: str, family: str | None = None, patient: st
 def run_episode_files(key: str, config: EpisodeConfig) -> dict[str, bytes]:
     """Run one episode; its result files (:func:`episode_files`). Top-level, so that spawned workers and
     Ray tasks import it."""
-    from bilateral_env.metrics import episode_metrics
+    from bilateral_env import references_of
+    from bilateral_env.metrics import episode_metrics, score_config_of
 
     start = time.perf_counter()
-    policy = cached_policy(config.policy, config.policy_sha256, policy_family(config.policy, config.protocol))
+    policy = cached_policy(config.policy, config.policy_sha256, policy_family(config.policy, config.protocol),
+                           references_of(config.env_id))
     record, series = episodes.run_episode(config.env_id, policy, config.seed,
                                           **config.env_kwargs())
-    return episode_files(key, config, episode_metrics(record), series, time.perf_counter() - start)
+    metrics = episode_metrics(record, score_config_of(config.env_id))   # the env's own score (v2: score_v2)
+    return episode_files(key, config, metrics, series, time.perf_counter() - start)
 
 
 def run_and_store(job: Callable[[str, Any], dict[str, bytes]], out_dir: str, key: str, config: Any) -> str:

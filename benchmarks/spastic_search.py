@@ -160,8 +160,11 @@ def run_cma(pool: ProcessPoolExecutor, family: str, kind: str, x0: np.ndarray, b
     import cma
 
     path = checkpoint_path(folder, family, kind)
+    started = {"x0": [float(v) for v in x0], "popsize": budget.popsize, "sigma0": budget.sigma0, "seed": budget.seed,
+               "episodes": [tuple(vars(ep).values()) for ep in episodes]}
     if path.is_file():
         state = pickle.loads(path.read_bytes())
+        check_resumable(state.get("started"), started, path)
         log(f"{family} {kind}: resuming at generation {len(state['history'])}")
     else:
         lo, hi = bounds_of(family, kind)
@@ -169,10 +172,12 @@ def run_cma(pool: ProcessPoolExecutor, family: str, kind: str, x0: np.ndarray, b
                                       {"bounds": [lo.tolist(), hi.tolist()], "popsize": budget.popsize,
                                        "seed": budget.seed, "verbose": -9})
         state = {"es": es, "history": [], "best_x": np.asarray(x0, float), "best_score": -np.inf,
-                 "evaluations": 0, "wall_s": 0.0}
-    if not state["history"] and kind == "oracle":   # the start (the best fixed gains) is a candidate too
+                 "evaluations": 0, "wall_s": 0.0, "started": started}
+    if not state["history"] and kind == "oracle" and state["evaluations"] == 0:
+        # The start (the best fixed gains) is a candidate too, kept at once.
         state["best_score"] = mean_scores(pool, family, kind, [state["best_x"]], episodes)[0]
         state["evaluations"] += 1
+        atomic_write_bytes(path, pickle.dumps(state))
     es = state["es"]
     while len(state["history"]) < budget.generations and not es.stop():
         start = time.perf_counter()
@@ -193,6 +198,19 @@ def run_cma(pool: ProcessPoolExecutor, family: str, kind: str, x0: np.ndarray, b
     return {"best_x": state["best_x"], "best_score": state["best_score"], "history": state["history"],
             "evaluations": state["evaluations"], "wall_s": state["wall_s"],
             "stop": {k: str(v) for k, v in es.stop().items()}}
+
+
+def check_resumable(saved: dict | None, started: dict, path: Path) -> None:
+    """A checkpoint resumes only the search it began: the same start, population, step size, seed and
+    training episodes (a larger generation budget is what resuming is for). The oracle's start is the
+    best fixed gains: if those moved since, its checkpoint belongs to another start."""
+    if saved is None:
+        raise ValueError(f"{path}: a checkpoint without its start record; remove it to search again")
+    changed = [key for key in started if saved[key] != started[key]]
+    if changed:
+        raise ValueError(f"{path}: began with another {', '.join(changed)} than this search's (the oracle starts "
+                         "from the best fixed gains, so a best_fixed search that moved them needs the oracle's "
+                         "checkpoint removed); remove it to search again, or give the original budget")
 
 
 def search_family(pool: ProcessPoolExecutor, family: str, budgets: dict[str, Budget], folder: Path,

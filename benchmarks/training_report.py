@@ -81,14 +81,14 @@ def design_episodes(quick: bool, subject: str = PROGRAMME_SUBJECT,
 
 def run_episode_files(key: str, config: ModeEpisode) -> dict[str, bytes]:
     """Run one episode under fuzzy; its result file. Top-level, for pool workers and Ray tasks."""
-    from bilateral_env.metrics import episode_metrics
+    from bilateral_env.metrics import episode_metrics, score_config_of
 
     start = time.perf_counter()
     kwargs = {"subject": config.subject, "stage": config.stage, "mode": config.mode}
     if config.session is not None:
         kwargs["session"] = config.session
     record, _ = episodes.run_episode(config.env_id, runner.cached_policy(config.policy, ""), config.seed, **kwargs)
-    metrics = episode_metrics(record)
+    metrics = episode_metrics(record, score_config_of(config.env_id))
     document = {"hash": key, "config": dataclasses.asdict(config), "metrics": metrics,
                 "wall_s": time.perf_counter() - start}
     return {f"episodes/{key}.json": json.dumps(document, default=runner._json_default).encode()}

@@ -59,6 +59,12 @@ PATIENT_FAMILIES = {"v1": FAMILIES, "v2": SPASTIC_FAMILIES}   # the benchmark's 
 BRUNNSTROM_STAGES = (5, 6, 7)   # 000 Table 2
 
 
+def references_of(env_id: str) -> str:
+    """Which references (controllers.references) an env id's episodes use: "v2" for the spastic patient,
+    "v1" for the others (the paper's patient has none of its own)."""
+    return "v2" if patient_of(env_id) == "v2" else "v1"
+
+
 def patient_of(env_id: str) -> str:
     """The patient version of a bilateral env id ("v0", "v1" or "v2", its suffix)."""
     version = env_id.rsplit("-", 1)[-1]

@@ -445,6 +445,13 @@ def _default_score_config() -> ScoreConfig:
 SCORE_FILES = {"paper": "score.yaml", "adaptive": "score.yaml", "spastic": "score_v2.yaml"}
 
 
+def score_config_of(env_id: str) -> ScoreConfig:
+    """The score of a bilateral env id's patient (its version suffix)."""
+    from bilateral_env import BEHAVIOUR_OF_VERSION, patient_of
+
+    return score_config_for(BEHAVIOUR_OF_VERSION[patient_of(env_id)])
+
+
 @functools.lru_cache(maxsize=4)
 def score_config_for(behaviour: str) -> ScoreConfig:
     """The shipped score of a patient behaviour (protocols.BEHAVIOURS)."""

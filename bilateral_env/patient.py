@@ -301,7 +301,7 @@ class PatientModel:
         intended_vel = np.gradient(intended, neural_dt, axis=0) if len(intended) > 1 else np.zeros_like(intended)
         q_rest = np.array(q_rest, dtype=float)
         spastic_params, spastic_state = spastic or spastic_disabled()
-        # The spastic patient's affected arm's tone relaxes over seconds (spasticity.py), the other arms'
+        # The spastic patient's affected arm's tone relaxes ten times slower (spasticity.py), the other arms'
         # in tens of ms.
         relax_time = np.full(2, cfg.passive.relax_time)
         if spastic_params.enabled:

@@ -14,13 +14,15 @@ definition, its source and its numbers in configs/patient.yaml (``spastic:``):
   pauses (v = 0: Modified Tardieu grade 2); one held beyond lambda stays recruited and, at stage 5,
   beats in a fatigable clonus (grade 3: < 10 s), a driven oscillation that decays (stable by design).
 - **Muscle mechanics**: the reflex's and the spasm's forces scale with force-velocity (Hill 1938's
-  hyperbola shortening; an eccentric plateau lengthening, Katz 1939) and the spasm's with length too,
-  so a robot that keeps stretching a contracting flexor raises the force, one that yields lowers it.
+  hyperbola shortening; an eccentric plateau lengthening, Katz 1939) and the spasm's elbow torque with
+  the flexors' length too, so a robot that keeps stretching a contracting flexor raises the force, one
+  that yields lowers it.
 - **End-range resistance**: passive torque rising exponentially toward the range's limit (Riener &
   Edrich 1999's double-exponential joint moments), the limit moved in by a contracture per stage.
 - **Tone** that declines over repeated passive movements (Nuyens et al. 2002: thixotropy; the
-  resistance falls most over the first repetitions), as a factor on passive stiffness and reflex gain
-  that falls with the arm's cumulative stretch.
+  resistance falls most over the first repetitions), as a factor on passive stiffness, reflex gain and
+  end-range torque that falls with the arm's cumulative stretch; passive tone that relaxes ten times
+  slower than the adaptive patient's (0.3 s against 30 ms, patient.yaml).
 - **Slacking** (Reinkensmeyer et al. 2007, 2009; Emken et al. 2007: the motor system trades error
   against effort and forgets effort the error does not demand): the affected arm's drive, and with it
   the share of its weight it carries, relaxes toward the error it perceives; its unsupported weight
@@ -46,6 +48,7 @@ from .anthropometry import subject_rng
 from .config import bounds
 
 SHOULDER, ELBOW = 0, 1          # the two spastic joints of SpasticParams' (2, 2) arrays
+END_RANGE_MAX_NM = 60.0         # the end range's torque cap: beyond the shoulder's strength, past any guard
 ELBOW_QPOS, ELBOW_DOF = 4, 3    # the elbow hinge in an arm's posture (8) and dofs (7), arm.py
 
 
@@ -136,7 +139,7 @@ class SpasticState(NamedTuple):
     stretch_hist: np.ndarray     # (n_ticks, 2, 2) rad, the joints' stretch (the reflex's delayed input)
     reflex: np.ndarray           # (2,) N m, the reflex torque at the shoulder + elbow, last tick
     end_range: np.ndarray        # (2,) N m, the end-range torque, last tick
-    held: np.ndarray             # (2,) s the stretch has been held beyond lambda (0: not held)
+    held: np.ndarray             # (2,) s the stretch has been held beyond lambda (counted only where clonus is on)
     stretched: np.ndarray        # (2,) rad, cumulative shoulder stretch (the tone's decline)
     drive: np.ndarray            # (2,) the voluntary drive and weight support left (1: no slacking)
     tone: np.ndarray             # (2,) the passive stiffness's and reflex gain's factor left (1: none lost)
@@ -270,7 +273,8 @@ def shoulder_stretch(shoulder, hand, p, r):
 @njit(cache=True)
 def reflex_torque(x_seen, v_seen, v_now, j, p, r, tone):
     """TSRT reflex of joint j (SHOULDER, ELBOW) of arm r: recruited by the delayed stretch beyond
-    lambda - mu v, with the muscle's force-velocity on the stretch now; bounded by the group's strength."""
+    lambda - mu v, the recruitment bounded by the group's isometric strength, then scaled by the muscle's
+    force-velocity on the stretch now (up to eccentric_max lengthening)."""
     excess = x_seen + p.mu * v_seen - p.threshold[r, j]
     if excess <= 0.0 or p.gain[r, j] == 0.0:
         return 0.0
@@ -308,7 +312,10 @@ def spastic_torques(k, sensed, spasm_level, spasm_dofs, error, gravcomp, p, s, t
         # End range: stiffness end_stiffness at the limit, rising exponentially toward it.
         m_end = 0.0
         if p.end_stiffness[r] > 0.0:
-            m_end = tone * p.end_stiffness[r] * p.end_width * math.exp((x_s - p.end_limit[r]) / p.end_width)
+            # Capped where no watchdog lets a robot go (END_RANGE_MAX_NM): the integrator stays finite
+            # within the period before the range guard stops it.
+            m_end = min(tone * p.end_stiffness[r] * p.end_width * math.exp((x_s - p.end_limit[r]) / p.end_width),
+                        END_RANGE_MAX_NM)
         s.reflex[r] = m_s + m_e
         s.end_range[r] = m_end
         # The shoulder's torques resist the stretch about the stretch axis, on the upper arm.
@@ -326,19 +333,22 @@ def spastic_torques(k, sensed, spasm_level, spasm_dofs, error, gravcomp, p, s, t
                     length = 1.0 + p.length_gain * (-sign) * _dof_stretch(sensed, p, r, i)
                     length = min(max(length, 0.5), 1.5)
                     tau[r, i] += spasm_level[r] * spasm_dofs[r, i] * length * force_velocity(-sign * sensed.qd[r, i], p)
-        # Slacking (Emken et al. 2007): the drive relaxes toward the error it perceives, returns fast.
+        # Slacking (Emken et al. 2007): the drive relaxes toward the error it perceives, returns fast;
+        # without voluntary effort (no error signal) it holds. The weight it no longer carries loads the
+        # arm whenever it is below 1 (so info["drive"] is the drive acting).
         if not math.isnan(error[r]):
             target = min(max(error[r] / p.slack_error, p.slack_floor[r]), 1.0)
             rate = p.slack_rate if target < s.drive[r] else p.recover_rate
             s.drive[r] += rate * (target - s.drive[r])
+        if s.drive[r] < 1.0:
             for i in range(7):
                 tau[r, i] -= (1.0 - s.drive[r]) * gravcomp[r, i]
 
 
 @njit(cache=True)
 def _dof_stretch(sensed, p, r, i):
-    """A dof's displacement from the start, for the spasm's force-length: the elbow's hinge angle; the
-    shoulder's dofs by the stretch angle (the spasm pattern acts against its increase)."""
+    """A dof's displacement from the start, for the spasm's force-length: the elbow's hinge angle (the
+    flexors' torque-angle curve, patient.yaml spasm_length_gain); the shoulder's dofs get no length term."""
     if i == ELBOW_DOF:
         return sensed.q[r, ELBOW_QPOS] - p.elbow_rest[r]
     return 0.0

@@ -67,14 +67,14 @@ def test_a_feature_slope_moves_the_slave_gains_by_slope_times_feature_clipped():
 def test_a_search_runs_resumes_from_its_checkpoint_and_writes_loadable_references(tmp_path):
     episodes = {"self": [ss.TrainingEpisode("BilateralSelfMimic-v2", "S1", 7, 1000)]}
     out = tmp_path / "references_v2.yaml"
-    one = {"best_fixed": ss.Budget(popsize=3, generations=1), "oracle": ss.Budget(popsize=3, generations=1)}
+    one = {"best_fixed": ss.Budget(popsize=3, generations=2), "oracle": ss.Budget(popsize=3, generations=1)}
     ss.search(["self"], out, tmp_path / "ck", one, workers=2, log=lambda _: None, episodes=episodes)
     two = {k: ss.Budget(popsize=3, generations=2) for k in ss.KINDS}
     document = ss.search(["self"], out, tmp_path / "ck", two, workers=2, log=lambda _: None, episodes=episodes)
     record = document["search"]["families"]["self"]
     for kind in ss.KINDS:
         history = record[kind]["convergence"]
-        assert [h["generation"] for h in history] == [1, 2]   # resumed: generation 1 was not rerun
+        assert [h["generation"] for h in history] == [1, 2]   # resumed: nothing was rerun
         best = [h["best_so_far"] for h in history]
         assert best == sorted(best)
     # The oracle starts from best_fixed (its first evaluation), so it scores at least as well on training.
@@ -121,3 +121,27 @@ def test_the_v2_benchmark_runs_the_spastic_ids_and_shows_an_example_episode_per_
         assert f"### {family}: " in report
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert set(summary["families"]) == {"passive", "self"}
+
+
+def test_the_v2_families_alternate_their_two_exercises_evenly():
+    for family in ("passive", "active", "self"):
+        ids = [e.env_id for e in family_episodes("stiff", family, FULL_V2)]
+        first, second = (ids.count(i) for i in sorted(set(ids)))
+        assert first == second == len(ids) // 2
+        quick = {e.env_id for e in family_episodes("stiff", family, QUICK_V2)}
+        assert len(quick) == 2
+
+
+def test_a_checkpoint_of_another_start_or_population_is_refused(tmp_path):
+    from concurrent.futures import ProcessPoolExecutor
+
+    episodes = [ss.TrainingEpisode("BilateralSelfMimic-v2", "S1", 7, 1000)]
+    with ProcessPoolExecutor(1) as pool:
+        ss.run_cma(pool, "self", "best_fixed", np.zeros(4), ss.Budget(popsize=2, generations=1), tmp_path,
+                   lambda _: None, episodes)
+        with pytest.raises(ValueError, match="popsize"):
+            ss.run_cma(pool, "self", "best_fixed", np.zeros(4), ss.Budget(popsize=3, generations=2), tmp_path,
+                       lambda _: None, episodes)
+        with pytest.raises(ValueError, match="x0"):
+            ss.run_cma(pool, "self", "best_fixed", np.full(4, 0.5), ss.Budget(popsize=2, generations=2), tmp_path,
+                       lambda _: None, episodes)

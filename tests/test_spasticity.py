@@ -294,3 +294,39 @@ def test_no_stop_and_no_sustained_oscillation_under_the_nominal_scheduler_at_the
     # exercise (<= the watchdog's 0.25 m/s, and no 3-10 Hz ringing: the step-to-step speed change small).
     speed = np.array([np.linalg.norm(i["velocity"][1]) for i in infos[-50:]])
     assert speed.max() < 0.25 and np.abs(np.diff(speed)).max() < 0.1
+
+
+def test_reflex_and_end_range_torques_oppose_the_stretch_on_the_upper_arm():
+    """Synthetic readouts: the upper arm's rotational Jacobian is the identity on the ball's dofs, so a
+    rotation rate w of the ball turns the shoulder-to-hand direction about w; the stretch grows with
+    rotation about the stretch axis n. The generalised torque's power against that rotation, tau . n,
+    must be negative (resisting) for the reflex and the end range, and the elbow's must resist extension."""
+    from bilateral_env.patient import ArmReadouts
+    from bilateral_env.spasticity import spastic_torques
+
+    start = unit(np.array([1.0, 0.0, -0.5]))
+    axis = stretch_axis(start, "sagittal", 1.0)
+    angle = 1.0   # rad past the start: beyond lambda (0.5) and the end range's limit (0.8)
+    hand_dir = start * math.cos(angle) + np.cross(axis, start) * math.sin(angle)
+    th, g, mx = np.zeros((2, 2)), np.zeros((2, 2)), np.zeros((2, 2))
+    th[1] = [0.5, 0.1]
+    g[1], mx[1] = 10.0, 20.0
+    p = params(threshold=th, gain=g, max_torque=mx, stretch_axis=np.stack([axis, axis]),
+               start_dir=np.stack([start, start]), elbow_rest=np.array([2.4, 2.4]),
+               end_limit=np.array([0.8, 0.8]), end_stiffness=np.array([0.0, 30.0]), end_width=0.05,
+               tone_decline=np.zeros(2), tone_stretch=1.0)
+    sensed = ArmReadouts.empty()
+    for a in sensed:
+        a[:] = 0.0
+    sensed.hands[:] = 0.27 * hand_dir
+    sensed.jac_upper[:, :, :3] = np.eye(3)
+    sensed.q[:, 4] = 2.4 - 0.3   # the elbow extended 0.3 rad past its start: beyond its lambda (0.1)
+    state = empty_state(3)
+    for k in range(3):   # the reflex reads the stretch reflex_delay late: fill the history first
+        tau = np.zeros((2, 7))
+        spastic_torques(k, sensed, np.zeros(2), np.zeros((2, 7)), np.full(2, np.nan), np.zeros((2, 7)), p, state, tau)
+    assert state.reflex[1] > 0 and state.end_range[1] > 0
+    assert tau[1, :3] @ axis == pytest.approx(-(state.reflex[1] - (tau[1, 3])) - state.end_range[1])
+    assert tau[1, :3] @ axis < 0          # the shoulder is pushed back toward less stretch
+    assert tau[1, 3] > 0                  # elbow flexion resists the extension
+    assert np.all(tau[0] == 0.0)          # the unaffected arm feels none of it

@@ -3,8 +3,8 @@
 # any policy was scored on the v2 patient; the weights are score.yaml's, as the clinical aims set them.
 #
 # 1. The force term counts the time above the comfortable force beside the mean force: each step a
-#    hand's push is above force_comfort_n costs that force again (a step above comfort costs one more
-#    unit of the force term per hand). A mean over the exercise averages a 2-s spasm peak or a catch
+#    hand's push is above force_comfort_n adds force_comfort_n (one unit of the force scale) to that
+#    hand's force error, weighted like the hands' forces. A mean over the exercise averages a 2-s spasm peak or a catch
 #    away; what a clinician reads, and what hurts, is how long the arm is forced beyond comfort
 #    (discomfort and pain rise with the force-time above a threshold). 25 N: 000 II.C.2's comfortable
 #    force (the patient model's max_force), the force term's own scale.
