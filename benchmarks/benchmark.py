@@ -125,10 +125,12 @@ PAIR_COLUMNS = ("env_id", "subject", "stage", "seed")  # an episode of a family,
 
 def family_episodes(policy_spec: str, family: str, design: BenchmarkDesign, policy_sha256: str = "") -> list[
         BenchmarkEpisode]:
-    """The family's episodes under one policy: subjects x stages x seeds, env ids alternating by the seed's
-    position in the design (v1's seeds 0-9 are their own positions; v2's are random words)."""
+    """The family's episodes under one policy: subjects x stages x seeds, env ids alternating by seed: v1 by
+    its value (even seeds the first id), v2 by its position in the design (its seeds are random words)."""
     env_ids = design.families[family]
-    return [BenchmarkEpisode(policy_spec, policy_sha256, family, env_ids[i % len(env_ids)], subject, stage, seed,
+    def env_id(i: int, seed: int) -> str:
+        return env_ids[(seed if design.patient == "v1" else i) % len(env_ids)]
+    return [BenchmarkEpisode(policy_spec, policy_sha256, family, env_id(i, seed), subject, stage, seed,
                              design.max_steps)
             for subject in design.subjects for stage in design.stages for i, seed in enumerate(design.seeds)]
 
