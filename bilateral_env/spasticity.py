@@ -252,20 +252,14 @@ def force_velocity(v, p):
 @njit(cache=True)
 def shoulder_stretch(shoulder, hand, p, r):
     """The shoulder's stretch angle of arm r (stretch_angle's formula for one direction)."""
-    ax = p.stretch_axis[r]
-    d = np.empty(3)
-    n = 0.0
-    for i in range(3):
-        d[i] = hand[i] - shoulder[i]
-        n += d[i] * d[i]
-    n = math.sqrt(n)
-    da, sa = 0.0, 0.0
-    for i in range(3):
-        d[i] /= n
-        da += d[i] * ax[i]
-        sa += p.start_dir[r, i] * ax[i]
-    a0, a1, a2 = p.start_dir[r, 0] - ax[0] * sa, p.start_dir[r, 1] - ax[1] * sa, p.start_dir[r, 2] - ax[2] * sa
-    b0, b1, b2 = d[0] - ax[0] * da, d[1] - ax[1] * da, d[2] - ax[2] * da
+    ax, start = p.stretch_axis[r], p.start_dir[r]
+    d0, d1, d2 = hand[0] - shoulder[0], hand[1] - shoulder[1], hand[2] - shoulder[2]   # no allocation per tick
+    n = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    d0, d1, d2 = d0 / n, d1 / n, d2 / n
+    da = d0 * ax[0] + d1 * ax[1] + d2 * ax[2]
+    sa = start[0] * ax[0] + start[1] * ax[1] + start[2] * ax[2]
+    a0, a1, a2 = start[0] - ax[0] * sa, start[1] - ax[1] * sa, start[2] - ax[2] * sa
+    b0, b1, b2 = d0 - ax[0] * da, d1 - ax[1] * da, d2 - ax[2] * da
     cross = (a1 * b2 - a2 * b1) * ax[0] + (a2 * b0 - a0 * b2) * ax[1] + (a0 * b1 - a1 * b0) * ax[2]
     return math.atan2(cross, a0 * b0 + a1 * b1 + a2 * b2)
 
