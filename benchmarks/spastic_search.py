@@ -32,7 +32,6 @@ import yaml
 from benchmarks.atomic import atomic_write_bytes
 from benchmarks.search_references import TrainingEpisode, design_episodes
 from bilateral_env import SPASTIC_FAMILIES
-from bilateral_env.config import CONFIG_DIR
 from bilateral_env.layout import GAINS, ROLES
 from controllers.references import FEATURES, GROUPS
 
@@ -270,9 +269,6 @@ def write_references(out: Path, results: dict[str, dict], budgets: dict[str, Bud
               "# space, the training patients and the CMA-ES budget are described there). Do not edit by hand.\n")
     atomic_write_bytes(out, (header + yaml.safe_dump(document, sort_keys=False)).encode())
     return document
-
-
-DEFAULT_OUT = CONFIG_DIR / "references_v2.yaml"
 
 
 def search(families: Sequence[str], out: Path, checkpoints: Path, budgets: dict[str, Budget], workers: int = 2,

@@ -50,6 +50,7 @@ from .config import bounds
 SHOULDER, ELBOW = 0, 1          # the two spastic joints of SpasticParams' (2, 2) arrays
 END_RANGE_MAX_NM = 60.0         # the end range's torque cap: beyond the shoulder's strength, past any guard
 ELBOW_QPOS, ELBOW_DOF = 4, 3    # the elbow hinge in an arm's posture (8) and dofs (7), arm.py
+AFFECTED = 1                    # the affected arm's row (master's arm 0 is the unaffected one)
 
 
 @dataclass(frozen=True)
@@ -214,8 +215,6 @@ def spastic_params(model: SpasticModel, stage: SpasticStage, subject: str, h: fl
         recover_rate=float(1.0 - np.exp(-h / model.recover_time)), slack_error=model.slack_error_mm / 1000.0,
         reflex_lag=reflex_lag, rom_guard=np.deg2rad(model.rom_guard_deg))
 
-
-AFFECTED = 1
 
 
 def range_violation(p: SpasticParams, s: SpasticState, first_tick: int, n_ticks: int) -> str | None:
