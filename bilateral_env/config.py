@@ -44,6 +44,12 @@ def bounds(lo: float | None = None, hi: float | None = None, *, open_lo: bool = 
     return {"lo": lo, "hi": hi, "open_lo": open_lo, "open_hi": open_hi}
 
 
+def interval(lo: float | None = None, hi: float | None = None) -> dict[str, Any]:
+    """Field metadata of a (low, high) pair drawn from uniformly: both within [lo, hi], and low <= high
+    (a reversed pair would be a silently reversed draw)."""
+    return bounds(lo, hi) | {"interval": True}
+
+
 def config_path(name: str) -> Path:
     """Path of a shipped config file, with a clear error when it is missing."""
     path = CONFIG_DIR / name
@@ -105,7 +111,10 @@ def _coerce(tp: Any, value: Any, meta: dict[str, Any], where: str) -> Any:
             return tuple(_coerce(args[0], v, meta, f"{where}[{i}]") for i, v in enumerate(value))
         if len(args) != len(value):
             raise ConfigError(f"{where}: expected {len(args)} values, got {len(value)}")
-        return tuple(_coerce(a, v, meta, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+        pair = tuple(_coerce(a, v, meta, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+        if meta.get("interval") and pair[0] > pair[1]:
+            raise ConfigError(f"{where}: {list(pair)} is reversed, the range is [low, high] with low <= high")
+        return pair
     if origin is dict:
         if not isinstance(value, dict):
             raise ConfigError(f"{where}: expected a mapping, got {type(value).__name__}")

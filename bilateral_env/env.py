@@ -190,6 +190,9 @@ class BilateralRehabEnv(gym.Env):
             check_human_rendering()
         self.render_mode = render_mode
         self.configs = configs or default_configs()
+        if patient and "spastic" in patient and opts.behaviour != "spastic":
+            raise ConfigError(f"patient.spastic: the spastic patient's physiology applies to the v2 ids "
+                              f"(behaviour='spastic'), this env's patient is {opts.behaviour!r}")
         self.patient_cfg = patient_config_with(self.configs.patient, patient or {})
         self.score_cfg = metrics.score_config_for(opts.behaviour)
         self.arm_profiles = (self.patient_cfg.unaffected, self.patient_cfg.stage(opts.stage))   # (unaffected, affected)

@@ -31,7 +31,7 @@ from numba import njit
 
 from .anthropometry import subject_rng
 from .arm import dof_parameters, posture_difference, relax_posture
-from .config import ConfigError, bounds, config_path, from_mapping, load_yaml
+from .config import ConfigError, bounds, config_path, interval, from_mapping, load_yaml
 from .sensors import SensorModel
 from .spasticity import SpasticModel, SpasticParams, SpasticStage, SpasticState, spastic_torques
 from .spasticity import disabled as spastic_disabled
@@ -67,15 +67,15 @@ class Voluntary:
 class SubjectVariation:
     """Seed-independent, subject-specific factors (drawn once per subject id) on the population values."""
 
-    hand_stiffness_factor: tuple[float, float] = field(metadata=bounds(0.1, 10.0))
-    relax_time_factor: tuple[float, float] = field(metadata=bounds(0.1, 10.0))
-    force_noise_factor: tuple[float, float] = field(metadata=bounds(0.0, 10.0))
+    hand_stiffness_factor: tuple[float, float] = field(metadata=interval(0.1, 10.0))
+    relax_time_factor: tuple[float, float] = field(metadata=interval(0.1, 10.0))
+    force_noise_factor: tuple[float, float] = field(metadata=interval(0.0, 10.0))
 
 
 @dataclass(frozen=True)
 class ActiveIntention:
-    amplitude_range: tuple[float, float] = field(metadata=bounds(0.0, 0.2))
-    bump_duration_range: tuple[float, float] = field(metadata=bounds(0.1, 60.0))
+    amplitude_range: tuple[float, float] = field(metadata=interval(0.0, 0.2))
+    bump_duration_range: tuple[float, float] = field(metadata=interval(0.1, 60.0))
     bumps_per_minute: float = field(metadata=bounds(0.0, 60.0))
     out_of_plane_fraction: float = field(metadata=bounds(0.0, 1.0))
     wobble_rms: float = field(metadata=bounds(0.0, 0.1))            # m, continuous exploration
@@ -104,12 +104,12 @@ class ActiveProgram:
     """The adaptive patient's active exercise (issue 11): rest on the reference, then voluntary excursions,
     each a minimum-jerk move to a target off the reference, a hold there, and a minimum-jerk return."""
 
-    first_move: tuple[float, float] = field(metadata=bounds(0.0, 60.0))        # s, onset of the first
-    rest_duration: tuple[float, float] = field(metadata=bounds(0.0, 60.0))     # s between excursions
-    move_duration: tuple[float, float] = field(metadata=bounds(0.2, 10.0))     # s, each minimum-jerk move
-    hold_duration: tuple[float, float] = field(metadata=bounds(0.0, 30.0))     # s at the target
+    first_move: tuple[float, float] = field(metadata=interval(0.0, 60.0))        # s, onset of the first
+    rest_duration: tuple[float, float] = field(metadata=interval(0.0, 60.0))     # s between excursions
+    move_duration: tuple[float, float] = field(metadata=interval(0.2, 10.0))     # s, each minimum-jerk move
+    hold_duration: tuple[float, float] = field(metadata=interval(0.0, 30.0))     # s at the target
     retarget_probability: float = field(metadata=bounds(0.0, 1.0))             # a move changes target
-    retarget_fraction: tuple[float, float] = field(metadata=bounds(0.05, 0.95))  # ... this far into it
+    retarget_fraction: tuple[float, float] = field(metadata=interval(0.05, 0.95))  # ... this far into it
 
 
 @dataclass(frozen=True)
@@ -117,10 +117,10 @@ class SelfProgram:
     """The adaptive patient's square (issue 11): each side's pace and each corner's pause drawn per
     episode, and now and then a hesitation: a stop part-way along a side."""
 
-    side_time_factor: tuple[float, float] = field(metadata=bounds(0.2, 5.0))   # x the exercise's side time
-    corner_pause: tuple[float, float] = field(metadata=bounds(0.0, 10.0))      # s
+    side_time_factor: tuple[float, float] = field(metadata=interval(0.2, 5.0))   # x the exercise's side time
+    corner_pause: tuple[float, float] = field(metadata=interval(0.0, 10.0))      # s
     hesitation_probability: float = field(metadata=bounds(0.0, 1.0))           # per side
-    hesitation_duration: tuple[float, float] = field(metadata=bounds(0.0, 10.0))  # s
+    hesitation_duration: tuple[float, float] = field(metadata=interval(0.0, 10.0))  # s
 
 
 @dataclass(frozen=True)
@@ -129,7 +129,7 @@ class SpasmModel:
     (Poisson), each a raised-cosine torque burst in the flexor synergy (Brunnstrom; shoulder abduction,
     elbow and wrist flexion), of the stage's spasm_torque at the elbow."""
 
-    duration: tuple[float, float] = field(metadata=bounds(0.1, 30.0))          # s
+    duration: tuple[float, float] = field(metadata=interval(0.1, 30.0))          # s
     pattern: tuple[float, float, float, float, float, float, float] = field(metadata=bounds(-1.0, 1.0))
 
 

@@ -32,7 +32,8 @@ Coordinates. The shoulder's stretch is the angle of the shoulder-to-hand directi
 about the exercise's stretch axis (raising the hand, or carrying it outward in the horizontal plane):
 the goniometric angle of a clinical test, not a dof. The elbow's is its extension from the start. The
 thresholds and the range's end are set per episode from the exercise's own span of that angle
-(``catch_fraction``, ``end_range_margin_deg``): the catch lies inside the exercise's arc.
+(``catch_fraction``, ``end_range_fraction``): the catch lies inside the exercise's arc, and a contracture
+cuts the same share off a short arc (the self protocols' square, ~25 deg) as off a long one (~115 deg).
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ import numpy as np
 from numba import njit
 
 from .anthropometry import subject_rng
-from .config import bounds
+from .config import bounds, interval
 
 SHOULDER, ELBOW = 0, 1          # the two spastic joints of SpasticParams' (2, 2) arrays
 END_RANGE_MAX_NM = 60.0         # the end range's torque cap: beyond the shoulder's strength, past any guard
@@ -62,7 +63,7 @@ class SpasticStage:
     catch_fraction: float = field(metadata=bounds(0.05, 1.5))                      # lambda / the exercise's span
     elbow_threshold_deg: float = field(metadata=bounds(0.0, 90.0))                 # elbow extension to lambda
     clonus_torque: float = field(metadata=bounds(0.0, 5.0))                        # N m, its first beat
-    end_range_margin_deg: float = field(metadata=bounds(-20.0, 90.0))              # limit - the span's end
+    end_range_fraction: float = field(metadata=bounds(0.7, 3.0))                   # limit / the exercise's span
     slack_floor: float = field(metadata=bounds(0.0, 1.0))                          # the least drive left
 
 
@@ -70,9 +71,9 @@ class SpasticStage:
 class SpasticSubjectVariation:
     """Seed-independent factors drawn once per subject id on the stage's values."""
 
-    catch_factor: tuple[float, float] = field(metadata=bounds(0.5, 2.0))
-    reflex_factor: tuple[float, float] = field(metadata=bounds(0.0, 1.5))
-    end_range_offset_deg: tuple[float, float] = field(default=(0.0, 0.0), metadata=bounds(-5.0, 5.0))
+    catch_factor: tuple[float, float] = field(metadata=interval(0.5, 2.0))
+    reflex_factor: tuple[float, float] = field(metadata=interval(0.0, 1.5))
+    end_range_factor: tuple[float, float] = field(default=(1.0, 1.0), metadata=interval(0.8, 1.2))
 
 
 @dataclass(frozen=True)
@@ -94,7 +95,7 @@ class SpasticModel:
     slack_time: float = field(metadata=bounds(0.1, 60.0))                 # s, effort's forgetting
     recover_time: float = field(metadata=bounds(0.01, 10.0))              # s, effort's return on error
     slack_error_mm: float = field(metadata=bounds(0.1, 100.0))            # the error that keeps full drive
-    side_time_factor: tuple[float, float] = field(metadata=bounds(1.0, 5.0))  # the square's pace (x side_time)
+    side_time_factor: tuple[float, float] = field(metadata=interval(1.0, 5.0))  # the square's pace (x side_time)
     rom_guard_deg: float = field(metadata=bounds(0.0, 30.0))              # the watchdog's margin past the end range
     stages: dict[str, SpasticStage] = field(default_factory=dict)
     subject_variation: SpasticSubjectVariation | None = None
@@ -188,8 +189,8 @@ def spastic_params(model: SpasticModel, stage: SpasticStage, subject: str, h: fl
     whose span of stretch sets the catch and the range's end; the affected arm is row 1."""
     rng = subject_rng(subject + "/spastic")
     var = model.subject_variation
-    catch_f, reflex_f, end_offset = ((rng.uniform(*var.catch_factor), rng.uniform(*var.reflex_factor),
-                                      rng.uniform(*var.end_range_offset_deg)) if var else (1.0, 1.0, 0.0))
+    catch_f, reflex_f, end_f = ((rng.uniform(*var.catch_factor), rng.uniform(*var.reflex_factor),
+                                 rng.uniform(*var.end_range_factor)) if var else (1.0, 1.0, 1.0))
     start = unit(path_hands[0] - shoulders)
     axes = np.stack([stretch_axis(start[r], plane, sides[r]) for r in range(2)])
     span = np.array([stretch_angle(unit(path_hands[:, r] - shoulders[r]), start[r], axes[r]).max() for r in range(2)])
@@ -206,7 +207,7 @@ def spastic_params(model: SpasticModel, stage: SpasticStage, subject: str, h: fl
         ecc_speed=model.eccentric_speed, length_gain=model.spasm_length_gain,
         clonus_torque=affected * stage.clonus_torque, clonus_omega=2 * np.pi * model.clonus_frequency,
         clonus_decay=model.clonus_decay, hold_speed=model.hold_speed,
-        end_limit=span + np.deg2rad(stage.end_range_margin_deg + end_offset),
+        end_limit=span * stage.end_range_fraction * end_f,
         end_stiffness=affected * model.end_range_stiffness,
         end_width=np.deg2rad(model.end_range_width_deg), tone_decline=affected * model.tone_decline,
         tone_stretch=np.deg2rad(model.tone_decline_stretch_deg),

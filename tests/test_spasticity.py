@@ -33,9 +33,9 @@ def params(**fields):
     """SpasticParams of an affected arm (row 1) with the shipped model's mechanics and ``fields``."""
     m = CFG.spastic
     base, _ = disabled()
-    return base._replace(enabled=True, h=0.02, mu=m.reflex_velocity_gain, v_max=m.max_shortening_speed,
-                         hill_k=m.hill_curvature, ecc_max=m.eccentric_max, ecc_speed=m.eccentric_speed,
-                         **fields)
+    return base._replace(**{"enabled": True, "h": 0.02, "mu": m.reflex_velocity_gain, "v_max": m.max_shortening_speed,
+                            "hill_k": m.hill_curvature, "ecc_max": m.eccentric_max, "ecc_speed": m.eccentric_speed,
+                            **fields})
 
 
 def reflex_params(threshold=0.5, gain=10.0, max_torque=20.0):
@@ -270,14 +270,14 @@ def test_a_misspelt_spastic_key_is_refused_by_name():
 
 # ----------------------------------------------------------------------------- stability at the edges
 STRONGEST_STAGE = {"reflex_stiffness": [20.0, 20.0], "reflex_max_torque": [20.0, 20.0], "catch_fraction": 0.05,
-                   "elbow_threshold_deg": 0.0, "clonus_torque": 5.0, "end_range_margin_deg": -20.0,
+                   "elbow_threshold_deg": 0.0, "clonus_torque": 5.0, "end_range_fraction": 0.7,
                    "slack_floor": 0.0}
 EDGES = {
     "strongest": {"spastic": {"reflex_velocity_gain": 0.2, "eccentric_max": 2.0, "spasm_length_gain": 3.0,
                               "end_range_stiffness": 100.0, "end_range_width_deg": 2.0, "relax_time": 5.0,
                               "slack_time": 0.1, "recover_time": 0.01, "stages": {"5": STRONGEST_STAGE},
                               "subject_variation": {"catch_factor": [0.5, 0.5], "reflex_factor": [1.5, 1.5],
-                                                    "end_range_offset_deg": [-5.0, -5.0]},
+                                                    "end_range_factor": [0.8, 0.8]},
                               "side_time_factor": [1.0, 1.0]}},
     "weakest": {"spastic": {"reflex_velocity_gain": 0.0, "eccentric_max": 1.0, "max_shortening_speed": 0.5,
                             "end_range_stiffness": 0.0, "relax_time": 0.001, "slack_time": 60.0}},
@@ -330,3 +330,55 @@ def test_reflex_and_end_range_torques_oppose_the_stretch_on_the_upper_arm():
     assert tau[1, :3] @ axis < 0          # the shoulder is pushed back toward less stretch
     assert tau[1, 3] > 0                  # elbow flexion resists the extension
     assert np.all(tau[0] == 0.0)          # the unaffected arm feels none of it
+
+
+def test_a_stretch_held_beyond_lambda_beats_in_a_clonus_at_its_frequency_that_decays_with_its_time():
+    """Modified Tardieu grade 3 on synthetic readouts: the shoulder held 0.2 rad past lambda (no tonic
+    reflex: gain 0) gives clonus_torque exp(-t/decay) sin(2 pi f t), t the time held; a stretch let back
+    below lambda ends it at once."""
+    from bilateral_env.patient import ArmReadouts
+    from bilateral_env.spasticity import spastic_torques
+
+    m = CFG.spastic
+    h, torque = 0.002, 1.5   # 500 Hz: 6 Hz resolved to 1 %
+    start = unit(np.array([1.0, 0.0, -0.5]))
+    axis = stretch_axis(start, "sagittal", 1.0)
+    th = np.zeros((2, 2))
+    th[1] = [0.5, 10.0]
+    p = params(h=h, threshold=th, stretch_axis=np.stack([axis, axis]), start_dir=np.stack([start, start]),
+               clonus_torque=np.array([0.0, torque]), clonus_omega=2 * np.pi * m.clonus_frequency,
+               clonus_decay=m.clonus_decay, hold_speed=m.hold_speed, tone_decline=np.zeros(2), tone_stretch=1.0)
+    sensed = ArmReadouts.empty()
+    for a in sensed:
+        a[:] = 0.0
+
+    def hold_at(angle, ticks, state, k0=0):
+        sensed.hands[:] = 0.27 * (start * math.cos(angle) + np.cross(axis, start) * math.sin(angle))
+        out = []
+        for k in range(k0, k0 + ticks):
+            spastic_torques(k, sensed, np.zeros(2), np.zeros((2, 7)), np.full(2, np.nan), np.zeros((2, 7)), p,
+                            state, np.zeros((2, 7)))
+            out.append(state.reflex[1])
+        return np.array(out)
+
+    n = int(round(4 * m.clonus_decay / h))
+    state = empty_state(n + 200)
+    beats = hold_at(0.7, n, state)
+    t = h * np.arange(1, n + 1)   # the time held after each tick
+    np.testing.assert_allclose(beats, torque * np.exp(-t / m.clonus_decay) * np.sin(2 * np.pi * m.clonus_frequency * t),
+                               atol=1e-9)
+    spectrum = np.abs(np.fft.rfft(beats * np.exp(t / m.clonus_decay)))   # the carrier, the decay undone
+    assert np.fft.rfftfreq(n, h)[np.argmax(spectrum)] == pytest.approx(m.clonus_frequency, rel=0.01)
+    assert np.abs(beats[-int(0.5 / h):]).max() < torque * math.exp(-3.5)   # fatigable: < 10 s
+    assert np.all(hold_at(0.3, 50, state, n) == 0.0)   # below lambda: gone
+
+
+def test_a_reversed_range_and_spastic_overrides_on_a_non_spastic_patient_are_refused_by_name():
+    with pytest.raises(ConfigError, match=r"catch_factor: \[1.2, 0.8\] is reversed"):
+        gym.make("BilateralPassive-v2", patient={"spastic": {"subject_variation": {
+            "catch_factor": [1.2, 0.8], "reflex_factor": [0.7, 1.3]}}})
+    with pytest.raises(ConfigError, match="side_time_factor"):
+        gym.make("BilateralSelfMimic-v1", patient={"self_program": {"side_time_factor": [2.0, 1.3]}})
+    for env_id in ("BilateralPassive-v1", "BilateralPassive-v0"):
+        with pytest.raises(ConfigError, match="patient.spastic: .* v2 ids"):
+            gym.make(env_id, patient={"spastic": {"relax_time": 1.0}})

@@ -158,11 +158,14 @@ spastic:
   # admittance moves at the exercise's pace).
   relax_time: 0.3
   # Slacking (Emken et al. 2007; Reinkensmeyer et al. 2007, 2009): the drive relaxes toward the error
-  # the patient perceives (full drive at 10 mm, the hand-position sense of Goble 2010) with 4 s, and
-  # returns with 0.3 s when the error grows (assumptions: Emken's forgetting factor ~0.8 per 1-2 s trial).
+  # the patient perceives with 4 s, and returns with 0.3 s when the error grows (assumptions: Emken's
+  # forgetting factor ~0.8 per 1-2 s trial). Full drive at 25 mm: the affected arm's position sense is
+  # impaired in about half of stroke survivors (Dukelow et al. 2010), so an error a healthy hand feels
+  # (~10 mm, Goble 2010) goes unnoticed; 2.5 x is an assumption. (Measured: at 10 mm the self square's
+  # 12-23 mm errors kept the drive at 0.97-0.99, no slacking at all; at 25 mm, 0.91-0.94 mean, 0.68 least.)
   slack_time: 4.0
   recover_time: 0.3
-  slack_error_mm: 10.0
+  slack_error_mm: 25.0
   # The square at a wider pace than the adaptive patient's [1.3, 2.0]: some sides fast (002: a fast
   # unaffected arm aggravates spasticity). 1.0 keeps the fastest side's peak (1.875 x 0.15 m / 1.5 s =
   # 0.19 m/s) under the watchdog's 0.25 m/s with room for the arm's own disturbances (the config's bound).
@@ -174,15 +177,17 @@ spastic:
   # Per Brunnstrom stage (the affected arm): reflex stiffness and strength of the stretched groups
   # (shoulder, elbow; reflex torques of several N m at the elbow in spastic stroke, McPherson et al.
   # 2018), the catch as a fraction of the exercise's span of stretch (inside the arc below 1), the elbow's
-  # threshold (extension from the start), the first clonic beat, where the range ends beyond the
-  # exercise's span (negative: a contracture inside it), and the least drive slacking leaves.
+  # threshold (extension from the start), the first clonic beat, where the range ends as a fraction of
+  # the exercise's span (below 1: a contracture cuts the arc's last part off; a fraction, not degrees,
+  # so the self square's 25 deg arc loses the share the 115 deg flexion arc does, not most of itself),
+  # and the least drive slacking leaves.
   stages:
     5: {reflex_stiffness: [10.0, 6.0], reflex_max_torque: [10.0, 4.0], catch_fraction: 0.5,
-        elbow_threshold_deg: 10.0, clonus_torque: 1.5, end_range_margin_deg: -15.0, slack_floor: 0.3}
+        elbow_threshold_deg: 10.0, clonus_torque: 1.5, end_range_fraction: 0.8, slack_floor: 0.3}
     6: {reflex_stiffness: [6.0, 3.0], reflex_max_torque: [6.0, 2.5], catch_fraction: 0.6,
-        elbow_threshold_deg: 20.0, clonus_torque: 0.0, end_range_margin_deg: -5.0, slack_floor: 0.4}
+        elbow_threshold_deg: 20.0, clonus_torque: 0.0, end_range_fraction: 0.92, slack_floor: 0.4}
     7: {reflex_stiffness: [2.0, 1.0], reflex_max_torque: [2.0, 1.0], catch_fraction: 0.9,
-        elbow_threshold_deg: 30.0, clonus_torque: 0.0, end_range_margin_deg: 10.0, slack_floor: 0.5}
+        elbow_threshold_deg: 30.0, clonus_torque: 0.0, end_range_fraction: 1.1, slack_floor: 0.5}
   # Subjects differ (factors and offsets drawn once per subject id): the catch's angle, the reflex's
   # stiffness, and the range's end (deg added to the stage's margin).
-  subject_variation: {catch_factor: [0.8, 1.2], reflex_factor: [0.7, 1.3], end_range_offset_deg: [-4.0, 4.0]}
+  subject_variation: {catch_factor: [0.8, 1.2], reflex_factor: [0.7, 1.3], end_range_factor: [0.95, 1.05]}
