@@ -149,3 +149,35 @@ class WallClockLimit(BaseCallback):
     def _on_step(self) -> bool:
         self.stopped = time.perf_counter() > self.deadline
         return not self.stopped
+
+
+class CriticWarmup(BaseCallback):
+    """Only PPO's value function learns in the updates of the first ``steps`` timesteps (those whose
+    rollout ends at or before it): the actor (its network, action head and log-std) is frozen, so a policy started from a distilled student (agents/train.py ``init_from``)
+    is not moved by advantages of an untrained critic. A frozen parameter gets no gradient and Adam leaves
+    it as it is. The state is a function of the timestep alone, so a resumed run freezes as the
+    uninterrupted one did."""
+
+    def __init__(self, steps: int) -> None:
+        super().__init__()
+        self.steps = int(steps)
+
+    def actor_parameters(self) -> list[Any]:
+        policy = self.model.policy
+        return [*policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters(), policy.log_std]
+
+    def _set_frozen(self) -> None:
+        frozen = self.model.num_timesteps <= self.steps
+        for parameter in self.actor_parameters():
+            parameter.requires_grad_(not frozen)
+
+    def _on_training_start(self) -> None:
+        if self.steps:
+            self._set_frozen()
+
+    def _on_rollout_end(self) -> None:   # before the update of the rollout just collected
+        if self.steps:
+            self._set_frozen()
+
+    def _on_step(self) -> bool:
+        return True

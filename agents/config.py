@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from bilateral_env import ADAPTIVE_IDS, ENV_IDS
+from bilateral_env import ADAPTIVE_IDS, ENV_IDS, SPASTIC_IDS
 from bilateral_env.config import CONFIG_DIR, ConfigError, bounds, from_mapping, load_yaml
 
 ALGORITHMS = ("ppo", "sac")
@@ -129,9 +129,16 @@ class AgentConfig:
     evaluation: EvaluationConfig
     ppo: PPOParams | None = None
     sac: SACParams | None = None
+    # RL on top of a distilled student (issue 21, item 3): PPO starts from the student's policy (a
+    # ``bilateral-bench distill`` model.zip; relative paths from the working directory) and reads the env
+    # through the student's window (agents.history.StudentObservation). Its critic is untrained: for the
+    # first ``critic_warmup_steps`` timesteps only the value function learns (the actor frozen), so the
+    # first policy updates use advantages of a fitted critic, not of a random one.
+    init_from: str | None = None
+    critic_warmup_steps: int = field(default=0, metadata=bounds(0))
 
     def __post_init__(self) -> None:
-        trainable = {**ENV_IDS, **ADAPTIVE_IDS}   # the paper's patient (v0) or the benchmark's adaptive one (v1)
+        trainable = {**ENV_IDS, **ADAPTIVE_IDS, **SPASTIC_IDS}   # the paper's (v0), adaptive (v1), spastic (v2) patient
         unknown = [e for e in self.env_ids if e not in trainable]
         if not self.env_ids or unknown:
             raise ConfigError(f"env_ids: unknown id(s) {unknown}; valid ids are {sorted(trainable)}")
@@ -149,9 +156,25 @@ class AgentConfig:
         if self.checkpoint_every % self.rollout_steps:
             raise ConfigError(f"checkpoint_every ({self.checkpoint_every}) must be a multiple of the "
                               f"rollout size ({self.rollout_steps} = steps per rollout x n_envs)")
+        if self.init_from is not None:
+            self._check_init_from()
+        elif self.critic_warmup_steps:
+            raise ConfigError("critic_warmup_steps: only a run that starts from a student (init_from) has an "
+                              "actor to keep while its critic learns")
         if self.ppo is not None and self.ppo.batch_size > self.ppo.n_steps * self.n_envs:
             raise ConfigError(f"ppo.batch_size ({self.ppo.batch_size}) exceeds the rollout size "
                               f"({self.ppo.n_steps * self.n_envs})")
+
+    def _check_init_from(self) -> None:
+        """A student is fine-tuned by PPO on its own input: its normalised window, no residual on fuzzy."""
+        clashes = [name for name, bad in (("algorithm: sac", self.algorithm != "ppo"),
+                                          ("normalize_obs: true", self.normalize_obs),
+                                          ("residual: true", self.residual)) if bad]
+        if clashes:
+            raise ConfigError(f"init_from ({self.init_from}): a distilled student is fine-tuned by PPO on its own "
+                              f"normalised window, as it acts; this config has {', '.join(clashes)}")
+        if not Path(self.init_from).is_file():
+            raise ConfigError(f"init_from: the student's model file {self.init_from} does not exist")
 
     @property
     def rollout_steps(self) -> int:

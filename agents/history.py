@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import gymnasium as gym
 import numpy as np
 
 from bilateral_env import layout
@@ -125,3 +126,32 @@ class StudentInput:
     @classmethod
     def from_json(cls, data: dict) -> StudentInput:
         return cls(data["observation"], data["frames"], data["keep_gains"], data["mean"], data["var"], data["clip"])
+
+
+class StudentObservation(gym.Wrapper):
+    """An env as a distilled student reads it, for fine-tuning the student with RL (agents/train.py,
+    ``init_from``): each observation becomes the student's normalised window (:class:`StudentInput`),
+    started at the reset's observation and pushed every step, as ``agents.policy.LearnedPolicy`` builds
+    it when the student acts. The statistics stay the student's: they are part of the policy PPO starts
+    from, so they are not re-estimated."""
+
+    def __init__(self, env: gym.Env, student: StudentInput) -> None:
+        super().__init__(env)
+        if student.mean is None:
+            raise ValueError("a student input without normalisation statistics cannot be read")
+        if env.observation_space.shape != (student.obs_size,):
+            raise ValueError(f"the student reads observation {student.observation!r} ({student.obs_size} values), "
+                             f"the env gives {env.observation_space.shape}")
+        self.student = student
+        self.observation_space = gym.spaces.Box(-student.clip, student.clip, (student.size,), np.float32)
+        self._window: Window | None = None
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._window = self.student.start(obs)
+        return self.student.normalise(self._window.flat()), info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._window.push(self.student.features(obs))
+        return self.student.normalise(self._window.flat()), reward, terminated, truncated, info

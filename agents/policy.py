@@ -182,6 +182,20 @@ def _check_record(path: Path, record: dict[str, Any] | None) -> None:
         raise ValueError(f"{path} was trained for another observation/action layout: {details}")
 
 
+def read_student(path: str | os.PathLike) -> Any:
+    """The input (agents.history.StudentInput) of the distilled student saved at ``path``; ValueError for a
+    file that is not an agent or an agent that is not a student (no window to fine-tune it on)."""
+    from .history import StudentInput
+
+    path = Path(path)
+    _, record = _read_archive(path)
+    _check_record(path, record)
+    if record.get("student") is None:
+        raise ValueError(f"{path} is not a distilled student (bilateral-bench distill): its record has no "
+                         "observation window")
+    return StudentInput.from_json(record["student"])
+
+
 def load_agent(path: str | os.PathLike) -> LearnedPolicy:
     """Load an agent saved by agents.train as a policy; refuses files that are not such an agent."""
     path = Path(path)

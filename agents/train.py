@@ -169,7 +169,15 @@ def make_env_fn(config: AgentConfig, worker: bool = False):
         from .policy import ResidualFuzzyEnv
         from .population import PopulationEnv
 
-        env = PopulationEnv(config.env_ids, config.population)
+        if config.init_from is None:
+            env = PopulationEnv(config.env_ids, config.population)
+        else:   # the student's own input: its observation version, through its window
+            from .history import StudentObservation
+            from .policy import read_student
+
+            student = read_student(config.init_from)
+            env = StudentObservation(PopulationEnv(config.env_ids, config.population,
+                                                   env_kwargs={"observation": student.observation}), student)
         if config.residual:
             env = ResidualFuzzyEnv(env, config.residual_scale)
         return Monitor(env)
@@ -221,11 +229,14 @@ def make_model(config: AgentConfig, venv: Any, tb_dir: Path) -> Any:
     common = {"env": venv, "seed": config.seed, "device": "cpu", "verbose": 0, "tensorboard_log": str(tb_dir)}
     if config.algorithm == "ppo":
         p = config.ppo
-        return algorithm_class(config)(
+        model = algorithm_class(config)(
             "MlpPolicy", learning_rate=p.learning_rate, n_steps=p.n_steps, batch_size=p.batch_size,
             n_epochs=p.n_epochs, gamma=p.gamma, gae_lambda=p.gae_lambda, clip_range=p.clip_range,
             ent_coef=p.ent_coef, vf_coef=p.vf_coef, max_grad_norm=p.max_grad_norm,
             policy_kwargs={"net_arch": list(config.net_arch), "log_std_init": p.log_std_init}, **common)
+        if config.init_from is not None:
+            start_from_student(model, config.init_from)
+        return model
     s = config.sac
     return algorithm_class(config)(
         "MlpPolicy", learning_rate=s.learning_rate, buffer_size=s.buffer_size, learning_starts=s.learning_starts,
@@ -234,10 +245,28 @@ def make_model(config: AgentConfig, venv: Any, tb_dir: Path) -> Any:
         policy_kwargs={"net_arch": list(config.net_arch), "log_std_init": s.log_std_init}, **common)
 
 
+def start_from_student(model: Any, student_path: str) -> None:
+    """Copy a distilled student's policy (actor, its log-std, and its untrained critic) into ``model``;
+    ConfigError where the architectures differ (net_arch must be the student's)."""
+    student = import_sb3().PPO.load(student_path, device="cpu")
+    try:
+        model.policy.load_state_dict(student.policy.state_dict())
+    except RuntimeError as exc:
+        raise ConfigError(f"init_from {student_path}: the student's network is not this config's net_arch "
+                          f"{list(model.policy.net_arch) if hasattr(model.policy, 'net_arch') else '?'}: "
+                          f"{str(exc).splitlines()[0]}") from None
+
+
 def save_model(model: Any, config: AgentConfig, path: Path) -> None:
-    """The agent file: SB3 zip + layout record + observation statistics (agents/policy.py)."""
+    """The agent file: SB3 zip + layout record + observation statistics (agents/policy.py); a fine-tuned
+    student keeps the student's window (its record's ``student``), so it loads and acts as the student."""
+    student = None
+    if config.init_from is not None:
+        from .policy import read_student
+
+        student = read_student(config.init_from).to_json()
     save_agent(model, path, config.algorithm, ObsNormalization.from_vec_normalize(model.get_vec_normalize_env()),
-               config.residual_scale if config.residual else None, to_plain(config))
+               config.residual_scale if config.residual else None, to_plain(config), student)
 
 
 # ------------------------------------------------------------------------------------ checkpoints
@@ -356,7 +385,7 @@ def train(config: AgentConfig, run_dir: str | Path, resume: bool = False, comman
     try:
         import torch
 
-        from .callbacks import BoundaryCallback, TqdmProgress, WallClockLimit, curve_csv
+        from .callbacks import BoundaryCallback, CriticWarmup, TqdmProgress, WallClockLimit, curve_csv
     except ImportError as exc:
         raise ImportError(INSTALL_HINT) from exc
     torch.set_num_threads(config.torch_threads)  # small MLPs: more threads only contend with the envs
@@ -368,6 +397,7 @@ def train(config: AgentConfig, run_dir: str | Path, resume: bool = False, comman
 
     callbacks = [BoundaryCallback(config.checkpoint_every, curve, save, lambda t: boundary_reset(model, config, t),
                                   start_t, resumed=resume),
+                 CriticWarmup(config.critic_warmup_steps),
                  TqdmProgress(config.total_timesteps, start_t, enabled=progress),
                  WallClockLimit(60.0 * config.max_train_minutes, elapsed_before)]
     learn_start = time.perf_counter()

@@ -13,6 +13,8 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+
+import bilateral_env
 from conftest import ObservingPolicy
 
 from agents.config import AGENT_CONFIG_DIR, FAMILIES, AgentConfig
@@ -73,7 +75,7 @@ def heldout_obs(n=40, seed=5):
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.name)
 def test_shipped_configs_cover_a_family_and_hold_out_s8_s10(path):
     config = AgentConfig.load(path)
-    assert tuple(config.env_ids) in FAMILIES.values()
+    assert tuple(config.env_ids) in [*FAMILIES.values(), *bilateral_env.FAMILIES.values()]   # v0 or v1 ids
     assert set(config.evaluation.subjects) == {"S8", "S9", "S10"}
     assert set(config.population.subjects) == {f"S{i}" for i in range(1, 8)}
     assert config.checkpoint_every % config.rollout_steps == 0
