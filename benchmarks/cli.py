@@ -37,6 +37,7 @@ SUBCOMMANDS = {
     "compare": ("benchmarks.compare", "compare baselines and trained agents on held-out subjects"),
     "benchmark": ("benchmarks.benchmark", "reference policies and agents on held-out patients: normalised scores"),
     "search-references": ("benchmarks.search_references", "search the best fixed gains and the oracle's table"),
+    "check-best-fixed": ("benchmarks.best_fixed_check", "do constant actions near the searched best_fixed beat it?"),
     "ipam-report": ("benchmarks.ipam_report", "paper 004's Table IV cases: cyclograms, tracking errors"),
     "records": ("benchmarks.ipam_records", "paper 004's patient records (SQLite): list, show, replay, add"),
     "swivel-report": ("benchmarks.swivel_report", "002's swivel-angle predictors against the simulated patient"),

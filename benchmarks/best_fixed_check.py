@@ -1,0 +1,179 @@
+"""``bilateral-bench check-best-fixed``: does any nearby constant action beat the searched best_fixed?
+
+Issue 20 asks that no per-arm or per-axis constant action beat the committed best_fixed by more than
+0.02 normalised on the benchmark's held-out design: a search that stopped short would leave one that
+does. The probes are the 12-value constant actions one step (``--delta``) from best_fixed's action along
+each component the family's gains act on: per arm (master, slave), per axis (x, y, z: the search ties x
+and y together as its horizontal group, the probes do not) and per gain (U_B, U_K; the self family's
+U_K has no effect and is not probed), clipped to [-1, 1] (a component already at a bound has one probe).
+
+Each probe runs the design's episodes (the benchmark's: held-out subjects x stages x seeds, the same
+env ids); its paired difference to best_fixed on the same episodes is normalised by a benchmark run's
+own scale (``--benchmark DIR``: that run's episodes.csv, which also gives best_fixed's scores, so the
+benchmark must have run best_fixed, limp, stiff and the oracle on this design). Each probe's scores are
+written to ``--out`` as it finishes (atomically), so an interrupted check resumes with the probes left.
+
+    bilateral-bench check-best-fixed --patient v2 --benchmark docs/results/benchmark --out DIR [--families ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.atomic import atomic_write_bytes
+from bilateral_env import PATIENT_FAMILIES
+from bilateral_env.config import UserError
+from bilateral_env.layout import ROLES
+
+AXES = ("x", "y", "z")
+GAIN_COMPONENTS = {"damping": "U_B", "stiffness": "U_K"}
+LIMIT = 0.02   # issue 20: no constant beats best_fixed by more than this, normalised
+
+
+def probe_actions(base: np.ndarray, gains: Sequence[str], delta: float) -> dict[str, np.ndarray]:
+    """Name -> the 12-value action ``base`` moved by +-delta along one arm's one axis's one gain."""
+    from bilateral_env.layout import action_from_gains, gains_from_action
+
+    u_b, u_k = gains_from_action(np.asarray(base, float))
+    probes: dict[str, np.ndarray] = {}
+    for gain in gains:
+        for r, role in enumerate(ROLES):
+            for a, axis in enumerate(AXES):
+                for sign in (1.0, -1.0):
+                    b, k = u_b.copy(), u_k.copy()
+                    moved = b if gain == "damping" else k
+                    moved[r, a] = float(np.clip(moved[r, a] + sign * delta, -1.0, 1.0))
+                    action = action_from_gains(b, k).astype(np.float32)
+                    if not np.array_equal(action, np.asarray(base, np.float32)) and \
+                            not any(np.array_equal(action, p) for p in probes.values()):
+                        probes[f"{role} {axis} {GAIN_COMPONENTS[gain]} {sign * delta:+g}"] = action
+    return probes
+
+
+class ConstantAction:
+    """One 12-value action every step."""
+
+    def __init__(self, action: np.ndarray) -> None:
+        self.action = np.asarray(action, np.float32)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return self.action.copy(), state
+
+
+def probe_score(job: tuple[tuple[float, ...], str, str, int, int, int | None]) -> float:
+    """One episode's raw score under a constant action (worker process)."""
+    import gymnasium as gym
+
+    import bilateral_env  # noqa: F401  (registers the ids)
+    from benchmarks.rollout import rollout
+
+    action, env_id, subject, stage, seed, max_steps = job
+    env = gym.make(env_id, subject=subject, stage=stage)
+    try:
+        return rollout(env, ConstantAction(np.array(action)), seed, max_steps=max_steps).score
+    finally:
+        env.close()
+
+
+def family_rows(frame, family: str):
+    """best_fixed's episodes of the family in a benchmark frame, and the family's normaliser."""
+    from benchmarks.benchmark import PAIR_COLUMNS, Normaliser, family_normaliser
+
+    rows = frame[frame["family"] == family]
+    normaliser = family_normaliser(rows.groupby("policy")["raw"].mean().to_dict())
+    if not isinstance(normaliser, Normaliser):
+        raise UserError(f"the benchmark run has no scale for {family!r}: {normaliser}")
+    fixed = rows[rows["policy"] == "best_fixed"].sort_values(list(PAIR_COLUMNS))
+    if fixed.empty:
+        raise UserError(f"the benchmark run has no best_fixed episodes of {family!r}")
+    return fixed, normaliser
+
+
+def check_family(pool: ProcessPoolExecutor, family: str, patient: str, frame, out: Path, delta: float,
+                 references: Path | None = None, max_steps: int | None = None, log=print) -> dict:
+    """The family's probes (resumed from ``out``), their paired normalised differences to best_fixed
+    (``references``: the references_v2.yaml whose best_fixed the benchmark ran; default the package's)."""
+    from benchmarks.benchmark import PAIR_COLUMNS, bootstrap_ci
+    from controllers.references import SpasticReferencesConfig, make_spastic_reference
+
+    fixed, normaliser = family_rows(frame, family)
+    base = make_spastic_reference("best_fixed", family, SpasticReferencesConfig.load(references)).action
+    gains = ("damping",) if family == "self" else tuple(GAIN_COMPONENTS)
+    episodes = [tuple(row) for row in fixed[list(PAIR_COLUMNS)].itertuples(index=False)]
+    results = {}
+    for name, action in probe_actions(base, gains, delta).items():
+        path = out / family / f"{name.replace(' ', '_')}.json"
+        if path.is_file() and json.loads(path.read_text())["action"] == action.tolist():
+            raws = np.array(json.loads(path.read_text())["raw"])
+        else:
+            jobs = [(tuple(map(float, action)), env_id, subject, int(stage), int(seed), max_steps)
+                    for env_id, subject, stage, seed in episodes]
+            raws = np.array(list(pool.map(probe_score, jobs, chunksize=1)))
+            atomic_write_bytes(path, json.dumps({"action": action.tolist(), "episodes": [list(map(str, e)) for e in
+                                                                                          episodes],
+                                                 "raw": raws.tolist()}).encode())
+        diff = (raws - fixed["raw"].to_numpy()) / (normaliser.oracle - normaliser.worst)
+        results[name] = {"mean": float(diff.mean()), "ci": [float(v) for v in bootstrap_ci(diff)],
+                         "better_in": int((diff > 0).sum()), "episodes": len(diff)}
+        log(f"{family} {name}: {diff.mean():+.4f} normalised vs best_fixed")
+    worst = max(results.items(), key=lambda item: item[1]["mean"])
+    return {"probes": results, "largest": {"probe": worst[0], **worst[1]}, "passes": worst[1]["mean"] <= LIMIT,
+            "delta": delta, "patient": patient}
+
+
+def report_markdown(checks: dict[str, dict]) -> str:
+    lines = ["# Is best_fixed the best constant? (bilateral-bench check-best-fixed)", "",
+             f"Probes: best_fixed's 12-value action moved by +-delta along one arm's one axis's one gain; "
+             f"paired normalised difference to best_fixed on the benchmark's episodes; limit {LIMIT} (issue 20).", ""]
+    for family, check in checks.items():
+        largest = check["largest"]
+        lines += [f"## {family}: {'passes' if check['passes'] else 'FAILS'} (delta {check['delta']:g})", "",
+                  f"Largest: {largest['probe']} {largest['mean']:+.4f} [{largest['ci'][0]:+.4f}, "
+                  f"{largest['ci'][1]:+.4f}], better in {largest['better_in']} of {largest['episodes']}.", "",
+                  "| probe | normalised vs best_fixed [95 % CI] | better in |", "|---|---|---|"]
+        for name, r in sorted(check["probes"].items(), key=lambda item: -item[1]["mean"]):
+            lines.append(f"| {name} | {r['mean']:+.4f} [{r['ci'][0]:+.4f}, {r['ci'][1]:+.4f}] | "
+                         f"{r['better_in']} / {r['episodes']} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--patient", choices=("v2",), default="v2",
+                        help="the spastic patient's references (the only ones searched per arm and axis)")
+    parser.add_argument("--benchmark", type=Path, required=True,
+                        help="a benchmark output folder (its episodes.csv: best_fixed, limp, stiff, oracle)")
+    parser.add_argument("--out", type=Path, required=True, help="folder of the probes' scores and the report")
+    parser.add_argument("--families", nargs="+", default=None, help="families to check (default: the benchmark's)")
+    parser.add_argument("--references", type=Path, default=None,
+                        help="the references_v2.yaml the benchmark ran (default: the package's)")
+    parser.add_argument("--delta", type=float, default=0.25, help="the probes' step in the action (default 0.25)")
+    parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+
+
+def main(args: argparse.Namespace) -> int:
+    import pandas as pd
+
+    csv = args.benchmark / "episodes.csv"
+    if not csv.is_file():
+        raise UserError(f"{csv}: no benchmark episodes (run bilateral-bench benchmark --patient v2 first)")
+    if not 0.0 < args.delta <= 2.0:
+        raise UserError(f"--delta must be in (0, 2], got {args.delta}")
+    frame = pd.read_csv(csv)
+    families = args.families or sorted(set(frame["family"]))
+    unknown = sorted(set(families) - set(PATIENT_FAMILIES[args.patient]))
+    if unknown:
+        raise UserError(f"unknown families {unknown}; valid: {sorted(PATIENT_FAMILIES[args.patient])}")
+    with ProcessPoolExecutor(args.workers) as pool:
+        checks = {f: check_family(pool, f, args.patient, frame, args.out, args.delta, args.references)
+                  for f in families}
+    atomic_write_bytes(args.out / "summary.json", json.dumps(checks, indent=1).encode())
+    atomic_write_bytes(args.out / "report.md", report_markdown(checks).encode())
+    print(report_markdown(checks))
+    return 0 if all(c["passes"] for c in checks.values()) else 1
