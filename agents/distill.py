@@ -4,7 +4,7 @@
 
 The teacher-student method of legged locomotion (Lee et al. 2020; Miki et al. 2022): the teacher (the
 benchmark's oracle, controllers/references.py) reads the patient's ground truth; the student reads only
-the observation, over a window of past steps (agents/history.py: the gains it set itself left out, as
+the observation, over a window of past steps (engine/history.py: the gains it set itself left out, as
 the learnability probe measured). The student learns the teacher's actions by DAgger (Ross, Gordon and
 Bagnell 2011): iteration i runs the mixture "the teacher's action with probability beta_i, else the
 student's" on the training population (agents/population.py), labels every observation visited with
@@ -17,7 +17,7 @@ stable-baselines3~=2.2.1, and this project needs gymnasium >= 1.0. The loop belo
 aggregate, fit (mean-squared error of the policy's mean action to the teacher's), on an SB3 PPO
 ``ActorCriticPolicy``, so that the student is a plain PPO model that PPO can fine-tune (issue 21, item 3).
 
-The run directory holds ``model.zip`` (the student; ``benchmarks.rollout.load_policy`` loads it with its
+The run directory holds ``model.zip`` (the student; ``engine.policies.load_policy`` loads it with its
 window and normalisation, so ``evaluate``, ``compare``, ``benchmark`` and ``record`` run it),
 ``config.json``, ``curve.csv`` (per iteration: beta, steps, the student's error to the teacher on the
 newly collected data before fitting and on all the data after, wall time), ``metadata.json`` (the
@@ -45,13 +45,13 @@ from typing import Any, NamedTuple
 import gymnasium as gym
 import numpy as np
 
-from benchmarks.atomic import atomic_path, atomic_write_bytes, check_output_dir
 from bilateral_env.config import ConfigError, to_plain
+from engine.agent_file import import_sb3, save_agent
+from engine.atomic import atomic_path, atomic_write_bytes, check_output_dir
+from engine.history import StudentInput
 
 from . import train
 from .config import DistillConfig
-from .history import StudentInput
-from .policy import import_sb3, save_agent
 
 TEACHER_ACTION = "teacher_action"   # the info key of the teacher's action for the coming step
 THROUGHPUT_STREAM = 1_000_000   # the seed stream of the throughput measurement, apart from every iteration's

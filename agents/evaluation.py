@@ -17,7 +17,7 @@ from .config import AgentConfig
 from .population import PatientVariant, out_of_range_variants
 
 if TYPE_CHECKING:
-    from benchmarks.rollout import Policy, Rollout
+    from engine.rollout import Policy, Rollout
 
 
 @dataclass(frozen=True)
@@ -41,7 +41,7 @@ def out_of_range_episodes(config: AgentConfig) -> list[EpisodeSpec]:
 
 def rollout_spec(policy: Policy, spec: EpisodeSpec, max_steps: int | None = None) -> Rollout:
     """The episode of ``spec`` (its first ``max_steps`` steps when given) under ``policy``."""
-    from benchmarks.rollout import rollout_by_id
+    from engine.rollout import rollout_by_id
 
     return rollout_by_id(spec.env_id, policy, spec.seed, max_steps=max_steps, **spec.variant.env_kwargs())
 
@@ -56,7 +56,7 @@ def compare_with_fuzzy(policy: Policy, specs: list[EpisodeSpec], max_steps: int 
                        on_episode: Callable[[], Any] = lambda: None) -> dict[str, Any]:
     """Both policies on every episode of ``specs``; per-episode scores are paired by position.
     ``on_episode()`` is called after each of the ``2 * len(specs)`` episodes."""
-    from controllers.baselines import make_policy
+    from engine.policies import load_policy
 
     def run(p: Policy) -> list[Rollout]:
         results = []
@@ -65,7 +65,7 @@ def compare_with_fuzzy(policy: Policy, specs: list[EpisodeSpec], max_steps: int 
             on_episode()
         return results
 
-    learned, baseline = run(policy), run(make_policy("fuzzy"))
+    learned, baseline = run(policy), run(load_policy("fuzzy"))
     return {"episodes": [{"env_id": s.env_id, "subject": s.variant.subject, "stage": s.variant.stage,
                           "variant": s.variant.name, "seed": s.seed} for s in specs],
             "learned": _summary(learned), "fuzzy": _summary(baseline),

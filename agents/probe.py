@@ -7,7 +7,7 @@ Learnability is measured before any training (DESIGN.md, "The benchmark's object
 driver (the family's best fixed gains) runs the episodes; at every step the probe records the
 observation and the state the oracle reads from the info (``oracle.observe(info); oracle.state``: one
 state name per arm, master then slave, whatever states the oracle has). Classifiers then predict each
-arm's state from the last 1, 4 or 16 observations (agents/history.py: the gain fields, the driver's
+arm's state from the last 1, 4 or 16 observations (engine/history.py: the gain fields, the driver's
 own action, left out; oldest first):
 
 - a linear probe: multinomial logistic regression on standardised features (Alain & Bengio 2016's
@@ -36,11 +36,10 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.atomic import atomic_path, atomic_write_bytes, check_output_dir
 from bilateral_env import BRUNNSTROM_STAGES, FAMILIES, layout
 from bilateral_env.config import UserError
-
-from .history import check_frames, observation_columns, observation_features, stack_windows
+from engine.atomic import atomic_path, atomic_write_bytes, check_output_dir
+from engine.history import check_frames, observation_columns, observation_features, stack_windows
 
 TRAIN_SUBJECTS = ("S1", "S2", "S3", "S4", "S5", "S6", "S7")   # issue 5: S1-S7 train, S8-S10 evaluate
 HELD_OUT_SUBJECTS = ("S8", "S9", "S10")
@@ -108,8 +107,8 @@ def run_probe_episode(episode: ProbeEpisode) -> dict[str, np.ndarray]:
     each of them (T+1, 2), under the driver (a privileged driver, the oracle, observes as in a rollout)."""
     import gymnasium as gym
 
-    from benchmarks.rollout import load_policy
     from controllers.references import make_reference
+    from engine.policies import load_policy
 
     oracle = make_reference("oracle", episode.family)
     driver = load_policy(episode.driver, episode.family)
@@ -163,7 +162,7 @@ def collect(episodes: Sequence[ProbeEpisode], out_dir: Path, log: Any = None) ->
 
 def design_matrix(records: Sequence[dict[str, np.ndarray]], observation: str, keep_gains: bool, frames: int) -> tuple[
         np.ndarray, np.ndarray]:
-    """Features (rows of every episode's windows, :func:`agents.history.stack_windows`) and the states
+    """Features (rows of every episode's windows, :func:`engine.history.stack_windows`) and the states
     (rows, 2 arms); windows never reach across episodes."""
     features = [stack_windows(observation_features(r["obs"], observation, keep_gains), frames) for r in records]
     return np.concatenate(features), np.concatenate([r["state"] for r in records])
@@ -238,7 +237,7 @@ def validate(settings: ProbeSettings) -> None:
         check_splits(settings.train, settings.test, settings.allow_shared_seeds)
         if settings.max_steps is not None and settings.max_steps < 1:
             raise ValueError(f"max_steps must be at least 1, got {settings.max_steps}")
-        from benchmarks.rollout import load_policy
+        from engine.policies import load_policy
 
         load_policy(settings.driver, settings.family)
     except (ValueError, FileNotFoundError) as exc:

@@ -21,9 +21,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from benchmarks.atomic import check_output_dir
-from benchmarks.scaleout import LOCAL, add_ray_argument, run_tasks
 from bilateral_env.config import ConfigError
+from engine.atomic import check_output_dir
+from engine.scaleout import LOCAL, add_ray_argument, run_tasks
 
 from .config import AgentConfig
 from .train import RunPaths, check_resumable, train

@@ -8,7 +8,7 @@ the training population every episode, agents/population.py), the model, checkpo
 final evaluation on held-out subjects against the fuzzy baseline, and the records.
 
 The run directory holds ``model.zip`` (the agent, with its VecNormalize statistics and layout record;
-``benchmarks.rollout.load_policy`` loads it), ``vecnormalize.pkl``, ``checkpoints/``, ``tb/`` (TensorBoard),
+``engine.policies.load_policy`` loads it), ``vecnormalize.pkl``, ``checkpoints/``, ``tb/`` (TensorBoard),
 ``learning_curve.csv``, ``evaluation.json``, ``config.json`` and ``metadata.json``. Every file is written
 to a temporary name and renamed, so a reader or a crash never leaves half a file. The learning curve
 always has a last row at the final timestep: the training episodes since the last full bin, or, when no
@@ -50,11 +50,11 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.atomic import atomic_directory, atomic_write_bytes, check_output_dir
 from bilateral_env.config import ConfigError, to_plain
+from engine.agent_file import INSTALL_HINT, ObsNormalization, import_sb3, save_agent
+from engine.atomic import atomic_directory, atomic_write_bytes, check_output_dir
 
 from .config import AgentConfig
-from .policy import INSTALL_HINT, ObsNormalization, import_sb3, save_agent
 
 KEEP_CHECKPOINTS = 2  # the newest two: an interruption while writing one leaves the previous intact
 
@@ -166,7 +166,8 @@ def make_env_fn(config: AgentConfig, worker: bool = False):
         if worker:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
 
-        from .policy import ResidualFuzzyEnv
+        from agents.residual import ResidualFuzzyEnv
+
         from .population import PopulationEnv
 
         env = PopulationEnv(config.env_ids, config.population)
@@ -235,7 +236,7 @@ def make_model(config: AgentConfig, venv: Any, tb_dir: Path) -> Any:
 
 
 def save_model(model: Any, config: AgentConfig, path: Path) -> None:
-    """The agent file: SB3 zip + layout record + observation statistics (agents/policy.py)."""
+    """The agent file: SB3 zip + layout record + observation statistics (engine/agent_file.py)."""
     save_agent(model, path, config.algorithm, ObsNormalization.from_vec_normalize(model.get_vec_normalize_env()),
                config.residual_scale if config.residual else None, to_plain(config))
 
@@ -403,7 +404,8 @@ def evaluated_curve_row(paths: RunPaths, config: AgentConfig, timesteps: int) ->
     """The learning curve's one point when no training episode ended within the budget: one episode of
     the saved agent on a patient of the training population, seeded from (seed, timesteps), cut at
     evaluation.max_steps like the held-out evaluation's (smoke tests; whole when null)."""
-    from benchmarks.rollout import load_policy, rollout
+    from engine.policies import load_policy
+    from engine.rollout import rollout
 
     from .callbacks import curve_row
     from .population import PopulationEnv
@@ -419,7 +421,7 @@ def evaluated_curve_row(paths: RunPaths, config: AgentConfig, timesteps: int) ->
 
 def final_evaluation(paths: RunPaths, config: AgentConfig, progress: bool = False) -> dict[str, Any]:
     """The saved agent (loaded back, as the evaluation runner will) vs fuzzy on held-out episodes."""
-    from benchmarks.rollout import load_policy
+    from engine.policies import load_policy
 
     from .evaluation import evaluate
 

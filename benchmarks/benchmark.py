@@ -46,17 +46,18 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from benchmarks import runner
-from benchmarks.atomic import atomic_write_bytes, check_output_dir
 from benchmarks.compare import MIN_PAIRS
 from benchmarks.normalisation import REFERENCE_FILE, record_from_frame, write_record
-from benchmarks.rollout import FAMILY_REFERENCES, REFERENCE_NAMES, Rollout, load_policy, rollout_by_id
 from benchmarks.runner import BadInputError, file_sha256, policy_name
-from benchmarks.scaleout import add_ray_argument
 from bilateral_env import BEHAVIOUR_OF_VERSION, BRUNNSTROM_STAGES, FAMILIES, PATIENT_FAMILIES, references_of
 from bilateral_env.metrics import SCORE_FILES
+from controllers import registry
+from engine.atomic import atomic_write_bytes, check_output_dir
+from engine.policies import BENCHMARK_POLICIES, FAMILY_REFERENCES, load_policy
+from engine.rollout import Rollout, rollout_by_id
+from engine.scaleout import add_ray_argument
 
 HELD_OUT_SUBJECTS = ("S8", "S9", "S10")  # issue 5: S1-S7 train, S8-S10 evaluate
-REFERENCE_POLICIES = ("limp", "nominal", "stiff", "best_fixed", "fuzzy", "oracle")
 METRIC_PREFIX = "metric_"
 N_RESAMPLES = 10_000
 BOOTSTRAP_SEED = 0
@@ -413,11 +414,11 @@ class BenchmarkResult(NamedTuple):
     episodes_reused: int
 
 
-def benchmark(policies: Sequence[str] = REFERENCE_POLICIES, families: Sequence[str] = tuple(FAMILIES),
+def benchmark(policies: Sequence[str] = BENCHMARK_POLICIES, families: Sequence[str] = tuple(FAMILIES),
               design: BenchmarkDesign = FULL, out_dir: str | Path = "results/benchmark", workers: int = 2,
               progress: bool = True, ray: str | None = None) -> BenchmarkResult:
     """Run (or reuse) every policy x family episode and write the outputs (module docstring); ``ray``: as Ray
-    tasks (benchmarks/scaleout.py), with the process pool's results."""
+    tasks (engine/scaleout.py), with the process pool's results."""
     policies, families = list(policies), list(families)
     validate(policies, families, design)
     if workers < 1:
@@ -516,9 +517,9 @@ def example_episodes_markdown(families: Sequence[str], design: BenchmarkDesign, 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true", help="S8, stages 5 and 7, seeds 0-1 (a smoke run)")
-    parser.add_argument("--policies", nargs="+", default=list(REFERENCE_POLICIES),
-                        help=f"reference names {list(REFERENCE_NAMES) + ['fuzzy']} or agent .zip paths "
-                             "(default: every reference)")
+    parser.add_argument("--policies", nargs="+", default=list(BENCHMARK_POLICIES),
+                        help=f"policy names {list(registry.names())} or agent .zip paths "
+                             f"(default: {' '.join(BENCHMARK_POLICIES)})")
     parser.add_argument("--families", nargs="+", default=list(FAMILIES), help=f"of {list(FAMILIES)}")
     parser.add_argument("--out", required=True, help="results folder (resumed if it holds a run)")
     parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")

@@ -42,7 +42,6 @@ from typing import Any
 import numpy as np
 
 from agents.config import FAMILIES
-from benchmarks.rollout import BASELINE_NAMES, load_policy
 from benchmarks.runner import (
     ALL_EXERCISES,
     BadInputError,
@@ -52,9 +51,10 @@ from benchmarks.runner import (
     seeds_from_args,
     validate_design,
 )
-from benchmarks.scaleout import add_ray_argument, ray_session
 from bilateral_env import ENV_IDS
 from bilateral_env.metrics import TERMS
+from engine.policies import BASELINE_NAMES, load_policy
+from engine.scaleout import add_ray_argument, ray_session
 
 HELD_OUT_SUBJECTS = ("S8", "S9", "S10")  # issue 5: S1-S7 train, S8-S10 evaluate
 BASELINES = BASELINE_NAMES
@@ -440,8 +440,8 @@ def report_markdown(comparison: Comparison, agents: Sequence[Agent], out_dir: Pa
 
 
 def write_report(comparison: Comparison, agents: Sequence[Agent], out_dir: Path) -> Comparison:
-    from benchmarks.atomic import atomic_write_bytes
     from benchmarks.report import html_document
+    from engine.atomic import atomic_write_bytes
 
     text = report_markdown(comparison, agents, out_dir)
     md_path = out_dir / "report.md"
@@ -494,7 +494,7 @@ def compare(agent_dirs: Sequence[str | Path], families: Sequence[str] | None = N
             progress: bool = False, ray: str | None = None) -> Comparison:
     """Run the baselines and the agents through the runner, pair them with fuzzy and write the report.
 
-    ``ray``: every evaluation's episodes as Ray tasks on one Ray session (benchmarks/scaleout.py).
+    ``ray``: every evaluation's episodes as Ray tasks on one Ray session (engine/scaleout.py).
     ``exercises`` restricts every family to those exercises (smoke tests). Raises BadInputError before
     any episode runs when an agent, a family or the design is wrong.
     """
@@ -539,7 +539,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from benchmarks.atomic import check_output_dir
+    from engine.atomic import check_output_dir
 
     comparison = compare(args.agents, args.families, seeds_from_args(args), check_output_dir(args.out, "--out"),
                          args.workers, subjects=args.subjects, exercises=args.exercises,

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.rollout import Policy, rollout_by_id
 from bilateral_env.metrics import TERMS
+from engine.rollout import Policy, rollout_by_id
 
 # Per-step info keys copied into the series as arrays (the env's _info), plus the actions and rewards.
 INFO_ARRAYS = ("desired", "desired_slave", "master", "slave", "slave_mapped", "force", "force_measured",

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.atomic import atomic_write_bytes, check_output_dir, check_output_file
+from engine.atomic import atomic_write_bytes, check_output_dir, check_output_file
 
 ACTIONS = ("add-patient", "add-session", "list", "show", "replay")
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.atomic import atomic_write_bytes, check_output_dir
+from engine.atomic import atomic_write_bytes, check_output_dir
 
 JOINT_LABELS = ("d1 (mm)", "d2 (mm)", "theta3 abd (deg)", "theta4 sh. flex (deg)", "theta5 rot (deg)",
                 "theta6 elbow (deg)")

@@ -62,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.check:
         print("README leaderboard is current" if wanted == readme else "README leaderboard differs from the snapshot")
         return int(wanted != readme)
-    from benchmarks.atomic import atomic_write_bytes
+    from engine.atomic import atomic_write_bytes
 
     atomic_write_bytes(README, wanted.encode())
     print(f"wrote the leaderboard into {README}")

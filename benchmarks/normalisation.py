@@ -91,7 +91,7 @@ def score_policy(policy, family: str, design: Any = None, references: Mapping[st
     ``family`` (benchmark.family_episodes; default the full design): its mean normalised score, the
     95 % bootstrap CI of the mean (benchmark.bootstrap_ci) and the episodes' raw scores."""
     from benchmarks.benchmark import FULL, bootstrap_ci, family_episodes
-    from benchmarks.rollout import rollout_by_id
+    from engine.rollout import rollout_by_id
 
     entry = family_reference(family, references)   # refused before any episode runs
     raws = [float(rollout_by_id(e.env_id, policy, e.seed, max_steps=e.max_steps, subject=e.subject,
@@ -102,7 +102,7 @@ def score_policy(policy, family: str, design: Any = None, references: Mapping[st
 
 
 def write_record(record: Mapping[str, Any], path: str | Path) -> None:
-    from benchmarks.atomic import atomic_write_bytes
+    from engine.atomic import atomic_write_bytes
 
     atomic_write_bytes(Path(path), (json.dumps(record, indent=2) + "\n").encode())
 

@@ -14,8 +14,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from benchmarks.rollout import load_policy, rollout_by_id
 from bilateral_env.layout import gains_from_action
+from engine.policies import load_policy
+from engine.rollout import rollout_by_id
 
 TIMELINE_POLICIES = ("stiff", "best_fixed", "oracle", "limp")
 STATE_ROWS = (("reflex", "catch / reflex"), ("clonus", "clonus"), ("spasm", "spasm"), ("end_range", "end range"),

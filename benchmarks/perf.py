@@ -154,7 +154,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from benchmarks.atomic import atomic_write_bytes, check_output_file
+    from engine.atomic import atomic_write_bytes, check_output_file
 
     if args.json:
         check_output_file(args.json, "--json")

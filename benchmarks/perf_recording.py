@@ -18,7 +18,7 @@ ENV_ID = "BilateralActive-v0"
 
 def _episode_seconds(env, policy, seed: int) -> float:
     """Wall time of one whole episode and the env's close (where a recorder sends what it holds)."""
-    from benchmarks.rollout import rollout
+    from engine.rollout import rollout
 
     start = time.perf_counter()
     rollout(env, policy, seed)
@@ -31,9 +31,9 @@ def run_recording_perf(pairs: int = 5) -> dict:
 
     import bilateral_env  # noqa: F401
     from bilateral_env.recording import RerunRecorder
-    from controllers.baselines import make_policy
+    from engine.policies import load_policy
 
-    policy = make_policy("fuzzy")
+    policy = load_policy("fuzzy")
     bare_s, recorded_s = [], []
     with tempfile.TemporaryDirectory() as folder:
         for k in range(pairs):

@@ -22,10 +22,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.atomic import atomic_write_bytes, check_output_file
 from benchmarks.reproduce import PAPER_DESIGN, QUICK_DESIGN
 from benchmarks.runner import Design, evaluate
-from benchmarks.scaleout import LOCAL, add_ray_argument, ray_session
+from engine.atomic import atomic_write_bytes, check_output_file
+from engine.scaleout import LOCAL, add_ray_argument, ray_session
 
 MEASURED_ONLY = ["wall_s"]  # a wall-clock time: the one column two runs of the same episode may differ in
 

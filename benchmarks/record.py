@@ -57,11 +57,11 @@ def env_id_for(protocol: str, exercise: str | None) -> str:
 def video_stream(path: Path, total_frames: int | None) -> Iterator[Callable[[np.ndarray], None]]:
     """Yield ``append(frame)``, which encodes one frame into the mp4 at ``path`` at once: no frame is
     kept, so memory stays flat over any episode length. A progress bar counts the frames on stderr;
-    ``path`` appears only when the video is complete (benchmarks.atomic), never half-written."""
+    ``path`` appears only when the video is complete (engine.atomic), never half-written."""
     import imageio.v2 as imageio
     from tqdm import tqdm
 
-    from benchmarks.atomic import atomic_path
+    from engine.atomic import atomic_path
 
     with (atomic_path(path) as tmp, tqdm(total=total_frames, unit="frame", desc=f"video {path.name}",
                                           file=sys.stderr) as progress,
@@ -75,7 +75,7 @@ def video_stream(path: Path, total_frames: int | None) -> Iterator[Callable[[np.
 
 def record_episode(env: Any, policy: Any, args: argparse.Namespace) -> Any:
     """The rollout, with one rgb_array frame streamed to ``args.video`` after the reset and each step."""
-    from benchmarks.rollout import rollout
+    from engine.rollout import rollout
 
     if args.video is None:
         return rollout(env, policy, args.seed)
@@ -86,7 +86,7 @@ def record_episode(env: Any, policy: Any, args: argparse.Namespace) -> Any:
 
 def check_outputs(args: argparse.Namespace) -> None:
     """UserError naming the first output that cannot be written (before the episode is rendered)."""
-    from benchmarks.atomic import check_output_file
+    from engine.atomic import check_output_file
 
     if args.max_steps is not None and args.max_steps < 1:
         raise UserError(f"--max-steps must be at least 1, got {args.max_steps}")
@@ -109,7 +109,7 @@ def main(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
     import bilateral_env  # noqa: F401  (registers the env ids)
-    from benchmarks.rollout import load_policy
+    from engine.policies import load_policy
 
     try:
         env_id = env_id_for(args.protocol, args.exercise)
@@ -123,8 +123,8 @@ def main(args: argparse.Namespace) -> int:
     with contextlib.ExitStack() as stack:
         env = gym.make(env_id, subject=args.subject, render_mode="rgb_array" if args.video else None, **limit)
         if args.out is not None or args.spawn:
-            from benchmarks.atomic import atomic_path
             from bilateral_env.recording import RerunRecorder
+            from engine.atomic import atomic_path
 
             # The .rrd appears at --out only once the recording is closed, whole (never half-written).
             rrd = None if args.out is None else stack.enter_context(atomic_path(args.out))

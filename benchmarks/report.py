@@ -406,8 +406,8 @@ def html_document(markdown_text: str, title: str) -> str | None:
 
 def write_report(results_dir: str | Path, out_dir: str | Path) -> Report:
     """Write report.md (and report.html) with its figures; return the paths and the factor-2 summary."""
-    from benchmarks.atomic import atomic_write_bytes
     from benchmarks.runner import load_results
+    from engine.atomic import atomic_write_bytes
 
     results_dir, out_dir = Path(results_dir), Path(out_dir)
     frame = load_results(results_dir)
@@ -428,7 +428,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from benchmarks.atomic import check_output_dir
+    from engine.atomic import check_output_dir
 
     out_dir = check_output_dir(args.out or Path(args.results) / "report", "--out")
     report = write_report(args.results, out_dir)

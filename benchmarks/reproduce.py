@@ -15,7 +15,7 @@ from pathlib import Path
 
 from benchmarks.paper_values import PAPER_STAGE
 from benchmarks.runner import ALL_EXERCISES, ALL_PROTOCOLS, ALL_SUBJECTS, Design
-from benchmarks.scaleout import add_ray_argument
+from engine.scaleout import add_ray_argument
 
 QUICK_SUBJECTS = ("S1", "S5")
 PAPER_DESIGN = Design(subjects=ALL_SUBJECTS, protocols=ALL_PROTOCOLS, exercises=ALL_EXERCISES, seeds=(0,),
@@ -27,7 +27,7 @@ QUICK_DESIGN = Design(subjects=QUICK_SUBJECTS, protocols=ALL_PROTOCOLS, exercise
 def reproduce(out_dir: str | Path = "results/reproduce", quick: bool = False, workers: int = 2,
               progress: bool = True, ray: str | None = None):
     """Evaluate the fuzzy baseline on the paper's (or the quick) design and write the report; ``ray``: the
-    episodes as Ray tasks (benchmarks/scaleout.py)."""
+    episodes as Ray tasks (engine/scaleout.py)."""
     from benchmarks.report import write_report
     from benchmarks.runner import evaluate
 
@@ -45,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from benchmarks.atomic import check_output_dir
+    from engine.atomic import check_output_dir
 
     start = time.perf_counter()
     report = reproduce(check_output_dir(args.out, "--out"), args.quick, args.workers, progress=not args.no_progress,

@@ -7,7 +7,7 @@ config never reuses a result computed with the old one. Per episode the run writ
     <out>/episodes/<key>.json   config, metrics (bilateral_env.metrics.episode_metrics), series digest
     <out>/series/<key>.npz      the time series (benchmarks.episodes.SERIES_KEYS), compressed
 
-each atomically (benchmarks/atomic.py), the npz first and the JSON last, so a JSON file is
+each atomically (engine/atomic.py), the npz first and the JSON last, so a JSON file is
 the mark of a finished episode. A rerun skips the episodes whose files are valid; a corrupt or partial
 one (unparsable, another key or config, missing or altered npz) is reported and redone. At the end
 ``episodes.csv`` (and ``episodes.parquet`` when pyarrow is importable) is rebuilt from the per-episode
@@ -15,10 +15,10 @@ files of the design: one row per episode, its config columns first, then every m
 
 Bad input (an unknown policy, a missing or unloadable model, a subject not in configs/subjects.yaml,
 an unknown protocol or exercise) raises :class:`BadInputError` before any episode runs; the command
-line checks its --out folder first (benchmarks.atomic.check_output_dir).
+line checks its --out folder first (engine.atomic.check_output_dir).
 
 An interrupt (Ctrl-C, SIGINT) stops the run within a second or so: the workers, which ignore SIGINT, are
-killed, the temporaries of the writes they were in are removed (benchmarks/atomic.py), and
+killed, the temporaries of the writes they were in are removed (engine/atomic.py), and
 :class:`Interrupted` says how many episodes are kept; a rerun of the same command resumes from them.
 """
 
@@ -43,12 +43,14 @@ from typing import Any
 import numpy as np
 
 from benchmarks import episodes
-from benchmarks.atomic import atomic_write_bytes, check_output_dir, remove_temporaries
-from benchmarks.rollout import BASELINE_NAMES, FAMILY_REFERENCES, REFERENCE_NAMES, Policy, load_policy
-from benchmarks.scaleout import add_ray_argument
 from bilateral_env import ADAPTIVE_IDS, ENV_IDS, FAMILIES
 from bilateral_env.config import CONFIG_DIR, UserError
 from bilateral_env.protocols import PROTOCOLS
+from controllers import registry
+from engine.atomic import atomic_write_bytes, check_output_dir, remove_temporaries
+from engine.policies import FAMILY_REFERENCES, load_policy
+from engine.rollout import Policy
+from engine.scaleout import add_ray_argument
 
 ALL_SUBJECTS = tuple(f"S{i}" for i in range(1, 11))  # paper 000 Table 3
 ALL_PROTOCOLS = tuple(PROTOCOLS)
@@ -360,7 +362,7 @@ def evaluate(policy_spec: str, design: Design, out_dir: str | Path, workers: int
     The returned DataFrame has one row per episode of the design (config columns, then the metrics of
     bilateral_env.metrics.episode_metrics); ``frame.attrs`` holds ``episodes_run`` and
     ``episodes_reused``. Raises BadInputError before any work if the policy or the design is wrong.
-    ``ray``: run the episodes as Ray tasks (benchmarks/scaleout.py), same results as the process pool.
+    ``ray``: run the episodes as Ray tasks (engine/scaleout.py), same results as the process pool.
     """
     validate_design(design)
     _check_policy(policy_spec, design.protocols)
@@ -405,7 +407,7 @@ def run_all(out_dir: Path, todo: dict[str, Any], workers: int, total: int, progr
             job: Callable[[str, Any], dict[str, bytes]] = run_episode_files, ray: str | None = None) -> None:
     """``job(key, config)`` for every episode of ``todo`` (key -> config), its files stored under ``out_dir``,
     with a progress bar that starts at the ``total - len(todo)`` episodes already done: as Ray tasks when
-    ``ray`` is an address (benchmarks/scaleout.py; the driver stores), else in a process pool of
+    ``ray`` is an address (engine/scaleout.py; the driver stores), else in a process pool of
     ``workers`` spawned processes (in-process for one worker or one episode). ``job`` must be top-level.
     An interrupt raises :class:`Interrupted` once no worker (or no Ray task) is left."""
     from tqdm import tqdm
@@ -433,7 +435,7 @@ def run_all(out_dir: Path, todo: dict[str, Any], workers: int, total: int, progr
 
 def _run_on_ray(out_dir: Path, todo: dict[str, Any], workers: int, job: Callable[[str, Any], dict[str, bytes]],
                 ray: str, finished: Callable[[], None]) -> None:
-    from benchmarks.scaleout import run_tasks
+    from engine.scaleout import run_tasks
 
     def store(key: str, files: dict[str, bytes]) -> None:
         store_files(out_dir, files)
@@ -567,7 +569,7 @@ def design_from_args(args: argparse.Namespace) -> Design:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--policy", default="fuzzy",
-                        help=f"{' | '.join(dict.fromkeys((*BASELINE_NAMES, *REFERENCE_NAMES)))} | PATH.zip (an SB3 "
+                        help=f"{' | '.join(registry.names())} | PATH.zip (an SB3 "
                              "model); best_fixed and oracle take each protocol's benchmark family")
     parser.add_argument("--out", default=None, help="results folder (default results/evaluate/<policy name>: the "
                                                     "baseline's name, the model file's stem or a run's folder name)")

@@ -29,12 +29,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from benchmarks.atomic import atomic_write_bytes, check_output_file
 from bilateral_env import FAMILIES
 from bilateral_env.config import CONFIG_DIR
 from bilateral_env.intention import PHASES, REST
 from controllers.baselines import ConstantGains
 from controllers.references import SPASM, Gains, PhaseOracle
+from engine.atomic import atomic_write_bytes, check_output_file
 
 GRID = (-1.0, -0.5, 0.0, 0.5, 1.0)
 TRAINING_SUBJECTS = ("S2", "S6")   # of S1-S7 (the benchmark holds out S8-S10)
@@ -69,7 +69,7 @@ def episode_score(job: tuple[object, TrainingEpisode]) -> float:
     """One training episode's score under a policy (worker process)."""
     import gymnasium as gym
 
-    from benchmarks.rollout import rollout
+    from engine.rollout import rollout
 
     policy, ep = job
     env = gym.make(ep.env_id, subject=ep.subject, stage=ep.stage)

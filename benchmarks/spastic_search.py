@@ -29,11 +29,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from benchmarks.atomic import atomic_write_bytes
 from benchmarks.search_references import TrainingEpisode, design_episodes
 from bilateral_env import SPASTIC_FAMILIES
 from bilateral_env.layout import GAINS, ROLES
 from controllers.references import FEATURES, GROUPS
+from engine.atomic import atomic_write_bytes
 
 TRAINING_SUBJECTS = ("S1", "S2", "S3", "S4", "S5", "S6", "S7")
 TRAINING_STAGES = (5, 6, 7)
@@ -121,7 +121,7 @@ def episode_score(job: tuple[str, str, tuple[float, ...], TrainingEpisode]) -> f
     """One training episode's score under a candidate (worker process)."""
     import gymnasium as gym
 
-    from benchmarks.rollout import rollout
+    from engine.rollout import rollout
 
     family, kind, x, ep = job
     env = gym.make(ep.env_id, subject=ep.subject, stage=ep.stage)

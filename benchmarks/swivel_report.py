@@ -65,13 +65,14 @@ class EpisodeArms(NamedTuple):
 def record_episode(env_id: str, subject: str, seed: int, policy: str = "fuzzy", max_steps: int | None = None,
                    patient: dict[str, Any] | None = None) -> EpisodeArms:
     """Roll out ``env_id`` (with the ``patient`` config overrides) for ``subject`` under ``policy``
-    (benchmarks.rollout) and keep the arms' joint centres (Physics.arm_joint_centres) and hands after the
+    (engine.rollout) and keep the arms' joint centres (Physics.arm_joint_centres) and hands after the
     reset and after every step."""
     import gymnasium as gym
 
     import bilateral_env  # noqa: F401  (registers the env ids)
-    from benchmarks.rollout import load_policy, rollout
     from bilateral_env.protocols import SAGITTAL_REFLECTION
+    from engine.policies import load_policy
+    from engine.rollout import rollout
 
     env = gym.make(env_id, subject=subject, patient=patient or {})
     try:
@@ -399,7 +400,7 @@ def _command(args: argparse.Namespace) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
-    from benchmarks.atomic import atomic_write_bytes
+    from engine.atomic import atomic_write_bytes
 
     envs = tuple(args.envs or (QUICK_ENVS if args.quick else DESIGN_ENVS))
     subjects = tuple(args.subjects or (QUICK_SUBJECTS if args.quick else DESIGN_SUBJECTS))

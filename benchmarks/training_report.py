@@ -33,10 +33,10 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks import episodes, runner
-from benchmarks.atomic import atomic_write_bytes, check_output_dir
-from benchmarks.scaleout import add_ray_argument
 from bilateral_env.scene import ARM_JOINTS
 from bilateral_env.training import MODES, N_SESSIONS, TrainingSetup
+from engine.atomic import atomic_write_bytes, check_output_dir
+from engine.scaleout import add_ray_argument
 
 ENV_ID = "BilateralActive-v1"
 POLICY = "fuzzy"

@@ -122,15 +122,3 @@ class NominalAction(ConstantActionPolicy):
 
     def __init__(self) -> None:
         super().__init__(0.0)
-
-
-POLICIES = {"fuzzy": FuzzyGainScheduler, "fixed": FixedGainAdmittance, "stiff": StiffPositionControl,
-            "limp": LimpAdmittance, "nominal": NominalAction}
-
-
-def make_policy(name: str) -> FuzzyGainScheduler | ConstantActionPolicy:
-    """A baseline policy by name: 'fuzzy' (with configs/fuzzy.yaml), 'fixed' (B0, K0), or the constant
-    actions 'limp' (U = -1), 'nominal' (U = 0) and 'stiff' (U = +1)."""
-    if name not in POLICIES:
-        raise ValueError(f"unknown baseline policy {name!r}; valid names are {sorted(POLICIES)}")
-    return POLICIES[name]()

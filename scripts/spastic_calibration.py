@@ -26,8 +26,8 @@ def run(job):
     import gymnasium as gym
 
     import bilateral_env  # noqa: F401
-    from benchmarks.rollout import rollout
     from bilateral_env.layout import action_from_gains
+    from engine.rollout import rollout
 
     env_id, stage, subject, seed, name = job
     u_b, u_k = (np.broadcast_to(np.asarray(v, float).reshape(-1, 1), (2, 3)) for v in CONSTANTS[name])

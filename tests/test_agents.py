@@ -17,10 +17,10 @@ from conftest import ObservingPolicy
 
 from agents.config import AGENT_CONFIG_DIR, FAMILIES, AgentConfig
 from agents.population import PopulationEnv, out_of_range_variants
-from benchmarks.rollout import load_policy
 from bilateral_env import layout
 from bilateral_env.config import ConfigError, load_yaml
 from bilateral_env.patient import PatientConfig
+from engine.policies import load_policy
 
 pytest.importorskip("stable_baselines3")
 
@@ -61,8 +61,8 @@ def policy_params(model_path):
 
 def heldout_obs(n=40, seed=5):
     """Real observations of a held-out patient under the fuzzy baseline."""
-    from benchmarks.rollout import rollout_by_id
-    from controllers.baselines import make_policy
+    from controllers.registry import make_policy
+    from engine.rollout import rollout_by_id
 
     observer = ObservingPolicy(make_policy("fuzzy"))
     rollout_by_id("BilateralActiveAbduction-v0", observer, seed, max_steps=n, subject="S9", stage=5)
@@ -259,7 +259,7 @@ def test_resume_refuses_a_changed_config_and_a_missing_checkpoint(trained, tmp_p
 def test_cli_trains_and_evaluates_against_fuzzy_on_the_same_episodes(tmp_path):
     from agents.evaluation import heldout_episodes, rollout_spec
     from benchmarks.cli import main
-    from controllers.baselines import make_policy
+    from controllers.registry import make_policy
 
     data = tiny_dict(total_timesteps=64, evaluation={"enabled": True, "max_steps": 15})
     (tmp_path / "c.yaml").write_text(json.dumps(data))  # JSON is YAML
@@ -318,7 +318,7 @@ def test_model_with_another_layout_fingerprint_is_refused(trained, tmp_path):
 
 # ------------------------------------------------------------------------------------ residual, SAC
 def test_residual_action_adds_a_bounded_correction_to_fuzzy():
-    from agents.policy import residual_action
+    from engine.agent_file import residual_action
 
     fuzzy = np.array([0.8, -0.9, 0.0, 0.2], np.float32)
     correction = np.array([1.0, -1.0, 3.0, -0.4], np.float32)
@@ -326,8 +326,8 @@ def test_residual_action_adds_a_bounded_correction_to_fuzzy():
 
 
 def test_residual_policy_is_fuzzy_plus_scaled_model_output(tmp_path):
-    from agents.policy import residual_action
-    from controllers.baselines import make_policy
+    from controllers.registry import make_policy
+    from engine.agent_file import residual_action
 
     run(tiny(total_timesteps=64, residual=True, residual_scale=0.3), tmp_path / "res")
     policy = load_policy(tmp_path / "res" / "model.zip")
@@ -476,7 +476,7 @@ def test_a_budget_below_one_curve_interval_writes_the_saved_agents_point(tmp_pat
 
     from agents.population import PopulationEnv
     from agents.train import boundary_seed
-    from benchmarks.rollout import rollout
+    from engine.rollout import rollout
 
     config = tiny(total_timesteps=64, checkpoint_every=64, curve_every=10_000)
     run(config, tmp_path / "r")  # 64 steps: no training episode (560 steps) ends
@@ -492,7 +492,7 @@ def test_a_budget_below_one_curve_interval_writes_the_saved_agents_point(tmp_pat
 
 def test_held_out_evaluation_shows_its_progress_episode_by_episode(monkeypatch):
     from agents import evaluation
-    from controllers.baselines import make_policy
+    from controllers.registry import make_policy
 
     bars = []
 

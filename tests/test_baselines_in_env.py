@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from conftest import ALL_IDS
 
-from controllers.baselines import FuzzyGainScheduler, make_policy
+from controllers.baselines import FuzzyGainScheduler
+from controllers.registry import make_policy
 
 
 @pytest.mark.parametrize("policy_name", ["fuzzy", "fixed", "stiff"])

@@ -12,9 +12,10 @@ import pytest
 
 from benchmarks import benchmark as bench
 from benchmarks import cli, runner
-from benchmarks.rollout import load_policy, rollout_by_id
 from bilateral_env import FAMILIES
 from controllers.baselines import ConstantActionPolicy
+from engine.policies import load_policy
+from engine.rollout import rollout_by_id
 
 TINY = bench.BenchmarkDesign(subjects=("S8",), stages=(5,), seeds=(0, 1), max_steps=4)
 TINY_POLICIES = ("limp", "stiff", "fuzzy", "oracle")
@@ -187,7 +188,7 @@ def test_metric_means_average_each_metric_key_over_the_steps():
 
 
 def test_episode_result_keeps_the_raw_score_and_the_watchdogs_stop():
-    from benchmarks.rollout import Rollout
+    from engine.rollout import Rollout
 
     infos = [{"metric_force_n": 2.0}, {"metric_force_n": 4.0, "safety_stop": "handle_speed (0.3)"}]
     stopped = Rollout(infos, np.zeros((2, 12)), np.array([0.25, 0.5]), 0.75, 2, "handle_speed (0.3)", "active")
@@ -335,12 +336,12 @@ def test_quick_run_of_every_reference_takes_under_two_minutes(tmp_path):
 
     pytest.importorskip("controllers.references", reason="the reference policies are not written yet")
     start = time.perf_counter()
-    result = bench.benchmark(bench.REFERENCE_POLICIES, tuple(FAMILIES), bench.QUICK, tmp_path, workers=2,
+    result = bench.benchmark(bench.BENCHMARK_POLICIES, tuple(FAMILIES), bench.QUICK, tmp_path, workers=2,
                              progress=False)
     assert time.perf_counter() - start < 120.0
-    assert result.episodes_run == len(bench.REFERENCE_POLICIES) * len(FAMILIES) * 4
+    assert result.episodes_run == len(bench.BENCHMARK_POLICIES) * len(FAMILIES) * 4
     for family in FAMILIES:
         by_policy = result.summary["families"][family]
-        assert set(by_policy) == set(bench.REFERENCE_POLICIES)
+        assert set(by_policy) == set(bench.BENCHMARK_POLICIES)
         assert all(entry["episodes"] == 4 for entry in by_policy.values())
         assert by_policy["oracle"]["mean"] == pytest.approx(1.0)

@@ -17,8 +17,8 @@ import pytest
 
 from agents.config import AGENT_CONFIG_DIR
 from benchmarks import cli, episodes, runner
-from benchmarks.atomic import check_output_dir, check_output_file
 from bilateral_env.config import UserError
+from engine.atomic import check_output_dir, check_output_file
 
 REPO = Path(__file__).resolve().parent.parent
 

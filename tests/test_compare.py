@@ -16,7 +16,8 @@ from benchmarks import compare as cmp
 from benchmarks.episodes import run_episode
 from bilateral_env.metrics import TERMS, episode_metrics
 from bilateral_env.protocols import PROTOCOLS
-from controllers.baselines import ConstantActionPolicy, make_policy
+from controllers.baselines import ConstantActionPolicy
+from controllers.registry import make_policy
 
 
 class LimpAdmittance(ConstantActionPolicy):

@@ -13,10 +13,11 @@ import pytest
 
 from agents.config import AGENT_CONFIG_DIR, DistillConfig
 from agents.distill import distill, fit, student_actions
-from agents.history import stack_windows
 from benchmarks import cli
-from benchmarks.rollout import load_policy, rollout, rollout_by_id
 from bilateral_env.config import ConfigError
+from engine.history import stack_windows
+from engine.policies import load_policy
+from engine.rollout import rollout, rollout_by_id
 
 TINY = {"frames": 4, "iterations": 3, "steps_per_iteration": 300, "epochs": 30, "batch_size": 64,
         "net_arch": [64, 64], "throughput_steps": 50, "max_episode_steps": 150, "population.stages": [5]}

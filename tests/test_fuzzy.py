@@ -15,7 +15,6 @@ from controllers.baselines import (
     FixedGainAdmittance,
     FuzzyGainScheduler,
     StiffPositionControl,
-    make_policy,
 )
 from controllers.fuzzy import (
     DEFUZZIFICATIONS,
@@ -26,6 +25,7 @@ from controllers.fuzzy import (
     FuzzyInference,
     MembershipConfig,
 )
+from controllers.registry import make_policy
 
 # Table 1 of paper 000 as printed (rows EC, columns E, both NL..PL), transcribed independently of the
 # constant in controllers/fuzzy.py.
@@ -415,5 +415,6 @@ def test_policies_refuse_a_wrong_observation_size(name):
 
 def test_make_policy_lists_valid_names():
     assert isinstance(make_policy("fuzzy"), FuzzyGainScheduler)
-    with pytest.raises(ValueError, match=r"'rigid'.*\['fixed', 'fuzzy', 'limp', 'nominal', 'stiff'\]"):
+    valid = r"\['best_fixed', 'fixed', 'fuzzy', 'limp', 'nominal', 'oracle', 'stiff'\]"
+    with pytest.raises(ValueError, match=r"'rigid'.*" + valid):
         make_policy("rigid")

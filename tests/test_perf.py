@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from benchmarks import cli, perf
-from benchmarks.rollout import load_policy, rollout
+from engine.policies import load_policy
+from engine.rollout import rollout
 
 ENV_ID = "BilateralActive-v0"
 

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from agents import probe
-from agents.history import Window, observation_columns, stack_windows
 from benchmarks import cli
 from bilateral_env import layout
+from engine.history import Window, observation_columns, stack_windows
 
 
 def test_windows_stack_oldest_first_and_pad_with_the_first_row():

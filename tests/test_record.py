@@ -12,8 +12,9 @@ import pytest
 from conftest import read_rrd
 
 from benchmarks import cli
-from benchmarks.rollout import load_policy, rollout_by_id
 from bilateral_env import layout, metrics
+from engine.policies import load_policy
+from engine.rollout import rollout_by_id
 
 pytest.importorskip("rerun")
 

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from conftest import ObservingPolicy, UniformRandomPolicy, read_rrd
 
-from benchmarks.rollout import rollout
 from bilateral_env import layout, metrics
 from bilateral_env.physics import default_configs
 from bilateral_env.recording import RerunRecorder
-from controllers.baselines import make_policy
+from controllers.registry import make_policy
+from engine.rollout import rollout
 
 N_STEPS = 25
 SCALAR_ENTITIES = (

@@ -7,9 +7,9 @@ import pandas as pd
 import pytest
 
 from benchmarks import report, runner
-from benchmarks.atomic import atomic_write_bytes
 from benchmarks.paper_values import PAPER_STAGE, SUBJECTS, TABLE_4, TABLE_5, TABLE_6, TABLE_7
 from bilateral_env import ENV_IDS
+from engine.atomic import atomic_write_bytes
 
 ENV_ID_OF = {combo: env_id for env_id, combo in ENV_IDS.items()}
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

@@ -12,10 +12,10 @@ import pandas as pd
 import pytest
 
 from benchmarks import cli, episodes, runner
-from benchmarks.atomic import atomic_write_bytes
-from benchmarks.rollout import load_policy
 from bilateral_env import episode_steps
 from bilateral_env.metrics import TERMS, episode_metrics
+from engine.atomic import atomic_write_bytes
+from engine.policies import load_policy
 
 TINY = runner.Design(subjects=("S1",), protocols=("active",), exercises=("abduction",), seeds=(0,))
 

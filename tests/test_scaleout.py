@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from benchmarks import benchmark as bench
-from benchmarks import runner, scaleout
+from benchmarks import runner
+from engine import scaleout
 
 pytestmark = pytest.mark.xdist_group("ray")
 

@@ -1,10 +1,11 @@
-"""A saved agent as a policy with the baselines' ``predict`` protocol (benchmarks.rollout.Policy).
+"""The agent file: a saved agent as a policy with the baselines' ``predict`` protocol (engine.rollout.Policy).
 
 An agent is one SB3 ``.zip``. Beside SB3's own entries it holds ``bilateral_agent.json``: the layout
 fingerprint it was trained for, the algorithm, the VecNormalize observation statistics and the
 residual scale. SB3's loader ignores entries it does not know, so the file stays a plain SB3 model.
-SB3 and torch are imported only when a model is loaded. Load agents (and baselines) with
-``benchmarks.rollout.load_policy``, the one entry point; :func:`load_agent` is its reader of ``.zip`` files.
+SB3 and torch are imported only when a model is loaded. :func:`save_agent` writes the file (agents.train,
+agents.distill), :func:`load_agent` reads it and is registered in controllers.registry for ``.zip``
+paths: load agents (and baselines) with ``engine.policies.load_policy``, the one entry point.
 """
 
 from __future__ import annotations
@@ -17,10 +18,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 from bilateral_env import layout
+from controllers import registry
 
 AGENT_ENTRY = "bilateral_agent.json"
 FORMAT_VERSION = 1
@@ -82,9 +83,9 @@ class LearnedPolicy:
 
     Takes raw env observations (one, or a batch), normalises them with the saved statistics, and returns
     float32 actions in [-1, 1] (SAC squashes, PPO's Gaussian is clipped; the env refuses anything else).
-    A distilled student (agents/distill.py, ``student``: an agents.history.StudentInput) reads a window
+    A distilled student (agents/distill.py, ``student``: an engine.history.StudentInput) reads a window
     of past observations of one episode: the window is the ``state`` it returns, to be passed back with
-    the next observation (as benchmarks.rollout does); ``state`` None or ``episode_start`` true starts
+    the next observation (as engine.rollout does); ``state`` None or ``episode_start`` true starts
     a new episode's window at ``obs``.
     """
 
@@ -97,9 +98,9 @@ class LearnedPolicy:
         self.observation = "v1" if student is None else student.observation   # the env's observation= to make
         self._fuzzy = None
         if residual_scale is not None:
-            from controllers.baselines import make_policy
+            from controllers.baselines import FuzzyGainScheduler
 
-            self._fuzzy = make_policy("fuzzy")
+            self._fuzzy = FuzzyGainScheduler()
 
     def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
@@ -135,8 +136,8 @@ def save_agent(model: Any, path: Path, algorithm: str, obs_norm: ObsNormalizatio
                residual_scale: float | None, config: dict[str, Any] | None = None,
                student: dict[str, Any] | None = None) -> None:
     """Save ``model`` with its agent record, atomically (a reader never sees half a file); ``student``
-    is a distilled student's input (agents.history.StudentInput.to_json)."""
-    from benchmarks.atomic import atomic_write_bytes
+    is a distilled student's input (engine.history.StudentInput.to_json)."""
+    from engine.atomic import atomic_write_bytes
 
     buffer = io.BytesIO()
     model.save(buffer)
@@ -192,7 +193,7 @@ def load_agent(path: str | os.PathLike) -> LearnedPolicy:
     data, _, _ = load_from_zip_file(path, device="cpu", print_system_info=False)
     student = None
     if record is not None and record.get("student") is not None:   # a distilled student's window
-        from .history import StudentInput
+        from engine.history import StudentInput
 
         student = StudentInput.from_json(record["student"])
     _check_spaces(path, data, layout.OBS_SIZE if student is None else student.size)
@@ -206,26 +207,4 @@ def load_agent(path: str | os.PathLike) -> LearnedPolicy:
     return LearnedPolicy(model, obs_norm, record.get("residual_scale"), student)
 
 
-
-class ResidualFuzzyEnv(gym.Wrapper):
-    """Training env of the residual scheduler: the agent's action in [-1, 1] is a correction added to
-    the fuzzy baseline's output for the current observation (the same rule as LearnedPolicy)."""
-
-    def __init__(self, env: gym.Env, scale: float) -> None:
-        from controllers.baselines import make_policy
-
-        super().__init__(env)
-        self.scale = float(scale)
-        self.fuzzy = make_policy("fuzzy")
-        self._last_obs: np.ndarray | None = None
-
-    def reset(self, **kwargs):
-        obs, info = self.env.reset(**kwargs)
-        self._last_obs = obs
-        return obs, info
-
-    def step(self, action):
-        fuzzy_action, _ = self.fuzzy.predict(self._last_obs)
-        obs, reward, terminated, truncated, info = self.env.step(residual_action(fuzzy_action, action, self.scale))
-        self._last_obs = obs
-        return obs, reward, terminated, truncated, info
+registry.register_loader(".zip", load_agent)   # what load_policy reads a path ending in .zip with

@@ -4,7 +4,7 @@
     --ray ADDRESS    an existing cluster: ``auto`` on one of its nodes, ``ray://HEAD:10001`` from outside
 
 Without ``--ray`` the local process pool runs the episodes (benchmarks/runner.py), as before. An episode
-task computes and returns its result files' bytes; the driver writes them (benchmarks/atomic.py), so the
+task computes and returns its result files' bytes; the driver writes them (engine/atomic.py), so the
 nodes need no shared filesystem, and resuming (which episodes are missing) stays the driver's business.
 Every node needs bilateral-rehab and its dependencies installed at the driver's versions (the wheel).
 """

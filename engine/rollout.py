@@ -1,28 +1,17 @@
-"""The one rollout loop and the one policy loader, used by every caller.
+"""The one rollout loop, used by every caller.
 
 Evaluation (benchmarks/episodes.py, the runner), training's held-out evaluation (agents/evaluation.py),
 recording (benchmarks/record.py) and the recording benchmark (benchmarks/perf_recording.py) all run
 episodes through :func:`rollout`, as SB3's ``evaluate_policy`` serves both scripts and ``EvalCallback``.
-Policies come from :func:`load_policy`: a baseline or a benchmark reference by name, or a trained agent's
-``.zip``.
+Policies come from :func:`engine.policies.load_policy`: a registered name or a trained agent's ``.zip``.
 """
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
-
-from controllers.baselines import POLICIES
-
-BASELINE_NAMES = tuple(POLICIES)  # "fuzzy", "fixed", "stiff"
-# The benchmark's reference policies (issue 11): constant actions, and the two found per episode family.
-CONSTANT_REFERENCES = {"limp": -1.0, "nominal": 0.0, "stiff": 1.0}
-FAMILY_REFERENCES = ("best_fixed", "oracle")
-REFERENCE_NAMES = (*CONSTANT_REFERENCES, *FAMILY_REFERENCES)
 
 
 class Policy(Protocol):
@@ -30,60 +19,6 @@ class Policy(Protocol):
 
     def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]: ...
-
-
-def load_policy(spec: str | os.PathLike, family: str | None = None, patient: str = "v1") -> Policy:
-    """A policy from a spec: a baseline name (``BASELINE_NAMES``), a benchmark reference
-    (``REFERENCE_NAMES``) or the path of an agent's ``.zip``.
-
-    The references come from ``controllers.references.make_reference(name, family)``; "best_fixed" and
-    "oracle" are per episode family (``bilateral_env.FAMILIES``) and need ``family``. Raises ValueError
-    for any other spec, a family-specific reference without a family or a reference its module does not
-    provide, FileNotFoundError for a missing model file; a model file is read by
-    ``agents.policy.load_agent``, which names what is wrong with it (not an SB3 model, an observation
-    layout that does not match) and needs the 'rl' extra (ImportError with the hint).
-    """
-    text = os.fspath(spec)
-    if patient not in ("v1", "v2"):
-        raise ValueError(f"patient must be 'v1' (the adaptive patient's references) or 'v2' (the spastic "
-                         f"patient's), got {patient!r}")
-    if text in REFERENCE_NAMES and (text not in BASELINE_NAMES or family is not None):
-        return _reference(text, family, patient)
-    if text in BASELINE_NAMES:
-        from controllers.baselines import make_policy
-
-        return make_policy(text)
-    if not text.endswith(".zip"):
-        raise ValueError(f"unknown policy {text!r}: expected one of {sorted({*BASELINE_NAMES, *REFERENCE_NAMES})} "
-                         "or a path to a Stable-Baselines3 model ending in .zip")
-    if not Path(text).is_file():
-        raise FileNotFoundError(f"policy model file not found: {text}")
-    from agents.policy import load_agent  # torch and SB3 only when a model file is loaded
-
-    return load_agent(Path(text))
-
-
-def _reference(name: str, family: str | None, patient: str = "v1") -> Policy:
-    """A benchmark reference; ``patient`` "v2": the spastic patient's (configs/references_v2.yaml)."""
-    if name in FAMILY_REFERENCES and family is None:
-        raise ValueError(f"reference policy {name!r} is per episode family: give family= (one of the "
-                         "bilateral_env.FAMILIES)")
-    try:
-        from controllers.references import make_reference
-    except ModuleNotFoundError as exc:
-        if exc.name != "controllers.references":
-            raise
-        if name in CONSTANT_REFERENCES:  # until controllers/references.py exists: the same constant actions
-            from controllers.baselines import ConstantActionPolicy
-
-            return ConstantActionPolicy(CONSTANT_REFERENCES[name])
-        raise ValueError(f"reference policy {name!r} needs controllers/references.py (make_reference), which "
-                         "this checkout does not have") from exc
-    if patient == "v2":
-        from controllers.references import make_spastic_reference
-
-        return make_spastic_reference(name, family)
-    return make_reference(name, family)
 
 
 class Rollout(NamedTuple):
