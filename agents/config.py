@@ -23,12 +23,6 @@ from bilateral_env.config import CONFIG_DIR, ConfigError, bounds, from_mapping, 
 ALGORITHMS = ("ppo", "sac")
 AGENT_CONFIG_DIR = CONFIG_DIR / "agents"
 
-# The protocol families of the benchmark: one training run covers both exercises of a family.
-FAMILIES = {
-    "passive": ("BilateralPassive-v0", "BilateralPassiveAbduction-v0"),
-    "active": ("BilateralActive-v0", "BilateralActiveAbduction-v0"),
-    "self": ("BilateralSelfMimic-v0", "BilateralSelfCooperative-v0"),
-}
 
 
 def _check_range(name: str, pair: tuple[float, float]) -> None:

@@ -36,13 +36,11 @@ from typing import Any
 
 import numpy as np
 
-from bilateral_env import BRUNNSTROM_STAGES, FAMILIES, layout
+from bilateral_env import BRUNNSTROM_STAGES, FAMILIES, HELD_OUT_SUBJECTS, TRAINING_SUBJECTS, layout
 from bilateral_env.config import UserError
 from engine.atomic import atomic_path, atomic_write_bytes, check_output_dir
 from engine.history import check_frames, observation_columns, observation_features, stack_windows
 
-TRAIN_SUBJECTS = ("S1", "S2", "S3", "S4", "S5", "S6", "S7")   # issue 5: S1-S7 train, S8-S10 evaluate
-HELD_OUT_SUBJECTS = ("S8", "S9", "S10")
 MODELS = ("linear", "boosting")
 RANDOM_STATE = 0
 
@@ -330,7 +328,7 @@ def main(args: argparse.Namespace) -> int:
 
     out = check_output_dir(args.out, "--out")
     settings = ProbeSettings(args.family, tuple(args.windows), tuple(args.observations), args.driver,
-                             Split(TRAIN_SUBJECTS, tuple(args.stages), tuple(args.train_seeds)),
+                             Split(TRAINING_SUBJECTS, tuple(args.stages), tuple(args.train_seeds)),
                              Split(HELD_OUT_SUBJECTS, tuple(args.stages), tuple(args.test_seeds)),
                              args.max_steps, args.keep_gains, args.allow_shared_seeds)
     start = time.perf_counter()

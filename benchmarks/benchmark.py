@@ -49,7 +49,14 @@ from benchmarks import runner
 from benchmarks.compare import MIN_PAIRS
 from benchmarks.normalisation import REFERENCE_FILE, record_from_frame, write_record
 from benchmarks.runner import BadInputError, file_sha256, policy_name
-from bilateral_env import BEHAVIOUR_OF_VERSION, BRUNNSTROM_STAGES, FAMILIES, PATIENT_FAMILIES, references_of
+from bilateral_env import (
+    BEHAVIOUR_OF_VERSION,
+    BRUNNSTROM_STAGES,
+    FAMILIES,
+    HELD_OUT_SUBJECTS,
+    PATIENT_FAMILIES,
+    references_of,
+)
 from bilateral_env.metrics import SCORE_FILES
 from controllers import registry
 from engine.atomic import atomic_write_bytes, check_output_dir
@@ -57,7 +64,6 @@ from engine.policies import BENCHMARK_POLICIES, FAMILY_REFERENCES, load_policy
 from engine.rollout import Rollout, rollout_by_id
 from engine.scaleout import add_ray_argument
 
-HELD_OUT_SUBJECTS = ("S8", "S9", "S10")  # issue 5: S1-S7 train, S8-S10 evaluate
 METRIC_PREFIX = "metric_"
 N_RESAMPLES = 10_000
 BOOTSTRAP_SEED = 0

@@ -6,7 +6,7 @@
 Every policy goes through the same runner (:func:`benchmarks.runner.evaluate`) and so the same metric code
 (bilateral_env/metrics.py): the fuzzy, fixed and stiff baselines on every requested family, each trained
 agent (its run directory's ``model.zip``) on its own family only (the family whose env ids hold the
-agent's ``config.json`` env_ids, agents.config.FAMILIES). The design: held-out subjects S8-S10 x the
+agent's ``config.json`` env_ids, bilateral_env.PAPER_FAMILIES). The design: held-out subjects S8-S10 x the
 family's protocols and exercises x seeds 0-4, each protocol at its own Brunnstrom stage (000 Table 2).
 
 Statistics. Episodes of a policy and of fuzzy are paired by (subject, protocol, exercise, stage, master,
@@ -41,7 +41,6 @@ from typing import Any
 
 import numpy as np
 
-from agents.config import FAMILIES
 from benchmarks.runner import (
     ALL_EXERCISES,
     BadInputError,
@@ -51,12 +50,11 @@ from benchmarks.runner import (
     seeds_from_args,
     validate_design,
 )
-from bilateral_env import ENV_IDS
+from bilateral_env import ENV_IDS, FAMILY_OF_PROTOCOL, HELD_OUT_SUBJECTS, PAPER_FAMILIES
 from bilateral_env.metrics import TERMS
 from engine.policies import BASELINE_NAMES, load_policy
 from engine.scaleout import add_ray_argument, ray_session
 
-HELD_OUT_SUBJECTS = ("S8", "S9", "S10")  # issue 5: S1-S7 train, S8-S10 evaluate
 BASELINES = BASELINE_NAMES
 REFERENCE = "fuzzy"
 DEFAULT_SEEDS = tuple(range(5))
@@ -68,7 +66,6 @@ METRICS = {"score": True, **{f"score_{term}": True for term in TERMS},
            "master_rms_mm": False, "ms_rms_mm": False, "deviation_rms_mm": False,
            "intention_master_rms_mm": False, "intention_slave_rms_mm": False,
            "force_master_mean_n": False, "force_slave_mean_n": False, "safety_stops": False}
-FAMILY_OF_PROTOCOL = {ENV_IDS[env_id][0]: family for family, env_ids in FAMILIES.items() for env_id in env_ids}
 EXAMPLE_SUBJECT = "S9"  # the trajectory plots' episode: the middle held-out subject when it ran
 
 
@@ -104,21 +101,21 @@ def read_agent(run_dir: str | Path) -> Agent:
         trained_subjects = tuple(config["population"]["subjects"])
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise BadInputError(f"agent {run_dir}: unreadable {config_path.name} ({exc!r})") from exc
-    families = [f for f, ids in FAMILIES.items() if set(env_ids) <= set(ids)]
+    families = [f for f, ids in PAPER_FAMILIES.items() if set(env_ids) <= set(ids)]
     if not env_ids or not families:
         raise BadInputError(f"agent {run_dir}: env_ids {list(env_ids)} are not of one protocol family "
-                            f"{ {f: list(ids) for f, ids in FAMILIES.items()} }")
+                            f"{ {f: list(ids) for f, ids in PAPER_FAMILIES.items()} }")
     return Agent(run_dir.resolve().name, run_dir, model, families[0], trained_subjects)
 
 
 def family_design(family: str, subjects: Sequence[str], seeds: Sequence[int],
                   exercises: Sequence[str] | None) -> Design:
     """The family's (protocol, exercise) pairs, restricted to ``exercises`` when given."""
-    combos = [ENV_IDS[env_id] for env_id in FAMILIES[family]
+    combos = [ENV_IDS[env_id] for env_id in PAPER_FAMILIES[family]
               if exercises is None or ENV_IDS[env_id][1] in exercises]
     if not combos:
         raise BadInputError(f"family {family!r} has no episode with exercises {list(exercises or [])}; its "
-                            f"env ids are {list(FAMILIES[family])}")
+                            f"env ids are {list(PAPER_FAMILIES[family])}")
     return union_design([combos], subjects, seeds)
 
 
@@ -127,7 +124,7 @@ def union_design(combo_lists: Sequence[Sequence[tuple[str, str]]], subjects: Seq
     combos = [c for combos in combo_lists for c in combos]
     design = Design(tuple(subjects), tuple(dict.fromkeys(p for p, _ in combos)),
                     tuple(dict.fromkeys(e for _, e in combos)), tuple(seeds))
-    # The cross product protocols x exercises must give exactly these pairs (true of FAMILIES: the
+    # The cross product protocols x exercises must give exactly these pairs (true of PAPER_FAMILIES: the
     # families share no protocol and the self protocols have only the square).
     assert sorted(design.combos()) == sorted(set(combos)), (design.combos(), combos)
     validate_design(design)
@@ -459,16 +456,16 @@ def write_report(comparison: Comparison, agents: Sequence[Agent], out_dir: Path)
 # ------------------------------------------------------------------------------------- compare
 
 def resolve_families(agents: Sequence[Agent], families: Sequence[str] | None) -> tuple[str, ...]:
-    """The requested families (default: the agents' own, in FAMILIES order); each agent's must be one."""
+    """The requested families (default: the agents' own, in PAPER_FAMILIES order); each agent's must be one."""
     if families is None:
-        families = [a.family for a in agents] or list(FAMILIES)
-    unknown = [f for f in families if f not in FAMILIES]
+        families = [a.family for a in agents] or list(PAPER_FAMILIES)
+    unknown = [f for f in families if f not in PAPER_FAMILIES]
     if unknown:
-        raise BadInputError(f"unknown protocol family(ies) {unknown}; valid are {list(FAMILIES)}")
+        raise BadInputError(f"unknown protocol family(ies) {unknown}; valid are {list(PAPER_FAMILIES)}")
     outside = [f"{a.run_dir} ({a.family})" for a in agents if a.family not in families]
     if outside:
         raise BadInputError(f"agent(s) {outside} are of a family not in --families {list(families)}")
-    return tuple(f for f in FAMILIES if f in families)
+    return tuple(f for f in PAPER_FAMILIES if f in families)
 
 
 def _check_agents(agents: Sequence[Agent], subjects: Sequence[str]) -> None:
@@ -525,7 +522,7 @@ def compare(agent_dirs: Sequence[str | Path], families: Sequence[str] | None = N
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--agents", nargs="+", required=True, help="run directories of bilateral-bench train")
-    parser.add_argument("--families", nargs="+", default=None, choices=list(FAMILIES),
+    parser.add_argument("--families", nargs="+", default=None, choices=list(PAPER_FAMILIES),
                         help="protocol families (default: the agents' own)")
     add_seed_arguments(parser, default=DEFAULT_SEEDS)
     parser.add_argument("--subjects", nargs="+", default=list(HELD_OUT_SUBJECTS),

@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from benchmarks import episodes
-from bilateral_env import ADAPTIVE_IDS, ENV_IDS, FAMILIES
+from bilateral_env import BRUNNSTROM_STAGES, ENV_IDS, FAMILY_OF_PROTOCOL
 from bilateral_env.config import CONFIG_DIR, UserError
 from bilateral_env.protocols import PROTOCOLS
 from controllers import registry
@@ -56,16 +56,13 @@ ALL_SUBJECTS = tuple(f"S{i}" for i in range(1, 11))  # paper 000 Table 3
 ALL_PROTOCOLS = tuple(PROTOCOLS)
 ALL_EXERCISES = tuple(dict.fromkeys(exercise for _, exercise in ENV_IDS.values()))
 MASTERS = ("ur10", "ur5")
-STAGES = (5, 6, 7)  # Brunnstrom stages of 000 Table 2
 ENV_ID_OF = {combo: env_id for env_id, combo in ENV_IDS.items()}  # (protocol, exercise) -> env id
 KEY_LENGTH = 16  # hex digits of the sha256 used in file names
-# The benchmark's family of each protocol (bilateral_env.FAMILIES): what a per-family reference (the
-# oracle, best_fixed) is loaded for; derived, so the family is no field of an episode's config.
-FAMILY_OF_PROTOCOL = {ADAPTIVE_IDS[env_id][0]: family for family, ids in FAMILIES.items() for env_id in ids}
 
 
 def policy_family(policy_spec: str, protocol: str) -> str | None:
-    """The family a policy is loaded for in a protocol's episodes: only the per-family references have one."""
+    """The family a policy is loaded for in a protocol's episodes (bilateral_env.FAMILY_OF_PROTOCOL): only
+    the per-family references have one; derived, so the family is no field of an episode's config."""
     return FAMILY_OF_PROTOCOL[protocol] if policy_spec in FAMILY_REFERENCES else None
 
 
@@ -126,8 +123,8 @@ def validate_design(design: Design) -> None:
     _check_members("subject", design.subjects, known_subjects, "configs/subjects.yaml")
     _check_members("protocol", design.protocols, ALL_PROTOCOLS, "the protocols")
     _check_members("exercise", design.exercises, ALL_EXERCISES, "the exercises")
-    if design.stage is not None and design.stage not in STAGES:
-        raise BadInputError(f"stage must be a Brunnstrom stage {STAGES} (000 Table 2), got {design.stage!r}")
+    if design.stage is not None and design.stage not in BRUNNSTROM_STAGES:
+        raise BadInputError(f"stage must be a Brunnstrom stage {BRUNNSTROM_STAGES} (000 Table 2), got {design.stage!r}")
     if design.master not in MASTERS:
         raise BadInputError(f"master must be one of {MASTERS}, got {design.master!r}")
     bad_seeds = [s for s in design.seeds if isinstance(s, bool) or not isinstance(s, int) or s < 0]

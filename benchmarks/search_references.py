@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from bilateral_env import FAMILIES
+from bilateral_env import BRUNNSTROM_STAGES, FAMILIES, FAMILY_HAS_STIFFNESS
 from bilateral_env.config import CONFIG_DIR
 from bilateral_env.intention import PHASES, REST
 from controllers.baselines import ConstantGains
@@ -38,11 +38,10 @@ from engine.atomic import atomic_write_bytes, check_output_file
 
 GRID = (-1.0, -0.5, 0.0, 0.5, 1.0)
 TRAINING_SUBJECTS = ("S2", "S6")   # of S1-S7 (the benchmark holds out S8-S10)
-TRAINING_STAGES = (5, 6, 7)
+TRAINING_STAGES = BRUNNSTROM_STAGES
 TRAINING_SEEDS = (100,)            # apart from the benchmark's 0-9
 # The states each family's patient can be in (intention.PHASES, and spasms of the affected arm).
 FAMILY_STATES = {"passive": (PHASES[REST], SPASM), "active": (*PHASES, SPASM), "self": ("move", "hold", SPASM)}
-HAS_STIFFNESS = {"passive": True, "active": True, "self": False}
 
 
 @dataclass(frozen=True)
@@ -84,7 +83,7 @@ def mean_score(pool: ProcessPoolExecutor, policy: object, episodes: Sequence[Tra
 
 
 def grid_gains(family: str) -> list[Gains]:
-    stiffness = GRID if HAS_STIFFNESS[family] else (0.0,)
+    stiffness = GRID if FAMILY_HAS_STIFFNESS[family] else (0.0,)
     return [Gains(b, k) for b in GRID for k in stiffness]
 
 

@@ -41,7 +41,6 @@ from engine.scaleout import add_ray_argument
 ENV_ID = "BilateralActive-v1"
 POLICY = "fuzzy"
 MODES_STAGE, PROGRAMME_SUBJECT, PROGRAMME_STAGE = 6, "S5", 5
-ALL_SUBJECTS = tuple(f"S{i}" for i in range(1, 11))
 QUICK_SUBJECTS, QUICK_SESSIONS = ("S1", "S5"), (1, 6, 12)
 ELBOW = ARM_JOINTS.index("elbow")     # 002's joint 4
 SHOULDER_FLEXION = ARM_JOINTS.index("sh_flex")
@@ -72,7 +71,7 @@ class ModeEpisode:
 def design_episodes(quick: bool, subject: str = PROGRAMME_SUBJECT,
                     stage: int = PROGRAMME_STAGE) -> list[ModeEpisode]:
     """The modes design, then the programme's for ``subject`` at ``stage``."""
-    subjects = QUICK_SUBJECTS if quick else ALL_SUBJECTS
+    subjects = QUICK_SUBJECTS if quick else runner.ALL_SUBJECTS
     sessions = QUICK_SESSIONS if quick else tuple(range(1, N_SESSIONS + 1))
     modes = [ModeEpisode("modes", ENV_ID, POLICY, m, s, MODES_STAGE, 0, None) for s in subjects for m in MODES]
     programme = [ModeEpisode("programme", ENV_ID, POLICY, m, subject, stage, k, k) for m in MODES for k in sessions]

@@ -13,6 +13,7 @@ import warnings
 from gymnasium.envs.registration import register, registry
 
 from . import trajectories
+from .anthropometry import SubjectsConfig
 from .protocols import PROTOCOLS
 from .trajectories import ExercisesConfig
 
@@ -47,16 +48,33 @@ ADAPTIVE_IDS = {env_id.replace("-v0", "-v1"): combo for env_id, combo in ENV_IDS
 SPASTIC_IDS = {env_id.replace("-v0", "-v2"): combo for env_id, combo in ENV_IDS.items()}
 BEHAVIOUR_OF_VERSION = {"v0": "paper", "v1": "adaptive", "v2": "spastic"}
 
-# The benchmark's episode families: one per protocol family of 000 II.C, each over its exercises.
-FAMILIES = {
-    "passive": ("BilateralPassive-v1", "BilateralPassiveAbduction-v1"),
-    "active": ("BilateralActive-v1", "BilateralActiveAbduction-v1"),
-    "self": ("BilateralSelfMimic-v1", "BilateralSelfCooperative-v1"),
-}
-# The spastic patient's families (issue 20), the same protocols on the v2 ids.
-SPASTIC_FAMILIES = {family: tuple(env_id.replace("-v1", "-v2") for env_id in ids) for family, ids in FAMILIES.items()}
+
+
+def families_of(env_ids: dict[str, tuple[str, str]]) -> dict[str, tuple[str, ...]]:
+    """The episode families of a patient's ids: each id under its protocol's family (Protocol.family, one
+    per protocol family of 000 II.C), in the ids' order."""
+    families: dict[str, list[str]] = {}
+    for env_id, (protocol, _) in env_ids.items():
+        families.setdefault(PROTOCOLS[protocol].family, []).append(env_id)
+    return {family: tuple(ids) for family, ids in families.items()}
+
+
+# The benchmark's episode families, derived from the protocols: on the adaptive patient (FAMILIES, the
+# benchmark's), the spastic patient (issue 20) and the paper's patient (what agents are trained on).
+FAMILIES = families_of(ADAPTIVE_IDS)
+SPASTIC_FAMILIES = families_of(SPASTIC_IDS)
+PAPER_FAMILIES = families_of(ENV_IDS)
 PATIENT_FAMILIES = {"v1": FAMILIES, "v2": SPASTIC_FAMILIES}   # the benchmark's families per patient
-BRUNNSTROM_STAGES = (5, 6, 7)   # 000 Table 2
+FAMILY_OF_PROTOCOL = {name: protocol.family for name, protocol in PROTOCOLS.items()}
+# A family's admittance has a spring only where its protocols have a reference (the self protocols do not).
+FAMILY_HAS_STIFFNESS = {family: all(p.has_reference for p in PROTOCOLS.values() if p.family == family)
+                        for family in FAMILIES}
+
+# The subjects' split and the Brunnstrom stages (000 Table 2) have one home, configs/subjects.yaml.
+_SUBJECTS = SubjectsConfig.load()
+TRAINING_SUBJECTS = _SUBJECTS.split.training
+HELD_OUT_SUBJECTS = _SUBJECTS.split.held_out
+BRUNNSTROM_STAGES = _SUBJECTS.stages
 
 
 def references_of(env_id: str) -> str:

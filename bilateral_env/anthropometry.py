@@ -34,8 +34,31 @@ class Subject:
 
 
 @dataclass(frozen=True)
+class SubjectSplit:
+    """The benchmark's split of the subjects: learned schedulers and searched references are fitted on
+    ``training``; every evaluation (compare, benchmark, the probe's test) runs ``held_out``."""
+
+    training: tuple[str, ...]
+    held_out: tuple[str, ...]
+
+
+@dataclass(frozen=True)
 class SubjectsConfig:
     subjects: dict[str, Subject]
+    split: SubjectSplit
+    stages: tuple[int, ...]          # the Brunnstrom stages of the affected arm (000 Table 2)
+
+    def __post_init__(self) -> None:
+        for name in ("training", "held_out"):
+            unknown = [s for s in getattr(self.split, name) if s not in self.subjects]
+            if unknown or not getattr(self.split, name):
+                raise ConfigError(f"subjects.yaml split.{name}: {list(getattr(self.split, name))} must be "
+                                  f"subjects of the config, unknown: {unknown}")
+        shared = sorted(set(self.split.training) & set(self.split.held_out))
+        if shared:
+            raise ConfigError(f"subjects.yaml split: {shared} are both training and held out")
+        if not self.stages or len(set(self.stages)) != len(self.stages):
+            raise ConfigError(f"subjects.yaml stages: expected distinct Brunnstrom stages, got {list(self.stages)}")
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> SubjectsConfig:

@@ -17,7 +17,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
-from . import layout, metrics
+from . import BRUNNSTROM_STAGES, layout, metrics
 from .admittance import AdmittanceState
 from .config import ConfigError, replace_checked
 from .intention import fatigue_capacity, spasm_levels
@@ -53,8 +53,8 @@ class EnvOptions:
             raise ValueError(f"exercise {exercise!r} is not part of the {protocol.name} protocol; "
                              f"valid exercises are {list(protocol.exercises)}")
         stage = protocol.default_stage if stage is None else stage
-        if stage not in (5, 6, 7):
-            raise ValueError(f"stage must be a Brunnstrom stage 5, 6 or 7 (000 Table 2), got {stage!r}")
+        if stage not in BRUNNSTROM_STAGES:
+            raise ValueError(f"stage must be a Brunnstrom stage {BRUNNSTROM_STAGES} (000 Table 2), got {stage!r}")
         if master not in ("ur10", "ur5"):
             raise ValueError(f"master must be 'ur10' or 'ur5', got {master!r}")
         if behaviour not in BEHAVIOURS:

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from conftest import ObservingPolicy
 
-from agents.config import AGENT_CONFIG_DIR, FAMILIES, AgentConfig
+from agents.config import AGENT_CONFIG_DIR, AgentConfig
 from agents.population import PopulationEnv, out_of_range_variants
-from bilateral_env import layout
+from bilateral_env import PAPER_FAMILIES, layout
 from bilateral_env.config import ConfigError, load_yaml
 from bilateral_env.patient import PatientConfig
 from engine.policies import load_policy
@@ -73,7 +73,7 @@ def heldout_obs(n=40, seed=5):
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.name)
 def test_shipped_configs_cover_a_family_and_hold_out_s8_s10(path):
     config = AgentConfig.load(path)
-    assert tuple(config.env_ids) in FAMILIES.values()
+    assert tuple(config.env_ids) in PAPER_FAMILIES.values()
     assert set(config.evaluation.subjects) == {"S8", "S9", "S10"}
     assert set(config.population.subjects) == {f"S{i}" for i in range(1, 8)}
     assert config.checkpoint_every % config.rollout_steps == 0
@@ -81,7 +81,7 @@ def test_shipped_configs_cover_a_family_and_hold_out_s8_s10(path):
 
 def test_shipped_configs_cover_every_family():
     families = {tuple(AgentConfig.load(p).env_ids) for p in SHIPPED if p.name.startswith("ppo_")}
-    assert families == set(FAMILIES.values())
+    assert families == set(PAPER_FAMILIES.values())
 
 
 def test_training_takes_the_benchmarks_adaptive_ids_and_refuses_unknown_ones():

@@ -18,3 +18,11 @@ subjects:
   # the shoulder width and the tests' mass scaling; the segments are exactly Table V.
   P50M: {height: 1.755, weight: 78.0, arm_length: 0.770,
          segment_masses: [2.1, 1.2, 0.4]}
+# The benchmark's split (issue 5): agents train and references are searched on S1-S7; every evaluation
+# (compare, benchmark, the probe's test) runs the held-out S8-S10.
+split:
+  training: [S1, S2, S3, S4, S5, S6, S7]
+  held_out: [S8, S9, S10]
+# Brunnstrom stages of the affected arm (000 Table 2): each registered id has a variant per stage, and
+# patient.yaml a profile per stage.
+stages: [5, 6, 7]
