@@ -57,7 +57,7 @@ from bilateral_env import (
     PATIENT_FAMILIES,
     references_of,
 )
-from bilateral_env.metrics import SCORE_FILES
+from bilateral_env.score import SCORE_FILES
 from controllers import registry
 from engine.atomic import atomic_write_bytes, check_output_dir
 from engine.policies import BENCHMARK_POLICIES, FAMILY_REFERENCES, load_policy
@@ -497,7 +497,7 @@ def example_episodes_markdown(families: Sequence[str], design: BenchmarkDesign, 
     patient's states beside the gains of each reference the run has, written under figures/, and a
     table of the states."""
     from benchmarks import patient_timeline as timeline
-    from bilateral_env.metrics import score_config_for
+    from bilateral_env.score import score_config_for
 
     shown = [p for p in timeline.TIMELINE_POLICIES if p in policies]
     if not shown:

@@ -51,7 +51,7 @@ from benchmarks.runner import (
     validate_design,
 )
 from bilateral_env import ENV_IDS, FAMILY_OF_PROTOCOL, HELD_OUT_SUBJECTS, PAPER_FAMILIES
-from bilateral_env.metrics import TERMS
+from bilateral_env.score import TERMS
 from engine.policies import BASELINE_NAMES, load_policy
 from engine.scaleout import add_ray_argument, ray_session
 

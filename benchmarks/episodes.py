@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from bilateral_env.metrics import TERMS
+from bilateral_env.score import TERMS
 from engine.rollout import Policy, rollout_by_id
 
 # Per-step info keys copied into the series as arrays (the env's _info), plus the actions and rewards.

@@ -16,7 +16,7 @@ import numpy as np
 
 from bilateral_env.admittance import AdmittanceConfig
 from bilateral_env.layout import AXES, ROLES
-from bilateral_env.metrics import DEG_PER_RAD, MM_PER_M
+from bilateral_env.series import DEG_PER_RAD, MM_PER_M
 
 SHOULDER_FLEXION, ELBOW_FLEXION = 0, 3  # columns of arm_q (bilateral_env.scene.ARM_JOINTS)
 ARM_Q_ROW = {"unaffected": 0, "affected": 1}  # rows of arm_q: master side, slave side

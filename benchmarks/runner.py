@@ -327,7 +327,8 @@ def run_episode_files(key: str, config: EpisodeConfig) -> dict[str, bytes]:
     """Run one episode; its result files (:func:`episode_files`). Top-level, so that spawned workers and
     Ray tasks import it."""
     from bilateral_env import references_of
-    from bilateral_env.metrics import episode_metrics, score_config_of
+    from bilateral_env.metrics import episode_metrics
+    from bilateral_env.score import score_config_of
 
     start = time.perf_counter()
     policy = cached_policy(config.policy, config.policy_sha256, policy_family(config.policy, config.protocol),

@@ -1,7 +1,7 @@
 """``bilateral-bench search-references``: find the best fixed gains and the oracle's table per family.
 
 On the training patients (subjects of S1-S7, every Brunnstrom stage, seeds apart from the benchmark's),
-each candidate is scored by its mean episode score (the env's reward summed, bilateral_env/metrics.py):
+each candidate is scored by its mean episode score (the env's reward summed, bilateral_env/score.py):
 
 - best fixed gains: every (U_B, U_K) of the grid {-1, -0.5, 0, 0.5, 1}^2, the same on every arm and axis
   (U_K alone in the self protocols, where K has no effect: it is held at 0);

@@ -80,7 +80,8 @@ def design_episodes(quick: bool, subject: str = PROGRAMME_SUBJECT,
 
 def run_episode_files(key: str, config: ModeEpisode) -> dict[str, bytes]:
     """Run one episode under fuzzy; its result file. Top-level, for pool workers and Ray tasks."""
-    from bilateral_env.metrics import episode_metrics, score_config_of
+    from bilateral_env.metrics import episode_metrics
+    from bilateral_env.score import score_config_of
 
     start = time.perf_counter()
     kwargs = {"subject": config.subject, "stage": config.stage, "mode": config.mode}

@@ -17,7 +17,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
-from . import BRUNNSTROM_STAGES, layout, metrics
+from . import BRUNNSTROM_STAGES, layout, score
 from .admittance import AdmittanceState
 from .config import ConfigError, replace_checked
 from .intention import fatigue_capacity, spasm_levels
@@ -117,7 +117,7 @@ class BilateralRehabEnv(gym.Env):
     ## Rewards
     Minus the step's cost, a weighted sum of errors in physical units chosen per protocol family
     (configs/score.yaml), over the exercise's nominal length; a protective stop forfeits the steps not
-    reached. ``info["reward_<term>"]`` for bilateral_env.metrics.TERMS (tracking, intention,
+    reached. ``info["reward_<term>"]`` for bilateral_env.score.TERMS (tracking, intention,
     master_slave, force, jerk, stop) sum exactly to the reward, and an episode's rewards to the
     benchmark's score; ``info["metric_<term>_<unit>"]`` are the step's errors (mm, N, m/s^3).
 
@@ -191,7 +191,7 @@ class BilateralRehabEnv(gym.Env):
         self.render_mode = render_mode
         self.configs = configs or default_configs()
         self.patient_cfg = patient_config_with(self.configs.patient, patient or {})
-        self.score_cfg = metrics.score_config_for(opts.behaviour)
+        self.score_cfg = score.score_config_for(opts.behaviour)
         self.arm_profiles = (self.patient_cfg.unaffected, self.patient_cfg.stage(opts.stage))   # (unaffected, affected)
         self.physics = Physics(self.configs, subject=opts.subject, master=opts.master,
                                affected=self.patient_cfg.stage(opts.stage), patient_cfg=self.patient_cfg,
@@ -338,25 +338,25 @@ class BilateralRehabEnv(gym.Env):
         self.force_history.update(self.force_obs, self.dforce_obs)
         self.step_count, self.stop_reason = k, stop
         signals = self._signals()
-        # The first post-step sample stands for the ones before it, as metrics.backward_jerk pads the
+        # The first post-step sample stands for the ones before it, as score.backward_jerk pads the
         # episode's series, so the summed jerk reward equals the episode score's term exactly.
         handles = np.stack([signals["master"], signals["slave_mapped"]])
         self.handle_history = ([handles] * 3 if k == 1 else self.handle_history[1:]) + [handles]
         if stop is not None and stop.startswith("simulator_instability"):
             # The state is not finite: no reward is earned and the last valid observation is returned.
-            errors = dict.fromkeys(metrics.ERROR_TERMS, 0.0)
+            errors = dict.fromkeys(score.ERROR_TERMS, 0.0)
             if self.score_cfg.force_comfort_n is not None:
                 errors["force_above"] = 0.0
             obs = self._last_obs.copy()
         else:
             errors = self._errors(signals)
             obs = self._observation(signals)
-        terms = metrics.step_reward_terms(self.score_cfg, self.protocol.family, errors, n_nominal=self.n_nominal,
+        terms = score.step_reward_terms(self.score_cfg, self.protocol.family, errors, n_nominal=self.n_nominal,
                                           step=k, stopped=stop is not None)
         reward = float(sum(terms.values()))
         self._last_obs = obs.copy()
         info = self._info(signals, stopped=stop, terms=terms)
-        info.update({f"metric_{term}_{unit}": errors[term] for term, unit in metrics.ERROR_UNITS.items()})
+        info.update({f"metric_{term}_{unit}": errors[term] for term, unit in score.ERROR_UNITS.items()})
         if "force_above" in errors:   # score v2: the hands' share above the comfort force
             info["metric_force_above_frac"] = errors["force_above"]
         if self.render_mode == "human":
@@ -387,11 +387,11 @@ class BilateralRehabEnv(gym.Env):
                 "force": self.force_true.copy(), "tick": k}
 
     def _errors(self, s: dict[str, np.ndarray]) -> dict[str, float]:
-        """The score's errors of this step in physical units (metrics.step_errors)."""
+        """The score's errors of this step in physical units (score.step_errors)."""
         p_t3, p_t2, p_t1, p_t = self.handle_history
-        jerk = [metrics.last_jerk(p_t[r], p_t1[r], p_t2[r], p_t3[r], self.dt) for r in range(2)]
+        jerk = [score.last_jerk(p_t[r], p_t1[r], p_t2[r], p_t3[r], self.dt) for r in range(2)]
         reference = self.protocol.reference_sample(self.reference_path, min(self.step_count, self.n_nominal))
-        errors = metrics.step_errors(reference=reference, master=s["master"], slave_mapped=s["slave_mapped"],
+        errors = score.step_errors(reference=reference, master=s["master"], slave_mapped=s["slave_mapped"],
                                      intended=s["intended"], force=s["force"], jerk=jerk,
                                      handle_weights=self.training.handle_weights(),
                                      force_comfort=self.score_cfg.force_comfort_n)

@@ -14,7 +14,7 @@ keeps rising across resets so that several episodes in one recording stay apart)
 - ``errors/<name>``: master error, master-slave error, trajectory deviation, intention error, mm.
 - ``gains/B/<arm>``, ``gains/K/<arm>``: damping and stiffness per axis (x, y, z).
 - ``fuzzy_U/dB/<arm>``, ``fuzzy_U/dK/<arm>``: the action, the normalised fuzzy outputs U.
-- ``reward/<term>`` for metrics.TERMS and ``reward/total``; ``safety/stopped`` (0 or 1).
+- ``reward/<term>`` for score.TERMS and ``reward/total``; ``safety/stopped`` (0 or 1).
 - ``events``: text log of episode starts and ends and of safety stops.
 
 Cost: per step the wrapper only copies arrays into buffers; every ``flush_every`` steps it sends them
@@ -32,6 +32,7 @@ import numpy as np
 
 from . import layout, metrics
 from .rendering import display_available
+from .score import TERMS
 
 TIMELINE = "sim_time"
 STEP_TIMELINE = "step"
@@ -289,7 +290,7 @@ class RerunRecorder(gym.Wrapper):
             slave_mapped=info["slave_mapped"],
             reference=reference, intended=info["intended"], force_world=world_force, damping=info["damping"],
             stiffness=info["stiffness"], action=action, reward=reward, stopped=info["safety_stop"] is not None,
-            **{f"reward_{term}": info[f"reward_{term}"] for term in metrics.TERMS})
+            **{f"reward_{term}": info[f"reward_{term}"] for term in TERMS})
         self._append_path_points(info)
 
     def _append_path_points(self, info: dict[str, Any]) -> None:
@@ -372,7 +373,7 @@ class RerunRecorder(gym.Wrapper):
             self._send_scalars(f"fuzzy_U/dK/{arm}", index, u_stiffness[:, r])
 
     def _send_rewards(self, index: list, buf: _StepBuffer) -> None:
-        for term in metrics.TERMS:
+        for term in TERMS:
             self._send_scalars(f"reward/{term}", index, buf.stacked(f"reward_{term}"))
         self._send_scalars("reward/total", index, buf.stacked("reward"))
         self._send_scalars("safety/stopped", index, buf.stacked("stopped"))

@@ -14,8 +14,9 @@ import pytest
 from benchmarks import cli, runner
 from benchmarks import compare as cmp
 from benchmarks.episodes import run_episode
-from bilateral_env.metrics import TERMS, episode_metrics
+from bilateral_env.metrics import episode_metrics
 from bilateral_env.protocols import PROTOCOLS
+from bilateral_env.score import TERMS
 from controllers.baselines import ConstantActionPolicy
 from controllers.registry import make_policy
 

@@ -8,7 +8,7 @@ import pytest
 from conftest import ALL_IDS, PAPER_IDS
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
-from bilateral_env import layout, metrics
+from bilateral_env import layout, score
 
 
 def _rollout(env, n_steps, seed=3):
@@ -89,10 +89,10 @@ def test_reward_equals_sum_of_its_terms(env_id, make_env):
     rng = np.random.default_rng(1)
     for _ in range(5):
         _, reward, _, _, info = env.step(rng.uniform(-1, 1, layout.ACTION_SIZE).astype(np.float32))
-        terms = [info[f"reward_{t}"] for t in metrics.TERMS]
+        terms = [info[f"reward_{t}"] for t in score.TERMS]
         assert reward == sum(terms)
         assert all(t <= 0 for t in terms)   # each term is minus a weighted error (configs/score.yaml)
-        errors = {t: info[f"metric_{t}_{u}"] for t, u in metrics.ERROR_UNITS.items()}
+        errors = {t: info[f"metric_{t}_{u}"] for t, u in score.ERROR_UNITS.items()}
         assert all(e >= 0 for e in errors.values())
 
 

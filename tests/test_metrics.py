@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from benchmarks import paper_values
-from bilateral_env import metrics
+from bilateral_env import metrics, movement, score
 from bilateral_env.config import ConfigError, config_path, from_mapping, load_yaml
 
 DT = 0.1
@@ -16,8 +16,8 @@ T = 200
 
 
 @pytest.fixture(scope="module")
-def cfg() -> metrics.ScoreConfig:
-    return metrics.load_score_config()
+def cfg() -> score.ScoreConfig:
+    return score.load_score_config()
 
 
 def _line(n: int = T) -> np.ndarray:
@@ -31,7 +31,7 @@ def perfect_record(n: int = T, protocol: str = "active") -> dict:
     """A record in which everything tracks exactly, no force is needed and DT has no jerk.
 
     The hand is held at one point: with the robots at rest before the first sample
-    (:func:`metrics.backward_jerk`), only a motionless DT is free of jerk.
+    (:func:`score.backward_jerk`), only a motionless DT is free of jerk.
     """
     path = np.tile([0.4, -0.2, 0.1], (n, 1))
     both = np.stack([path, path], axis=1)
@@ -147,21 +147,21 @@ def test_jerk_of_a_cubic_is_exact_and_of_a_quartic_is_at_the_stencil_midpoint():
     t = np.arange(30) * DT
     cubic = np.zeros((30, 3))
     cubic[:, 0] = 0.5 * t ** 3 - t ** 2 + 0.1 * t  # jerk 3 m/s^3
-    jerk = metrics.backward_jerk(cubic, DT)
+    jerk = score.backward_jerk(cubic, DT)
     np.testing.assert_allclose(jerk[3:, 0], 3.0, rtol=1e-7)
     quartic = np.zeros((30, 3))
     quartic[:, 2] = 0.25 * t ** 4  # jerk 6 t, the backward difference gives it at t - 1.5 dt
-    jerk = metrics.backward_jerk(quartic, DT)
+    jerk = score.backward_jerk(quartic, DT)
     np.testing.assert_allclose(jerk[3:, 2], 6.0 * (t[3:] - 1.5 * DT), rtol=1e-7, atol=1e-9)
 
 
 def test_jerk_before_the_start_assumes_rest():
     step = np.zeros((6, 3))
     step[:, 1] = 0.001  # a trajectory already 1 mm away: constant, so no jerk at all
-    np.testing.assert_array_equal(metrics.backward_jerk(step, DT), 0.0)
+    np.testing.assert_array_equal(score.backward_jerk(step, DT), 0.0)
     jump = np.zeros((6, 3))
     jump[1:, 1] = 0.001  # a 1 mm jump in one 100 ms step: 1 m/s^3 (configs/score.yaml)
-    assert metrics.backward_jerk(jump, DT)[1, 1] == pytest.approx(1.0)
+    assert score.backward_jerk(jump, DT)[1, 1] == pytest.approx(1.0)
 
 
 def test_speed_stats_peak_and_fraction_above_the_safe_bound():
@@ -180,7 +180,7 @@ def test_five_point_velocity_is_exact_on_a_quartic():
     t = np.arange(50) * dt
     q = np.column_stack([1 - 2 * t + 3 * t ** 2 - t ** 3 + 0.5 * t ** 4, t])
     expected = np.column_stack([-2 + 6 * t - 3 * t ** 2 + 2 * t ** 3, np.ones_like(t)])
-    np.testing.assert_allclose(metrics.five_point_velocity(q, dt), expected[2:-2], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(movement.five_point_velocity(q, dt), expected[2:-2], rtol=1e-9, atol=1e-9)
 
 
 def test_five_point_acceleration_is_exact_on_a_quintic():
@@ -188,7 +188,7 @@ def test_five_point_acceleration_is_exact_on_a_quintic():
     t = np.arange(50) * dt
     q = (t ** 5 - t ** 4 + 2 * t ** 2)[:, None]
     expected = (20 * t ** 3 - 12 * t ** 2 + 4)[:, None]
-    np.testing.assert_allclose(metrics.five_point_acceleration(q, dt), expected[2:-2], rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(movement.five_point_acceleration(q, dt), expected[2:-2], rtol=1e-6, atol=1e-6)
 
 
 def test_movement_measures_proportions_and_intensity():
@@ -196,7 +196,7 @@ def test_movement_measures_proportions_and_intensity():
     t = np.arange(401) * dt
     # Joint 0 moves at 1 rad/s, joint 1 at 3 rad/s, joint 2 is still (constant velocity: RMS = speed).
     q = np.column_stack([t, -3 * t, np.full_like(t, 0.5)])
-    out = metrics.movement_training_measures(q, dt)
+    out = movement.movement_training_measures(q, dt)
     np.testing.assert_allclose(out["vel_rms"], [1.0, 3.0, 0.0], atol=1e-9)   # eq. (60)
     np.testing.assert_allclose(out["vel_proportions"], [0.25, 0.75, 0.0], atol=1e-12)  # eq. (62)
     assert out["vel_proportions"].sum() == pytest.approx(1.0)                # eq. (57)
@@ -210,30 +210,30 @@ def test_movement_measures_of_a_sine_have_rms_amplitude_times_omega_over_sqrt2()
     omega = 2 * np.pi * 0.5
     t = np.arange(-2, 1002) * dt  # 2 extra samples each side: the stencil outputs cover 0..9.99 s
     q = (0.3 * np.sin(omega * t))[:, None]
-    out = metrics.movement_training_measures(q, dt)
+    out = movement.movement_training_measures(q, dt)
     assert out["vel_rms"][0] == pytest.approx(0.3 * omega / math.sqrt(2), rel=1e-4)
     assert out["acc_rms"][0] == pytest.approx(0.3 * omega ** 2 / math.sqrt(2), rel=1e-4)
 
 
 def test_movement_measures_need_five_samples():
     with pytest.raises(ValueError, match="at least 5 samples"):
-        metrics.movement_training_measures(np.zeros((4, 7)), 0.01)
+        movement.movement_training_measures(np.zeros((4, 7)), 0.01)
 
 
 # --------------------------------------------------------------------------------- the score
 
 def _step_by_step(cfg, rec, family="active"):
     """The reward as the env accumulates it: per step, from that step's sample and the handles' history."""
-    total, terms_sum = 0.0, dict.fromkeys(metrics.TERMS, 0.0)
+    total, terms_sum = 0.0, dict.fromkeys(score.TERMS, 0.0)
     n = len(rec["t"])
     for i in range(n):
         window = slice(max(0, i - 3), i + 1)
-        jerk = [np.linalg.norm(metrics.backward_jerk(rec[key][window], DT)[-1]) for key in ("master", "slave_mapped")]
+        jerk = [np.linalg.norm(score.backward_jerk(rec[key][window], DT)[-1]) for key in ("master", "slave_mapped")]
         reference = None if rec["reference"] is None else rec["reference"][i]
-        errors = metrics.step_errors(reference=reference, master=rec["master"][i], slave_mapped=rec["slave_mapped"][i],
+        errors = score.step_errors(reference=reference, master=rec["master"][i], slave_mapped=rec["slave_mapped"][i],
                                      intended=rec["intended"][i], force=rec["force"][i], jerk=jerk)
         stopped = rec["safety_stop"] is not None and i == n - 1
-        terms = metrics.step_reward_terms(cfg, family, {k: float(v) for k, v in errors.items()},
+        terms = score.step_reward_terms(cfg, family, {k: float(v) for k, v in errors.items()},
                                           n_nominal=rec["n_nominal"], step=i + 1, stopped=stopped)
         total += sum(terms.values())
         for k, v in terms.items():
@@ -262,10 +262,10 @@ def test_step_rewards_sum_to_the_episode_score(cfg, stop, protocol):
     rec["safety_stop"], rec["protocol"] = stop, protocol
     if protocol == "self_mimic":
         rec["reference"] = None
-    total, terms_sum = _step_by_step(cfg, rec, metrics.family_of(protocol))
+    total, terms_sum = _step_by_step(cfg, rec, score.family_of(protocol))
     out = metrics.episode_metrics(rec, cfg)
     assert total == pytest.approx(out["score"], abs=1e-12)
-    for term in metrics.TERMS:
+    for term in score.TERMS:
         assert terms_sum[term] == pytest.approx(out[f"score_{term}"], abs=1e-12)
     assert out["score"] < 0.0
 
@@ -273,8 +273,8 @@ def test_step_rewards_sum_to_the_episode_score(cfg, stop, protocol):
 def test_perfect_complete_episode_scores_zero(cfg):
     out = metrics.episode_metrics(perfect_record(), cfg)
     assert out["score"] == 0.0
-    for term in metrics.ERROR_TERMS:
-        assert out[f"metric_{term}_{metrics.ERROR_UNITS[term]}"] == 0.0
+    for term in score.ERROR_TERMS:
+        assert out[f"metric_{term}_{score.ERROR_UNITS[term]}"] == 0.0
 
 
 def test_a_stop_forfeits_every_step_not_reached_at_the_stop_cost(cfg):
@@ -298,15 +298,15 @@ def test_a_stop_at_the_first_step_is_scored(cfg):
 
 def _cost_of(cfg, family, **errors):
     """An episode of one step with these errors (physical units): its cost, minus its score."""
-    base = dict.fromkeys(metrics.ERROR_TERMS, 0.0) | errors
-    return -metrics.episode_score(cfg, family, base, n_nominal=1, stopped=False)["score"]
+    base = dict.fromkeys(score.ERROR_TERMS, 0.0) | errors
+    return -score.episode_score(cfg, family, base, n_nominal=1, stopped=False)["score"]
 
 
 @pytest.mark.parametrize("family", ["passive", "active", "self"])
 def test_the_cost_is_linear_in_each_weighted_error(cfg, family):
     """No saturation (issue 11): each error costs w_i / scale_i per unit, however large it is."""
     weights = cfg.weights(family)
-    for term, unit in metrics.ERROR_UNITS.items():
+    for term, unit in score.ERROR_UNITS.items():
         scale = getattr(cfg.scales, f"{term}_{unit}")
         costs = [_cost_of(cfg, family, **{term: v * scale}) for v in (0.0, 1.0, 10.0, 100.0)]
         np.testing.assert_allclose(costs, np.array([0.0, 1.0, 10.0, 100.0]) * getattr(weights, term), rtol=1e-12)
@@ -316,12 +316,12 @@ def test_step_errors_are_the_handle_means_in_physical_units():
     """Known answers: a handle 3 mm and the other 5 mm off, forces of 4 N and 6 N, jerks 1 and 3 m/s^3."""
     ref = np.array([0.4, -0.2, 0.1])
     master, slave = ref + [0.003, 0, 0], ref + [0, 0.004, 0.003]
-    errors = metrics.step_errors(reference=ref, master=master, slave_mapped=slave, intended=np.stack([ref, ref]),
+    errors = score.step_errors(reference=ref, master=master, slave_mapped=slave, intended=np.stack([ref, ref]),
                                  force=np.array([[4.0, 0, 0], [0, 0, -6.0]]), jerk=[1.0, 3.0])
     assert errors["tracking"] == pytest.approx(4.0) and errors["intention"] == pytest.approx(4.0)
     assert errors["master_slave"] == pytest.approx(np.linalg.norm([0.003, -0.004, -0.003]) * 1000)
     assert errors["force"] == pytest.approx(5.0) and errors["jerk"] == pytest.approx(2.0)
-    no_reference = metrics.step_errors(reference=None, master=master, slave_mapped=slave,
+    no_reference = score.step_errors(reference=None, master=master, slave_mapped=slave,
                                        intended=np.stack([ref, ref]), force=np.zeros((2, 3)), jerk=[0.0, 0.0])
     assert no_reference["tracking"] == 0.0
 
@@ -374,7 +374,7 @@ def test_nan_is_refused_naming_the_series_and_sample():
     with pytest.raises(ValueError, match=r"force: contains NaN or inf \(first at sample 7\)"):
         metrics.episode_metrics(rec)
     with pytest.raises(ValueError, match="jerk error: must be finite"):
-        metrics.step_reward_terms(metrics.load_score_config(), "active", dict.fromkeys(metrics.ERROR_TERMS, 0.0)
+        score.step_reward_terms(score.load_score_config(), "active", dict.fromkeys(score.ERROR_TERMS, 0.0)
                                   | {"jerk": math.inf}, n_nominal=10, step=1, stopped=False)
 
 
@@ -395,14 +395,14 @@ def test_score_config_refuses_an_unknown_key_naming_it():
     data = load_yaml(config_path("score.yaml"))
     data["families"]["active"]["intentoin"] = data["families"]["active"].pop("intention")
     with pytest.raises(ConfigError, match="intentoin"):
-        from_mapping(metrics.ScoreConfig, data)
+        from_mapping(score.ScoreConfig, data)
 
 
 def test_score_config_weights_must_sum_to_one():
     data = load_yaml(config_path("score.yaml"))
     data["families"]["self"]["jerk"] += 0.1
     with pytest.raises(ConfigError, match="family 'self' must sum to 1"):
-        from_mapping(metrics.ScoreConfig, data)
+        from_mapping(score.ScoreConfig, data)
 
 
 def test_shipped_score_config_covers_every_family(cfg):
@@ -410,7 +410,7 @@ def test_shipped_score_config_covers_every_family(cfg):
 
     assert set(cfg.families) == set(FAMILIES)
     for family in FAMILIES:
-        assert sum(getattr(cfg.weights(family), t) for t in metrics.ERROR_TERMS) == pytest.approx(1.0)
+        assert sum(getattr(cfg.weights(family), t) for t in score.ERROR_TERMS) == pytest.approx(1.0)
 
 
 # ---------------------------------------------------------------------- paper 000's tables 4-8

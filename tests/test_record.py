@@ -12,7 +12,7 @@ import pytest
 from conftest import read_rrd
 
 from benchmarks import cli
-from bilateral_env import layout, metrics
+from bilateral_env import layout, metrics, score
 from engine.policies import load_policy
 from engine.rollout import rollout_by_id
 
@@ -47,7 +47,7 @@ def test_rrd_holds_a_pose_per_state_and_a_sample_per_step(recorded):
     assert {f"world/bodies/{role}_handle" for role in layout.ROLES} <= set(bodies)
     for body in bodies:
         assert len(rows[body]["Transform3D:translation"]) == STEPS + 1, body  # the reset and every step
-    for entity in ("errors/master", "reward/total", *(f"reward/{t}" for t in metrics.TERMS),
+    for entity in ("errors/master", "reward/total", *(f"reward/{t}" for t in score.TERMS),
                    *(f"gains/K/{arm}" for arm in layout.ROLES)):
         assert len(rows[entity]["Scalars:scalars"]) == STEPS, entity
     events = [text for (text,) in rows["events"]["TextLog:text"]]

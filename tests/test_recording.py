@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import ObservingPolicy, UniformRandomPolicy, read_rrd
 
-from bilateral_env import layout, metrics
+from bilateral_env import layout, metrics, score
 from bilateral_env.physics import default_configs
 from bilateral_env.recording import RerunRecorder
 from controllers.registry import make_policy
@@ -18,7 +18,7 @@ N_STEPS = 25
 SCALAR_ENTITIES = (
     ["errors/master", "errors/master_slave", "errors/deviation", "errors/intention", "reward/total",
      "safety/stopped"]
-    + [f"reward/{term}" for term in metrics.TERMS]
+    + [f"reward/{term}" for term in score.TERMS]
     + [f"{kind}/{arm}" for kind in ("gains/B", "gains/K", "fuzzy_U/dB", "fuzzy_U/dK") for arm in layout.ROLES]
 )
 BODIES = [f"{role}_{part}" for role in layout.ROLES

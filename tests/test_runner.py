@@ -13,7 +13,8 @@ import pytest
 
 from benchmarks import cli, episodes, runner
 from bilateral_env import episode_steps
-from bilateral_env.metrics import TERMS, episode_metrics
+from bilateral_env.metrics import episode_metrics
+from bilateral_env.score import TERMS
 from engine.atomic import atomic_write_bytes
 from engine.policies import load_policy
 
