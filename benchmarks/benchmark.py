@@ -434,7 +434,7 @@ def benchmark(policies: Sequence[str] = BENCHMARK_POLICIES, families: Sequence[s
     digest = runner.configs_digest()
     keyed = {}
     for spec in policies:
-        sha = file_sha256(Path(spec)) if spec.endswith(".zip") else ""
+        sha = file_sha256(Path(spec)) if registry.is_file_spec(spec) else ""
         for family in families:
             keyed |= {runner.episode_key(c, digest): c for c in family_episodes(spec, family, design, sha)}
     todo = runner.episodes_to_run(out_dir, keyed, read=read_result)

@@ -147,7 +147,7 @@ def _check_members(kind: str, values: Sequence[str], known: Iterable[str], where
 
 def episode_configs(policy_spec: str, design: Design) -> list[EpisodeConfig]:
     """The design's episodes, subject-major; each protocol's default stage unless the design sets one."""
-    digest = file_sha256(Path(policy_spec)) if policy_spec.endswith(".zip") else ""
+    digest = file_sha256(Path(policy_spec)) if registry.is_file_spec(policy_spec) else ""
     return [EpisodeConfig(policy_spec, digest, ENV_ID_OF[(protocol, exercise)], protocol, exercise, subject,
                           _stage(design, protocol), design.master, seed)
             for subject in design.subjects for protocol, exercise in design.combos() for seed in design.seeds]
@@ -537,7 +537,7 @@ def _seeds_text(seeds: Sequence[int]) -> str:
 def policy_name(policy_spec: str) -> str:
     """A policy's name in folders and results: the baseline's name, or the model file's stem; for a
     training run's ``<run>/model.zip`` (agents/train.py) the run's folder name, so two agents differ."""
-    if not policy_spec.endswith(".zip"):
+    if not registry.is_file_spec(policy_spec):
         return policy_spec
     path = Path(policy_spec)
     return path.parent.name if path.stem == "model" and path.parent.name else path.stem
