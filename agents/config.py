@@ -216,7 +216,7 @@ class DistillConfig:
     """
 
     family: str                        # bilateral_env.FAMILIES: the env ids, and the teacher's table
-    teacher: str                       # a privileged reference of controllers/references.py ("oracle")
+    teacher: str                       # a privileged policy name of controllers/registry.py ("oracle")
     observation: str                   # the student's observation version (bilateral_env/layout.py)
     frames: int = field(metadata=bounds(1, 64))   # window of past observations (engine/history.py)
     keep_gains: bool                   # feed the student its own gains (issue 21: leave them out)

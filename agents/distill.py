@@ -96,7 +96,7 @@ def make_vec_env(config: DistillConfig, student_input: StudentInput) -> Any:
     """``n_envs`` population envs in one process (DummyVecEnv), each with its own teacher."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from controllers.references import make_reference
+    from engine.policies import load_policy
 
     from .population import PopulationEnv
 
@@ -106,7 +106,7 @@ def make_vec_env(config: DistillConfig, student_input: StudentInput) -> Any:
             env: gym.Env = PopulationEnv(config.env_ids, config.population, env_kwargs=kwargs)
             if config.max_episode_steps is not None:
                 env = gym.wrappers.TimeLimit(env, config.max_episode_steps)
-            return StudentEnv(env, student_input, make_reference(config.teacher, config.family))
+            return StudentEnv(env, student_input, load_policy(config.teacher, config.family))
         return _init
 
     return DummyVecEnv([make(rank) for rank in range(config.n_envs)])

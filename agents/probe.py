@@ -105,10 +105,9 @@ def run_probe_episode(episode: ProbeEpisode) -> dict[str, np.ndarray]:
     each of them (T+1, 2), under the driver (a privileged driver, the oracle, observes as in a rollout)."""
     import gymnasium as gym
 
-    from controllers.references import make_reference
     from engine.policies import load_policy
 
-    oracle = make_reference("oracle", episode.family)
+    oracle = load_policy("oracle", episode.family)
     driver = load_policy(episode.driver, episode.family)
     kwargs = {} if episode.observation == "v1" else {"observation": episode.observation}
     env = gym.make(episode.env_id, subject=episode.subject, stage=episode.stage, max_episode_steps=episode.max_steps,
