@@ -23,12 +23,6 @@ from bilateral_env.config import CONFIG_DIR, ConfigError, bounds, from_mapping, 
 ALGORITHMS = ("ppo", "sac")
 AGENT_CONFIG_DIR = CONFIG_DIR / "agents"
 
-# The protocol families of the benchmark: one training run covers both exercises of a family.
-FAMILIES = {
-    "passive": ("BilateralPassive-v0", "BilateralPassiveAbduction-v0"),
-    "active": ("BilateralActive-v0", "BilateralActiveAbduction-v0"),
-    "self": ("BilateralSelfMimic-v0", "BilateralSelfCooperative-v0"),
-}
 
 
 def _check_range(name: str, pair: tuple[float, float]) -> None:
@@ -131,7 +125,7 @@ class AgentConfig:
     sac: SACParams | None = None
     # RL on top of a distilled student (issue 21, item 3): PPO starts from the student's policy (a
     # ``bilateral-bench distill`` model.zip; relative paths from the working directory) and reads the env
-    # through the student's window (agents.history.StudentObservation). Its critic is untrained: for the
+    # through the student's window (engine.history.StudentObservation). Its critic is untrained: for the
     # first ``critic_warmup_steps`` timesteps only the value function learns (the actor frozen), so the
     # first policy updates use advantages of a fitted critic, not of a random one.
     init_from: str | None = None
@@ -245,9 +239,9 @@ class DistillConfig:
     """
 
     family: str                        # bilateral_env.FAMILIES: the env ids, and the teacher's table
-    teacher: str                       # a privileged reference of controllers/references.py ("oracle")
+    teacher: str                       # a privileged policy name of controllers/registry.py ("oracle")
     observation: str                   # the student's observation version (bilateral_env/layout.py)
-    frames: int = field(metadata=bounds(1, 64))   # window of past observations (agents/history.py)
+    frames: int = field(metadata=bounds(1, 64))   # window of past observations (engine/history.py)
     keep_gains: bool                   # feed the student its own gains (issue 21: leave them out)
     seed: int = field(metadata=bounds(0))
     n_envs: int = field(metadata=bounds(1, 8))   # DummyVecEnv, stepped in this process

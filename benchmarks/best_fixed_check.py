@@ -26,10 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.atomic import atomic_write_bytes
 from bilateral_env import PATIENT_FAMILIES
 from bilateral_env.config import UserError
 from bilateral_env.layout import ROLES
+from engine.atomic import atomic_write_bytes
 
 AXES = ("x", "y", "z")
 GAIN_COMPONENTS = {"damping": "U_B", "stiffness": "U_K"}
@@ -71,7 +71,7 @@ def probe_score(job: tuple[tuple[float, ...], str, str, int, int, int | None]) -
     import gymnasium as gym
 
     import bilateral_env  # noqa: F401  (registers the ids)
-    from benchmarks.rollout import rollout
+    from engine.rollout import rollout
 
     action, env_id, subject, stage, seed, max_steps = job
     env = gym.make(env_id, subject=subject, stage=stage)

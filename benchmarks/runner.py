@@ -7,7 +7,7 @@ config never reuses a result computed with the old one. Per episode the run writ
     <out>/episodes/<key>.json   config, metrics (bilateral_env.metrics.episode_metrics), series digest
     <out>/series/<key>.npz      the time series (benchmarks.episodes.SERIES_KEYS), compressed
 
-each atomically (benchmarks/atomic.py), the npz first and the JSON last, so a JSON file is
+each atomically (engine/atomic.py), the npz first and the JSON last, so a JSON file is
 the mark of a finished episode. A rerun skips the episodes whose files are valid; a corrupt or partial
 one (unparsable, another key or config, missing or altered npz) is reported and redone. At the end
 ``episodes.csv`` (and ``episodes.parquet`` when pyarrow is importable) is rebuilt from the per-episode
@@ -15,10 +15,10 @@ files of the design: one row per episode, its config columns first, then every m
 
 Bad input (an unknown policy, a missing or unloadable model, a subject not in configs/subjects.yaml,
 an unknown protocol or exercise) raises :class:`BadInputError` before any episode runs; the command
-line checks its --out folder first (benchmarks.atomic.check_output_dir).
+line checks its --out folder first (engine.atomic.check_output_dir).
 
 An interrupt (Ctrl-C, SIGINT) stops the run within a second or so: the workers, which ignore SIGINT, are
-killed, the temporaries of the writes they were in are removed (benchmarks/atomic.py), and
+killed, the temporaries of the writes they were in are removed (engine/atomic.py), and
 :class:`Interrupted` says how many episodes are kept; a rerun of the same command resumes from them.
 """
 
@@ -43,27 +43,26 @@ from typing import Any
 import numpy as np
 
 from benchmarks import episodes
-from benchmarks.atomic import atomic_write_bytes, check_output_dir, remove_temporaries
-from benchmarks.rollout import BASELINE_NAMES, FAMILY_REFERENCES, REFERENCE_NAMES, Policy, load_policy
-from benchmarks.scaleout import add_ray_argument
-from bilateral_env import ADAPTIVE_IDS, ENV_IDS, FAMILIES
+from bilateral_env import BRUNNSTROM_STAGES, ENV_IDS, FAMILY_OF_PROTOCOL
 from bilateral_env.config import CONFIG_DIR, UserError
 from bilateral_env.protocols import PROTOCOLS
+from controllers import registry
+from engine.atomic import atomic_write_bytes, check_output_dir, remove_temporaries
+from engine.policies import FAMILY_REFERENCES, load_policy
+from engine.rollout import Policy
+from engine.scaleout import add_ray_argument
 
 ALL_SUBJECTS = tuple(f"S{i}" for i in range(1, 11))  # paper 000 Table 3
 ALL_PROTOCOLS = tuple(PROTOCOLS)
 ALL_EXERCISES = tuple(dict.fromkeys(exercise for _, exercise in ENV_IDS.values()))
 MASTERS = ("ur10", "ur5")
-STAGES = (5, 6, 7)  # Brunnstrom stages of 000 Table 2
 ENV_ID_OF = {combo: env_id for env_id, combo in ENV_IDS.items()}  # (protocol, exercise) -> env id
 KEY_LENGTH = 16  # hex digits of the sha256 used in file names
-# The benchmark's family of each protocol (bilateral_env.FAMILIES): what a per-family reference (the
-# oracle, best_fixed) is loaded for; derived, so the family is no field of an episode's config.
-FAMILY_OF_PROTOCOL = {ADAPTIVE_IDS[env_id][0]: family for family, ids in FAMILIES.items() for env_id in ids}
 
 
 def policy_family(policy_spec: str, protocol: str) -> str | None:
-    """The family a policy is loaded for in a protocol's episodes: only the per-family references have one."""
+    """The family a policy is loaded for in a protocol's episodes (bilateral_env.FAMILY_OF_PROTOCOL): only
+    the per-family references have one; derived, so the family is no field of an episode's config."""
     return FAMILY_OF_PROTOCOL[protocol] if policy_spec in FAMILY_REFERENCES else None
 
 
@@ -124,8 +123,8 @@ def validate_design(design: Design) -> None:
     _check_members("subject", design.subjects, known_subjects, "configs/subjects.yaml")
     _check_members("protocol", design.protocols, ALL_PROTOCOLS, "the protocols")
     _check_members("exercise", design.exercises, ALL_EXERCISES, "the exercises")
-    if design.stage is not None and design.stage not in STAGES:
-        raise BadInputError(f"stage must be a Brunnstrom stage {STAGES} (000 Table 2), got {design.stage!r}")
+    if design.stage is not None and design.stage not in BRUNNSTROM_STAGES:
+        raise BadInputError(f"stage must be a Brunnstrom stage {BRUNNSTROM_STAGES} (000 Table 2), got {design.stage!r}")
     if design.master not in MASTERS:
         raise BadInputError(f"master must be one of {MASTERS}, got {design.master!r}")
     bad_seeds = [s for s in design.seeds if isinstance(s, bool) or not isinstance(s, int) or s < 0]
@@ -148,7 +147,7 @@ def _check_members(kind: str, values: Sequence[str], known: Iterable[str], where
 
 def episode_configs(policy_spec: str, design: Design) -> list[EpisodeConfig]:
     """The design's episodes, subject-major; each protocol's default stage unless the design sets one."""
-    digest = file_sha256(Path(policy_spec)) if policy_spec.endswith(".zip") else ""
+    digest = file_sha256(Path(policy_spec)) if registry.is_file_spec(policy_spec) else ""
     return [EpisodeConfig(policy_spec, digest, ENV_ID_OF[(protocol, exercise)], protocol, exercise, subject,
                           _stage(design, protocol), design.master, seed)
             for subject in design.subjects for protocol, exercise in design.combos() for seed in design.seeds]
@@ -328,7 +327,8 @@ def run_episode_files(key: str, config: EpisodeConfig) -> dict[str, bytes]:
     """Run one episode; its result files (:func:`episode_files`). Top-level, so that spawned workers and
     Ray tasks import it."""
     from bilateral_env import references_of
-    from bilateral_env.metrics import episode_metrics, score_config_of
+    from bilateral_env.metrics import episode_metrics
+    from bilateral_env.score import score_config_of
 
     start = time.perf_counter()
     policy = cached_policy(config.policy, config.policy_sha256, policy_family(config.policy, config.protocol),
@@ -360,7 +360,7 @@ def evaluate(policy_spec: str, design: Design, out_dir: str | Path, workers: int
     The returned DataFrame has one row per episode of the design (config columns, then the metrics of
     bilateral_env.metrics.episode_metrics); ``frame.attrs`` holds ``episodes_run`` and
     ``episodes_reused``. Raises BadInputError before any work if the policy or the design is wrong.
-    ``ray``: run the episodes as Ray tasks (benchmarks/scaleout.py), same results as the process pool.
+    ``ray``: run the episodes as Ray tasks (engine/scaleout.py), same results as the process pool.
     """
     validate_design(design)
     _check_policy(policy_spec, design.protocols)
@@ -405,7 +405,7 @@ def run_all(out_dir: Path, todo: dict[str, Any], workers: int, total: int, progr
             job: Callable[[str, Any], dict[str, bytes]] = run_episode_files, ray: str | None = None) -> None:
     """``job(key, config)`` for every episode of ``todo`` (key -> config), its files stored under ``out_dir``,
     with a progress bar that starts at the ``total - len(todo)`` episodes already done: as Ray tasks when
-    ``ray`` is an address (benchmarks/scaleout.py; the driver stores), else in a process pool of
+    ``ray`` is an address (engine/scaleout.py; the driver stores), else in a process pool of
     ``workers`` spawned processes (in-process for one worker or one episode). ``job`` must be top-level.
     An interrupt raises :class:`Interrupted` once no worker (or no Ray task) is left."""
     from tqdm import tqdm
@@ -433,7 +433,7 @@ def run_all(out_dir: Path, todo: dict[str, Any], workers: int, total: int, progr
 
 def _run_on_ray(out_dir: Path, todo: dict[str, Any], workers: int, job: Callable[[str, Any], dict[str, bytes]],
                 ray: str, finished: Callable[[], None]) -> None:
-    from benchmarks.scaleout import run_tasks
+    from engine.scaleout import run_tasks
 
     def store(key: str, files: dict[str, bytes]) -> None:
         store_files(out_dir, files)
@@ -537,7 +537,7 @@ def _seeds_text(seeds: Sequence[int]) -> str:
 def policy_name(policy_spec: str) -> str:
     """A policy's name in folders and results: the baseline's name, or the model file's stem; for a
     training run's ``<run>/model.zip`` (agents/train.py) the run's folder name, so two agents differ."""
-    if not policy_spec.endswith(".zip"):
+    if not registry.is_file_spec(policy_spec):
         return policy_spec
     path = Path(policy_spec)
     return path.parent.name if path.stem == "model" and path.parent.name else path.stem
@@ -567,7 +567,7 @@ def design_from_args(args: argparse.Namespace) -> Design:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--policy", default="fuzzy",
-                        help=f"{' | '.join(dict.fromkeys((*BASELINE_NAMES, *REFERENCE_NAMES)))} | PATH.zip (an SB3 "
+                        help=f"{' | '.join(registry.names())} | PATH.zip (an SB3 "
                              "model); best_fixed and oracle take each protocol's benchmark family")
     parser.add_argument("--out", default=None, help="results folder (default results/evaluate/<policy name>: the "
                                                     "baseline's name, the model file's stem or a run's folder name)")

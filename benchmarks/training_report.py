@@ -33,15 +33,14 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks import episodes, runner
-from benchmarks.atomic import atomic_write_bytes, check_output_dir
-from benchmarks.scaleout import add_ray_argument
 from bilateral_env.scene import ARM_JOINTS
 from bilateral_env.training import MODES, N_SESSIONS, TrainingSetup
+from engine.atomic import atomic_write_bytes, check_output_dir
+from engine.scaleout import add_ray_argument
 
 ENV_ID = "BilateralActive-v1"
 POLICY = "fuzzy"
 MODES_STAGE, PROGRAMME_SUBJECT, PROGRAMME_STAGE = 6, "S5", 5
-ALL_SUBJECTS = tuple(f"S{i}" for i in range(1, 11))
 QUICK_SUBJECTS, QUICK_SESSIONS = ("S1", "S5"), (1, 6, 12)
 ELBOW = ARM_JOINTS.index("elbow")     # 002's joint 4
 SHOULDER_FLEXION = ARM_JOINTS.index("sh_flex")
@@ -72,7 +71,7 @@ class ModeEpisode:
 def design_episodes(quick: bool, subject: str = PROGRAMME_SUBJECT,
                     stage: int = PROGRAMME_STAGE) -> list[ModeEpisode]:
     """The modes design, then the programme's for ``subject`` at ``stage``."""
-    subjects = QUICK_SUBJECTS if quick else ALL_SUBJECTS
+    subjects = QUICK_SUBJECTS if quick else runner.ALL_SUBJECTS
     sessions = QUICK_SESSIONS if quick else tuple(range(1, N_SESSIONS + 1))
     modes = [ModeEpisode("modes", ENV_ID, POLICY, m, s, MODES_STAGE, 0, None) for s in subjects for m in MODES]
     programme = [ModeEpisode("programme", ENV_ID, POLICY, m, subject, stage, k, k) for m in MODES for k in sessions]
@@ -81,7 +80,8 @@ def design_episodes(quick: bool, subject: str = PROGRAMME_SUBJECT,
 
 def run_episode_files(key: str, config: ModeEpisode) -> dict[str, bytes]:
     """Run one episode under fuzzy; its result file. Top-level, for pool workers and Ray tasks."""
-    from bilateral_env.metrics import episode_metrics, score_config_of
+    from bilateral_env.metrics import episode_metrics
+    from bilateral_env.score import score_config_of
 
     start = time.perf_counter()
     kwargs = {"subject": config.subject, "stage": config.stage, "mode": config.mode}

@@ -31,7 +31,7 @@ from numba import njit
 
 from .anthropometry import subject_rng
 from .arm import dof_parameters, posture_difference, relax_posture
-from .config import ConfigError, bounds, config_path, interval, from_mapping, load_yaml
+from .config import ConfigError, bounds, config_path, from_mapping, interval, load_yaml
 from .sensors import SensorModel
 from .spasticity import SpasticModel, SpasticParams, SpasticStage, SpasticState, spastic_torques
 from .spasticity import disabled as spastic_disabled

@@ -80,7 +80,7 @@ def family_of(families: dict, family: str, name: str):
 class PhaseOracle:
     """Each arm's gains from its hand's ground-truth state (info["phase"], info["spasm"]) by a table.
 
-    ``privileged``: the rollout (benchmarks.rollout) hands it every info before the next predict; its
+    ``privileged``: the rollout (engine.rollout) hands it every info before the next predict; its
     action applies to the coming period, so it acts on the state of the step just simulated.
     """
 

@@ -47,7 +47,8 @@ def test_a_check_gives_the_paired_normalised_difference_and_resumes_from_its_fil
              for p, raw in (("limp", -2.0), ("stiff", -3.0), ("oracle", 0.0)) for e in episodes]
     frame = pd.DataFrame(rows)
     with ProcessPoolExecutor(2) as pool:
-        check = check_family(pool, "self", "v2", frame, tmp_path / "out", 0.5, references, max_steps=15, log=lambda s: None)
+        check = check_family(pool, "self", "v2", frame, tmp_path / "out", 0.5, references, max_steps=15,
+                             log=lambda s: None)
     assert len(check["probes"]) == 12
     name = "slave z U_B +0.5"
     probe = np.zeros(12)

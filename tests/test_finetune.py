@@ -8,16 +8,17 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-
-from agents.config import AgentConfig
-from agents.distill import distill
-from agents.history import StudentObservation
-from agents.policy import read_student
-from benchmarks.rollout import load_policy, rollout
-from bilateral_env.config import ConfigError
 from test_agents import run as train_run
 from test_agents import tiny_dict
 from test_distill import tiny as tiny_distill
+
+from agents.config import AgentConfig
+from agents.distill import distill
+from bilateral_env.config import ConfigError
+from engine.agent_file import read_student
+from engine.history import StudentObservation
+from engine.policies import load_policy
+from engine.rollout import rollout
 
 
 @pytest.fixture(scope="module")
@@ -39,9 +40,10 @@ def actor_and_critic(model_path):
 
     policy = PPO.load(model_path, device="cpu").policy
     state = {k: v.clone() for k, v in policy.state_dict().items()}
-    actor = torch.cat([v.flatten() for k, v in state.items() if k.startswith(("mlp_extractor.policy_net", "action_net",
-                                                                               "log_std"))])
-    critic = torch.cat([v.flatten() for k, v in state.items() if k.startswith(("mlp_extractor.value_net", "value_net"))])
+    actor_keys, critic_keys = ("mlp_extractor.policy_net", "action_net", "log_std"), ("mlp_extractor.value_net",
+                                                                                      "value_net")
+    actor = torch.cat([v.flatten() for k, v in state.items() if k.startswith(actor_keys)])
+    critic = torch.cat([v.flatten() for k, v in state.items() if k.startswith(critic_keys)])
     return actor, critic
 
 

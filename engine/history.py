@@ -131,7 +131,7 @@ class StudentInput:
 class StudentObservation(gym.Wrapper):
     """An env as a distilled student reads it, for fine-tuning the student with RL (agents/train.py,
     ``init_from``): each observation becomes the student's normalised window (:class:`StudentInput`),
-    started at the reset's observation and pushed every step, as ``agents.policy.LearnedPolicy`` builds
+    started at the reset's observation and pushed every step, as ``engine.agent_file.LearnedPolicy`` builds
     it when the student acts. The statistics stay the student's: they are part of the policy PPO starts
     from, so they are not re-estimated."""
 
