@@ -155,8 +155,8 @@ class CriticWarmup(BaseCallback):
     """Only PPO's value function learns in the updates of the first ``steps`` timesteps (those whose
     rollout ends at or before it): the actor (its network, action head and log-std) is frozen, so a
     policy started from a distilled student (agents/train.py ``init_from``) is not moved by advantages
-    of an untrained critic. A frozen parameter gets no gradient and Adam leaves it as it is. The state is a function of the timestep alone, so a resumed run freezes as the
-    uninterrupted one did."""
+    of an untrained critic. A frozen parameter gets no gradient and Adam leaves it as it is. The state
+    is a function of the timestep alone, so a resumed run freezes as the uninterrupted one did."""
 
     def __init__(self, steps: int) -> None:
         super().__init__()
