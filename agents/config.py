@@ -20,7 +20,7 @@ from typing import Any, Literal
 from bilateral_env import ADAPTIVE_IDS, ENV_IDS, SPASTIC_IDS
 from bilateral_env.config import CONFIG_DIR, ConfigError, bounds, from_mapping, load_yaml
 
-ALGORITHMS = ("ppo", "sac")
+ALGORITHMS = ("ppo", "sac", "recurrent_ppo")
 AGENT_CONFIG_DIR = CONFIG_DIR / "agents"
 
 
@@ -45,6 +45,16 @@ class PPOParams:
     vf_coef: float = field(metadata=bounds(0.0))
     max_grad_norm: float = field(metadata=bounds(0.0, open_lo=True))
     log_std_init: float = field(metadata=bounds(-5.0, 2.0))  # initial exploration, std = exp(.)
+
+
+@dataclass(frozen=True)
+class RecurrentPPOParams(PPOParams):
+    """sb3-contrib's ``RecurrentPPO`` (PPO with an LSTM actor and critic, ``MlpLstmPolicy``): PPO's
+    arguments and the LSTM's size. A window of the past in the network's state rather than in the
+    observation: the plain RL baseline beside the distilled student's 16-observation window."""
+
+    lstm_hidden_size: int = field(default=256, metadata=bounds(1, 4096))
+    n_lstm_layers: int = field(default=1, metadata=bounds(1, 8))
 
 
 @dataclass(frozen=True)
@@ -105,7 +115,7 @@ class EvaluationConfig:
 class AgentConfig:
     """One training run: algorithm, budget, environments, population and evaluation."""
 
-    algorithm: Literal["ppo", "sac"]
+    algorithm: Literal["ppo", "sac", "recurrent_ppo"]
     env_ids: tuple[str, ...]          # each episode draws one of them
     total_timesteps: int = field(metadata=bounds(1))
     seed: int = field(metadata=bounds(0))
@@ -123,6 +133,7 @@ class AgentConfig:
     evaluation: EvaluationConfig
     ppo: PPOParams | None = None
     sac: SACParams | None = None
+    recurrent_ppo: RecurrentPPOParams | None = None
     # RL on top of a distilled student (issue 21, item 3): PPO starts from the student's policy (a
     # ``bilateral-bench distill`` model.zip; relative paths from the working directory) and reads the env
     # through the student's window (engine.history.StudentObservation). Its critic is untrained: for the
@@ -155,9 +166,11 @@ class AgentConfig:
         elif self.critic_warmup_steps:
             raise ConfigError("critic_warmup_steps: only a run that starts from a student (init_from) has an "
                               "actor to keep while its critic learns")
-        if self.ppo is not None and self.ppo.batch_size > self.ppo.n_steps * self.n_envs:
-            raise ConfigError(f"ppo.batch_size ({self.ppo.batch_size}) exceeds the rollout size "
-                              f"({self.ppo.n_steps * self.n_envs})")
+        for name in ("ppo", "recurrent_ppo"):
+            section = getattr(self, name)
+            if section is not None and section.batch_size > section.n_steps * self.n_envs:
+                raise ConfigError(f"{name}.batch_size ({section.batch_size}) exceeds the rollout size "
+                                  f"({section.n_steps * self.n_envs})")
 
     def _check_init_from(self) -> None:
         """A student is fine-tuned by PPO on its own input: its normalised window, no residual on fuzzy."""
@@ -171,9 +184,14 @@ class AgentConfig:
             raise ConfigError(f"init_from: the student's model file {self.init_from} does not exist")
 
     @property
+    def hyperparameters(self) -> PPOParams | SACParams | RecurrentPPOParams:
+        """The algorithm's own section (``ppo:``, ``sac:`` or ``recurrent_ppo:``)."""
+        return getattr(self, self.algorithm)
+
+    @property
     def rollout_steps(self) -> int:
         """Timesteps (all envs together) collected between two updates."""
-        per_env = self.ppo.n_steps if self.algorithm == "ppo" else self.sac.train_freq
+        per_env = self.sac.train_freq if self.algorithm == "sac" else self.hyperparameters.n_steps
         return per_env * self.n_envs
 
     @classmethod

@@ -51,7 +51,7 @@ from typing import Any
 import numpy as np
 
 from bilateral_env.config import ConfigError, to_plain
-from engine.agent_file import INSTALL_HINT, ObsNormalization, import_sb3, save_agent
+from engine.agent_file import INSTALL_HINT, ObsNormalization, algorithm_classes, import_sb3, save_agent
 from engine.atomic import atomic_directory, atomic_write_bytes, check_output_dir
 
 from .config import AgentConfig
@@ -201,7 +201,7 @@ def normalized(config: AgentConfig, venv: Any) -> Any:
 
     if not (config.normalize_obs or config.normalize_reward):
         return venv
-    gamma = config.ppo.gamma if config.algorithm == "ppo" else config.sac.gamma
+    gamma = config.hyperparameters.gamma
     return VecNormalize(venv, norm_obs=config.normalize_obs, norm_reward=config.normalize_reward, gamma=gamma)
 
 
@@ -222,19 +222,21 @@ def boundary_reset(model: Any, config: AgentConfig, timesteps: int) -> None:
 
 # ------------------------------------------------------------------------------------ the model
 def algorithm_class(config: AgentConfig) -> Any:
-    sb3 = import_sb3()
-    return {"ppo": sb3.PPO, "sac": sb3.SAC}[config.algorithm]
+    return algorithm_classes()[config.algorithm]
 
 
 def make_model(config: AgentConfig, venv: Any, tb_dir: Path) -> Any:
     common = {"env": venv, "seed": config.seed, "device": "cpu", "verbose": 0, "tensorboard_log": str(tb_dir)}
-    if config.algorithm == "ppo":
-        p = config.ppo
+    if config.algorithm in ("ppo", "recurrent_ppo"):
+        p = config.hyperparameters
+        policy_kwargs = {"net_arch": list(config.net_arch), "log_std_init": p.log_std_init}
+        if config.algorithm == "recurrent_ppo":
+            policy_kwargs |= {"lstm_hidden_size": p.lstm_hidden_size, "n_lstm_layers": p.n_lstm_layers}
         model = algorithm_class(config)(
-            "MlpPolicy", learning_rate=p.learning_rate, n_steps=p.n_steps, batch_size=p.batch_size,
-            n_epochs=p.n_epochs, gamma=p.gamma, gae_lambda=p.gae_lambda, clip_range=p.clip_range,
-            ent_coef=p.ent_coef, vf_coef=p.vf_coef, max_grad_norm=p.max_grad_norm,
-            policy_kwargs={"net_arch": list(config.net_arch), "log_std_init": p.log_std_init}, **common)
+            "MlpPolicy" if config.algorithm == "ppo" else "MlpLstmPolicy", learning_rate=p.learning_rate,
+            n_steps=p.n_steps, batch_size=p.batch_size, n_epochs=p.n_epochs, gamma=p.gamma,
+            gae_lambda=p.gae_lambda, clip_range=p.clip_range, ent_coef=p.ent_coef, vf_coef=p.vf_coef,
+            max_grad_norm=p.max_grad_norm, policy_kwargs=policy_kwargs, **common)
         if config.init_from is not None:
             start_from_student(model, config.init_from)
         return model

@@ -43,6 +43,16 @@ def import_sb3() -> Any:
     return stable_baselines3
 
 
+def algorithm_classes() -> dict[str, Any]:
+    """The SB3 (and sb3-contrib) classes of the algorithms an agent file can hold, by config name."""
+    sb3 = import_sb3()
+    try:
+        from sb3_contrib import RecurrentPPO
+    except ImportError as exc:
+        raise ImportError(INSTALL_HINT) from exc
+    return {"ppo": sb3.PPO, "sac": sb3.SAC, "recurrent_ppo": RecurrentPPO}
+
+
 @dataclass(frozen=True)
 class ObsNormalization:
     """VecNormalize's observation transform, frozen at the statistics saved with the model."""
@@ -112,7 +122,10 @@ class LearnedPolicy:
         if self.student is not None:
             return self._predict_student(obs, state, episode_start, deterministic)
         model_obs = obs if self.obs_norm is None else self.obs_norm.apply(obs)
-        action, _ = self.model.predict(model_obs, deterministic=deterministic)
+        # A recurrent policy's LSTM state is the state handed back (episode_start resets it); SB3's
+        # feed-forward policies pass state through unchanged.
+        action, state = self.model.predict(model_obs, state=state, episode_start=episode_start,
+                                           deterministic=deterministic)
         action = np.clip(action, -1.0, 1.0).astype(np.float32)
         if self._fuzzy is not None:
             action = residual_action(self._fuzzy.predict(obs)[0], action, self.residual_scale)
@@ -201,7 +214,7 @@ def load_agent(path: str | os.PathLike) -> LearnedPolicy:
     """Load an agent saved by agents.train as a policy; refuses files that are not such an agent."""
     path = Path(path)
     _, record = _read_archive(path)
-    sb3 = import_sb3()
+    algorithms = algorithm_classes()
     from stable_baselines3.common.save_util import load_from_zip_file
 
     data, _, _ = load_from_zip_file(path, device="cpu", print_system_info=False)
@@ -212,7 +225,6 @@ def load_agent(path: str | os.PathLike) -> LearnedPolicy:
         student = StudentInput.from_json(record["student"])
     _check_spaces(path, data, layout.OBS_SIZE if student is None else student.size)
     _check_record(path, record)
-    algorithms = {"ppo": sb3.PPO, "sac": sb3.SAC}
     if record.get("algorithm") not in algorithms:
         raise ValueError(f"{path}: unknown algorithm {record.get('algorithm')!r}; valid are {sorted(algorithms)}")
     model = algorithms[record["algorithm"]].load(path, device="cpu")
