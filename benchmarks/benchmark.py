@@ -295,9 +295,11 @@ def paired_difference(rows, a: str, b: str, column: str) -> Comparison:
 
 
 def family_comparisons(rows, stats: Mapping[str, PolicyStats], column: str) -> tuple[list[Comparison], list[str]]:
-    """The report's comparisons that the run allows, and a note for each it does not."""
+    """The report's comparisons that the run allows, and a note for each it does not: COMPARISONS, and
+    each policy the registry does not name (a trained agent) against the better of the schedulers."""
     done, notes = [], []
-    for a, b in COMPARISONS:
+    agents = [(name, BEST_OF_SCHEDULERS) for name in stats if name not in registry.names()]
+    for a, b in (*COMPARISONS, *agents):
         if isinstance(b, tuple):
             present = [name for name in b if name in stats]
             if not present:
@@ -420,11 +422,34 @@ class BenchmarkResult(NamedTuple):
     episodes_reused: int
 
 
+def beside_rows(frame, beside: Path, families: Sequence[str]):
+    """The rows of another run's episodes.csv (``beside``: a committed snapshot) for this run's families
+    and the policies this run did not compute, on exactly this run's episodes; BadInputError otherwise.
+    They are not rerun: the caller vouches that the envs and references are the snapshot's (the rollout
+    fingerprint of scripts/rollout_fingerprint.py)."""
+    import pandas as pd
+
+    path = Path(beside) / "episodes.csv"
+    if not path.is_file():
+        raise BadInputError(f"--beside {beside}: no episodes.csv there")
+    other = pd.read_csv(path)
+    other = other[other["family"].isin(families) & ~other["policy"].isin(set(frame["policy"]))]
+    for family, rows in other.groupby("family", sort=False):
+        ours = set(frame.loc[frame["family"] == family, list(PAIR_COLUMNS)].itertuples(index=False, name=None))
+        for policy, policy_rows in rows.groupby("policy", sort=False):
+            theirs = set(policy_rows[list(PAIR_COLUMNS)].itertuples(index=False, name=None))
+            if theirs != ours:
+                raise BadInputError(f"--beside {beside}: {policy}'s {family} episodes are not this run's design "
+                                    f"({len(theirs)} episodes, {len(theirs & ours)} in common with its {len(ours)})")
+    return other
+
+
 def benchmark(policies: Sequence[str] = BENCHMARK_POLICIES, families: Sequence[str] = tuple(FAMILIES),
               design: BenchmarkDesign = FULL, out_dir: str | Path = "results/benchmark", workers: int = 2,
-              progress: bool = True, ray: str | None = None) -> BenchmarkResult:
+              progress: bool = True, ray: str | None = None, beside: str | Path | None = None) -> BenchmarkResult:
     """Run (or reuse) every policy x family episode and write the outputs (module docstring); ``ray``: as Ray
-    tasks (engine/scaleout.py), with the process pool's results."""
+    tasks (engine/scaleout.py), with the process pool's results; ``beside``: another run's folder whose
+    other policies' rows join the report (:func:`beside_rows`)."""
     policies, families = list(policies), list(families)
     validate(policies, families, design)
     if workers < 1:
@@ -443,8 +468,15 @@ def benchmark(policies: Sequence[str] = BENCHMARK_POLICIES, families: Sequence[s
     if todo and runner.configs_digest() != digest:
         print("warning: a file under configs/ changed during the run; the episodes just run may mix the old "
               "and new configs: rerun after the change settles", file=sys.stderr)
-    frame, stats, summary = _write_outputs(_episodes_frame(out_dir, keyed), design, out_dir,
-                                           time.perf_counter() - start, len(todo))
+    frame = _episodes_frame(out_dir, keyed)
+    joined = None
+    if beside is not None:
+        import pandas as pd
+
+        joined = beside_rows(frame, Path(beside), families)
+        frame = pd.concat([frame, joined], ignore_index=True)
+    frame, stats, summary = _write_outputs(frame, design, out_dir, time.perf_counter() - start, len(todo),
+                                           beside=None if joined is None else (Path(beside), joined))
     return BenchmarkResult(frame, stats, summary, len(todo), len(keyed) - len(todo))
 
 
@@ -464,7 +496,8 @@ def _episodes_frame(out_dir: Path, keyed: Mapping[str, BenchmarkEpisode]):
     return pd.DataFrame(rows)
 
 
-def _write_outputs(frame, design: BenchmarkDesign, out_dir: Path, wall_s: float, episodes_run: int):
+def _write_outputs(frame, design: BenchmarkDesign, out_dir: Path, wall_s: float, episodes_run: int,
+                   beside: tuple[Path, Any] | None = None):
     frame, normalisers = normalise_frame(frame)
     fixed = ["family", "policy", "env_id", "subject", "stage", "seed", "hash", "raw", "normalised"]
     tail = ["steps", "stopped", "stop_reason"]
@@ -481,8 +514,13 @@ def _write_outputs(frame, design: BenchmarkDesign, out_dir: Path, wall_s: float,
     atomic_write_bytes(out_dir / "episodes.csv", frame.to_csv(index=False).encode())
     atomic_write_bytes(out_dir / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
     atomic_write_bytes(out_dir / "figures" / FIGURE_NAME, _figure_bytes(stats, normalisers, design))
+    joined = 0 if beside is None else len(beside[1])
     report = report_markdown(stats, comparisons, notes, normalisers, metric_names, design, wall_s, episodes_run,
-                             reused=len(frame) - episodes_run)
+                             reused=len(frame) - episodes_run - joined)
+    if beside is not None:
+        names = ", ".join(sorted(set(beside[1]["policy"])))
+        report = report.replace("\n\n## ", f"\n\n{joined} episodes ({names}) are {beside[0]}'s rows, not rerun "
+                                "(--beside: the same envs and references, by the rollout fingerprint).\n\n## ", 1)
     if design.patient == "v2":
         policies = sorted({p for by_policy in stats.values() for p in by_policy})
         report += example_episodes_markdown(list(stats), design, out_dir, policies)
@@ -538,17 +576,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--refresh-reference-scores", action="store_true",
                         help=f"replace {REFERENCE_FILE.name}, the fixed scale of get_normalized_score, with this "
                              "run's (a full run of every reference only)")
+    parser.add_argument("--beside", type=Path, default=None,
+                        help="another run's folder (e.g. the committed docs/results/benchmark): its rows of the "
+                             "policies this run does not compute join the report, not rerun")
     add_ray_argument(parser)
 
 
 def main(args: argparse.Namespace) -> int:
     design = dataclasses.replace(DESIGNS[args.patient, args.quick], max_steps=args.max_steps)
-    if args.refresh_reference_scores and (design != FULL or set(args.families) != set(FAMILIES)
+    if args.refresh_reference_scores and (design != FULL or set(args.families) != set(FAMILIES) or args.beside
                                           or not {"limp", "stiff", "oracle"} <= set(args.policies)):
         raise BadInputError("--refresh-reference-scores needs the full design (no --quick, --max-steps), every "
                             "family and the limp, stiff and oracle policies")
     result = benchmark(args.policies, args.families, design, check_output_dir(args.out, "--out"), args.workers,
-                       progress=not args.no_progress, ray=args.ray)
+                       progress=not args.no_progress, ray=args.ray, beside=args.beside)
     print(f"{len(result.frame)} episodes ({result.episodes_run} run, {result.episodes_reused} reused) -> "
           f"{Path(args.out) / 'report.md'}")
     if args.refresh_reference_scores:

@@ -345,3 +345,29 @@ def test_quick_run_of_every_reference_takes_under_two_minutes(tmp_path):
         assert set(by_policy) == set(bench.BENCHMARK_POLICIES)
         assert all(entry["episodes"] == 4 for entry in by_policy.values())
         assert by_policy["oracle"]["mean"] == pytest.approx(1.0)
+
+
+def test_beside_joins_a_snapshots_other_policies_on_the_same_episodes_and_refuses_another_design(tiny_run, tmp_path):
+    """A run of fuzzy alone beside the tiny run's folder reports every policy, the joined rows equal to the
+    snapshot's, fuzzy's computed here; fuzzy's paired differences are as in the snapshot's own report."""
+    snapshot, result, _ = tiny_run
+    beside = bench.benchmark(("fuzzy",), TINY_FAMILIES, TINY, tmp_path / "run", workers=1, progress=False,
+                             beside=snapshot)
+    assert beside.episodes_run == len(TINY_FAMILIES) * 2
+    key = ["family", "policy", *bench.PAIR_COLUMNS]
+    ours = beside.frame.sort_values(key).reset_index(drop=True)
+    theirs = result.frame.sort_values(key).reset_index(drop=True)
+    np.testing.assert_allclose(ours["normalised"], theirs["normalised"], atol=1e-12)   # same rows, same scale
+    assert "episodes (limp, oracle, stiff) are" in (tmp_path / "run" / "report.md").read_text()
+    other = bench.BenchmarkDesign(subjects=("S9",), stages=(5,), seeds=(0, 1), max_steps=4)
+    with pytest.raises(bench.BadInputError, match="not this run's design"):
+        bench.benchmark(("fuzzy",), TINY_FAMILIES, other, tmp_path / "other", workers=1, progress=False,
+                        beside=snapshot)
+
+
+def test_a_trained_agent_is_compared_with_the_better_scheduler():
+    frame = _frame([("active", p, r) for p, r in (("fuzzy", -1.0), ("best_fixed", -0.8), ("my_agent", -0.5))] * 3)
+    stats = {p: bench.policy_stats(frame[frame["policy"] == p], "raw", []) for p in ("fuzzy", "best_fixed", "my_agent")}
+    done, _ = bench.family_comparisons(frame, stats, "raw")
+    agent = [c for c in done if c.a == "my_agent"]
+    assert len(agent) == 1 and agent[0].b == "best_fixed" and agent[0].mean == pytest.approx(0.3)
