@@ -464,7 +464,7 @@ def benchmark(policies: Sequence[str] = BENCHMARK_POLICIES, families: Sequence[s
             keyed |= {runner.episode_key(c, digest): c for c in family_episodes(spec, family, design, sha)}
     todo = runner.episodes_to_run(out_dir, keyed, read=read_result)
     runner.run_all(out_dir, todo, workers, total=len(keyed), progress=progress, job=run_episode_files,
-                   ray=ray)
+                   ray=ray, read=read_result)
     if todo and runner.configs_digest() != digest:
         print("warning: a file under configs/ changed during the run; the episodes just run may mix the old "
               "and new configs: rerun after the change settles", file=sys.stderr)

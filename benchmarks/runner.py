@@ -387,14 +387,15 @@ def evaluate(policy_spec: str, design: Design, out_dir: str | Path, workers: int
 
 
 def episodes_to_run(out_dir: Path, keyed: dict[str, Any], read: Callable[[Path, str, Any], tuple[Any, str]] =
-                    read_stored_episode) -> dict[str, Any]:
+                    read_stored_episode, quiet: bool = False) -> dict[str, Any]:
     """The episodes of ``keyed`` whose stored result ``read(out_dir, key, config)`` does not accept; each
-    one that is there but not accepted (corrupt, partial, another config) is reported on stderr."""
+    one that is there but not accepted (corrupt, partial, another config) is reported on stderr unless
+    ``quiet``."""
     todo = {}
     for key, config in keyed.items():
         document, problem = read(out_dir, key, config)
         if document is None:
-            if problem != "not run":
+            if problem != "not run" and not quiet:
                 print(f"redoing episode {key} ({config.env_id}, {config.subject}, seed {config.seed}): {problem}",
                       file=sys.stderr)
             todo[key] = config
@@ -402,12 +403,15 @@ def episodes_to_run(out_dir: Path, keyed: dict[str, Any], read: Callable[[Path, 
 
 
 def run_all(out_dir: Path, todo: dict[str, Any], workers: int, total: int, progress: bool,
-            job: Callable[[str, Any], dict[str, bytes]] = run_episode_files, ray: str | None = None) -> None:
+            job: Callable[[str, Any], dict[str, bytes]] = run_episode_files, ray: str | None = None,
+            read: Callable[[Path, str, Any], tuple[Any, str]] = read_stored_episode) -> None:
     """``job(key, config)`` for every episode of ``todo`` (key -> config), its files stored under ``out_dir``,
     with a progress bar that starts at the ``total - len(todo)`` episodes already done: as Ray tasks when
     ``ray`` is an address (engine/scaleout.py; the driver stores), else in a process pool of
     ``workers`` spawned processes (in-process for one worker or one episode). ``job`` must be top-level.
-    An interrupt raises :class:`Interrupted` once no worker (or no Ray task) is left."""
+    An interrupt raises :class:`Interrupted` once no worker (or no Ray task) is left; the episodes it
+    says are kept are those whose stored result ``read`` accepts then (a worker may have stored one the
+    driver had not yet been told of)."""
     from tqdm import tqdm
 
     done = total - len(todo)
@@ -427,7 +431,8 @@ def run_all(out_dir: Path, todo: dict[str, Any], workers: int, total: int, progr
             else:
                 _run_in_pool(out_dir, todo, workers, job, finished)
         except KeyboardInterrupt:
-            raise Interrupted(f"{done} of {total} episodes kept in {out_dir}; rerun the same command to "
+            kept = total - len(episodes_to_run(out_dir, todo, read, quiet=True))
+            raise Interrupted(f"{kept} of {total} episodes kept in {out_dir}; rerun the same command to "
                               "resume") from None
 
 

@@ -107,7 +107,8 @@ def run(out_dir: Path, quick: bool, workers: int, progress: bool, ray: str | Non
     digest = runner.configs_digest()
     keyed = {runner.episode_key(c, digest): c for c in design_episodes(quick, subject, stage)}
     todo = runner.episodes_to_run(out_dir, keyed, read=read_result)
-    runner.run_all(out_dir, todo, workers, total=len(keyed), progress=progress, job=run_episode_files, ray=ray)
+    runner.run_all(out_dir, todo, workers, total=len(keyed), progress=progress, job=run_episode_files, ray=ray,
+                   read=read_result)
     rows = []
     for key, config in keyed.items():
         document, problem = read_result(out_dir, key, config)

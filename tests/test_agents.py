@@ -94,7 +94,7 @@ def test_training_takes_the_benchmarks_adaptive_ids_and_refuses_unknown_ones():
 
 
 def test_unknown_algorithm_is_refused_naming_the_valid_ones():
-    with pytest.raises(ConfigError, match=r"unknown algorithm 'td3'.*\['ppo', 'sac'\]"):
+    with pytest.raises(ConfigError, match=r"unknown algorithm 'td3'.*\['ppo', 'sac', 'recurrent_ppo'\]"):
         AgentConfig.from_dict(tiny_dict(algorithm="td3"))
 
 
