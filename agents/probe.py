@@ -3,7 +3,7 @@
     bilateral-bench probe --family active [--windows 1 4 16] [--observations v1 v2] --out DIR
                           [--driver best_fixed] [--train-seeds 100 101] [--test-seeds 0 1] [--stages 5 6]
 
-Learnability is measured before any training (DESIGN.md, "The benchmark's objective"). A non-privileged
+Learnability is measured before any training (docs/design.md, "The benchmark's objective"). A non-privileged
 driver (the family's best fixed gains) runs the episodes; at every step the probe records the
 observation and the state the oracle reads from the info (``oracle.observe(info); oracle.state``: one
 state name per arm, master then slave, whatever states the oracle has). Classifiers then predict each

@@ -8,7 +8,7 @@
   (:data:`SERIES_KEYS`; ``reference`` is absent in the self protocols, which have none).
 
 The env already gives, in the passive protocol, the reference as the intended path of both arms
-(DESIGN.md: "in the passive protocol the patient intends nothing"), so ``intended`` is passed through
+(docs/design.md: "in the passive protocol the patient intends nothing"), so ``intended`` is passed through
 unchanged; tests/test_runner.py holds the env to that.
 """
 

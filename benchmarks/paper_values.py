@@ -16,7 +16,7 @@ Checks that hold on this transcription (tests/test_metrics.py):
   the RMS columns reproduce every entry to rounding, the max columns do not).
 
 Table 8's printed Mean row is split in the text ("Mean ... 0.72 0.87 0.81" with the last value lost);
-the self-cooperative M-S means (0.98 RMS, 5.66 max) are taken from REFERENCE.md's summary, which agrees
+the self-cooperative M-S means (0.98 RMS, 5.66 max) are taken from docs/reference.md's summary, which agrees
 with the paper's prose ("the mean RMS values are less than 1.00 mm", "less than 5.66 mm").
 
 One cell does not reproduce: the ten self-cooperative M-S RMS rows as printed average 1.004 mm, not the
@@ -164,7 +164,7 @@ TABLE_8_SELF_MIMIC = PaperTable(
     sd=(0.34, 0.43, 1.90, 2.08),
 )
 
-# 000 Table 8, self-cooperative columns; M-S means 0.98 / 5.66 from REFERENCE.md (see module docstring).
+# 000 Table 8, self-cooperative columns; M-S means 0.98 / 5.66 from docs/reference.md (see module docstring).
 TABLE_8_SELF_COOPERATIVE = PaperTable(
     source="000 Table 8 (self-cooperative)", protocol="self_cooperative", exercise="square",
     columns=COLUMNS_SELF,

@@ -2,7 +2,7 @@
 
 Sign convention: 000 eq. (2) reads f = -(M^-1 dp'' + dB dp' + dK p); but Fig. 8(c) shows the robot
 yielding in the direction of the patient's force, so we use the standard admittance
-M dp'' + B dp' + K dp = f_human (DESIGN.md), and M as the robot's apparent mass (000 eq. 5).
+M dp'' + B dp' + K dp = f_human (docs/design.md), and M as the robot's apparent mass (000 eq. 5).
 
 The force is held constant over the period (zero-order hold, as the 10 Hz loop of 000 II.C samples
 it) and the linear ODE is solved exactly with a matrix exponential, so the integration is stable for

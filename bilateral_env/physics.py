@@ -52,7 +52,7 @@ from .spasticity import range_violation
 from .substeps import MjViews, PeriodTiming, SensingState, SensorChannels, simulate_period
 from .trajectories import ExercisesConfig
 
-SERVO_RATES = (500.0, 125.0)  # Hz: e-Series RTDE, CB3 servoj (REFERENCE.md)
+SERVO_RATES = (500.0, 125.0)  # Hz: e-Series RTDE, CB3 servoj (docs/reference.md)
 SETTLE_TIME = 0.3             # s of physics at reset before the sensors are tared
 RESET_IK_ITERS, RESET_IK_TOL = 200, 1e-10   # the start pose from the robot's home posture
 

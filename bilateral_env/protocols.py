@@ -178,7 +178,7 @@ class ActiveProtocol(Protocol):
 @dataclass(frozen=True)
 class SelfProtocol(Protocol):
     """000 II.C.3: the patient leads with both hands (the square, 000 III.B); no reference, so no spring
-    back to one (DESIGN.md): K has no effect. ``translation``: mimic; else the sagittal reflection."""
+    back to one (docs/design.md): K has no effect. ``translation``: mimic; else the sagittal reflection."""
 
     translation: bool = False
     has_reference = False

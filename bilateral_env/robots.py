@@ -40,7 +40,7 @@ IK_ITERS, IK_TOL, IK_DAMPING, IK_MAX_STEP = 6, 1e-9, 1e-6, 0.3
 
 @dataclass(frozen=True)
 class RobotSpec:
-    """One UR model's data (configs/robots.yaml); limits from REFERENCE.md (ros-industrial)."""
+    """One UR model's data (configs/robots.yaml); limits from docs/reference.md (ros-industrial)."""
 
     urdf: str
     reach: float = field(metadata=bounds(0.1, 3.0))

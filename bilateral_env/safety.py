@@ -2,7 +2,7 @@
 
 It checks every physics substep of a loop period (the substep loop records them in buffers and the
 scan is compiled), and the stop takes effect at the end of that period: within 100 ms at the 10 Hz
-loop, inside the UR safety system's 250 ms detection time (REFERENCE.md). Like paper 004's hard
+loop, inside the UR safety system's 250 ms detection time (docs/reference.md). Like paper 004's hard
 shutdown, a stop ends the episode whatever the policy does.
 """
 

@@ -5,7 +5,7 @@
 - An error between two position series is the Euclidean norm of the 3-D difference per sample; its
   RMS and maximum absolute value are taken over the episode and reported in mm. Paper 000 (III.C)
   names "RMS and maximum absolute value" but does not say how the three axes combine; the Euclidean
-  norm is this project's choice (DESIGN.md, Conventions).
+  norm is this project's choice (docs/design.md, Conventions).
 - Reported units are in the metric names: ``_mm``, ``_n``, ``_j``, ``_m_s``, ``_m_s3``, ``_deg_s``.
 """
 

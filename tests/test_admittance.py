@@ -1,4 +1,4 @@
-"""The admittance M dp'' + B dp' + K dp = f (000 eq. 2, sign as DESIGN.md) integrated exactly."""
+"""The admittance M dp'' + B dp' + K dp = f (000 eq. 2, sign as docs/design.md) integrated exactly."""
 
 import numpy as np
 import pytest

@@ -437,7 +437,7 @@ def test_reported_sd_is_the_population_sd_of_the_rows(table):
 
 
 def test_tables_match_the_reference_summary():
-    # REFERENCE.md's means (mm): RMS master, RMS M-S, max master, max M-S for each block.
+    # docs/reference.md's means (mm): RMS master, RMS M-S, max master, max M-S for each block.
     summary = {("passive", "flexion_extension"): (0.35, 0.49, 2.06, 2.31),
                ("passive", "abduction_adduction"): (0.34, 0.63, 2.37, 3.10),
                ("active", "flexion_extension"): (0.90, 1.15, 5.47, 6.70),

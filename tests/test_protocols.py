@@ -86,7 +86,7 @@ def test_mirror_maps_are_involutions():
 
 
 def test_each_protocol_defines_its_stiffness_and_intention():
-    """Self protocols have no reference, so K has no effect (DESIGN.md); the passive patient intends the
+    """Self protocols have no reference, so K has no effect (docs/design.md); the passive patient intends the
     reference; the active patient departs from it (000 II.C.2)."""
     from bilateral_env.physics import default_configs
 

@@ -100,7 +100,7 @@ def test_ik_reaches_a_pose(world, robot):
 
 
 def test_robot_limits_are_the_datasheet_values():
-    """REFERENCE.md: UR5 180 deg/s, 150/150/150/28/28/28 N m; UR10 120,120,180.. deg/s, 330/330/150/56/56/56."""
+    """docs/reference.md: UR5 180 deg/s, 150/150/150/28/28/28 N m; UR10 120,120,180.. deg/s, 330/330/150/56/56/56."""
     cfg = RobotsConfig.load()
     np.testing.assert_allclose(np.rad2deg(cfg.ur5.joint_speed_limit), 180.0, atol=1e-3)
     np.testing.assert_allclose(np.rad2deg(cfg.ur10.joint_speed_limit), [120, 120, 180, 180, 180, 180], atol=1e-3)
@@ -109,7 +109,7 @@ def test_robot_limits_are_the_datasheet_values():
 
 
 def test_link_masses_match_reference(world):
-    """REFERENCE.md link masses 1..6 (ros-industrial); the URDFs loaded by MuJoCo carry them."""
+    """docs/reference.md link masses 1..6 (ros-industrial); the URDFs loaded by MuJoCo carry them."""
     model, *_ = world
     expected = {"master": [7.778, 12.93, 3.87, 1.96, 1.96, 0.202], "slave": [3.7, 8.393, 2.275, 1.219, 1.219, 0.1879]}
     links = ["shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link"]

@@ -85,7 +85,7 @@ scene:
   translation_range: [-0.08, 0.08]
 watchdog:
   # Per orthosis, N: ISO/TS 15066 quasi-static limits for the upper arm / lower arm are 150 / 160 N,
-  # transient twice these (REFERENCE.md): soft at the quasi-static limit, hard below the transient.
+  # transient twice these (docs/reference.md): soft at the quasi-static limit, hard below the transient.
   # (Holding Table V's passive shoulder stiffness at 60 deg of flexion takes ~130 N at the elbow.)
   soft_force: 150.0
   hard_force: 250.0

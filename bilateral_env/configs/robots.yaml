@@ -1,5 +1,5 @@
 # Universal Robots CB-series arms of paper 000 (UR10 master, UR5 slave by default; roles swappable).
-# Limits: REFERENCE.md (ros-industrial universal_robot physical_parameters / UR datasheets). Where the
+# Limits: docs/reference.md (ros-industrial universal_robot physical_parameters / UR datasheets). Where the
 # example-robot-data URDF differs (UR10: 2.16 rad/s on base and shoulder, 54 Nm on the wrists) we use
 # the datasheet figures below; tests hold this file to them.
 ur5:

@@ -1,4 +1,4 @@
-# The watchdog (issue 2 section 8; REFERENCE.md "Safety limits"). Any violation in any physics
+# The watchdog (issue 2 section 8; docs/reference.md "Safety limits"). Any violation in any physics
 # substep is a protective stop: the episode terminates with the reason in info["safety_stop"].
 force_limit: 140.0            # N, ISO/TS 15066 Annex A quasi-static limit for hands and fingers
 handle_speed_limit: 0.25      # m/s: the 250 mm/s reduced speed of ISO 10218-1 collaborative operation
