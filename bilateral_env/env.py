@@ -147,29 +147,16 @@ class BilateralRehabEnv(gym.Env):
     reason in ``info["safety_stop"]``; the stop is final: ``step`` after it raises ``ResetNeeded``.
 
     ## Version History
-    - v0: initial release. Later in v0, the same model compiled with numba: rollouts move at the IK
-      tolerance (episode scores by < 1e-8), and a workspace stop's reason names the substep it tripped
-      at (it named the next one); no episode ends at another step. Then restructured by concept
-      (physics.py, protocols.py, each compiled kernel beside its model): bit-identical, except that the
-      start pose now comes from the compiled IK and posture difference (episode scores by < 1e-10).
-    - Stage variants registered as ids (``BilateralActive-Stage5-v0``, ...).
-    - 002's training modes and programme as keyword arguments (``mode``, ``coupling``,
-      ``gravity_support``, ``session``); the defaults keep every rollout bit-identical.
-    - The benchmark's score replaces the composite exp(-e) score (issue 11); the action's gain range
-      widens (geometric map); the hand impedance has an undelayed intrinsic share.
-    - v1: the adaptive patient (``behaviour="adaptive"``), the benchmark's ids.
-    - v2: the spastic patient (``behaviour="spastic"``, issue 20), with score v2 (time above the
-      comfort force; master-slave at 10 mm) and ``info["metric_force_above_frac"]``; v0 and v1
-      rollouts bit-identical.
-    - ``observation="v2"`` (opt-in; the default v1 keeps every rollout bit-identical): handle velocity,
-      low-passed force and the RMS of the force rate beside v1's fields.
-    - v0 and v1, interface only (issue 14; rollouts bit-identical): the env truncates at its exercise's
-      end instead of a registered TimeLimit (``env.spec.max_episode_steps`` is None; the length is
-      ``env.unwrapped.n_nominal``), ``step`` before ``reset`` raises ResetNeeded, "human" rendering
-      without a display raises at construction, rgb_array frames come from a camera framed on the
-      scene (the model's "overview" camera is gone) at a lighter shadow and multisampling quality.
-    - v0 and v1, interface only (issue 23; rollouts that do not stop bit-identical): ``step`` after a
-      protective stop (``terminated``) raises ResetNeeded; the episode no longer resumes after it.
+    - v0: the paper's patient (``behaviour="paper"``), 000's experiment; stage variants
+      (``-Stage5-v0`` ...); 002's training modes as keyword arguments (defaults bit-identical).
+    - v1: the adaptive patient (``behaviour="adaptive"``): the benchmark's ids and score (issue 11).
+    - v2: the spastic patient (``behaviour="spastic"``, issue 20) with score v2 (time above the comfort
+      force; master-slave at 10 mm) and ``info["metric_force_above_frac"]``.
+    - ``observation="v2"`` (opt-in): handle velocity, low-passed force and the RMS of the force rate.
+    - Interface only, every version (issues 14, 23): truncation at the exercise's end by the env, no
+      registered TimeLimit; ResetNeeded before the first reset, past the end and after a protective
+      stop. The changes within v0 that moved rollouts by less than 1e-8 (the numba kernels, the
+      compiled start pose) are in the git log.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
