@@ -141,6 +141,10 @@ class AgentConfig:
     # first policy updates use advantages of a fitted critic, not of a random one.
     init_from: str | None = None
     critic_warmup_steps: int = field(default=0, metadata=bounds(0))
+    # Issue 21's throughput: after training, a fresh VecEnv of the same kind is stepped this many steps
+    # (all envs together) by the trained policy, no learning; metadata.json has both rates and their
+    # ratio. 0: not measured.
+    throughput_steps: int = field(default=0, metadata=bounds(0))
 
     def __post_init__(self) -> None:
         trainable = {**ENV_IDS, **ADAPTIVE_IDS, **SPASTIC_IDS}   # the paper's (v0), adaptive (v1), spastic (v2) patient

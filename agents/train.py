@@ -414,6 +414,7 @@ def train(config: AgentConfig, run_dir: str | Path, resume: bool = False, comman
                 raise KeyboardInterrupt(f"{paths.root} keeps its last checkpoint, if one was reached; continue "
                                         "with --resume") from None
         learn_s = time.perf_counter() - learn_start
+        raw_rate = raw_vecenv_rate(model, config)
         save_model(model, config, paths.model)
         if model.get_vec_normalize_env() is not None:
             save_vec_normalize(model.get_vec_normalize_env(), paths.file("vecnormalize.pkl"))
@@ -424,12 +425,41 @@ def train(config: AgentConfig, run_dir: str | Path, resume: bool = False, comman
     summary = {"run_dir": str(paths.root), "timesteps": int(model.num_timesteps),
                "resumed_from": start_t if resume else None,
                "train_wall_s": learn_s, "steps_per_s": (model.num_timesteps - start_t) / max(learn_s, 1e-9),
-               "stopped_by_wall_limit": callbacks[-1].stopped}
+               "stopped_by_wall_limit": callbacks[-1].stopped, "raw_vecenv_steps_per_s": raw_rate}
+    summary["ratio_to_raw"] = None if raw_rate is None else summary["steps_per_s"] / raw_rate
     if config.evaluation.enabled:
         summary["evaluation"] = final_evaluation(paths, config, progress)
     summary.update(metadata(config, command, elapsed_before + time.perf_counter() - wall_start))
     write_json(paths.file("metadata.json"), summary)
     return summary
+
+
+THROUGHPUT_SEED = 1_000_000   # the throughput measurement's env seed, apart from every boundary's
+
+
+def raw_vecenv_rate(model: Any, config: AgentConfig) -> float | None:
+    """Steps/s of a fresh VecEnv of the training's kind (so the training's statistics and RNGs stay as they
+    are) stepped ``config.throughput_steps`` steps by the trained policy's stochastic actions, without
+    learning: issue 21's denominator of the training's steps/s. None when not measured."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    if not config.throughput_steps:
+        return None
+    venv = normalized(config, make_vec_env(config))
+    try:
+        if isinstance(venv, VecNormalize):   # the trained statistics, frozen
+            venv.obs_rms, venv.training = model.get_vec_normalize_env().obs_rms, False
+        venv.seed(THROUGHPUT_SEED)
+        obs = venv.reset()
+        state, starts = None, np.ones(venv.num_envs, dtype=bool)
+        n = max(config.throughput_steps // venv.num_envs, 1)
+        begin = time.perf_counter()
+        for _ in range(n):
+            action, state = model.predict(obs, state=state, episode_start=starts, deterministic=False)
+            obs, _, starts, _ = venv.step(action)
+        return n * venv.num_envs / (time.perf_counter() - begin)
+    finally:
+        venv.close()
 
 
 # ------------------------------------------------------------------------------------ evaluation, records

@@ -66,3 +66,21 @@ def test_a_recurrent_config_needs_its_section_and_a_rollout_its_batch_fits():
     data["recurrent_ppo"] = {**data.pop("ppo"), "batch_size": 1000}
     with pytest.raises(ConfigError, match=r"recurrent_ppo.batch_size \(1000\) exceeds"):
         AgentConfig.from_dict(data)
+
+
+def test_the_training_measures_its_vecenvs_raw_rate_beside_its_own(tmp_path):
+    """throughput_steps: metadata.json has the raw VecEnv's steps/s (a fresh env stepped by the policy)
+    and the training's ratio to it; the trained model is the one an unmeasured run saves."""
+    import json
+
+    from stable_baselines3 import PPO
+
+    measured = run(AgentConfig.from_dict(tiny_dict(throughput_steps=64)), tmp_path / "measured")
+    plain = run(AgentConfig.from_dict(tiny_dict()), tmp_path / "plain")
+    meta = json.loads((tmp_path / "measured" / "metadata.json").read_text())
+    assert meta["raw_vecenv_steps_per_s"] == measured["raw_vecenv_steps_per_s"] > 0
+    assert meta["ratio_to_raw"] == pytest.approx(meta["steps_per_s"] / meta["raw_vecenv_steps_per_s"])
+    assert plain["ratio_to_raw"] is None and plain["raw_vecenv_steps_per_s"] is None
+    a = PPO.load(tmp_path / "measured" / "model.zip", device="cpu").policy.state_dict()
+    b = PPO.load(tmp_path / "plain" / "model.zip", device="cpu").policy.state_dict()
+    assert all(np.array_equal(a[k].numpy(), b[k].numpy()) for k in a)

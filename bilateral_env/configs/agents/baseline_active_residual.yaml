@@ -14,6 +14,7 @@ checkpoint_every: 40960        # 20 rollouts
 curve_every: 8192              # learning-curve row (about 8-15 finished episodes each)
 torch_threads: 1               # small MLP: more threads only contend with the two env workers
 max_train_minutes: 18.0
+throughput_steps: 2048         # after training: a fresh VecEnv stepped by the policy, no learning (issue 21 item 4)
 residual: true
 residual_scale: 0.5
 ppo:

@@ -20,6 +20,7 @@ checkpoint_every: 16384        # 8 rollouts
 curve_every: 8192
 torch_threads: 1
 max_train_minutes: 11.0
+throughput_steps: 2048         # after training: a fresh VecEnv stepped by the policy, no learning (issue 21 item 4)
 residual: false
 residual_scale: 0.5
 ppo:
