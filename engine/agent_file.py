@@ -13,6 +13,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import pickle
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -210,14 +211,49 @@ def read_student(path: str | os.PathLike) -> Any:
     return StudentInput.from_json(record["student"])
 
 
+PLAIN_ALGORITHMS = (("sb3_contrib", "recurrent", "recurrent_ppo"), ("stable_baselines3.sac", "", "sac"),
+                    ("stable_baselines3", "", "ppo"))   # (policy module prefix, and word in it, algorithm)
+
+
+def plain_algorithm(path: Path, data: dict[str, Any]) -> str:
+    """The algorithm of a plain SB3 zip (one without this project's record) from its policy class: SAC's,
+    sb3-contrib's recurrent one, else an actor-critic (PPO's; A2C's acts the same); ValueError otherwise."""
+    policy = data.get("policy_class")
+    module = getattr(policy, "__module__", "")
+    for prefix, word, algorithm in PLAIN_ALGORITHMS:
+        if module.startswith(prefix) and word in module and (algorithm != "ppo" or "ActorCritic" in policy.__name__):
+            return algorithm
+    raise ValueError(f"{path}: a plain Stable-Baselines3 zip of policy {module}.{getattr(policy, '__name__', '?')}, "
+                     "not one of PPO's, SAC's or sb3-contrib's RecurrentPPO's")
+
+
+def plain_normalisation(path: Path) -> ObsNormalization | None:
+    """The observation statistics of a plain SB3 zip: the VecNormalize pickle SB3 users save beside it,
+    ``vecnormalize.pkl`` in its folder (as agents.train writes it) or in the folder named after it
+    (rl-zoo3's ``<env>.zip`` and ``<env>/vecnormalize.pkl``); None where neither exists."""
+    for candidate in (path.parent / "vecnormalize.pkl", path.with_suffix("") / "vecnormalize.pkl"):
+        if candidate.is_file():
+            with candidate.open("rb") as f:
+                return ObsNormalization.from_vec_normalize(pickle.load(f))
+    return None
+
+
 def load_agent(path: str | os.PathLike) -> LearnedPolicy:
-    """Load an agent saved by agents.train as a policy; refuses files that are not such an agent."""
+    """Load an agent as a policy: one saved by agents.train (its record: layout fingerprint, statistics,
+    residual, window), or a plain SB3 zip of PPO, SAC or RecurrentPPO trained on this project's
+    observation and action layout (checked by their sizes, all a plain zip can show), with the
+    VecNormalize statistics saved beside it if there are any (:func:`plain_normalisation`); refuses
+    anything else."""
     path = Path(path)
     _, record = _read_archive(path)
     algorithms = algorithm_classes()
     from stable_baselines3.common.save_util import load_from_zip_file
 
     data, _, _ = load_from_zip_file(path, device="cpu", print_system_info=False)
+    if record is None:
+        _check_spaces(path, data)
+        model = algorithms[plain_algorithm(path, data)].load(path, device="cpu")
+        return LearnedPolicy(model, plain_normalisation(path), None)
     student = None
     if record is not None and record.get("student") is not None:   # a distilled student's window
         from engine.history import StudentInput
