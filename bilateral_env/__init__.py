@@ -14,8 +14,13 @@ from gymnasium.envs.registration import register, registry
 
 from . import trajectories
 from .anthropometry import SubjectsConfig
+from .kernel_cache import clear_stale_kernels
 from .protocols import PROTOCOLS
 from .trajectories import ExercisesConfig
+
+# Before any kernel is called (numba loads a cached kernel at its first call): numba's cache does not see
+# edits of a kernel's callees in other modules.
+clear_stale_kernels()
 
 # v0 (the paper's patient), v1 (the adaptive patient) and v2 (the spastic patient) are three patients, not
 # old and new versions: Gymnasium's "is out of date, consider upgrading" warning on every v0 or v1 make
