@@ -43,6 +43,24 @@ def check_human_rendering() -> None:
                            "(rendered headless with MUJOCO_GL=osmesa or egl), or run where a display exists")
 
 
+def checked_render_mode(render_mode: str | None, render_modes: list[str]) -> str | None:
+    """The env's ``render_mode``, checked: one of ``render_modes`` or None; "human" needs a display."""
+    if render_mode not in (None, *render_modes):
+        raise ValueError(f"render_mode {render_mode!r} is not one of {render_modes}")
+    if render_mode == "human":
+        check_human_rendering()
+    return render_mode
+
+
+def hand_paths(reference_path: np.ndarray, mirror: Any, intended: np.ndarray | None) -> np.ndarray:
+    """Where the hands go (world frame), for the camera to keep in view (a flexion raises the hands
+    0.47 m): both hands' reference and, once an episode is drawn, the patient's ``intended`` paths."""
+    paths = [reference_path, mirror.to_slave(reference_path)]
+    if intended is not None:
+        paths.append(intended.reshape(-1, 3))
+    return np.concatenate(paths)
+
+
 def ensure_offscreen_gl() -> None:
     """rgb_array frames need an OpenGL context. Without a display, where MuJoCo chose GLFW (``MUJOCO_GL``
     unset), point MuJoCo's offscreen context at OSMesa (``mujoco.osmesa``, which sets PyOpenGL's platform);
