@@ -400,7 +400,7 @@ def _seeds_text(design: BenchmarkDesign) -> str:
 
 
 def _figure_bytes(stats, normalisers, design: BenchmarkDesign) -> bytes:
-    from benchmarks.plots import benchmark_figure
+    from benchmarks.reports.plots import benchmark_figure
 
     patients = (f"subjects {', '.join(design.subjects)}; Brunnstrom stages {', '.join(map(str, design.stages))}; "
                 f"{len(design.seeds)} seeds")
@@ -534,7 +534,7 @@ def example_episodes_markdown(families: Sequence[str], design: BenchmarkDesign, 
     """The v2 report's example episodes (benchmarks/patient_timeline.py): per family a figure of the
     patient's states beside the gains of each reference the run has, written under figures/, and a
     table of the states."""
-    from benchmarks import patient_timeline as timeline
+    from benchmarks.reports import patient_timeline as timeline
     from bilateral_env.score import score_config_for
 
     shown = [p for p in timeline.TIMELINE_POLICIES if p in policies]

@@ -23,24 +23,26 @@ EXIT_INTERRUPTED = 130
 # The OSErrors that a wrong path given by the user raises; any other OSError keeps its traceback.
 PATH_ERRORS = (FileNotFoundError, FileExistsError, NotADirectoryError, IsADirectoryError, PermissionError)
 SUBCOMMANDS = {
-    "perf": ("benchmarks.perf", "env and fuzzy-inference speed beside the physics floor and scikit-fuzzy"),
-    "perf-ray": ("benchmarks.perf_scaleout", "Ray tasks beside the local process pool on the reproduce design"),
+    "perf": ("benchmarks.perf.speed", "env and fuzzy-inference speed beside the physics floor and scikit-fuzzy"),
+    "perf-ray": ("benchmarks.perf.scaleout", "Ray tasks beside the local process pool on the reproduce design"),
     "evaluate": ("benchmarks.runner", "run a policy over subjects x protocols x exercises x seeds"),
-    "report": ("benchmarks.report", "write the Markdown/HTML report beside paper 000's tables"),
+    "report": ("benchmarks.reports.report", "write the Markdown/HTML report beside paper 000's tables"),
     "reproduce": ("benchmarks.reproduce", "evaluate the fuzzy baseline on the paper's design, then report"),
     "record": ("benchmarks.record", "record an episode to a rerun .rrd file or an mp4 video"),
     "train": ("agents.train", "train a learned gain scheduler with Stable-Baselines3"),
     "probe": ("agents.probe", "how well observation history predicts the oracle's state (learnability)"),
     "distill": ("agents.distill", "distil the privileged oracle into an observation-only student (DAgger)"),
     "train-sweep": ("agents.sweep", "configs x training seeds of train runs, one after another or on Ray"),
-    "training-modes": ("benchmarks.training_report", "002's unilateral vs bilateral training and 12-session programme"),
+    "training-modes": ("benchmarks.reports.training_report",
+                       "002's unilateral vs bilateral training and 12-session programme"),
     "compare": ("benchmarks.compare", "compare baselines and trained agents on held-out subjects"),
     "benchmark": ("benchmarks.benchmark", "reference policies and agents on held-out patients: normalised scores"),
     "search-references": ("benchmarks.search_references", "search the best fixed gains and the oracle's table"),
     "check-best-fixed": ("benchmarks.best_fixed_check", "do constant actions near the searched best_fixed beat it?"),
-    "ipam-report": ("benchmarks.ipam_report", "paper 004's Table IV cases: cyclograms, tracking errors"),
+    "ipam-report": ("benchmarks.reports.ipam_report", "paper 004's Table IV cases: cyclograms, tracking errors"),
     "records": ("benchmarks.ipam_records", "paper 004's patient records (SQLite): list, show, replay, add"),
-    "swivel-report": ("benchmarks.swivel_report", "002's swivel-angle predictors against the simulated patient"),
+    "swivel-report": ("benchmarks.reports.swivel_report",
+                      "002's swivel-angle predictors against the simulated patient"),
 }
 
 

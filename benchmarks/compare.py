@@ -357,8 +357,8 @@ def read_learning_curve(path: Path) -> dict[str, np.ndarray] | None:
 
 
 def learning_curves_markdown(results, agents: Sequence[Agent], family: str, figures_dir: Path) -> list[str]:
-    from benchmarks import plots
-    from benchmarks.report import _image
+    from benchmarks.reports import plots
+    from benchmarks.reports.report import _image
 
     mine = [a for a in agents if a.family == family]
     if not mine:
@@ -380,8 +380,8 @@ def learning_curves_markdown(results, agents: Sequence[Agent], family: str, figu
 
 def example_episodes_markdown(results, family: str, figures_dir: Path, out_dir: Path) -> list[str]:
     """Trajectories and gains of the same held-out episode (subject, exercise, seed) under every policy."""
-    from benchmarks import plots
-    from benchmarks.report import _image
+    from benchmarks.reports import plots
+    from benchmarks.reports.report import _image
     from benchmarks.runner import load_series
 
     in_family = results[results["family"] == family]
@@ -437,7 +437,7 @@ def report_markdown(comparison: Comparison, agents: Sequence[Agent], out_dir: Pa
 
 
 def write_report(comparison: Comparison, agents: Sequence[Agent], out_dir: Path) -> Comparison:
-    from benchmarks.report import html_document
+    from benchmarks.reports.report import html_document
     from engine.atomic import atomic_write_bytes
 
     text = report_markdown(comparison, agents, out_dir)

@@ -13,7 +13,7 @@ import argparse
 import time
 from pathlib import Path
 
-from benchmarks.paper_values import PAPER_STAGE
+from benchmarks.reports.paper_values import PAPER_STAGE
 from benchmarks.runner import ALL_EXERCISES, ALL_PROTOCOLS, ALL_SUBJECTS, Design
 from engine.scaleout import add_ray_argument
 
@@ -28,7 +28,7 @@ def reproduce(out_dir: str | Path = "results/reproduce", quick: bool = False, wo
               progress: bool = True, ray: str | None = None):
     """Evaluate the fuzzy baseline on the paper's (or the quick) design and write the report; ``ray``: the
     episodes as Ray tasks (engine/scaleout.py)."""
-    from benchmarks.report import write_report
+    from benchmarks.reports.report import write_report
     from benchmarks.runner import evaluate
 
     out_dir = Path(out_dir)

@@ -165,7 +165,7 @@ class RerunRecorder(gym.Wrapper):
     - ``application_id``: rerun's application id.
     - ``flush_every``: steps buffered between sends to rerun, also the period of the path updates
       (250: 25 s of simulation, under half a second of wall time; each send has a fixed cost per
-      entity, so a live viewer's refresh is traded against the overhead benchmarks/perf_recording.py
+      entity, so a live viewer's refresh is traded against the overhead benchmarks/perf/recording.py
       measures).
     """
 

@@ -9,7 +9,8 @@ import re
 import numpy as np
 import pytest
 
-from benchmarks import cli, ipam_report
+from benchmarks import cli
+from benchmarks.reports import ipam_report
 from bilateral_env.ipam.arm_model import SHOULDER_FLEXION
 from bilateral_env.ipam.movement import Movement
 

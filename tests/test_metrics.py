@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from benchmarks import paper_values
+from benchmarks.reports import paper_values
 from bilateral_env import metrics, movement, score
 from bilateral_env.config import ConfigError, config_path, from_mapping, load_yaml
 

@@ -8,7 +8,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from benchmarks import cli, perf
+from benchmarks import cli
+from benchmarks.perf import speed as perf
 from engine.policies import load_policy
 from engine.rollout import rollout
 
@@ -64,7 +65,7 @@ def test_cli_writes_the_json_it_prints(tmp_path, monkeypatch, capsys):
 
 def test_fuzzy_perf_matches_scikit_fuzzy():
     pytest.importorskip("skfuzzy")
-    from benchmarks.perf_fuzzy import format_fuzzy_perf, run_fuzzy_perf
+    from benchmarks.perf.fuzzy import format_fuzzy_perf, run_fuzzy_perf
 
     result = run_fuzzy_perf(repeats=40, batch_steps=50, batch_repeats=1, skfuzzy_evaluations=4)
     assert result["skfuzzy"]["evaluations"] == 4

@@ -6,8 +6,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from benchmarks import report, runner
-from benchmarks.paper_values import PAPER_STAGE, SUBJECTS, TABLE_4, TABLE_5, TABLE_6, TABLE_7
+from benchmarks import runner
+from benchmarks.reports import report
+from benchmarks.reports.paper_values import PAPER_STAGE, SUBJECTS, TABLE_4, TABLE_5, TABLE_6, TABLE_7
 from bilateral_env import ENV_IDS
 from engine.atomic import atomic_write_bytes
 
@@ -203,7 +204,7 @@ def figure_texts(fig) -> list[str]:
 
 
 def test_trajectories_name_rt_dt_and_the_frame_and_do_not_magnify_noise():
-    from benchmarks import plots
+    from benchmarks.reports import plots
 
     series = synthetic_series()
     series["master"] = series["master"] + np.array([0.1, 0.0, 0.0]) * np.linspace(0, 1, 50)[:, None]  # X: 100 mm
@@ -221,7 +222,7 @@ def test_trajectories_name_rt_dt_and_the_frame_and_do_not_magnify_noise():
 
 
 def test_gains_show_nominal_and_range_lines_with_a_legend_on_each_panel():
-    from benchmarks import plots
+    from benchmarks.reports import plots
     from bilateral_env.admittance import AdmittanceConfig
 
     cfg = AdmittanceConfig.load()
@@ -238,7 +239,7 @@ def test_gains_show_nominal_and_range_lines_with_a_legend_on_each_panel():
 
 
 def test_gains_of_a_self_protocol_say_that_k_has_no_effect():
-    from benchmarks import plots
+    from benchmarks.reports import plots
 
     series = synthetic_series(has_reference=False)
     series["stiffness"][:] = 0.0
@@ -250,7 +251,7 @@ def test_gains_of_a_self_protocol_say_that_k_has_no_effect():
 
 
 def test_cyclogram_legend_explains_the_start_marker_at_the_first_sample():
-    from benchmarks import plots
+    from benchmarks.reports import plots
 
     series = synthetic_series()
     fig = plots.cyclograms_figure({"active, flexion: subject S7, Brunnstrom stage 6": series}, "cyclograms")
@@ -263,7 +264,7 @@ def test_cyclogram_legend_explains_the_start_marker_at_the_first_sample():
 
 
 def test_sim_vs_paper_labels_do_not_overlap_and_name_the_patients():
-    from benchmarks import plots
+    from benchmarks.reports import plots
 
     frame = synthetic_frame([(TABLE_4, constant(1.5)), (TABLE_6, constant(0.8)), (TABLE_7, constant(1.0))])
     comparison = report.paper_comparison(frame)

@@ -5,9 +5,10 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from benchmarks import cli, episodes, report, runner
-from benchmarks.paper_values import PAPER_TABLES, SUBJECTS
-from benchmarks.report import ENV_EXERCISE
+from benchmarks import cli, episodes, runner
+from benchmarks.reports import report
+from benchmarks.reports.paper_values import PAPER_TABLES, SUBJECTS
+from benchmarks.reports.report import ENV_EXERCISE
 from benchmarks.reproduce import PAPER_DESIGN, QUICK_DESIGN
 
 PAPER_COMBOS = {(table.protocol, ENV_EXERCISE[table.exercise]) for table in PAPER_TABLES.values()}

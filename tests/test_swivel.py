@@ -1,15 +1,13 @@
-"""The swivel angle (002 eqs. 1-2), its inverse, the arm's dynamic model and 002's redundancy resolutions
-(bilateral_env/swivel.py) against known answers and independent implementations; the swivel report."""
+"""The swivel angle (002 eqs. 1-2) and its inverse (bilateral_env/swivel.py), the arm's dynamic model and
+002's redundancy resolutions (benchmarks/reports/swivel_predictors.py) against known answers and
+independent implementations; the swivel report."""
 
 import mujoco
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from bilateral_env.anthropometry import SubjectsConfig, arm_geometry
-from bilateral_env.arm import angles_to_posture
-from bilateral_env.patient import swivel_angle as patient_swivel_angle
-from bilateral_env.swivel import (
+from benchmarks.reports.swivel_predictors import (
     MOUTH,
     SEARCH_HALF_WIDTH,
     SEARCH_STEP,
@@ -17,18 +15,17 @@ from bilateral_env.swivel import (
     ArmPath,
     MinJointAngleChange,
     MinJointWork,
-    elbow_from_swivel,
     joint_work,
     max_motion_efficiency_swivel,
     motion_efficiency,
     search_offsets,
     search_swivel_path,
     shoulder_elbow_angles,
-    swivel_angle,
-    swivel_frame,
-    transmitted_swivel,
-    wrap,
 )
+from bilateral_env.anthropometry import SubjectsConfig, arm_geometry
+from bilateral_env.arm import angles_to_posture
+from bilateral_env.patient import swivel_angle as patient_swivel_angle
+from bilateral_env.swivel import elbow_from_swivel, shoulder_wrist_swivel, swivel_frame, transmitted_swivel, wrap
 
 ARM = arm_geometry(SubjectsConfig.load().get("S3"))
 L1, L2 = ARM.upper.length, ARM.lower.length
@@ -61,11 +58,11 @@ def test_elbow_at_its_lowest_point_has_swivel_zero():
     wrist = SHOULDER + [0.4, 0.0, 0.0]
     along = (L1**2 - L2**2 + 0.4**2) / 0.8
     lowest = SHOULDER + [along, 0.0, -np.sqrt(L1**2 - along**2)]
-    assert abs(swivel_angle(SHOULDER, lowest, wrist)) < 1e-12
+    assert abs(shoulder_wrist_swivel(SHOULDER, lowest, wrist)) < 1e-12
     # Any axis: the lowest of a finely sampled circle.
     for wrist in _reachable_wrists(np.random.default_rng(0), 5):
         circle = _circle(SHOULDER, wrist)
-        assert abs(swivel_angle(SHOULDER, circle[np.argmin(circle[:, 2])], wrist)) < 1e-4
+        assert abs(shoulder_wrist_swivel(SHOULDER, circle[np.argmin(circle[:, 2])], wrist)) < 1e-4
 
 
 def test_elbow_turned_about_the_axis_by_a_known_angle_gives_that_angle():
@@ -73,11 +70,11 @@ def test_elbow_turned_about_the_axis_by_a_known_angle_gives_that_angle():
     for wrist in _reachable_wrists(rng, 5):
         circle = _circle(SHOULDER, wrist, 20_000)
         lowest = circle[np.argmin(circle[:, 2])]
-        lowest_phi = swivel_angle(SHOULDER, lowest, wrist)
+        lowest_phi = shoulder_wrist_swivel(SHOULDER, lowest, wrist)
         n = (wrist - SHOULDER) / np.linalg.norm(wrist - SHOULDER)
         for angle in rng.uniform(-np.pi, np.pi, 6):
             turned = SHOULDER + Rotation.from_rotvec(angle * n).apply(lowest - SHOULDER)
-            assert abs(wrap(swivel_angle(SHOULDER, turned, wrist) - lowest_phi - angle)) < 1e-9
+            assert abs(wrap(shoulder_wrist_swivel(SHOULDER, turned, wrist) - lowest_phi - angle)) < 1e-9
 
 
 def test_elbow_from_swivel_round_trips():
@@ -87,7 +84,7 @@ def test_elbow_from_swivel_round_trips():
     elbows = elbow_from_swivel(SHOULDER, wrists, phis, L1, L2)
     np.testing.assert_allclose(np.linalg.norm(elbows - SHOULDER, axis=1), L1, atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(wrists - elbows, axis=1), L2, atol=1e-12)
-    np.testing.assert_allclose(wrap(swivel_angle(SHOULDER, elbows, wrists) - phis), 0.0, atol=1e-12)
+    np.testing.assert_allclose(wrap(shoulder_wrist_swivel(SHOULDER, elbows, wrists) - phis), 0.0, atol=1e-12)
 
 
 def test_reference_vector_is_projected_on_the_plane_normal_to_the_axis():
@@ -102,10 +99,12 @@ def test_swivel_is_the_patient_models_angle_about_the_axis_it_is_given():
     axis = np.empty(3)
     for wrist in _reachable_wrists(rng, 20):
         elbow = elbow_from_swivel(SHOULDER, wrist, rng.uniform(-np.pi, np.pi), L1, L2)
-        assert abs(patient_swivel_angle(SHOULDER, elbow, wrist, axis) - swivel_angle(SHOULDER, elbow, wrist)) < 1e-12
+        about_wrist = shoulder_wrist_swivel(SHOULDER, elbow, wrist)
+        assert abs(patient_swivel_angle(SHOULDER, elbow, wrist, axis) - about_wrist) < 1e-12
         hand = wrist + 0.07 * (wrist - elbow) / L2          # the grip, beyond the wrist along the forearm
-        assert abs(patient_swivel_angle(SHOULDER, elbow, hand, axis) - swivel_angle(SHOULDER, elbow, hand)) < 1e-12
-        assert abs(swivel_angle(SHOULDER, elbow, hand) - swivel_angle(SHOULDER, elbow, wrist)) > 1e-6
+        about_hand = shoulder_wrist_swivel(SHOULDER, elbow, hand)   # the same formula, the hand for the wrist
+        assert abs(patient_swivel_angle(SHOULDER, elbow, hand, axis) - about_hand) < 1e-12
+        assert abs(about_hand - about_wrist) > 1e-6
 
 
 def test_transmitted_swivel_is_the_mirrored_arms():
@@ -115,8 +114,8 @@ def test_transmitted_swivel_is_the_mirrored_arms():
         elbow = elbow_from_swivel(SHOULDER, wrist, rng.uniform(-np.pi, np.pi), L1, L2)
         # the right arm that mirrors this left one transmits exactly this arm's swivel
         phi = transmitted_swivel(SHOULDER * mirror, elbow * mirror, wrist * mirror)
-        assert abs(wrap(phi - swivel_angle(SHOULDER, elbow, wrist))) < 1e-12
-        assert abs(wrap(phi + swivel_angle(SHOULDER * mirror, elbow * mirror, wrist * mirror))) < 1e-12
+        assert abs(wrap(phi - shoulder_wrist_swivel(SHOULDER, elbow, wrist))) < 1e-12
+        assert abs(wrap(phi + shoulder_wrist_swivel(SHOULDER * mirror, elbow * mirror, wrist * mirror))) < 1e-12
 
 
 # ----------------------------------------------------------------------------- joint angles, dynamics
@@ -202,7 +201,7 @@ def test_max_motion_efficiency_puts_the_elbow_on_the_shoulder_wrist_mouth_plane(
     wrists = wrists[np.linalg.norm(wrists - SHOULDER, axis=1) < L1 + L2 - 0.05]
     phi = max_motion_efficiency_swivel(SHOULDER, wrists, ARM)
     # the two swivels of the elbow on the plane (P_s, P_w, P_m): the mouth's direction about the axis
-    mouth_phi = swivel_angle(SHOULDER, np.broadcast_to(MOUTH, wrists.shape), wrists)
+    mouth_phi = shoulder_wrist_swivel(SHOULDER, np.broadcast_to(MOUTH, wrists.shape), wrists)
     to_plane = np.minimum(np.abs(wrap(phi - mouth_phi)), np.abs(wrap(phi - mouth_phi - np.pi)))
     assert np.all(to_plane <= SEARCH_STEP / 2 + 1e-9)
     # and the exact plane angle nearest the search's is at least as efficient as every other swivel
@@ -223,7 +222,7 @@ def _elbow_flexion_path(rate_deg_s, seconds=1.5, start_deg=20.0, dt=0.01):
     q = np.stack([np.full_like(t, 100 * DEG), np.zeros_like(t), np.full_like(t, 45 * DEG),
                   (start_deg + rate_deg_s * t) * DEG], axis=1)
     centres = ArmDynamics(ARM, LEFT).joint_centres(q) + SHOULDER
-    return ArmPath(centres[:, 0], centres[:, 2], dt), swivel_angle(*centres.transpose(1, 0, 2))
+    return ArmPath(centres[:, 0], centres[:, 2], dt), shoulder_wrist_swivel(*centres.transpose(1, 0, 2))
 
 
 def _arm_points(flex, abd, rot, elbow, side=LEFT):
@@ -240,7 +239,7 @@ def test_min_joint_angle_change_follows_a_known_smooth_swivel_within_the_grid():
     from scipy.optimize import brentq
 
     def swivel_at(elbow):
-        return swivel_angle(*_arm_points(100 * DEG, 0.0, 45 * DEG, elbow))
+        return shoulder_wrist_swivel(*_arm_points(100 * DEG, 0.0, 45 * DEG, elbow))
     true_phi = swivel_at(20 * DEG) - 2 * SEARCH_STEP * np.arange(151)
     elbows = [brentq(lambda q, p=p: swivel_at(q) - p, 20 * DEG, 150 * DEG, xtol=1e-14) for p in true_phi]
     points = np.array([_arm_points(100 * DEG, 0.0, 45 * DEG, q) for q in elbows])
@@ -315,7 +314,7 @@ def test_physics_joint_centres_are_the_patients_arm():
 def test_swivel_report_on_a_tiny_design_writes_its_files(tmp_path):
     import argparse
 
-    from benchmarks import swivel_report
+    from benchmarks.reports import swivel_report
 
     parser = argparse.ArgumentParser()
     swivel_report.add_arguments(parser)
@@ -356,7 +355,7 @@ def test_swivel_target_is_validated_and_transmits_only_where_the_arms_mirror():
 
 
 def test_resample_path_interpolates_the_samples_to_the_search_period():
-    from bilateral_env.swivel import resample_path
+    from benchmarks.reports.swivel_predictors import resample_path
 
     wrist = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, -0.2], [0.3, 0.1, -0.2]])
     path = resample_path(np.zeros((3, 3)), wrist, 0.1)

@@ -146,7 +146,7 @@ def test_uncoupled_bilateral_training_is_unilateral_for_the_paretic_arm(make_env
 
 
 def test_training_modes_report_on_a_tiny_design(tmp_path, monkeypatch, frozen_configs_digest):
-    from benchmarks import training_report as tr
+    from benchmarks.reports import training_report as tr
 
     monkeypatch.setattr(tr, "QUICK_SUBJECTS", ("S1",))
     monkeypatch.setattr(tr, "QUICK_SESSIONS", (1, 12))

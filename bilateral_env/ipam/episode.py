@@ -1,5 +1,5 @@
 """One iPAM episode at fixed gains, and its performance measures: the one rollout that the Table IV
-report (benchmarks/ipam_report.py) and the patients' records (records.py) both run.
+report (benchmarks/reports/ipam_report.py) and the patients' records (records.py) both run.
 
 The measures are 004's comparison of the movement achieved with the one prescribed: per joint, the
 true arm coordinates (MuJoCo) minus the prescribed movement q_p at every 500 Hz tick, RMS and max abs

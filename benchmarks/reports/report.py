@@ -16,7 +16,7 @@ writes ``report.md``, ``report.html`` and ``figures/*.png``:
   and exercise, and 004-style cyclograms (shoulder vs elbow flexion).
 
 Several seeds of one subject are averaged into the subject's row. SDs are population SDs (ddof = 0),
-as the paper's (benchmarks/paper_values.py). When fewer than the ten subjects ran, each simulated mean
+as the paper's (benchmarks/reports/paper_values.py). When fewer than the ten subjects ran, each simulated mean
 is compared with the mean of the paper's rows of the same subjects, not with the ten-subject Mean.
 """
 
@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from benchmarks.paper_values import (
+from benchmarks.reports.paper_values import (
     PAPER_STAGE,
     PAPER_TABLES,
     SUBJECTS,
@@ -310,14 +310,14 @@ def example_episodes(frame) -> dict[tuple[str, str], Any]:
 
 def _image(fig, figures_dir: Path, name: str, alt: str) -> str:
     """Save ``fig`` as figures_dir/name.png; the Markdown image link, relative to the report."""
-    from benchmarks.plots import save_figure
+    from benchmarks.reports.plots import save_figure
 
     path = save_figure(fig, figures_dir / f"{name}.png")
     return f"![{alt}]({figures_dir.name}/{path.name})"
 
 
 def figures_markdown(frame, results_dir: Path, figures_dir: Path) -> str:
-    from benchmarks import plots
+    from benchmarks.reports import plots
     from benchmarks.runner import load_series, series_path
 
     lines = ["## Figures (as 000 Figs. 7-10; cyclograms as 004 Fig. 6)"]
@@ -356,7 +356,7 @@ def patients_of(frame) -> str:
 
 
 def comparison_figure_markdown(comparison, frame, figures_dir: Path) -> str:
-    from benchmarks import plots
+    from benchmarks.reports import plots
 
     labels = [f"T{source.removeprefix('000 Table ')} {COLUMN_LABELS[column]}"
               for source, column in zip(comparison["source"], comparison["column"])]

@@ -8,8 +8,8 @@ For each env, in one run and alternating every 10 env steps so that machine nois
 Medians over ``--repeats`` runs of ``--steps`` steps, and the median of their ratios (issue 2 section
 10: env <= 1.5 x floor, >= 50 x real time at the 500 Hz servo). Peak memory is the max RSS of a fresh
 process that imports only the env (no torch), makes one env and runs one episode. Then the fuzzy
-inference beside scikit-fuzzy (benchmarks/perf_fuzzy.py), and the cost of recording
-(benchmarks/perf_recording.py).
+inference beside scikit-fuzzy (benchmarks/perf/fuzzy.py), and the cost of recording
+(benchmarks/perf/recording.py).
 """
 
 from __future__ import annotations
@@ -166,14 +166,14 @@ def main(args: argparse.Namespace) -> int:
     print(format_env_rows(rows))
     result = {"envs": rows}
     if not args.no_fuzzy:
-        from benchmarks.perf_fuzzy import format_fuzzy_perf, run_fuzzy_perf
+        from benchmarks.perf.fuzzy import format_fuzzy_perf, run_fuzzy_perf
 
         fuzzy = run_fuzzy_perf()
         print()
         print(format_fuzzy_perf(fuzzy))
         result["fuzzy"] = fuzzy
     if not args.no_recording:
-        from benchmarks.perf_recording import format_recording_perf, run_recording_perf
+        from benchmarks.perf.recording import format_recording_perf, run_recording_perf
 
         recording = run_recording_perf()
         print()

@@ -126,7 +126,7 @@ def run(out_dir: Path, quick: bool, workers: int, progress: bool, ray: str | Non
 
 def subject_list(frame) -> str:
     """The frame's subjects in their number order (S1, S2, ..., S10)."""
-    from benchmarks.report import ordered_subjects
+    from benchmarks.reports.report import ordered_subjects
 
     return ", ".join(ordered_subjects(frame["subject"]))
 

@@ -4,7 +4,7 @@
 
 Each episode of the design (env ids x subjects, one seed, the fuzzy baseline) records the shoulder,
 elbow and wrist centres of both arms at every control step; the affected arm's measured swivel (002
-eqs. 1-2, shoulder-wrist axis) is then predicted by each redundancy resolution of bilateral_env/swivel.py:
+eqs. 1-2, shoulder-wrist axis) is then predicted by each redundancy resolution of swivel_predictors.py:
 I (motion efficiency toward the mouth), II (minimum joint work) and III (minimum joint-angle change),
 both from the posture measured at the start and stepped every 10 ms on the wrist path interpolated
 between the 100 ms samples, T (the mirrored unaffected arm's swivel, 002's bilateral transmission) and,
@@ -92,14 +92,15 @@ def record_episode(env_id: str, subject: str, seed: int, policy: str = "fuzzy", 
 
 def predict_swivels(episode: EpisodeArms) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """The affected arm's measured swivel (n,) and each predictor's (n,), radians (PREDICTORS)."""
-    from bilateral_env import swivel
+    from benchmarks.reports import swivel_predictors as swivel
     from bilateral_env.layout import side_sign
     from bilateral_env.physics import default_configs, subject_arm
+    from bilateral_env.swivel import shoulder_wrist_swivel, transmitted_swivel
 
     arm = subject_arm(default_configs(), episode.subject)
     side = side_sign("slave")
     shoulder, elbow, wrist = (episode.joints[:, 1, i] for i in range(3))
-    measured = swivel.swivel_angle(shoulder, elbow, wrist)
+    measured = shoulder_wrist_swivel(shoulder, elbow, wrist)
     path = swivel.resample_path(shoulder, wrist, episode.dt)
     every = int(round(episode.dt / path.dt))   # the search's periods per control sample
     trial = int(round(TRIAL_SECONDS / episode.dt))
@@ -123,7 +124,7 @@ def predict_swivels(episode: EpisodeArms) -> tuple[np.ndarray, dict[str, np.ndar
         "III": searched(swivel.MinJointAngleChange, whole),
         f"II/{TRIAL_SECONDS:g}s": searched(min_work, trial),
         f"III/{TRIAL_SECONDS:g}s": searched(swivel.MinJointAngleChange, trial),
-        "T": swivel.transmitted_swivel(*(episode.joints[:, 0, i] for i in range(3))),
+        "T": transmitted_swivel(*(episode.joints[:, 0, i] for i in range(3))),
         "hold": np.full_like(measured, measured[0]),
     }
 
@@ -149,12 +150,12 @@ def tone_target_row(episode: EpisodeArms, target: str) -> dict[str, Any]:
     """How far the affected arm's swivel is from the transmitted one (T) over an episode run with the
     patient's ``swivel_target`` (patient.yaml): mean |gap| (deg) about the shoulder-hand axis, the one the
     tone holds, and about 002's shoulder-wrist axis."""
-    from bilateral_env.swivel import swivel_angle, transmitted_swivel, wrap
+    from bilateral_env.swivel import shoulder_wrist_swivel, transmitted_swivel, wrap
 
     shoulders, elbows = episode.joints[:, :, 0], episode.joints[:, :, 1]
     gaps = {}
     for name, ends in (("hand", episode.hands), ("wrist", episode.joints[:, :, 2])):
-        gap = swivel_angle(shoulders[:, 1], elbows[:, 1], ends[:, 1]) - transmitted_swivel(
+        gap = shoulder_wrist_swivel(shoulders[:, 1], elbows[:, 1], ends[:, 1]) - transmitted_swivel(
             shoulders[:, 0], elbows[:, 0], ends[:, 0])
         gaps[f"gap_{name}_axis_deg"] = float(np.mean(np.abs(np.rad2deg(wrap(gap)))))
     return {"env_id": episode.env_id, "subject": episode.subject, "seed": episode.seed, "swivel_target": target,
@@ -286,7 +287,7 @@ where, held at mirrored start values, they would stay together anyway (a small s
 
 
 def report_text(rows: list[dict[str, Any]], tone_rows: list[dict[str, Any]], command: str, seconds: float) -> str:
-    from benchmarks.report import ordered_subjects
+    from benchmarks.reports.report import ordered_subjects
 
     envs = sorted({r["env_id"] for r in rows})
     subjects = ordered_subjects(r["subject"] for r in rows)

@@ -6,7 +6,7 @@ Times, in one run on the same inputs:
 - scikit-fuzzy's ``ControlSystemSimulation`` (cache off) on the same sets and Table 1, one output
   per ``compute()``.
 Targets (issue 3): one step <= 20 microseconds, and >= 1,000 x faster than scikit-fuzzy per output.
-Called by ``bilateral-bench perf``; ``python -m benchmarks.perf_fuzzy`` prints the same report.
+Called by ``bilateral-bench perf``; ``python -m benchmarks.perf.fuzzy`` prints the same report.
 """
 
 from __future__ import annotations
