@@ -28,7 +28,7 @@ SUBCOMMANDS = {
     "evaluate": ("benchmarks.runner", "run a policy over subjects x protocols x exercises x seeds"),
     "report": ("benchmarks.reports.report", "write the Markdown/HTML report beside paper 000's tables"),
     "reproduce": ("benchmarks.reproduce", "evaluate the fuzzy baseline on the paper's design, then report"),
-    "record": ("benchmarks.record", "record an episode to a rerun .rrd file or an mp4 video"),
+    "record": ("benchmarks.recording", "record an episode to a rerun .rrd file or an mp4 video"),
     "train": ("agents.train", "train a learned gain scheduler with Stable-Baselines3"),
     "probe": ("agents.probe", "how well observation history predicts the oracle's state (learnability)"),
     "distill": ("agents.distill", "distil the privileged oracle into an observation-only student (DAgger)"),

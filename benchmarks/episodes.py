@@ -53,7 +53,7 @@ def _series_from_steps(steps: list[dict[str, Any]], actions: np.ndarray) -> dict
 def record_from_series(series: dict[str, Any], protocol: str, n_nominal: int,
                        safety_stop: str | None, mode: str = "bilateral") -> dict[str, Any]:
     """The metrics.episode_metrics record (its module docstring) from an episode's series; ``mode``: the
-    env's training mode (bilateral_env.training), which weighs the score's hands."""
+    env's training mode (bilateral_env.training_modes), which weighs the score's hands."""
     return {
         "t": series["t"], "reference": series.get("reference"), "desired": series["desired"],
         "master": series["master"], "slave_mapped": series["slave_mapped"], "force": series["force"],

@@ -25,7 +25,7 @@ from .physics import Configs, Physics, default_configs
 from .protocols import BEHAVIOURS, Protocol, get_protocol
 from .rendering import OffscreenRenderer, checked_render_mode, hand_paths
 from .signal_history import ForceHistory
-from .training import TrainingSetup
+from .training_modes import TrainingSetup
 from .trajectories import episode_steps
 
 
@@ -86,7 +86,7 @@ class BilateralRehabEnv(gym.Env):
     - ``control_rate``: high-level loop rate, Hz (default 10); ``servo_rate``: 500 or 125 Hz.
     - ``mode``: "bilateral" (default) or "unilateral" (002 section 3; passive and active only): the
       master holds the unaffected hand at rest, out of the loop, and the score's per-hand errors are the
-      affected hand's (training.py). ``coupling``: c in [0, 1] (default 1, bilateral only): DT_master =
+      affected hand's (training_modes.py). ``coupling``: c in [0, 1] (default 1, bilateral only): DT_master =
       RT + dp_m + c dp_s, DT_slave = RT + c dp_m + dp_s. ``gravity_support``: s in [0, 1] (default 0),
       the share of the arm's weight the system carries (002 2.3.4). ``session``: 1..12 sets both by
       002's programme (1.0 falling 0.1 per session to 0).

@@ -48,7 +48,7 @@ from bilateral_env.score import (
     record_errors,
 )
 from bilateral_env.series import MASTER, MM_PER_M, SLAVE, checked_series, same_length, sample_period
-from bilateral_env.training import handle_weights
+from bilateral_env.training_modes import handle_weights
 
 SAFE_SPEED_M_S = 0.15   # affected hand: spasticity-safe speed (002; ~30 deg/s on a 0.27-0.3 m arc)
 PAPER_CRITERIA = ("master_rms_mm", "ms_rms_mm", "deviation_rms_mm")  # 000 Table 10's rows/columns

@@ -186,7 +186,7 @@ def build_world(configs: Configs, *, master: str, slave: str, master_arm: ArmGeo
                 weight_compensated: tuple[float, float]) -> tuple[mujoco.MjModel, dict[str, RobotKinematics]]:
     """Compile the scene; servo gains use each robot's joint inertia at its home posture (pinocchio).
     ``weight_compensated``: the share of each arm's weight (master side, slave side) that does not load
-    the handle: the patient's own ``gravity_support`` and any system support (training.py)."""
+    the handle: the patient's own ``gravity_support`` and any system support (training_modes.py)."""
     arms = {"master": master_arm, "slave": slave_arm}
     robot_names = {"master": master, "slave": slave}
     kin = {}

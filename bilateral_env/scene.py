@@ -250,7 +250,7 @@ def _add_furniture(spec: mujoco.MjSpec, spec_in: SceneSpec) -> None:
     spec.worldbody.add_light(pos=[0.3, 0, 2.0], dir=[0, 0, -1])
     # Software (OSMesa) rendering's cost is the shadow map and multisampling: a 1024 map without
     # multisampling draws a 640 x 480 frame about 4 x faster than MuJoCo's 4096 and 4 samples, and
-    # looks the same at that size (benchmarks/record.py's videos).
+    # looks the same at that size (benchmarks/recording.py's videos).
     spec.visual.quality.shadowsize = 1024
     spec.visual.quality.offsamples = 0
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from bilateral_env.config import ConfigError, bounds, config_path, from_mapping, load_yaml
 from bilateral_env.series import MM_PER_M, checked_series, same_length, vector_norm
-from bilateral_env.training import handle_weights
+from bilateral_env.training_modes import handle_weights
 
 # The score's error terms and their units (configs/score.yaml), and the env's reward terms (the
 # errors' and the protective stop's forfeit): info["reward_<term>"] for TERMS, info["metric_<term>_<unit>"].
@@ -150,7 +150,7 @@ def step_errors(*, reference: Any | None, master: Any, slave_mapped: Any, intend
     Shapes: positions (..., 3), intended paths and forces per handle (..., 2, 3), the hands' jerk
     magnitudes (..., 2) (:func:`backward_jerk` of each handle's path). ``reference`` None (the self
     protocols) gives a tracking error of 0. Each error is the mean over the two handles weighted by
-    ``handle_weights`` (master, slave; bilateral_env.training.handle_weights: both alike, or the
+    ``handle_weights`` (master, slave; bilateral_env.training_modes.handle_weights: both alike, or the
     affected hand only in unilateral training), the slave's mapped into the master's frame, except
     master_slave, which is their distance. With ``force_comfort`` (N) also ``force_above``: the hands'
     weighted share above that force (ScoreConfig.force_comfort_n).

@@ -1,7 +1,7 @@
 """The one rollout loop, used by every caller.
 
 Evaluation (benchmarks/episodes.py, the runner), training's held-out evaluation (agents/evaluation.py),
-recording (benchmarks/record.py) and the recording benchmark (benchmarks/perf/recording.py) all run
+recording (benchmarks/recording.py) and the recording benchmark (benchmarks/perf/recording.py) all run
 episodes through :func:`rollout`, as SB3's ``evaluate_policy`` serves both scripts and ``EvalCallback``.
 Policies come from :func:`engine.policies.load_policy`: a registered name or a trained agent's ``.zip``.
 """

@@ -201,7 +201,7 @@ def test_weighted_average_matches_a_loop_over_eq_6():
 
 def test_centroid_matches_scikit_fuzzy():
     pytest.importorskip("skfuzzy")
-    from controllers.skfuzzy_reference import build_skfuzzy_simulation, skfuzzy_infer
+    from controllers.skfuzzy_crosscheck import build_skfuzzy_simulation, skfuzzy_infer
 
     # scikit-fuzzy inserts the points where each set is clipped into its output universe; this
     # implementation integrates the grid as it is. The two differ by O(step^2): 3e-6 at the shipped
@@ -217,7 +217,7 @@ def test_centroid_matches_scikit_fuzzy():
 
 def test_shipped_centroid_resolution_is_within_1e_5_of_scikit_fuzzy():
     pytest.importorskip("skfuzzy")
-    from controllers.skfuzzy_reference import build_skfuzzy_simulation, skfuzzy_infer
+    from controllers.skfuzzy_crosscheck import build_skfuzzy_simulation, skfuzzy_infer
 
     config = dataclasses.replace(CONFIG, defuzzification="centroid")
     e, ec = random_inputs(200, seed=5)

@@ -75,7 +75,7 @@ def test_video_has_a_frame_per_state_and_shows_its_progress(tmp_path, capsys):
 def test_video_stream_encodes_each_frame_at_once_and_keeps_none(tmp_path):
     """Memory stays flat over an episode: after ``append`` returns, at most the latest frame is held."""
     pytest.importorskip("imageio.v2")
-    from benchmarks.record import video_stream
+    from benchmarks.recording import video_stream
 
     alive = []
     with video_stream(tmp_path / "v.mp4", total_frames=6) as append:
@@ -92,7 +92,7 @@ def test_video_stream_encodes_each_frame_at_once_and_keeps_none(tmp_path):
 
 def test_an_interrupted_video_leaves_no_file(tmp_path):
     pytest.importorskip("imageio.v2")
-    from benchmarks.record import video_stream
+    from benchmarks.recording import video_stream
 
     with pytest.raises(KeyboardInterrupt), video_stream(tmp_path / "v.mp4", total_frames=10) as append:
         append(np.zeros((48, 64, 3), np.uint8))

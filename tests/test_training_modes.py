@@ -1,4 +1,4 @@
-"""Paper 002's training modes and programme (bilateral_env/training.py): the schedule, the coupled
+"""Paper 002's training modes and programme (bilateral_env/training_modes.py): the schedule, the coupled
 eq. 7, unilateral training with the unaffected robot out of the loop, gravity support."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import pytest
 from benchmarks import episodes
 from bilateral_env.intention import REST
 from bilateral_env.metrics import episode_metrics
-from bilateral_env.training import TrainingSetup, handle_weights, session_factor
+from bilateral_env.training_modes import TrainingSetup, handle_weights, session_factor
 from controllers.baselines import FuzzyGainScheduler
 
 RT, DP_M, DP_S, REST_POINT = (np.array(v, float) for v in ([0.4, -0.2, 0.1], [0.01, 0, 0], [0, 0.02, 0], [1, 2, 3]))

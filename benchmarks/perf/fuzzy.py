@@ -54,7 +54,7 @@ def _time_skfuzzy(config: FuzzyConfig, e: np.ndarray, ec: np.ndarray) -> dict:
     if e.size == 0:
         return {"missing": "not requested (skfuzzy_evaluations=0)"}
     try:
-        from controllers.skfuzzy_reference import build_skfuzzy_simulation, skfuzzy_infer
+        from controllers.skfuzzy_crosscheck import build_skfuzzy_simulation, skfuzzy_infer
         simulation = build_skfuzzy_simulation(config)
     except ImportError as err:
         return {"missing": str(err)}

@@ -7,7 +7,7 @@ protocol's flexion/extension (the patient moves; in the passive protocol the rob
 the same way in either mode):
 
 1. **Modes** (002 section 3, Figs. 21-23): subjects S1-S10 (``--quick``: S1, S5) at stage 6, seed 0,
-   each in bilateral and in unilateral training (bilateral_env/training.py), paired by subject.
+   each in bilateral and in unilateral training (bilateral_env/training_modes.py), paired by subject.
 2. **Programme** (002 2.3.3-2.3.4): a patient (``--subject``, ``--stage``; default S5 at stage 5)
    through sessions 1-12 (coupling and gravity support falling by 10 % per session), in both modes (in
    unilateral training only the support changes); session k uses seed k (``--quick``: 1, 6, 12).
@@ -34,7 +34,7 @@ from typing import Any
 
 from benchmarks import episodes, runner
 from bilateral_env.scene import ARM_JOINTS
-from bilateral_env.training import MODES, N_SESSIONS, TrainingSetup
+from bilateral_env.training_modes import MODES, N_SESSIONS, TrainingSetup
 from engine.atomic import atomic_write_bytes, check_output_dir
 from engine.scaleout import add_ray_argument
 
