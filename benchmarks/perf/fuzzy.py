@@ -6,7 +6,7 @@ Times, in one run on the same inputs:
 - scikit-fuzzy's ``ControlSystemSimulation`` (cache off) on the same sets and Table 1, one output
   per ``compute()``.
 Targets (issue 3): one step <= 20 microseconds, and >= 1,000 x faster than scikit-fuzzy per output.
-Called by ``bilateral-bench perf``; ``python -m benchmarks.perf_fuzzy`` prints the same report.
+Called by ``bilateral-bench perf``; ``python -m benchmarks.perf.fuzzy`` prints the same report.
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ def _time_skfuzzy(config: FuzzyConfig, e: np.ndarray, ec: np.ndarray) -> dict:
     if e.size == 0:
         return {"missing": "not requested (skfuzzy_evaluations=0)"}
     try:
-        from controllers.skfuzzy_reference import build_skfuzzy_simulation, skfuzzy_infer
+        from controllers.skfuzzy_crosscheck import build_skfuzzy_simulation, skfuzzy_infer
         simulation = build_skfuzzy_simulation(config)
     except ImportError as err:
         return {"missing": str(err)}
