@@ -531,7 +531,7 @@ def _write_outputs(frame, design: BenchmarkDesign, out_dir: Path, wall_s: float,
 
 def example_episodes_markdown(families: Sequence[str], design: BenchmarkDesign, out_dir: Path,
                               policies: Sequence[str]) -> str:
-    """The v2 report's example episodes (benchmarks/patient_timeline.py): per family a figure of the
+    """The v2 report's example episodes (benchmarks/reports/patient_timeline.py): per family a figure of the
     patient's states beside the gains of each reference the run has, written under figures/, and a
     table of the states."""
     from benchmarks.reports import patient_timeline as timeline
