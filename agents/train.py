@@ -238,7 +238,7 @@ def make_model(config: AgentConfig, venv: Any, tb_dir: Path) -> Any:
             gae_lambda=p.gae_lambda, clip_range=p.clip_range, ent_coef=p.ent_coef, vf_coef=p.vf_coef,
             max_grad_norm=p.max_grad_norm, policy_kwargs=policy_kwargs, **common)
         if config.init_from is not None:
-            start_from_student(model, config.init_from)
+            start_from_student(model, config)
         return model
     s = config.sac
     return algorithm_class(config)(
@@ -248,16 +248,15 @@ def make_model(config: AgentConfig, venv: Any, tb_dir: Path) -> Any:
         policy_kwargs={"net_arch": list(config.net_arch), "log_std_init": s.log_std_init}, **common)
 
 
-def start_from_student(model: Any, student_path: str) -> None:
+def start_from_student(model: Any, config: AgentConfig) -> None:
     """Copy a distilled student's policy (actor, its log-std, and its untrained critic) into ``model``;
     ConfigError where the architectures differ (net_arch must be the student's)."""
-    student = import_sb3().PPO.load(student_path, device="cpu")
+    student = import_sb3().PPO.load(config.init_from, device="cpu")
     try:
         model.policy.load_state_dict(student.policy.state_dict())
     except RuntimeError as exc:
-        raise ConfigError(f"init_from {student_path}: the student's network is not this config's net_arch "
-                          f"{list(model.policy.net_arch) if hasattr(model.policy, 'net_arch') else '?'}: "
-                          f"{str(exc).splitlines()[0]}") from None
+        raise ConfigError(f"init_from {config.init_from}: the student's network is not this config's net_arch "
+                          f"{list(config.net_arch)}: {str(exc).splitlines()[0]}") from None
 
 
 def save_model(model: Any, config: AgentConfig, path: Path) -> None:

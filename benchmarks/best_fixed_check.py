@@ -109,8 +109,9 @@ def check_family(pool: ProcessPoolExecutor, family: str, patient: str, frame, ou
     results = {}
     for name, action in probe_actions(base, gains, delta).items():
         path = out / family / f"{name.replace(' ', '_')}.json"
-        if path.is_file() and json.loads(path.read_text())["action"] == action.tolist():
-            raws = np.array(json.loads(path.read_text())["raw"])
+        stored = json.loads(path.read_text()) if path.is_file() else None
+        if stored is not None and stored["action"] == action.tolist():
+            raws = np.array(stored["raw"])
         else:
             jobs = [(tuple(map(float, action)), env_id, subject, int(stage), int(seed), max_steps)
                     for env_id, subject, stage, seed in episodes]
