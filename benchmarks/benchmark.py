@@ -126,6 +126,10 @@ class BenchmarkEpisode:
     seed: int
     max_steps: int | None
 
+    def env_kwargs(self) -> dict[str, Any]:
+        """``gym.make``'s keyword arguments beside the env id (a shifted episode adds its own)."""
+        return {"subject": self.subject, "stage": self.stage}
+
 
 PAIR_COLUMNS = ("env_id", "subject", "stage", "seed")  # an episode of a family, the same for every policy
 
@@ -194,8 +198,7 @@ def run_episode_files(key: str, config: BenchmarkEpisode) -> dict[str, bytes]:
     Ray tasks import it."""
     start = time.perf_counter()
     policy = runner.cached_policy(config.policy, config.policy_sha256, config.family, references_of(config.env_id))
-    episode = rollout_by_id(config.env_id, policy, config.seed, max_steps=config.max_steps,
-                            subject=config.subject, stage=config.stage)
+    episode = rollout_by_id(config.env_id, policy, config.seed, max_steps=config.max_steps, **config.env_kwargs())
     document = {"hash": key, "config": dataclasses.asdict(config), "result": episode_result(episode),
                 "wall_s": time.perf_counter() - start}
     return {f"episodes/{key}.json": json.dumps(document).encode()}
@@ -468,7 +471,7 @@ def benchmark(policies: Sequence[str] = BENCHMARK_POLICIES, families: Sequence[s
     if todo and runner.configs_digest() != digest:
         print("warning: a file under configs/ changed during the run; the episodes just run may mix the old "
               "and new configs: rerun after the change settles", file=sys.stderr)
-    frame = _episodes_frame(out_dir, keyed)
+    frame = episodes_frame(out_dir, keyed)
     joined = None
     if beside is not None:
         import pandas as pd
@@ -480,7 +483,7 @@ def benchmark(policies: Sequence[str] = BENCHMARK_POLICIES, families: Sequence[s
     return BenchmarkResult(frame, stats, summary, len(todo), len(keyed) - len(todo))
 
 
-def _episodes_frame(out_dir: Path, keyed: Mapping[str, BenchmarkEpisode]):
+def episodes_frame(out_dir: Path, keyed: Mapping[str, BenchmarkEpisode]):
     import pandas as pd
 
     rows = []

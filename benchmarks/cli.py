@@ -37,6 +37,7 @@ SUBCOMMANDS = {
                        "002's unilateral vs bilateral training and 12-session programme"),
     "compare": ("benchmarks.compare", "compare baselines and trained agents on held-out subjects"),
     "benchmark": ("benchmarks.benchmark", "reference policies and agents on held-out patients: normalised scores"),
+    "shift": ("benchmarks.shift", "learned schedulers beside fuzzy under distribution shift: scores and stops"),
     "search-references": ("benchmarks.search_references", "search the best fixed gains and the oracle's table"),
     "check-best-fixed": ("benchmarks.best_fixed_check", "do constant actions near the searched best_fixed beat it?"),
     "ipam-report": ("benchmarks.reports.ipam_report", "paper 004's Table IV cases: cyclograms, tracking errors"),

@@ -173,9 +173,21 @@ def replace_checked(obj: T, overrides: dict[str, Any], where: str | None = None)
     unknown = sorted(set(overrides) - set(merged))
     if unknown:
         raise ConfigError(f"{where}: unknown key(s) {unknown}; valid keys are {sorted(merged)}")
-    merged.update(overrides)
+    merged.update({key: _partial_override(merged[key], value, f"{where}.{key}") for key, value in overrides.items()})
     as_plain = {k: dataclasses.asdict(v) if dataclasses.is_dataclass(v) else v for k, v in merged.items()}
     return from_mapping(type(obj), as_plain, where)
+
+
+def _partial_override(current: Any, value: Any, where: str) -> Any:
+    """A mapping over a nested config keeps the keys it does not name: over a dataclass, or over a table of
+    them (per-stage entries, e.g. ``patient.spastic.stages.5``); anything else replaces the value."""
+    if not isinstance(value, dict):
+        return value
+    if dataclasses.is_dataclass(current):
+        return replace_checked(current, value, where)
+    if isinstance(current, dict) and current and all(dataclasses.is_dataclass(v) for v in current.values()):
+        return {**current, **{str(k): _partial_override(current.get(str(k)), v, f"{where}.{k}") for k, v in value.items()}}
+    return value
 
 
 def to_plain(obj: Any) -> Any:

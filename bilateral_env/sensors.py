@@ -27,6 +27,10 @@ class SensorModel:
     noise_std: float = field(metadata=bounds(0.0, 20.0))       # N, per sample
     bias_std: float = field(metadata=bounds(0.0, 20.0))        # N, drawn per episode and axis
     filter_cutoff: float = field(metadata=bounds(0.1, 250.0))  # Hz
+    # N, world frame, added to both sensors' drawn bias every episode: a known miscalibration (an
+    # uncompensated tool mass after taring), for evaluation under shift (benchmarks/shift.py); 0 in the
+    # shipped config, so the drawn bias alone is the nominal sensor.
+    bias_offset: tuple[float, float, float] = field(default=(0.0, 0.0, 0.0), metadata=bounds(-20.0, 20.0))
 
 
 class ForceSensors:
@@ -40,7 +44,7 @@ class ForceSensors:
         self.filter_state = np.zeros((2, 3))
 
     def draw_bias(self, rng: np.random.Generator) -> None:
-        self.bias = rng.normal(0.0, self.cfg.bias_std, (2, 3))
+        self.bias = rng.normal(0.0, self.cfg.bias_std, (2, 3)) + np.asarray(self.cfg.bias_offset)
 
     def draw_noise(self, rng: np.random.Generator, n_samples: int) -> np.ndarray:
         return rng.normal(0.0, self.cfg.noise_std, (n_samples, 2, 3))
