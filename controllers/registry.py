@@ -115,7 +115,7 @@ def make_policy(spec: str | os.PathLike, family: str | None = None, patient: str
             if not Path(text).is_file():
                 raise FileNotFoundError(f"policy model file not found: {text}")
             return resolve(loader)(Path(text))
-    files = " or a path to a Stable-Baselines3 model ending in .zip" if ".zip" in _LOADERS else ""
+    files = f" or a path to a policy file ending in {' / '.join(sorted(_LOADERS))}" if _LOADERS else ""
     raise ValueError(f"unknown policy {text!r}: expected one of {sorted(_POLICIES)}{files}")
 
 

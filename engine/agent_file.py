@@ -5,7 +5,9 @@ fingerprint it was trained for, the algorithm, the VecNormalize observation stat
 residual scale. SB3's loader ignores entries it does not know, so the file stays a plain SB3 model.
 SB3 and torch are imported only when a model is loaded. :func:`save_agent` writes the file (agents.train,
 agents.distill), :func:`load_agent` reads it and is registered in controllers.registry for ``.zip``
-paths: load agents (and baselines) with ``engine.policies.load_policy``, the one entry point.
+paths: load agents (and baselines) with ``engine.policies.load_policy``, the one entry point. A bare SB3
+policy in a ``.pt`` / ``.pth`` file (the imitation library's BC and DAgger) loads with
+:func:`load_policy_file`.
 """
 
 from __future__ import annotations
@@ -228,10 +230,12 @@ def plain_algorithm(path: Path, data: dict[str, Any]) -> str:
 
 
 def plain_normalisation(path: Path) -> ObsNormalization | None:
-    """The observation statistics of a plain SB3 zip: the VecNormalize pickle SB3 users save beside it,
-    ``vecnormalize.pkl`` in its folder (as agents.train writes it) or in the folder named after it
-    (rl-zoo3's ``<env>.zip`` and ``<env>/vecnormalize.pkl``); None where neither exists."""
-    for candidate in (path.parent / "vecnormalize.pkl", path.with_suffix("") / "vecnormalize.pkl"):
+    """The observation statistics of a plain SB3 zip or policy file: the VecNormalize pickle saved beside
+    it, ``vecnormalize.pkl`` in its folder (as agents.train writes it), in the folder named after it
+    (rl-zoo3's ``<env>.zip`` and ``<env>/vecnormalize.pkl``) or the imitation library's
+    ``vec_normalize.pkl`` (its serialize.save_stable_model); None where none exists."""
+    for candidate in (path.parent / "vecnormalize.pkl", path.with_suffix("") / "vecnormalize.pkl",
+                      path.parent / "vec_normalize.pkl"):
         if candidate.is_file():
             with candidate.open("rb") as f:
                 return ObsNormalization.from_vec_normalize(pickle.load(f))
@@ -269,4 +273,33 @@ def load_agent(path: str | os.PathLike) -> LearnedPolicy:
     return LearnedPolicy(model, obs_norm, record.get("residual_scale"), student)
 
 
+def load_policy_file(path: str | os.PathLike) -> LearnedPolicy:
+    """A bare SB3 policy (no algorithm around it) as a policy: the file the imitation library's BC and
+    DAgger save (``util.save_policy``: ``torch.save`` of the policy module, read back by
+    ``bc.reconstruct_policy``) or SB3's ``BasePolicy.save`` writes (its state dict and constructor
+    arguments), trained on this project's observation and action layout, with the VecNormalize
+    statistics saved beside it if there are any (:func:`plain_normalisation`); refuses anything else."""
+    path = Path(path)
+    import_sb3()
+    import torch
+    from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
+
+    try:
+        saved = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as exc:   # torch raises several types for a file that is not its format
+        raise ValueError(f"{path} is not a saved torch policy: {exc}") from None
+    if isinstance(saved, dict) and {"state_dict", "data"} <= set(saved):
+        policy = ActorCriticPolicy.load(str(path), device="cpu")
+    elif isinstance(saved, BasePolicy):
+        policy = saved
+    else:
+        raise ValueError(f"{path} holds a {type(saved).__name__}, not a Stable-Baselines3 policy "
+                         "(the imitation library's util.save_policy or SB3's BasePolicy.save)")
+    _check_spaces(path, {"observation_space": policy.observation_space, "action_space": policy.action_space})
+    policy.set_training_mode(False)
+    return LearnedPolicy(policy, plain_normalisation(path), None)
+
+
 registry.register_loader(".zip", load_agent)   # what load_policy reads a path ending in .zip with
+for _suffix in (".pt", ".pth"):   # a bare policy file (imitation's BC / DAgger)
+    registry.register_loader(_suffix, load_policy_file)

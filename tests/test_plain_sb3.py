@@ -59,3 +59,46 @@ def test_a_plain_sac_zip_loads_as_sac_and_a_td3_zip_is_refused_by_its_policy(tmp
     sb3.TD3("MlpPolicy", env, device="cpu", buffer_size=10, seed=0).save(tmp_path / "td3.zip")
     with pytest.raises(ValueError, match="td3.*not one of PPO's, SAC's"):
         load_policy(tmp_path / "td3.zip")
+
+
+@pytest.mark.parametrize("how, name", [("module", "bc_policy.pt"), ("state_dict", "policy.pth")])
+def test_a_bare_policy_file_as_imitation_saves_it_acts_with_its_statistics(tmp_path, how, name):
+    """The imitation library's BC / DAgger save the SB3 policy alone: ``util.save_policy`` is
+    ``torch.save`` of the module (``bc.reconstruct_policy`` loads it back), SB3's own ``BasePolicy.save``
+    its state dict; the statistics as ``vec_normalize.pkl`` (imitation's serialize.save_stable_model)."""
+    import pickle
+
+    import torch
+
+    venv = normalised_env()
+    policy = sb3.PPO("MlpPolicy", venv, n_steps=16, batch_size=16, device="cpu", seed=1).policy
+    path = tmp_path / name
+    if how == "module":
+        torch.save(policy, path)
+    else:
+        policy.save(str(path))
+    with (tmp_path / "vec_normalize.pkl").open("wb") as f:
+        pickle.dump(venv, f)
+    obs = observations()
+    policy.set_training_mode(False)
+    expected, _ = policy.predict(venv.normalize_obs(obs), deterministic=True)
+    loaded = load_policy(path)
+    actions = np.stack([loaded.predict(o)[0] for o in obs])
+    np.testing.assert_allclose(actions, np.clip(expected, -1, 1), atol=1e-6)
+    episode = rollout_by_id("BilateralActive-v1", loaded, 0, max_steps=10, subject="S8", stage=5)
+    assert episode.steps == 10 and np.isfinite(episode.score)
+
+
+def test_a_policy_file_of_another_layout_or_content_is_refused(tmp_path):
+    import torch
+
+    small = gym.make("Pendulum-v1")
+    torch.save(sb3.PPO("MlpPolicy", small, n_steps=16, batch_size=16, device="cpu").policy, tmp_path / "pend.pt")
+    with pytest.raises(ValueError, match="another observation layout: its observation space has shape"):
+        load_policy(tmp_path / "pend.pt")
+    torch.save({"weights": [1, 2, 3]}, tmp_path / "dict.pt")
+    with pytest.raises(ValueError, match="holds a dict, not a Stable-Baselines3 policy"):
+        load_policy(tmp_path / "dict.pt")
+    (tmp_path / "text.pt").write_text("not a torch file")
+    with pytest.raises(ValueError, match="text.pt is not a saved torch policy"):
+        load_policy(tmp_path / "text.pt")
