@@ -1,4 +1,4 @@
-"""Typed configs of the learned gain schedulers, loaded from ``configs/agents/*.yaml``.
+"""Typed configs of the learned gain schedulers, loaded from ``agents/configs/*.yaml``.
 
 The YAML holds data only. :meth:`AgentConfig.load` builds frozen dataclasses with
 :func:`bilateral_env.config.from_mapping`, so an unknown or misspelt key is an error naming it, and a
@@ -12,6 +12,7 @@ the file's mapping before it is validated, so an override is checked exactly as 
 
 from __future__ import annotations
 
+import importlib.resources
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,7 +22,10 @@ from bilateral_env import ADAPTIVE_IDS, ENV_IDS, SPASTIC_IDS
 from bilateral_env.config import CONFIG_DIR, ConfigError, bounds, from_mapping, load_yaml
 
 ALGORITHMS = ("ppo", "sac", "recurrent_ppo")
-AGENT_CONFIG_DIR = CONFIG_DIR / "agents"
+# The agents' configs belong to the layer that reads them (no episode of the env reads one, so editing one
+# re-keys no cached episode, engine/keys.py). Paths into their old folder still find them.
+AGENT_CONFIG_DIR = Path(str(importlib.resources.files("agents") / "configs"))
+OLD_AGENT_CONFIG_DIR = CONFIG_DIR / "agents"
 
 
 
@@ -207,11 +211,9 @@ class AgentConfig:
 
     @classmethod
     def load(cls, path: str | Path, overrides: Mapping[str, Any] | None = None) -> AgentConfig:
-        """The config file at ``path`` (or a bare name of configs/agents/), with ``overrides`` of dotted
+        """The config file at ``path`` (or a shipped one, :func:`config_file`), with ``overrides`` of dotted
         keys (``{"ppo.n_epochs": 5}``) set in its mapping first; the result is validated as a whole."""
-        path = Path(path)
-        if not path.is_file() and (AGENT_CONFIG_DIR / path.name).is_file() and not path.parent.name:
-            path = AGENT_CONFIG_DIR / path.name   # a bare name like "ppo_active.yaml"
+        path = config_file(path)
         data = load_yaml(path)
         if not overrides or not isinstance(data, dict):  # from_dict says what is wrong with a non-mapping
             return cls.from_dict(data, path.name)
@@ -308,8 +310,8 @@ class DistillConfig:
 
     @classmethod
     def load(cls, path: str | Path, overrides: Mapping[str, Any] | None = None) -> DistillConfig:
-        """As :meth:`AgentConfig.load`: a path or a bare name of configs/agents/, dotted overrides."""
-        path = _config_file(path)
+        """As :meth:`AgentConfig.load`: a path or a shipped config's name, dotted overrides."""
+        path = config_file(path)
         data = load_yaml(path)
         for key, value in (overrides or {}).items():
             if isinstance(data, dict):
@@ -317,8 +319,13 @@ class DistillConfig:
         return from_mapping(cls, data, path.name)
 
 
-def _config_file(path: str | Path) -> Path:
+def config_file(path: str | Path) -> Path:
+    """``path`` if it is a file; else the shipped config it names: a bare name ("ppo_active.yaml") or a
+    path into the agents' configs' old folder (bilateral_env/configs/agents/, before they moved to
+    agents/configs/), so that commands and scripts written for it still run."""
     path = Path(path)
-    if not path.is_file() and (AGENT_CONFIG_DIR / path.name).is_file() and not path.parent.name:
-        return AGENT_CONFIG_DIR / path.name   # a bare name like "distill_active.yaml"
-    return path
+    shipped = AGENT_CONFIG_DIR / path.name
+    if path.is_file() or not shipped.is_file():
+        return path
+    old_folder = path.parent.parts[-3:] == OLD_AGENT_CONFIG_DIR.parts[-3:]
+    return shipped if not path.parent.name or old_folder else path

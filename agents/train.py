@@ -1,6 +1,6 @@
 """``bilateral-bench train``: train a learned gain scheduler with Stable-Baselines3 (PPO or SAC).
 
-    bilateral-bench train --config bilateral_env/configs/agents/ppo_active.yaml [--timesteps N] [--out runs/NAME]
+    bilateral-bench train --config agents/configs/ppo_active.yaml [--timesteps N] [--out runs/NAME]
                           [--resume] [--seed S] [--set KEY=VALUE ...]
 
 Read top to bottom: the command line, the run directory, the vectorised training envs (a new patient of
@@ -63,7 +63,7 @@ KEEP_CHECKPOINTS = 2  # the newest two: an interruption while writing one leaves
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", required=True,
                         help="agent config: a shipped name (ppo_active.yaml) or a path, e.g. "
-                             "bilateral_env/configs/agents/ppo_active.yaml")
+                             "agents/configs/ppo_active.yaml")
     parser.add_argument("--timesteps", type=int, default=None, help="override total_timesteps")
     parser.add_argument("--out", default=None, help="run directory (default runs/<config>_seed<seed>)")
     parser.add_argument("--resume", action="store_true", help="continue from the run's last checkpoint")

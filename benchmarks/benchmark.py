@@ -20,8 +20,9 @@ and the report says why. Per policy: the mean over its episodes with a 95 % perc
 (resampling episodes, :data:`N_RESAMPLES` resamples, fixed seed). Paired comparisons resample the
 differences of the same episodes (same env id, subject, stage and seed).
 
+A thin command over the experiment engine (engine/experiment.py; its statistics engine/stats.py).
 Outputs under ``--out``: ``episodes/<key>.json`` (one per policy x episode, written atomically; the key
-is the runner's hash of the episode's config and of every file under configs/, so a rerun reuses what
+is the hash of the episode's config and of the files it reads, engine/keys.py, so a rerun reuses what
 is valid and reruns only what is missing, corrupt or stale), ``episodes.csv`` (one row per policy x
 episode), ``summary.json`` (:func:`summary_document`), ``report.md``, ``figures/benchmark.png`` and
 ``reference_scores.json`` (this run's reference raw scores, benchmarks/normalisation.py; with
@@ -35,8 +36,6 @@ import argparse
 import dataclasses
 import io
 import json
-import math
-import sys
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -46,9 +45,8 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from benchmarks import runner
-from benchmarks.compare import MIN_PAIRS
 from benchmarks.normalisation import REFERENCE_FILE, record_from_frame, write_record
-from benchmarks.runner import BadInputError, file_sha256, policy_name
+from benchmarks.runner import BadInputError, policy_name
 from bilateral_env import (
     BEHAVIOUR_OF_VERSION,
     BRUNNSTROM_STAGES,
@@ -60,14 +58,22 @@ from bilateral_env import (
 from bilateral_env.score import SCORE_FILES
 from controllers import registry
 from engine.atomic import atomic_write_bytes, check_output_dir
+from engine.experiment import Experiment, cached_policy, document_bytes, field_reader, run_experiment
+from engine.keys import file_sha256
 from engine.policies import BENCHMARK_POLICIES, FAMILY_REFERENCES, load_policy
-from engine.rollout import Rollout, rollout_by_id
+from engine.rollout import Rollout, metric_means, rollout_by_id
 from engine.scaleout import add_ray_argument
+from engine.stats import (
+    BOOTSTRAP_SEED,
+    CI_LEVEL,
+    MIN_PAIRS,
+    N_RESAMPLES,
+    Difference,
+    bootstrap_ci,
+    ci_excludes_zero,
+    paired_difference,
+)
 
-METRIC_PREFIX = "metric_"
-N_RESAMPLES = 10_000
-BOOTSTRAP_SEED = 0
-CI_LEVEL = 0.95
 # The pairs the report compares (a - b), issue 11's "what it must show"; "best of" resolves per family.
 BEST_OF_SCHEDULERS = ("fuzzy", "best_fixed")
 COMPARISONS = (("fuzzy", "best_fixed"), ("oracle", BEST_OF_SCHEDULERS), ("limp", "fuzzy"), ("stiff", "fuzzy"))
@@ -115,7 +121,7 @@ DESIGNS = {("v1", False): FULL, ("v1", True): QUICK, ("v2", False): FULL_V2, ("v
 
 @dataclass(frozen=True)
 class BenchmarkEpisode:
-    """Everything that determines one episode's result (configs/ enters its key separately)."""
+    """Everything that determines one episode's result (the files it reads enter its key separately)."""
 
     policy: str
     policy_sha256: str  # of the model file; "" for a reference (its parameters live in code and configs/)
@@ -176,52 +182,39 @@ def validate(policies: Sequence[str], families: Sequence[str], design: Benchmark
 
 # ------------------------------------------------------------------------------------- one episode
 
-def metric_means(infos: Sequence[Mapping[str, Any]]) -> dict[str, float]:
-    """Each ``metric_<name>`` info key, by ``<name>``, averaged over the steps whose info holds it."""
-    names = sorted({key for info in infos for key in info if key.startswith(METRIC_PREFIX)})
-    return {key.removeprefix(METRIC_PREFIX): float(np.mean([float(info[key]) for info in infos if key in info]))
-            for key in names}
-
-
 def episode_result(episode: Rollout) -> dict[str, Any]:
-    """What the benchmark keeps of an episode: raw score, step count, the stop and the metric means."""
+    """What the benchmark keeps of an episode: raw score, step count, the stop and the metric means (the
+    env's own per-step decomposition, engine.rollout: the one metric path)."""
     return {"raw": float(episode.score), "steps": int(episode.steps), "stopped": episode.safety_stop is not None,
             "stop_reason": episode.safety_stop or "", "metrics": metric_means(episode.infos)}
-
-
-def result_path(out_dir: Path, key: str) -> Path:
-    return Path(out_dir) / "episodes" / f"{key}.json"
 
 
 def run_episode_files(key: str, config: BenchmarkEpisode) -> dict[str, bytes]:
     """Run one episode; its result file (relative path -> bytes). Top-level, so that spawned workers and
     Ray tasks import it."""
     start = time.perf_counter()
-    policy = runner.cached_policy(config.policy, config.policy_sha256, config.family, references_of(config.env_id))
+    policy = cached_policy(config.policy, config.policy_sha256, config.family, references_of(config.env_id))
     episode = rollout_by_id(config.env_id, policy, config.seed, max_steps=config.max_steps, **config.env_kwargs())
-    document = {"hash": key, "config": dataclasses.asdict(config), "result": episode_result(episode),
-                "wall_s": time.perf_counter() - start}
-    return {f"episodes/{key}.json": json.dumps(document).encode()}
+    return {f"episodes/{key}.json": document_bytes(key, config, result=episode_result(episode),
+                                                   wall_s=time.perf_counter() - start)}
 
 
-def read_result(out_dir: Path, key: str, config: BenchmarkEpisode) -> tuple[dict[str, Any] | None, str]:
-    """(the stored result document, "") if its file is there and belongs to ``config``; else (None, why not)."""
-    return runner.read_keyed_result(result_path(out_dir, key), key, config, "result", "not a benchmark result file")
+read_result = field_reader("result", "not a benchmark result file")
+
+
+def episode_row(key: str, config: BenchmarkEpisode, document: dict[str, Any]) -> dict[str, Any]:
+    """The frame's row of one stored episode: its design, raw score, metric means and stop."""
+    result = document["result"]
+    return {"family": config.family, "policy": policy_name(config.policy), "env_id": config.env_id,
+            "subject": config.subject, "stage": config.stage, "seed": config.seed, "hash": key,
+            "raw": result["raw"], **result["metrics"],
+            "steps": result["steps"], "stopped": result["stopped"], "stop_reason": result["stop_reason"]}
+
+
+BENCHMARK = Experiment(run_episode_files, read_result, episode_row)
 
 
 # ------------------------------------------------------------------------------------- statistics
-
-def bootstrap_ci(values: Sequence[float], n_resamples: int = N_RESAMPLES, level: float = CI_LEVEL,
-                 seed: int = BOOTSTRAP_SEED) -> tuple[float, float]:
-    """Percentile bootstrap CI of the mean: ``n_resamples`` resamples of the values with replacement."""
-    values = np.asarray(values, dtype=np.float64)
-    if values.size == 0:
-        return math.nan, math.nan
-    rng = np.random.default_rng(seed)
-    means = values[rng.integers(0, values.size, size=(n_resamples, values.size))].mean(axis=1)
-    alpha = (1.0 - level) / 2.0
-    lo, hi = np.percentile(means, [100.0 * alpha, 100.0 * (1.0 - alpha)])
-    return float(lo), float(hi)
 
 
 class Normaliser(NamedTuple):
@@ -280,24 +273,7 @@ def policy_stats(rows, column: str, metric_names: Sequence[str]) -> PolicyStats:
                        {m: float(rows[m].mean()) for m in metric_names}, int(rows["stopped"].sum()), len(rows))
 
 
-class Comparison(NamedTuple):
-    a: str
-    b: str
-    mean: float          # of a - b over the paired episodes
-    ci: tuple[float, float]
-    pairs: int
-
-
-def paired_difference(rows, a: str, b: str, column: str) -> Comparison:
-    """a - b over the episodes both ran (paired by env id, subject, stage and seed), with its bootstrap CI."""
-    left = rows[rows["policy"] == a].set_index(list(PAIR_COLUMNS))[column]
-    right = rows[rows["policy"] == b].set_index(list(PAIR_COLUMNS))[column]
-    diff = (left - right).dropna().to_numpy(dtype=np.float64)
-    mean = float(diff.mean()) if diff.size else math.nan
-    return Comparison(a, b, mean, bootstrap_ci(diff), int(diff.size))
-
-
-def family_comparisons(rows, stats: Mapping[str, PolicyStats], column: str) -> tuple[list[Comparison], list[str]]:
+def family_comparisons(rows, stats: Mapping[str, PolicyStats], column: str) -> tuple[list[Difference], list[str]]:
     """The report's comparisons that the run allows, and a note for each it does not: COMPARISONS, and
     each policy the registry does not name (a trained agent) against the better of the schedulers."""
     done, notes = [], []
@@ -310,7 +286,7 @@ def family_comparisons(rows, stats: Mapping[str, PolicyStats], column: str) -> t
                 continue
             b = max(present, key=lambda name: stats[name].mean)
         if a in stats and b in stats:
-            done.append(paired_difference(rows, a, b, column))
+            done.append(paired_difference(rows, a, b, column, PAIR_COLUMNS))
         else:
             notes.append(f"{a} vs {b}: {' and '.join(n for n in (a, b) if n not in stats)} not in the run")
     return done, notes
@@ -386,7 +362,7 @@ def report_markdown(stats, comparisons, notes, normalisers, metric_names, design
         if comparisons[family]:
             lines += ["| a - b | mean [95 % CI] | pairs | CI excludes 0 |", "|---|---|---|---|"]
             for c in comparisons[family]:
-                excludes = ("yes" if c.ci[0] > 0 or c.ci[1] < 0 else "no") if c.pairs >= MIN_PAIRS else (
+                excludes = ("yes" if ci_excludes_zero(c.ci) else "no") if c.pairs >= MIN_PAIRS else (
                     f"no verdict (n < {MIN_PAIRS} pairs, as compare)")
                 lines.append(f"| {c.a} - {c.b} | {with_ci(c.mean, c.ci)} | {c.pairs} | {excludes} |")
         lines += [f"- not compared: {note}" for note in notes[family]]
@@ -455,48 +431,26 @@ def benchmark(policies: Sequence[str] = BENCHMARK_POLICIES, families: Sequence[s
     other policies' rows join the report (:func:`beside_rows`)."""
     policies, families = list(policies), list(families)
     validate(policies, families, design)
-    if workers < 1:
-        raise BadInputError(f"workers must be at least 1, got {workers}")
-    out_dir = Path(out_dir)
+    runner.check_workers(workers)
     start = time.perf_counter()
-    digest = runner.configs_digest()
-    keyed = {}
-    for spec in policies:
-        sha = file_sha256(Path(spec)) if registry.is_file_spec(spec) else ""
-        for family in families:
-            keyed |= {runner.episode_key(c, digest): c for c in family_episodes(spec, family, design, sha)}
-    todo = runner.episodes_to_run(out_dir, keyed, read=read_result)
-    runner.run_all(out_dir, todo, workers, total=len(keyed), progress=progress, job=run_episode_files,
-                   ray=ray, read=read_result)
-    if todo and runner.configs_digest() != digest:
-        print("warning: a file under configs/ changed during the run; the episodes just run may mix the old "
-              "and new configs: rerun after the change settles", file=sys.stderr)
-    frame = episodes_frame(out_dir, keyed)
+    configs = [config for spec in policies for config in policy_episodes(spec, families, design)]
+    frame = run_experiment(BENCHMARK, configs, out_dir, workers, progress, ray)
+    episodes_run, episodes_reused = frame.attrs["episodes_run"], frame.attrs["episodes_reused"]
     joined = None
     if beside is not None:
         import pandas as pd
 
         joined = beside_rows(frame, Path(beside), families)
         frame = pd.concat([frame, joined], ignore_index=True)
-    frame, stats, summary = _write_outputs(frame, design, out_dir, time.perf_counter() - start, len(todo),
+    frame, stats, summary = _write_outputs(frame, design, Path(out_dir), time.perf_counter() - start, episodes_run,
                                            beside=None if joined is None else (Path(beside), joined))
-    return BenchmarkResult(frame, stats, summary, len(todo), len(keyed) - len(todo))
+    return BenchmarkResult(frame, stats, summary, episodes_run, episodes_reused)
 
 
-def episodes_frame(out_dir: Path, keyed: Mapping[str, BenchmarkEpisode]):
-    import pandas as pd
-
-    rows = []
-    for key, config in keyed.items():
-        document, problem = read_result(out_dir, key, config)
-        if document is None:
-            raise RuntimeError(f"episode {key} ({config}) has no valid result after the run: {problem}")
-        result = document["result"]
-        rows.append({"family": config.family, "policy": policy_name(config.policy), "env_id": config.env_id,
-                     "subject": config.subject, "stage": config.stage, "seed": config.seed, "hash": key,
-                     "raw": result["raw"], **{m: v for m, v in result["metrics"].items()},
-                     "steps": result["steps"], "stopped": result["stopped"], "stop_reason": result["stop_reason"]})
-    return pd.DataFrame(rows)
+def policy_episodes(spec: str, families: Sequence[str], design: BenchmarkDesign) -> list[BenchmarkEpisode]:
+    """One policy's episodes of every family, the model file's digest in each."""
+    sha = file_sha256(Path(spec)) if registry.is_file_spec(spec) else ""
+    return [config for family in families for config in family_episodes(spec, family, design, sha)]
 
 
 def _write_outputs(frame, design: BenchmarkDesign, out_dir: Path, wall_s: float, episodes_run: int,

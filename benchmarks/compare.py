@@ -9,8 +9,8 @@ agent (its run directory's ``model.zip``) on its own family only (the family who
 agent's ``config.json`` env_ids, bilateral_env.PAPER_FAMILIES). The design: held-out subjects S8-S10 x the
 family's protocols and exercises x seeds 0-4, each protocol at its own Brunnstrom stage (000 Table 2).
 
-Statistics. Episodes of a policy and of fuzzy are paired by (subject, protocol, exercise, stage, master,
-seed): the same patient, exercise and noise seed. Per metric the difference policy - fuzzy of each pair
+Statistics (engine/stats.py, every report's). Episodes of a policy and of fuzzy are paired by
+(subject, protocol, exercise, stage, master, seed): the same patient, exercise and noise seed. Per metric the difference policy - fuzzy of each pair
 enters the Wilcoxon signed-rank test (scipy.stats.wilcoxon, two-sided; it decides the verdict) and the
 paired t-test (reported beside it). Pairs with a NaN (no deviation D in the self protocols) are left
 out. SDs are sample SDs (ddof = 1). A learned agent "beats fuzzy" in a family when its mean composite
@@ -33,7 +33,6 @@ import contextlib
 import dataclasses
 import json
 import math
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,12 +53,11 @@ from bilateral_env import ENV_IDS, FAMILY_OF_PROTOCOL, HELD_OUT_SUBJECTS, PAPER_
 from bilateral_env.score import TERMS
 from engine.policies import BASELINE_NAMES, load_policy
 from engine.scaleout import add_ray_argument, ray_session
+from engine.stats import ALPHA, MIN_PAIRS, paired_test, paired_values
 
 BASELINES = BASELINE_NAMES
-REFERENCE = "fuzzy"
+AGAINST = "fuzzy"   # what every policy is compared against (not a reference policy of the benchmark)
 DEFAULT_SEEDS = tuple(range(5))
-ALPHA = 0.05
-MIN_PAIRS = 6  # the fewest pairs whose exact two-sided Wilcoxon p can fall below ALPHA (2 / 2^6 = 0.031)
 PAIR_KEYS = ("subject", "protocol", "exercise", "stage", "master", "seed")
 # The compared metrics (names of bilateral_env.metrics.episode_metrics) and whether higher is better.
 METRICS = {"score": True, **{f"score_{term}": True for term in TERMS},
@@ -133,65 +131,10 @@ def union_design(combo_lists: Sequence[Sequence[tuple[str, str]]], subjects: Seq
 
 # ------------------------------------------------------------------------------------- statistics
 
-@dataclass(frozen=True)
-class PairedTest:
-    """policy - reference over paired episodes: the mean difference and the two tests' p-values."""
+def stats_table(results, against: str = AGAINST):
+    """Per family, policy and metric: n, mean, SD and the paired test against ``against`` (fuzzy).
 
-    n_pairs: int
-    mean_difference: float
-    sd_difference: float
-    wilcoxon_p: float
-    ttest_p: float
-
-
-def paired_test(values: Any, reference: Any) -> PairedTest:
-    """Two-sided Wilcoxon signed-rank and paired t-test of ``values - reference``, pair by pair.
-
-    Pairs with a NaN are left out; no pair left gives NaN throughout. Identical values (every difference
-    0) give p = 1; a constant non-zero difference gives a paired-t p of 0 (t is infinite).
-    """
-    from scipy import stats
-
-    values, reference = np.asarray(values, dtype=np.float64), np.asarray(reference, dtype=np.float64)
-    if values.shape != reference.shape or values.ndim != 1:
-        raise ValueError(f"paired samples must be two 1-D arrays of one length, got {values.shape} and "
-                         f"{reference.shape}")
-    d = (values - reference)[np.isfinite(values) & np.isfinite(reference)]
-    if d.size == 0:
-        return PairedTest(0, math.nan, math.nan, math.nan, math.nan)
-    mean, sd = float(d.mean()), float(d.std(ddof=1)) if d.size > 1 else math.nan
-    if not d.any():
-        return PairedTest(d.size, 0.0, 0.0 if d.size > 1 else math.nan, 1.0, 1.0)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # scipy's normal approximation at tiny n
-        wilcoxon_p = float(stats.wilcoxon(d).pvalue)
-        if d.size < 2:
-            ttest_p = math.nan
-        elif sd == 0.0:
-            ttest_p = 0.0
-        else:
-            ttest_p = float(stats.ttest_1samp(d, 0.0).pvalue)
-    return PairedTest(int(d.size), mean, sd, wilcoxon_p, ttest_p)
-
-
-def paired_values(results, label: str, metric: str, reference: str = REFERENCE) -> tuple[np.ndarray, np.ndarray]:
-    """The metric of ``label``'s episodes and of the reference's matching ones, in one order."""
-    mine = results[results["label"] == label].set_index(list(PAIR_KEYS))[metric]
-    theirs = results[results["label"] == reference].set_index(list(PAIR_KEYS))[metric]
-    for name, series in ((label, mine), (reference, theirs)):
-        if series.index.has_duplicates:
-            raise ValueError(f"policy {name!r} has more than one episode per {PAIR_KEYS}")
-    missing = mine.index.difference(theirs.index)
-    if len(missing):
-        raise ValueError(f"{len(missing)} episode(s) of {label!r} have no {reference!r} partner, e.g. "
-                         f"{missing[0]}")
-    return mine.to_numpy(dtype=float), theirs.loc[mine.index].to_numpy(dtype=float)
-
-
-def stats_table(results, reference: str = REFERENCE):
-    """Per family, policy and metric: n, mean, SD, the reference's mean and SD, and the paired test.
-
-    The reference's own rows carry its mean and SD and no test.
+    ``against``'s own rows carry its mean and SD and no test.
     """
     import pandas as pd
 
@@ -203,8 +146,8 @@ def stats_table(results, reference: str = REFERENCE):
                 row = {"family": family, "label": label, "metric": metric, "higher_is_better": higher_is_better,
                        "n": int(mine[metric].notna().sum()), "mean": float(mine[metric].mean()),
                        "sd": float(mine[metric].std(ddof=1)) if len(mine) > 1 else math.nan}
-                if label != reference:
-                    test = paired_test(*paired_values(in_family, label, metric, reference))
+                if label != against:
+                    test = paired_test(*paired_values(in_family, label, metric, against, PAIR_KEYS))
                     row |= {"n_pairs": test.n_pairs, "difference": test.mean_difference,
                             "sd_difference": test.sd_difference, "wilcoxon_p": test.wilcoxon_p,
                             "ttest_p": test.ttest_p}
@@ -261,7 +204,7 @@ def verdicts(results, table, agents: Sequence[Agent]) -> list[Verdict]:
         stops = _stops(results, agent.family, agent.label)
         out.append(Verdict(agent.family, agent.label, int(row["n_pairs"]), float(row["difference"]),
                            float(row["wilcoxon_p"]), float(row["ttest_p"]), stops,
-                           _stops(results, agent.family, REFERENCE)))
+                           _stops(results, agent.family, AGAINST)))
     return out
 
 
@@ -312,7 +255,7 @@ def family_markdown(table, family: str) -> list[str]:
     """The family's per-metric tables: mean +- SD per policy; difference to fuzzy with its p-values."""
     in_family = table[table["family"] == family]
     labels = list(in_family["label"].unique())
-    others = [label for label in labels if label != REFERENCE]
+    others = [label for label in labels if label != AGAINST]
     cell = {(r["label"], r["metric"]): r for _, r in in_family.iterrows()}
 
     def mean_sd(label: str, metric: str) -> str:
@@ -369,7 +312,7 @@ def learning_curves_markdown(results, agents: Sequence[Agent], family: str, figu
     if missing:
         lines.append(f"No learning-curve rows for {', '.join(missing)} (learning_curve.csv missing or empty).")
     if curves:
-        fuzzy_mean = float(results[(results["family"] == family) & (results["label"] == REFERENCE)]["score"].mean())
+        fuzzy_mean = float(results[(results["family"] == family) & (results["label"] == AGAINST)]["score"].mean())
         fig = plots.learning_curves_figure(curves, fuzzy_mean, f"fuzzy, held-out mean {fuzzy_mean:.3f}",
                                            f"{family}: training episode score")
         lines += ["Training episodes are drawn from the training population (S1-S7, stages 5-7, varied patient "

@@ -1,11 +1,12 @@
 """Roll out one episode with a policy and collect what the metrics and the plots need.
 
-:func:`run_episode` returns two things:
+:func:`run_episode` returns three things:
 
 - ``record``: the dict of :func:`bilateral_env.metrics.episode_metrics`'s contract (one sample per env
   step, the post-step state);
 - ``series``: the full time series of the episode, as numpy arrays, for plots and later analysis
-  (:data:`SERIES_KEYS`; ``reference`` is absent in the self protocols, which have none).
+  (:data:`SERIES_KEYS`; ``reference`` is absent in the self protocols, which have none);
+- ``scores``: the env's score, its terms and metric means (engine.rollout.episode_scores, the one path).
 
 The env already gives, in the passive protocol, the reference as the intended path of both arms
 (docs/design.md: "in the passive protocol the patient intends nothing"), so ``intended`` is passed through
@@ -19,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from bilateral_env.score import TERMS
-from engine.rollout import Policy, rollout_by_id
+from engine.rollout import Policy, episode_scores, rollout_by_id
 
 # Per-step info keys copied into the series as arrays (the env's _info), plus the actions and rewards.
 INFO_ARRAYS = ("desired", "desired_slave", "master", "slave", "slave_mapped", "force", "force_measured",
@@ -28,13 +29,14 @@ SERIES_KEYS = ("t", "reference", *INFO_ARRAYS, "action", "reward", *(f"reward_{t
 ARM_Q_UNAFFECTED, ARM_Q_AFFECTED = 0, 1  # rows of info["arm_q"]: master side, slave side
 
 
-def run_episode(env_id: str, policy: Policy, seed: int, **env_kwargs: Any) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Run one episode of ``env_id`` (made with ``env_kwargs``) under ``policy``; return (record, series)."""
+def run_episode(env_id: str, policy: Policy, seed: int,
+                **env_kwargs: Any) -> tuple[dict[str, Any], dict[str, Any], dict[str, float]]:
+    """Run one episode of ``env_id`` (made with ``env_kwargs``) under ``policy``; (record, series, scores)."""
     episode = rollout_by_id(env_id, policy, seed, **env_kwargs)
     series = _series_from_steps(episode.infos, episode.actions)
     record = record_from_series(series, episode.protocol, episode.infos[-1]["n_nominal"], episode.safety_stop,
                                 mode=env_kwargs.get("mode", "bilateral"))
-    return record, series
+    return record, series, episode_scores(episode)
 
 
 def _series_from_steps(steps: list[dict[str, Any]], actions: np.ndarray) -> dict[str, Any]:

@@ -65,7 +65,7 @@ def load_references(path: str | Path = REFERENCE_FILE) -> dict[str, Any]:
     return record
 
 
-def family_reference(family: str, references: Mapping[str, Any] | None = None) -> Mapping[str, Any]:
+def recorded_reference_scores(family: str, references: Mapping[str, Any] | None = None) -> Mapping[str, Any]:
     """The record's entry for ``family``; UserError where there is none or its env ids are not the
     family's now (bilateral_env.FAMILIES)."""
     references = load_references() if references is None else references
@@ -81,7 +81,7 @@ def family_reference(family: str, references: Mapping[str, Any] | None = None) -
 
 def get_normalized_score(family: str, raw, references: Mapping[str, Any] | None = None):
     """D4RL's ``(raw - worst) / (oracle - worst)`` on the recorded reference raw scores of ``family``."""
-    entry = family_reference(family, references)
+    entry = recorded_reference_scores(family, references)
     return (np.asarray(raw, dtype=float) - entry["worst_raw"]) / (entry["oracle_raw"] - entry["worst_raw"])
 
 
@@ -93,7 +93,7 @@ def score_policy(policy, family: str, design: Any = None, references: Mapping[st
     from benchmarks.benchmark import FULL, bootstrap_ci, family_episodes
     from engine.rollout import rollout_by_id
 
-    entry = family_reference(family, references)   # refused before any episode runs
+    entry = recorded_reference_scores(family, references)   # refused before any episode runs
     raws = [float(rollout_by_id(e.env_id, policy, e.seed, max_steps=e.max_steps, subject=e.subject,
                                 stage=e.stage).score)
             for e in family_episodes("object", family, design or FULL)]

@@ -1,10 +1,11 @@
 """``bilateral-bench evaluate``: run a policy over subjects x protocols x exercises x seeds.
 
-Every episode is keyed by a hash of its configuration (:func:`episode_key`): the canonical JSON of the
-episode's settings together with a digest of every config file under configs/, so that a changed
-config never reuses a result computed with the old one. Per episode the run writes
+A thin command over the experiment engine (engine/experiment.py): every episode is keyed by its config
+and the files it reads (engine/keys.py), so that a changed config file never reuses a result computed
+with the old one and an unrelated one re-keys nothing. Per episode the run writes
 
-    <out>/episodes/<key>.json   config, metrics (bilateral_env.metrics.episode_metrics), series digest
+    <out>/episodes/<key>.json   config, metrics (the env's score, engine.rollout.episode_scores, and the
+                                measures of bilateral_env.metrics.episode_metrics), series digest
     <out>/series/<key>.npz      the time series (benchmarks.episodes.SERIES_KEYS), compressed
 
 each atomically (engine/atomic.py), the npz first and the JSON last, so a JSON file is
@@ -19,23 +20,17 @@ line checks its --out folder first (engine.atomic.check_output_dir).
 
 An interrupt (Ctrl-C, SIGINT) stops the run within a second or so: the workers, which ignore SIGINT, are
 killed, the temporaries of the writes they were in are removed (engine/atomic.py), and
-:class:`Interrupted` says how many episodes are kept; a rerun of the same command resumes from them.
+engine.experiment.Interrupted says how many episodes are kept; a rerun of the same command resumes from them.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import dataclasses
 import hashlib
 import io
-import json
-import signal
-import sys
-import threading
 import time
-from collections.abc import Callable, Iterable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -44,12 +39,20 @@ import numpy as np
 
 from benchmarks import episodes
 from bilateral_env import BRUNNSTROM_STAGES, ENV_IDS, FAMILY_OF_PROTOCOL
-from bilateral_env.config import CONFIG_DIR, UserError
+from bilateral_env.config import UserError
 from bilateral_env.protocols import PROTOCOLS
 from controllers import registry
-from engine.atomic import atomic_write_bytes, check_output_dir, remove_temporaries
+from engine.atomic import atomic_write_bytes, check_output_dir
+from engine.experiment import (
+    Experiment,
+    cached_policy,
+    document_bytes,
+    episode_json_path,
+    read_keyed_result,
+    run_experiment,
+)
+from engine.keys import file_sha256
 from engine.policies import FAMILY_REFERENCES, load_policy
-from engine.rollout import Policy
 from engine.scaleout import add_ray_argument
 
 ALL_SUBJECTS = tuple(f"S{i}" for i in range(1, 11))  # paper 000 Table 3
@@ -57,7 +60,6 @@ ALL_PROTOCOLS = tuple(PROTOCOLS)
 ALL_EXERCISES = tuple(dict.fromkeys(exercise for _, exercise in ENV_IDS.values()))
 MASTERS = ("ur10", "ur5")
 ENV_ID_OF = {combo: env_id for env_id, combo in ENV_IDS.items()}  # (protocol, exercise) -> env id
-KEY_LENGTH = 16  # hex digits of the sha256 used in file names
 
 
 def policy_family(policy_spec: str, protocol: str) -> str | None:
@@ -68,10 +70,6 @@ def policy_family(policy_spec: str, protocol: str) -> str | None:
 
 class BadInputError(UserError, ValueError):
     """The evaluation's input is wrong; the message names what. Raised before any episode runs."""
-
-
-class Interrupted(KeyboardInterrupt):
-    """A run stopped by an interrupt once its workers are gone; the message says what was kept."""
 
 
 # ------------------------------------------------------------------------------------- the design
@@ -95,7 +93,7 @@ class Design:
 
 @dataclass(frozen=True)
 class EpisodeConfig:
-    """Everything that determines one episode's result (the configs/ files enter its key separately)."""
+    """Everything that determines one episode's result (the files it reads enter its key separately)."""
 
     policy: str
     policy_sha256: str  # of the model file; "" for a baseline (its parameters are in configs/)
@@ -157,33 +155,7 @@ def _stage(design: Design, protocol: str) -> int:
     return PROTOCOLS[protocol].default_stage if design.stage is None else design.stage
 
 
-# ------------------------------------------------------------------------------------- keys
-
-def configs_digest(config_dir: Path = CONFIG_DIR) -> str:
-    """sha256 over the names and bytes of every config file, so an edited config changes every key."""
-    h = hashlib.sha256()
-    for path in sorted(config_dir.rglob("*")):
-        if path.is_file():
-            h.update(path.relative_to(config_dir).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
-    return h.hexdigest()
-
-
-def episode_key(config: EpisodeConfig, digest_of_configs: str) -> str:
-    """The episode's hash: sha256 of the canonical JSON of its config and the configs' digest."""
-    canonical = json.dumps({"episode": dataclasses.asdict(config), "configs": digest_of_configs},
-                           sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(canonical.encode()).hexdigest()[:KEY_LENGTH]
-
-
-def file_sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 # ------------------------------------------------------------------------------------- storage
-
-def episode_json_path(out_dir: Path, key: str) -> Path:
-    return Path(out_dir) / "episodes" / f"{key}.json"
-
 
 def series_path(out_dir: Path, key: str) -> Path:
     return Path(out_dir) / "series" / f"{key}.npz"
@@ -201,65 +173,25 @@ def load_series(out_dir: str | Path, key: str) -> dict[str, np.ndarray]:
         return {name: npz[name] for name in npz.files}
 
 
-def _json_default(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
-
-
-def episode_files(key: str, config: EpisodeConfig, metrics: dict[str, Any], series: dict[str, np.ndarray],
-                  wall_s: float) -> dict[str, bytes]:
+def evaluation_files(key: str, config: EpisodeConfig, metrics: dict[str, Any], series: dict[str, np.ndarray],
+                     wall_s: float) -> dict[str, bytes]:
     """An episode's result files (path relative to the results folder -> bytes): the series, then the JSON
     that marks the episode done (NaN kept as JSON's NaN extension), in the order they are to be written."""
     npz = series_bytes(series)
-    document = {"hash": key, "config": dataclasses.asdict(config), "metrics": metrics,
-                "series_sha256": hashlib.sha256(npz).hexdigest(), "wall_s": wall_s}
-    return {f"series/{key}.npz": npz,
-            f"episodes/{key}.json": json.dumps(document, default=_json_default).encode()}
-
-
-def store_files(out_dir: Path, files: dict[str, bytes]) -> None:
-    """Write a task's result files under ``out_dir`` atomically, in their order (the done-mark last)."""
-    for relative, data in files.items():
-        atomic_write_bytes(Path(out_dir) / relative, data)
+    document = document_bytes(key, config, metrics=metrics, series_sha256=hashlib.sha256(npz).hexdigest(),
+                              wall_s=wall_s)
+    return {f"series/{key}.npz": npz, f"episodes/{key}.json": document}
 
 
 def read_stored_episode(out_dir: Path, key: str, config: EpisodeConfig) -> tuple[dict[str, Any] | None, str]:
     """(the stored episode document, "") if its files are complete and match; else (None, why not)."""
-    document, problem = read_result_json(episode_json_path(out_dir, key))
-    problem = problem or _document_problem(document, key, config, series_path(out_dir, key))
+    document, problem = read_keyed_result(episode_json_path(out_dir, key), key, config, "metrics",
+                                          "result file is not an episode result")
+    problem = problem or _series_problem(document, series_path(out_dir, key))
     return (None, problem) if problem else (document, "")
 
 
-def read_result_json(path: Path) -> tuple[Any, str]:
-    """(the parsed JSON of a result file, "") or (None, "not run" if it is absent, else why it is unreadable)."""
-    if not path.is_file():
-        return None, "not run"
-    try:
-        return json.loads(path.read_text()), ""
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        return None, f"unreadable result file ({exc})"
-
-
-def read_keyed_result(path: Path, key: str, config: Any, field: str,
-                      not_ours: str = "not a result file of this command") -> tuple[dict[str, Any] | None, str]:
-    """(the result document at ``path``, "") if it is a mapping whose ``field`` is a mapping and whose hash
-    and config are ``key``'s and ``config``'s; else (None, why not). For per-episode JSON results."""
-    document, problem = read_result_json(path)
-    if problem:
-        return None, problem
-    if not isinstance(document, dict) or not isinstance(document.get(field), dict):
-        return None, not_ours
-    if document.get("hash") != key or document.get("config") != dataclasses.asdict(config):
-        return None, "result file belongs to another episode config"
-    return document, ""
-
-
-def _document_problem(document: Any, key: str, config: EpisodeConfig, npz_path: Path) -> str:
-    if not isinstance(document, dict) or not isinstance(document.get("metrics"), dict):
-        return "result file is not an episode result"
-    if document.get("hash") != key or document.get("config") != dataclasses.asdict(config):
-        return "result file belongs to another episode config"
+def _series_problem(document: dict[str, Any], npz_path: Path) -> str:
     if not npz_path.is_file():
         return "series file is missing"
     if file_sha256(npz_path) != document.get("series_sha256"):
@@ -267,15 +199,13 @@ def _document_problem(document: Any, key: str, config: EpisodeConfig, npz_path: 
     return ""
 
 
-def result_row(document: dict[str, Any]) -> dict[str, Any]:
+def result_row(key: str, config: EpisodeConfig, document: dict[str, Any]) -> dict[str, Any]:
     """One tidy row: the hash and the episode config, then every metric and the wall time."""
-    return {"hash": document["hash"], **document["config"], **document["metrics"], "wall_s": document["wall_s"]}
+    return {"hash": key, **dataclasses.asdict(config), **document["metrics"], "wall_s": document["wall_s"]}
 
 
-def results_frame(rows: list[dict[str, Any]]):
-    import pandas as pd
-
-    frame = pd.DataFrame(rows)
+def results_frame(frame):
+    """The frame with its config columns first."""
     return frame[list(CONFIG_COLUMNS) + [c for c in frame.columns if c not in CONFIG_COLUMNS]]
 
 
@@ -306,43 +236,21 @@ def load_results(results_dir: str | Path):
 
 # ------------------------------------------------------------------------------------- running
 
-# Per process, so that a worker loads each policy once; keyed by the model file's digest too, so that
-# a model file rewritten between two evaluations in one process is loaded again.
-_POLICY_CACHE: dict[tuple[str, str, str | None, str], Policy] = {}
-
-
-def cached_policy(spec: str, sha256: str, family: str | None = None, patient: str = "v1") -> Policy:
-    """``load_policy(spec, family, patient)``, loaded once per process. A privileged policy (the oracle) is
-    not kept: it holds what it observed of an episode, and no result may depend on the episodes before."""
-    key = (spec, sha256, family, patient)
-    if key in _POLICY_CACHE:
-        return _POLICY_CACHE[key]
-    policy = load_policy(spec, family, patient)
-    if not getattr(policy, "privileged", False):
-        _POLICY_CACHE[key] = policy
-    return policy
-
-
 def run_episode_files(key: str, config: EpisodeConfig) -> dict[str, bytes]:
     """Run one episode; its result files (:func:`episode_files`). Top-level, so that spawned workers and
     Ray tasks import it."""
     from bilateral_env import references_of
     from bilateral_env.metrics import episode_metrics
-    from bilateral_env.score import score_config_of
 
     start = time.perf_counter()
     policy = cached_policy(config.policy, config.policy_sha256, policy_family(config.policy, config.protocol),
                            references_of(config.env_id))
-    record, series = episodes.run_episode(config.env_id, policy, config.seed,
-                                          **config.env_kwargs())
-    metrics = episode_metrics(record, score_config_of(config.env_id))   # the env's own score (v2: score_v2)
-    return episode_files(key, config, metrics, series, time.perf_counter() - start)
+    record, series, scores = episodes.run_episode(config.env_id, policy, config.seed, **config.env_kwargs())
+    metrics = episode_metrics(record) | scores   # the measures, then the env's own score (v2: score_v2)
+    return evaluation_files(key, config, metrics, series, time.perf_counter() - start)
 
 
-def run_and_store(job: Callable[[str, Any], dict[str, bytes]], out_dir: str, key: str, config: Any) -> str:
-    """``job(key, config)`` and its files stored under ``out_dir``: what a pool worker does per episode."""
-    store_files(Path(out_dir), job(key, config))
-    return key
+EVALUATION = Experiment(run_episode_files, read_stored_episode, result_row)
 
 
 def _check_policy(policy_spec: str, protocols: Sequence[str] = ALL_PROTOCOLS) -> None:
@@ -364,136 +272,18 @@ def evaluate(policy_spec: str, design: Design, out_dir: str | Path, workers: int
     """
     validate_design(design)
     _check_policy(policy_spec, design.protocols)
-    if workers < 1:
-        raise BadInputError(f"workers must be at least 1, got {workers}")
+    check_workers(workers)
     out_dir = Path(out_dir)
-    digest = configs_digest()
-    keyed = {episode_key(c, digest): c for c in episode_configs(policy_spec, design)}
-    todo = episodes_to_run(out_dir, keyed)
-    run_all(out_dir, todo, workers, total=len(keyed), progress=progress, ray=ray)
-    if todo and configs_digest() != digest:
-        print("warning: a file under configs/ changed during the run; the episodes just run may mix the old "
-              "and new configs: delete their files or rerun after the change settles", file=sys.stderr)
-    rows = []
-    for key, config in keyed.items():
-        document, problem = read_stored_episode(out_dir, key, config)
-        if document is None:
-            raise RuntimeError(f"episode {key} ({config}) has no valid result after the run: {problem}")
-        rows.append(result_row(document))
-    frame = results_frame(rows)
+    ran = run_experiment(EVALUATION, episode_configs(policy_spec, design), out_dir, workers, progress, ray)
+    frame = results_frame(ran)
     write_tables(frame, out_dir)
-    frame.attrs.update(episodes_run=len(todo), episodes_reused=len(keyed) - len(todo))
+    frame.attrs.update(ran.attrs)
     return frame
 
 
-def episodes_to_run(out_dir: Path, keyed: dict[str, Any], read: Callable[[Path, str, Any], tuple[Any, str]] =
-                    read_stored_episode, quiet: bool = False) -> dict[str, Any]:
-    """The episodes of ``keyed`` whose stored result ``read(out_dir, key, config)`` does not accept; each
-    one that is there but not accepted (corrupt, partial, another config) is reported on stderr unless
-    ``quiet``."""
-    todo = {}
-    for key, config in keyed.items():
-        document, problem = read(out_dir, key, config)
-        if document is None:
-            if problem != "not run" and not quiet:
-                print(f"redoing episode {key} ({config.env_id}, {config.subject}, seed {config.seed}): {problem}",
-                      file=sys.stderr)
-            todo[key] = config
-    return todo
-
-
-def run_all(out_dir: Path, todo: dict[str, Any], workers: int, total: int, progress: bool,
-            job: Callable[[str, Any], dict[str, bytes]] = run_episode_files, ray: str | None = None,
-            read: Callable[[Path, str, Any], tuple[Any, str]] = read_stored_episode) -> None:
-    """``job(key, config)`` for every episode of ``todo`` (key -> config), its files stored under ``out_dir``,
-    with a progress bar that starts at the ``total - len(todo)`` episodes already done: as Ray tasks when
-    ``ray`` is an address (engine/scaleout.py; the driver stores), else in a process pool of
-    ``workers`` spawned processes (in-process for one worker or one episode). ``job`` must be top-level.
-    An interrupt raises :class:`Interrupted` once no worker (or no Ray task) is left; the episodes it
-    says are kept are those whose stored result ``read`` accepts then (a worker may have stored one the
-    driver had not yet been told of)."""
-    from tqdm import tqdm
-
-    done = total - len(todo)
-    with tqdm(total=total, initial=done, desc="episodes", unit="ep", disable=not progress) as bar:
-        def finished() -> None:
-            nonlocal done
-            done += 1
-            bar.update()
-
-        try:
-            if ray is not None:
-                _run_on_ray(out_dir, todo, workers, job, ray, finished)
-            elif workers == 1 or len(todo) <= 1:
-                for key, config in todo.items():
-                    run_and_store(job, str(out_dir), key, config)
-                    finished()
-            else:
-                _run_in_pool(out_dir, todo, workers, job, finished)
-        except KeyboardInterrupt:
-            kept = total - len(episodes_to_run(out_dir, todo, read, quiet=True))
-            raise Interrupted(f"{kept} of {total} episodes kept in {out_dir}; rerun the same command to "
-                              "resume") from None
-
-
-def _run_on_ray(out_dir: Path, todo: dict[str, Any], workers: int, job: Callable[[str, Any], dict[str, bytes]],
-                ray: str, finished: Callable[[], None]) -> None:
-    from engine.scaleout import run_tasks
-
-    def store(key: str, files: dict[str, bytes]) -> None:
-        store_files(out_dir, files)
-        finished()
-
-    run_tasks(job, {key: (key, config) for key, config in todo.items()}, ray, workers, store)
-
-
-def _run_in_pool(out_dir: Path, todo: dict[str, Any], workers: int, job: Callable[[str, Any], dict[str, bytes]],
-                 finished: Callable[[], None]) -> None:
-    import multiprocessing
-
-    # spawn: a fresh interpreter per worker, safe with MuJoCo's and OpenMP's threads.
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=multiprocessing.get_context("spawn"))
-    try:
-        # submit() spawns the workers. Born while SIGINT is ignored, they ignore it for good (Python
-        # keeps an inherited SIG_IGN), so a Ctrl-C, which the terminal sends to them too, reaches only
-        # this process, which stops them; one pressed during these few milliseconds is lost.
-        with _sigint_ignored():
-            futures = [pool.submit(run_and_store, job, str(out_dir), key, config) for key, config in todo.items()]
-        for future in as_completed(futures):
-            future.result()
-            finished()
-    except BaseException:
-        with _sigint_ignored():  # a second Ctrl-C must not cut the clean-up short and orphan a worker
-            _stop_workers(pool, out_dir)
-        raise
-    pool.shutdown()
-
-
-def _stop_workers(pool: ProcessPoolExecutor, out_dir: Path) -> None:
-    """Cancel the episodes not started, kill the workers (a rerun redoes the episodes they were
-    running) and remove the temporaries of the writes they were in. Waiting for the running episodes
-    instead would take up to an episode's wall time, and ``shutdown(wait=True)`` after an interrupt can
-    deadlock on the pool's queues."""
-    processes = list((pool._processes or {}).values())  # what Python 3.14's terminate_workers() reads
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
-        process.terminate()
-    for process in processes:
-        process.join()
-        remove_temporaries(out_dir, process.pid)
-
-
-@contextlib.contextmanager
-def _sigint_ignored() -> Iterator[None]:
-    """SIGINT ignored inside the block; a no-op outside the main thread, where no signal is handled."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
+def check_workers(workers: int) -> None:
+    if workers < 1:
+        raise BadInputError(f"workers must be at least 1, got {workers}")
 
 
 # ------------------------------------------------------------------------------------- command line
@@ -597,12 +387,12 @@ def main(args: argparse.Namespace) -> int:
 def normalised_lines(frame) -> list[str]:
     """Per family of the frame's protocols: its mean normalised score on the fixed scale
     (benchmarks/normalisation.py) where the family's recorded env ids are the ones run, else why not."""
-    from benchmarks.normalisation import family_reference, get_normalized_score
+    from benchmarks.normalisation import get_normalized_score, recorded_reference_scores
 
     lines = []
     for family, rows in frame.groupby(frame["protocol"].map(FAMILY_OF_PROTOCOL), sort=False):
         try:
-            recorded = family_reference(family)["env_ids"]
+            recorded = recorded_reference_scores(family)["env_ids"]
         except UserError as exc:
             lines.append(f"{family}: no normalised score ({exc})")
             continue

@@ -12,7 +12,8 @@ each candidate is scored by its mean episode score (the env's reward summed, bil
   least as well.
 
 The result, with the search's design and the training scores, goes to configs/references.yaml
-(written atomically), which the benchmark reads; commit it with the code that found it.
+(written atomically), which the benchmark reads; commit it with the code that found it. The candidates'
+episodes run on the engine's workers (engine/workers.py): ``--workers`` processes, or Ray with ``--ray``.
 """
 
 from __future__ import annotations
@@ -22,7 +23,6 @@ import itertools
 import subprocess
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,6 +35,8 @@ from bilateral_env.intention import PHASES, REST
 from controllers.baselines import ConstantGains
 from controllers.references import SPASM, Gains, PhaseOracle
 from engine.atomic import atomic_write_bytes, check_output_file
+from engine.scaleout import add_ray_argument
+from engine.workers import Workers
 
 GRID = (-1.0, -0.5, 0.0, 0.5, 1.0)
 TRAINING_SUBJECTS = ("S2", "S6")   # of S1-S7 (the benchmark holds out S8-S10)
@@ -64,22 +66,15 @@ def training_episodes(family: str) -> list[TrainingEpisode]:
     return design_episodes(FAMILIES[family], TRAINING_SUBJECTS, TRAINING_STAGES, TRAINING_SEEDS)
 
 
-def episode_score(job: tuple[object, TrainingEpisode]) -> float:
-    """One training episode's score under a policy (worker process)."""
-    import gymnasium as gym
+def episode_score(policy: object, ep: TrainingEpisode) -> float:
+    """One training episode's score under a policy (a worker's job)."""
+    from engine.rollout import rollout_by_id
 
-    from engine.rollout import rollout
-
-    policy, ep = job
-    env = gym.make(ep.env_id, subject=ep.subject, stage=ep.stage)
-    try:
-        return rollout(env, policy, ep.seed).score
-    finally:
-        env.close()
+    return rollout_by_id(ep.env_id, policy, ep.seed, subject=ep.subject, stage=ep.stage).score
 
 
-def mean_score(pool: ProcessPoolExecutor, policy: object, episodes: Sequence[TrainingEpisode]) -> float:
-    return float(np.mean(list(pool.map(episode_score, [(policy, ep) for ep in episodes]))))
+def mean_score(pool: Workers, policy: object, episodes: Sequence[TrainingEpisode]) -> float:
+    return float(np.mean(pool.map(episode_score, [(policy, ep) for ep in episodes])))
 
 
 def grid_gains(family: str) -> list[Gains]:
@@ -93,7 +88,7 @@ def best_of(candidates: Sequence[Gains], score: Callable[[Gains], float]) -> tup
     return candidates[i], best
 
 
-def search_family(pool: ProcessPoolExecutor, family: str, log: Callable[[str], None], sweeps: int) -> dict:
+def search_family(pool: Workers, family: str, log: Callable[[str], None], sweeps: int) -> dict:
     episodes = training_episodes(family)
     candidates = grid_gains(family)
     best_fixed, fixed_score = best_of(candidates, lambda g: mean_score(pool, ConstantGains(g.damping, g.stiffness),
@@ -118,9 +113,9 @@ def _commit() -> str:
 
 
 def search(families: Sequence[str], out: Path, workers: int = 2, sweeps: int = 1,
-           log: Callable[[str], None] = print) -> dict:
+           log: Callable[[str], None] = print, ray: str | None = None) -> dict:
     start = time.perf_counter()
-    with ProcessPoolExecutor(workers) as pool:
+    with Workers(workers, ray) as pool:
         results = {family: search_family(pool, family, log, sweeps) for family in families}
     previous = yaml.safe_load(out.read_text()) if out.is_file() else None
     sweep_counts = dict.fromkeys(families, sweeps)
@@ -162,6 +157,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--patient", choices=("v1", "v2"), default="v1",
                         help="v1: the adaptive patient's grid and coordinate descent; v2: the spastic patient's "
                              "CMA-ES search (benchmarks/spastic_search.py)")
+    add_ray_argument(parser)
     parser.add_argument("--checkpoints", type=Path, default=Path("results/search_v2"),
                         help="v2: folder of the per-generation CMA checkpoints (a rerun resumes from them)")
     parser.add_argument("--popsize", type=int, nargs=2, default=[8, 12], metavar=("FIXED", "ORACLE"),
@@ -183,9 +179,9 @@ def main(args: argparse.Namespace) -> int:
 
         budgets = {kind: spastic_search.Budget(popsize=p, generations=g)
                    for kind, p, g in zip(spastic_search.KINDS, args.popsize, args.generations)}
-        spastic_search.search(args.families, out, args.checkpoints, budgets, args.workers)
+        spastic_search.search(args.families, out, args.checkpoints, budgets, args.workers, ray=args.ray)
         print(f"wrote {out}")
         return 0
-    search(args.families, out, args.workers, args.sweeps)
+    search(args.families, out, args.workers, args.sweeps, ray=args.ray)
     print(f"wrote {out}")
     return 0

@@ -22,7 +22,6 @@ import pickle
 import subprocess
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,6 +33,7 @@ from bilateral_env import SPASTIC_FAMILIES
 from bilateral_env.layout import GAINS, ROLES
 from controllers.references import FEATURES, GROUPS
 from engine.atomic import atomic_write_bytes
+from engine.workers import Workers
 
 TRAINING_SUBJECTS = ("S1", "S2", "S3", "S4", "S5", "S6", "S7")
 TRAINING_STAGES = (5, 6, 7)
@@ -117,25 +117,18 @@ def policy_of(family: str, kind: str, x: Sequence[float]):
 
 
 # ----------------------------------------------------------------------------- evaluation
-def episode_score(job: tuple[str, str, tuple[float, ...], TrainingEpisode]) -> float:
-    """One training episode's score under a candidate (worker process)."""
-    import gymnasium as gym
+def episode_score(family: str, kind: str, x: tuple[float, ...], ep: TrainingEpisode) -> float:
+    """One training episode's score under a candidate (a worker's job)."""
+    from engine.rollout import rollout_by_id
 
-    from engine.rollout import rollout
-
-    family, kind, x, ep = job
-    env = gym.make(ep.env_id, subject=ep.subject, stage=ep.stage)
-    try:
-        return rollout(env, policy_of(family, kind, x), ep.seed).score
-    finally:
-        env.close()
+    return rollout_by_id(ep.env_id, policy_of(family, kind, x), ep.seed, subject=ep.subject, stage=ep.stage).score
 
 
-def mean_scores(pool: ProcessPoolExecutor, family: str, kind: str, candidates: Sequence[np.ndarray],
+def mean_scores(pool: Workers, family: str, kind: str, candidates: Sequence[np.ndarray],
                 episodes: Sequence[TrainingEpisode]) -> list[float]:
     """Each candidate's mean training score; all candidate x episode jobs in one pool map."""
     jobs = [(family, kind, tuple(map(float, x)), ep) for x in candidates for ep in episodes]
-    scores = np.array(list(pool.map(episode_score, jobs, chunksize=1))).reshape(len(candidates), len(episodes))
+    scores = np.array(pool.map(episode_score, jobs)).reshape(len(candidates), len(episodes))
     return scores.mean(axis=1).tolist()
 
 
@@ -152,7 +145,7 @@ def checkpoint_path(folder: Path, family: str, kind: str) -> Path:
     return folder / f"{family}_{kind}.pkl"
 
 
-def run_cma(pool: ProcessPoolExecutor, family: str, kind: str, x0: np.ndarray, budget: Budget, folder: Path,
+def run_cma(pool: Workers, family: str, kind: str, x0: np.ndarray, budget: Budget, folder: Path,
             log: Callable[[str], None], episodes: Sequence[TrainingEpisode]) -> dict:
     """CMA-ES on the family's training episodes (maximising the mean score), resumed from its checkpoint;
     returns the search's record: the best vector and score, and the per-generation convergence."""
@@ -212,7 +205,7 @@ def check_resumable(saved: dict | None, started: dict, path: Path) -> None:
                          "checkpoint removed); remove it to search again, or give the original budget")
 
 
-def search_family(pool: ProcessPoolExecutor, family: str, budgets: dict[str, Budget], folder: Path,
+def search_family(pool: Workers, family: str, budgets: dict[str, Budget], folder: Path,
                   log: Callable[[str], None], episodes: Sequence[TrainingEpisode] | None = None) -> dict:
     episodes = episodes or training_episodes(family)
     fixed = run_cma(pool, family, "best_fixed", np.zeros(dimension(family, "best_fixed")), budgets["best_fixed"],
@@ -272,11 +265,12 @@ def write_references(out: Path, results: dict[str, dict], budgets: dict[str, Bud
 
 
 def search(families: Sequence[str], out: Path, checkpoints: Path, budgets: dict[str, Budget], workers: int = 2,
-           log: Callable[[str], None] = print, episodes: dict[str, Sequence[TrainingEpisode]] | None = None) -> dict:
+           log: Callable[[str], None] = print, episodes: dict[str, Sequence[TrainingEpisode]] | None = None,
+           ray: str | None = None) -> dict:
     """Search each family (best_fixed, then the oracle from it) and write ``out``. ``episodes``: per family,
-    training episodes other than the default design (tests)."""
+    training episodes other than the default design (tests); ``ray``: the episodes as Ray tasks."""
     checkpoints.mkdir(parents=True, exist_ok=True)
-    with ProcessPoolExecutor(workers) as pool:
+    with Workers(workers, ray) as pool:
         results = {family: search_family(pool, family, budgets, checkpoints, log, (episodes or {}).get(family))
                    for family in families}
     return write_references(out, results, budgets)

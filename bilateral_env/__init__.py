@@ -96,6 +96,20 @@ def patient_of(env_id: str) -> str:
     return version
 
 
+# The config files every bilateral env reads (the world: robots, physics, safety, admittance, exercises,
+# patient, subjects); its patient's score file joins them (config_files_of). A cached episode's key
+# covers exactly these and its policy's (engine/keys.py); tests/test_experiment.py traces the reads.
+WORLD_CONFIG_FILES = ("admittance.yaml", "exercises.yaml", "patient.yaml", "physics.yaml", "robots.yaml",
+                      "safety.yaml", "subjects.yaml")
+
+
+def config_files_of(env_id: str) -> tuple[str, ...]:
+    """The config files (names in the package's configs/) an episode of a bilateral env id reads."""
+    from .score import SCORE_FILES
+
+    return (*WORLD_CONFIG_FILES, SCORE_FILES[BEHAVIOUR_OF_VERSION[patient_of(env_id)]])
+
+
 def _stage_variant(env_id: str, stage: int) -> str:
     name, version = env_id.rsplit("-", 1)
     return f"{name}-Stage{stage}-{version}"

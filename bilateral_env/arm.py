@@ -9,7 +9,7 @@ singular only at 90 deg of abduction, and only as a *report*; the dynamics never
 
 An arm "posture" is the arm's 8 qpos values: shoulder quaternion (w, x, y, z), then the 4 hinges.
 The per-tick functions are compiled (numba) for one arm; their NumPy references are in
-tests/reference_models.py.
+tests/crosscheck_models.py.
 """
 
 from __future__ import annotations

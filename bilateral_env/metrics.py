@@ -2,8 +2,8 @@
 
 The score and the env's reward are bilateral_env/score.py, 002's movement measures bilateral_env/movement.py,
 the series conventions (SI inputs, Euclidean errors, units in the names) bilateral_env/series.py;
-:func:`episode_metrics` gathers them all for one episode. Pure numpy (scipy.stats for the reports'
-correlations); imported by the evaluation runner and the reports.
+:func:`episode_metrics` gathers them all for one episode. Pure numpy; imported by the evaluation runner
+and the reports (the statistics across episodes, 000 Table 10's correlations included, are engine/stats.py).
 
 The episode record
 ------------------
@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -51,7 +50,6 @@ from bilateral_env.series import MASTER, MM_PER_M, SLAVE, checked_series, same_l
 from bilateral_env.training_modes import handle_weights
 
 SAFE_SPEED_M_S = 0.15   # affected hand: spasticity-safe speed (002; ~30 deg/s on a 0.27-0.3 m arc)
-PAPER_CRITERIA = ("master_rms_mm", "ms_rms_mm", "deviation_rms_mm")  # 000 Table 10's rows/columns
 RECORD_KEYS = ("t", "reference", "desired", "master", "slave_mapped", "force", "intended", "velocity",
                "arm_q_affected", "arm_q_unaffected", "safety_stop", "protocol", "n_nominal")
 
@@ -96,47 +94,6 @@ def trajectory_deviation_mm(reference: Any | None, master: Any) -> dict[str, flo
     if reference is None:
         return None
     return error_stats_mm(reference, master, ("reference", "master"))
-
-
-# ------------------------------------------------------------------- correlations (000 Table 10)
-
-@dataclass(frozen=True)
-class PearsonTable:
-    """Pearson's r and two-sided p-values between criteria across subjects (000 Table 10 layout)."""
-
-    criteria: tuple[str, ...]
-    r: np.ndarray  # (k, k), rows and columns in `criteria` order; diagonal 1
-    p: np.ndarray  # (k, k); diagonal 0
-
-    def at(self, a: str, b: str) -> tuple[float, float]:
-        """(r, p) between criteria ``a`` and ``b``."""
-        i, j = self.criteria.index(a), self.criteria.index(b)
-        return float(self.r[i, j]), float(self.p[i, j])
-
-
-def pearson_table(data: Any, criteria: tuple[str, ...] = PAPER_CRITERIA) -> PearsonTable:
-    """Pearson correlations (scipy.stats.pearsonr) between ``criteria`` across subjects.
-
-    ``data`` maps each criterion name to per-subject values (a dict of arrays or a pandas DataFrame);
-    000 Table 10 correlates the RMS master error, M-S error and deviation of the ten subjects.
-    """
-    columns = {c: checked_series(c, data[c], ndim=1) for c in criteria}
-    n = same_length(**columns)
-    if n < 3:
-        raise ValueError(f"need at least 3 subjects for a correlation, got {n}")
-    for c, v in columns.items():
-        if np.ptp(v) == 0:
-            raise ValueError(f"{c}: constant across subjects, its correlation is undefined")
-    from scipy.stats import pearsonr  # the reports' only need of scipy.stats: kept out of the env's import
-
-    k = len(criteria)
-    r, p = np.eye(k), np.zeros((k, k))
-    for i in range(k):
-        for j in range(i + 1, k):
-            res = pearsonr(columns[criteria[i]], columns[criteria[j]])
-            r[i, j] = r[j, i] = res.statistic
-            p[i, j] = p[j, i] = res.pvalue
-    return PearsonTable(tuple(criteria), r, p)
 
 
 # ----------------------------------------------------------------------- beyond the paper: cooperation
@@ -234,14 +191,14 @@ def _named_stats(prefix: str, stats_mm: dict[str, float] | None) -> dict[str, fl
     return {f"{prefix}_rms_mm": stats_mm["rms"], f"{prefix}_max_mm": stats_mm["max"]}
 
 
-def episode_metrics(record: Mapping[str, Any], cfg: ScoreConfig | None = None) -> dict[str, Any]:
-    """All metrics of one episode as a flat dict (keys carry units); the record is described above.
+def episode_metrics(record: Mapping[str, Any]) -> dict[str, Any]:
+    """The physical measures of one episode as a flat dict (keys carry units); the record is described above.
 
     Paper 000: master_*, ms_*, deviation_* (NaN without a reference). Beyond it: intention error per
-    arm, force and work per arm, jerk of DT, the affected arm's speed, safety stops, paper 002's
-    measures of both patient arms (NaN below 5 samples), and the composite score with its terms.
+    arm, force and work per arm, jerk of DT, the affected arm's speed, safety stops and paper 002's
+    measures of both patient arms (NaN below 5 samples). The score is not here: it is the env's
+    (engine.rollout.episode_scores; :func:`series_score` recomputes it from the series).
     """
-    cfg = cfg or default_score_config()
     rec = _validated_record(record)
     dt = sample_period(rec["t"])
     handles = np.stack([rec["master"], rec["slave_mapped"]], axis=1)
@@ -263,8 +220,19 @@ def episode_metrics(record: Mapping[str, Any], cfg: ScoreConfig | None = None) -
     out |= {f"affected_rom_deg_q{j}": float(v) for j, v in enumerate(range_of_motion_deg(rec["arm_q_affected"]))}
     out |= movement_training_flat("affected", rec["arm_q_affected"], dt)
     out |= movement_training_flat("unaffected", rec["arm_q_unaffected"], dt)
-    errors = record_errors(rec, dt, cfg.force_comfort_n)
-    out |= {f"metric_{term}_{unit}": float(np.mean(errors[term])) for term, unit in ERROR_UNITS.items()}
-    out |= episode_score(cfg, family_of(rec["protocol"]), errors, n_nominal=rec["n_nominal"],
-                         stopped=rec["safety_stop"] is not None)
     return out
+
+
+def series_score(record: Mapping[str, Any], cfg: ScoreConfig | None = None) -> dict[str, float]:
+    """The composite score, its terms and the ``metric_<term>_<unit>`` means recomputed from a saved series.
+
+    Not the commands' score: theirs is the env's per-step decomposition summed over the steps
+    (engine.rollout.episode_scores); this independent recomputation is what tests hold it to (within
+    rounding) and what a saved series alone can give.
+    """
+    cfg = cfg or default_score_config()
+    rec = _validated_record(record)
+    errors = record_errors(rec, sample_period(rec["t"]), cfg.force_comfort_n)
+    out = {f"metric_{term}_{unit}": float(np.mean(errors[term])) for term, unit in ERROR_UNITS.items()}
+    return out | episode_score(cfg, family_of(rec["protocol"]), errors, n_nominal=rec["n_nominal"],
+                               stopped=rec["safety_stop"] is not None)

@@ -16,7 +16,7 @@ updated at ``neural_rate``; the physics in between holds the torques (muscles ar
 
 The per-tick model is compiled (numba: arm_readouts, patient_torques, patient_tick) and reads named
 records (PatientParams, PatientState, ArmReadouts, ArmIndices); its NumPy reference is in
-tests/reference_models.py.
+tests/crosscheck_models.py.
 """
 
 from __future__ import annotations
@@ -365,7 +365,7 @@ def arm_readouts(mj, arms, out):
 
 
 @njit(cache=True)
-def swivel_angle(shoulder, elbow, hand, axis):
+def shoulder_hand_swivel(shoulder, elbow, hand, axis):
     """Swivel angle of the elbow about the shoulder-hand axis (002 eq. 1) for one arm, measured from the
     downward direction projected on the plane normal to that axis; writes the unit axis to ``axis``.
 
@@ -438,7 +438,7 @@ def patient_torques(tick, sensed, p, s):
                 tau[r, i] -= (s.spastic.tone[r] - 1.0) * p.stiffness[r, i] * (1.0 - p.relax[r]) * to_eq[i]
         # Tone holds the elbow's swivel about the shoulder-hand axis (002 eqs. 1-2, 51-55): a torque
         # about that axis, applied to the upper arm.
-        swivel = swivel_angle(sensed.joints[r, 0], sensed.joints[r, 1], hands[r], axis)
+        swivel = shoulder_hand_swivel(sensed.joints[r, 0], sensed.joints[r, 1], hands[r], axis)
         if math.isnan(s.swivel_rest[r]):
             s.swivel_rest[r] = swivel
         if r == 0:

@@ -13,7 +13,7 @@ axis runs from the shoulder to the WRIST, and its angle is the unsigned angle be
 (eq. 2). Here the angle is signed, right-handed about n: phi = atan2(n . (u x (P_e - P_c)), u . (P_e -
 P_c)), so that it is a coordinate on the whole circle; |phi| is 002's angle. With a = [0, 0, -1] the
 elbow at its lowest point is 0; a left (affected) elbow swung outward is positive, a right one negative.
-The patient model's tone (patient.swivel_angle) uses the same formula about the shoulder-HAND axis (the
+The patient model's tone (patient.shoulder_hand_swivel) uses the same formula about the shoulder-HAND axis (the
 grip site, beyond the wrist): :func:`shoulder_wrist_swivel` with ``wrist`` = the hand gives that angle;
 the two axes differ whenever the elbow is bent, so the evaluation measures 002's (shoulder-wrist) angle.
 """

@@ -57,10 +57,13 @@ class ReferencesConfig:
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> ReferencesConfig:
-        return load_searched(cls, path, "references.yaml", "bilateral-bench search-references")
+        return load_searched(cls, path, SEARCHED_FILES["v1"], "bilateral-bench search-references")
 
     def family(self, family: str) -> FamilyReferences:
         return family_of(self.families, family, "references.yaml")
+
+
+SEARCHED_FILES = {"v1": "references.yaml", "v2": "references_v2.yaml"}   # each patient's searched file
 
 
 def load_searched(cls, path: str | Path | None, name: str, command: str):
@@ -182,7 +185,7 @@ class SpasticReferencesConfig:
 
     @classmethod
     def load(cls, path: str | Path | None = None) -> SpasticReferencesConfig:
-        return load_searched(cls, path, "references_v2.yaml", "bilateral-bench search-references --patient v2")
+        return load_searched(cls, path, SEARCHED_FILES["v2"], "bilateral-bench search-references --patient v2")
 
     def family(self, family: str) -> SpasticFamilyReferences:
         return family_of(self.families, family, "references_v2.yaml")

@@ -11,7 +11,9 @@ The flags of an entry say which name lists derive from it (:func:`names`): ``bas
 non-learned schedulers that ``compare`` runs beside the agents; ``reference``, the benchmark's
 reference policies (its normalisation's ends and the best fixed gains); ``per_family``, a reference
 searched per episode family, which needs ``family``; ``benchmark``, the position in the benchmark's
-default policies (None: not run by default).
+default policies (None: not run by default). ``reads``: the config files (names in the package's
+configs/) a policy of the entry reads for a patient, so that a cached episode's key covers them
+(engine/keys.py); a file loader's ``reads`` gives the files that loading a given file reads.
 """
 
 from __future__ import annotations
@@ -34,6 +36,10 @@ class PolicyEntry:
     baseline: bool = False
     reference: bool = False
     benchmark: int | None = None
+    reads: tuple[str, ...] | Callable[[str], tuple[str, ...]] = ()   # config names, or patient -> names
+
+    def config_files(self, patient: str) -> tuple[str, ...]:
+        return self.reads(patient) if callable(self.reads) else self.reads
 
     def make(self, family: str | None, patient: str) -> Any:
         constructor = resolve(self.entry_point)
@@ -47,6 +53,7 @@ class PolicyEntry:
 
 _POLICIES: dict[str, PolicyEntry] = {}
 _LOADERS: dict[str, str | Callable[[Path], Any]] = {}
+_LOADER_READS: dict[str, Callable[[Path], tuple[Path, ...]]] = {}
 
 
 def resolve(entry_point: str | Callable[..., Any]) -> Callable[..., Any]:
@@ -58,21 +65,25 @@ def resolve(entry_point: str | Callable[..., Any]) -> Callable[..., Any]:
 
 
 def register(name: str, entry_point: str | Callable[..., Any], *, per_family: bool = False, baseline: bool = False,
-             reference: bool = False, benchmark: int | None = None) -> None:
+             reference: bool = False, benchmark: int | None = None,
+             reads: tuple[str, ...] | Callable[[str], tuple[str, ...]] = ()) -> None:
     """Add a policy name; a name registered twice is an error (one name, one policy)."""
     if name in _POLICIES:
         raise ValueError(f"policy {name!r} is already registered (as {_POLICIES[name].entry_point!r})")
     if name.endswith(tuple(_LOADERS)):
         raise ValueError(f"policy name {name!r} ends in a registered file suffix {sorted(_LOADERS)}")
-    _POLICIES[name] = PolicyEntry(name, entry_point, per_family, baseline, reference, benchmark)
+    _POLICIES[name] = PolicyEntry(name, entry_point, per_family, baseline, reference, benchmark, reads)
 
 
-def register_loader(suffix: str, loader: str | Callable[[Path], Any]) -> None:
-    """Policies saved in files ending in ``suffix`` are read by ``loader(path)``; registering the same
-    loader again is harmless (a module imported twice), another one for the suffix an error."""
+def register_loader(suffix: str, loader: str | Callable[[Path], Any],
+                    reads: Callable[[Path], tuple[Path, ...]] = lambda path: (path,)) -> None:
+    """Policies saved in files ending in ``suffix`` are read by ``loader(path)``, which reads the files
+    ``reads(path)``; registering the same loader again is harmless (a module imported twice), another one
+    for the suffix an error."""
     if _LOADERS.get(suffix, loader) != loader:
         raise ValueError(f"file suffix {suffix!r} already has the loader {_LOADERS[suffix]!r}")
     _LOADERS[suffix] = loader
+    _LOADER_READS[suffix] = reads
 
 
 def entry(name: str) -> PolicyEntry:
@@ -98,6 +109,18 @@ def benchmark_defaults() -> tuple[str, ...]:
 def is_file_spec(spec: str | os.PathLike) -> bool:
     """Whether a spec names a policy file (a registered suffix) rather than a registered name."""
     return os.fspath(spec).endswith(tuple(_LOADERS)) if _LOADERS else False
+
+
+def files_read(spec: str | os.PathLike, patient: str = "v1") -> tuple[Path, ...]:
+    """The files a policy of ``spec`` reads for ``patient``: its entry's config files in the package's
+    configs/, or what its file's loader reads."""
+    from bilateral_env.config import CONFIG_DIR
+
+    text = os.fspath(spec)
+    for suffix, reads in _LOADER_READS.items():
+        if text.endswith(suffix):
+            return tuple(reads(Path(text)))
+    return tuple(CONFIG_DIR / name for name in entry(text).config_files(patient))
 
 
 def make_policy(spec: str | os.PathLike, family: str | None = None, patient: str = "v1") -> Any:
@@ -126,6 +149,13 @@ def _family_reference(name: str, family: str, patient: str) -> Any:
     return make(name, family)
 
 
+def searched_file(patient: str) -> tuple[str, ...]:
+    """The config file of the patient's searched references (what best_fixed and the oracle read)."""
+    from controllers.references import SEARCHED_FILES
+
+    return (SEARCHED_FILES[patient],)
+
+
 def best_fixed(family: str, patient: str = "v1") -> Any:
     """The constant gains that scored best on the family's training patients (references*.yaml)."""
     return _family_reference("best_fixed", family, patient)
@@ -138,10 +168,11 @@ def oracle(family: str, patient: str = "v1") -> Any:
 
 # The controllers' policies. The order is compare's (fuzzy, its reference, first); ``benchmark`` the
 # benchmark's (the constants from U = -1 up, the best fixed gains, fuzzy, the oracle).
-register("fuzzy", "controllers.baselines:FuzzyGainScheduler", baseline=True, benchmark=4)
+register("fuzzy", "controllers.baselines:FuzzyGainScheduler", baseline=True, benchmark=4, reads=("fuzzy.yaml",))
 register("fixed", "controllers.baselines:FixedGainAdmittance", baseline=True)
 register("stiff", "controllers.baselines:StiffPositionControl", baseline=True, reference=True, benchmark=2)
 register("limp", "controllers.baselines:LimpAdmittance", baseline=True, reference=True, benchmark=0)
 register("nominal", "controllers.baselines:NominalAction", baseline=True, reference=True, benchmark=1)
-register("best_fixed", best_fixed, per_family=True, reference=True, benchmark=3)
-register("oracle", oracle, per_family=True, reference=True, benchmark=5)
+register("best_fixed", best_fixed, per_family=True, reference=True, benchmark=3,
+         reads=searched_file)
+register("oracle", oracle, per_family=True, reference=True, benchmark=5, reads=searched_file)

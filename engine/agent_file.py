@@ -229,13 +229,16 @@ def plain_algorithm(path: Path, data: dict[str, Any]) -> str:
                      "not one of PPO's, SAC's or sb3-contrib's RecurrentPPO's")
 
 
+def normalisation_candidates(path: Path) -> tuple[Path, Path, Path]:
+    return path.parent / "vecnormalize.pkl", path.with_suffix("") / "vecnormalize.pkl", path.parent / "vec_normalize.pkl"
+
+
 def plain_normalisation(path: Path) -> ObsNormalization | None:
     """The observation statistics of a plain SB3 zip or policy file: the VecNormalize pickle saved beside
     it, ``vecnormalize.pkl`` in its folder (as agents.train writes it), in the folder named after it
     (rl-zoo3's ``<env>.zip`` and ``<env>/vecnormalize.pkl``) or the imitation library's
     ``vec_normalize.pkl`` (its serialize.save_stable_model); None where none exists."""
-    for candidate in (path.parent / "vecnormalize.pkl", path.with_suffix("") / "vecnormalize.pkl",
-                      path.parent / "vec_normalize.pkl"):
+    for candidate in normalisation_candidates(path):
         if candidate.is_file():
             with candidate.open("rb") as f:
                 return ObsNormalization.from_vec_normalize(pickle.load(f))
@@ -300,6 +303,30 @@ def load_policy_file(path: str | os.PathLike) -> LearnedPolicy:
     return LearnedPolicy(policy, plain_normalisation(path), None)
 
 
-registry.register_loader(".zip", load_agent)   # what load_policy reads a path ending in .zip with
+def files_read(path: str | os.PathLike) -> tuple[Path, ...]:
+    """The files that loading the agent at ``path`` and acting with it read: the zip; a plain zip's
+    VecNormalize statistics (:func:`plain_normalisation`); a residual agent's fuzzy base's config. An
+    unreadable zip gives just itself (loading it will say what is wrong)."""
+    from bilateral_env.config import CONFIG_DIR
+
+    path = Path(path)
+    try:
+        _, record = _read_archive(path)
+    except (OSError, ValueError):
+        return (path,)
+    if record is None:
+        return policy_file_read(path)
+    return (path, CONFIG_DIR / "fuzzy.yaml") if record.get("residual_scale") is not None else (path,)
+
+
+def policy_file_read(path: str | os.PathLike) -> tuple[Path, ...]:
+    """The files that loading a plain policy file reads: itself and the statistics beside it, if any."""
+    path = Path(path)
+    return (path, *[c for c in normalisation_candidates(path) if c.is_file()][:1])
+
+
+# what load_policy reads a path ending in .zip (or a bare policy file) with, and the files that reads (a cached
+# episode's key, engine/keys.py)
+registry.register_loader(".zip", load_agent, reads=files_read)
 for _suffix in (".pt", ".pth"):   # a bare policy file (imitation's BC / DAgger)
-    registry.register_loader(_suffix, load_policy_file)
+    registry.register_loader(_suffix, load_policy_file, reads=policy_file_read)

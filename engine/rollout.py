@@ -4,14 +4,22 @@ Evaluation (benchmarks/episodes.py, the runner), training's held-out evaluation 
 recording (benchmarks/recording.py) and the recording benchmark (benchmarks/perf/recording.py) all run
 episodes through :func:`rollout`, as SB3's ``evaluate_policy`` serves both scripts and ``EvalCallback``.
 Policies come from :func:`engine.policies.load_policy`: a registered name or a trained agent's ``.zip``.
+
+:func:`episode_scores` is the one metric path of the scores: every command's ``score``, ``score_<term>``
+and ``metric_<term>_<unit>`` are the env's own per-step decomposition (``info["reward_<term>"]``, whose
+sum is the reward, and ``info["metric_<term>_<unit>"]``), summed or averaged over the steps run. That is
+what RL optimises, it needs no stored series, and it is the same number for a benchmark episode and an
+evaluation; bilateral_env.metrics.series_score recomputes it from a saved series as a cross-check.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
+
+METRIC_PREFIX = "metric_"
 
 
 class Policy(Protocol):
@@ -91,3 +99,22 @@ def rollout_by_id(env_id: str, policy: Policy, seed: int, *, max_steps: int | No
         return rollout(env, policy, seed, max_steps=max_steps)
     finally:
         env.close()
+
+
+def metric_means(infos: Sequence[Mapping[str, Any]]) -> dict[str, float]:
+    """Each ``metric_<name>`` info key, by ``<name>``, averaged over the steps whose info holds it."""
+    names = sorted({key for info in infos for key in info if key.startswith(METRIC_PREFIX)})
+    return {key.removeprefix(METRIC_PREFIX): float(np.mean([float(info[key]) for info in infos if key in info]))
+            for key in names}
+
+
+def episode_scores(episode: Rollout) -> dict[str, float]:
+    """The episode's ``metric_*`` means (in the info's order), its score and the score's terms (sums of
+    ``info["reward_<term>"]``)."""
+    from bilateral_env.score import TERMS
+
+    means = metric_means(episode.infos)
+    in_info_order = {key: means[key.removeprefix(METRIC_PREFIX)]
+                     for key in episode.infos[-1] if key.startswith(METRIC_PREFIX)}
+    terms = {f"score_{t}": float(np.sum([info[f"reward_{t}"] for info in episode.infos])) for t in TERMS}
+    return {**in_info_order, "score": float(episode.score), **terms}

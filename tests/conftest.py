@@ -22,14 +22,19 @@ PAPER_IDS = ["BilateralPassive-v0", "BilateralActive-v0", "BilateralSelfMimic-v0
 
 @pytest.fixture(scope="module")
 def frozen_configs_digest():
-    """The digest of configs/ as the module starts: other work editing configs/ must not re-key the episodes
-    between two evaluations of one test (a real change re-keys them, tested on a copy in test_runner)."""
-    from benchmarks import runner
+    """Each set of config files digested as first seen in the module: other work editing configs/ must not
+    re-key the episodes between two evaluations of one test (a real change re-keys them, tested on a
+    copy in test_experiment)."""
+    from engine import keys
 
-    real = runner.configs_digest
-    frozen = real()
+    real, frozen = keys.files_digest, {}
+
+    def first_digest(paths):
+        paths = tuple(sorted(paths))
+        return frozen.setdefault(paths, real(paths))
+
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(runner, "configs_digest", lambda config_dir=None: frozen if config_dir is None else real(config_dir))
+        mp.setattr(keys, "files_digest", first_digest)
         yield
 
 

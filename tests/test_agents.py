@@ -376,9 +376,9 @@ def test_saved_model_through_the_runner_gives_the_in_process_metrics(trained, tm
     design = Design(subjects=("S8",), protocols=("active",), exercises=("abduction",), seeds=(3,))
     frame = evaluate(str(out / "model.zip"), design, tmp_path / "eval", workers=1, progress=False)
     row = frame.iloc[0]
-    record, _ = run_episode("BilateralActiveAbduction-v0", load_policy(out / "model.zip"), 3, subject="S8",
-                            stage=int(row["stage"]))
-    direct = episode_metrics(record)
+    record, _, scores = run_episode("BilateralActiveAbduction-v0", load_policy(out / "model.zip"), 3, subject="S8",
+                                    stage=int(row["stage"]))
+    direct = episode_metrics(record) | scores
     for name in ("score", "master_rms_mm", "ms_max_mm", "deviation_rms_mm", "force_master_mean_n"):
         assert row[name] == pytest.approx(direct[name], rel=1e-12), name
 

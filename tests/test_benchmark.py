@@ -3,8 +3,8 @@ privileged-policy hook of the rollout loop."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
-import math
 
 import numpy as np
 import pandas as pd
@@ -14,8 +14,9 @@ from benchmarks import benchmark as bench
 from benchmarks import cli, runner
 from bilateral_env import FAMILIES
 from controllers.baselines import ConstantActionPolicy
+from engine import experiment, keys
 from engine.policies import load_policy
-from engine.rollout import rollout_by_id
+from engine.rollout import metric_means, rollout_by_id
 
 TINY = bench.BenchmarkDesign(subjects=("S8",), stages=(5,), seeds=(0, 1), max_steps=4)
 TINY_POLICIES = ("limp", "stiff", "fuzzy", "oracle")
@@ -53,13 +54,13 @@ def tiny_run(tmp_path_factory):
 
 def patch_oracle(mp, better):
     """Make 'oracle' the FakeOracle acting as ``better[family]``, for the benchmark's in-process episodes."""
-    real = runner.load_policy
+    real = experiment.load_policy
 
     def load(spec, family=None, patient="v1"):
         return (FakeOracle(-1.0 if better[family] == "limp" else 1.0) if spec == "oracle"
                 else real(spec, family, patient))
 
-    mp.setattr(runner, "load_policy", load)
+    mp.setattr(experiment, "load_policy", load)
     mp.setattr(bench, "load_policy", load)
 
 
@@ -82,7 +83,7 @@ def count_runs(monkeypatch):
         calls.append(config)
         return real(key, config)
 
-    monkeypatch.setattr(bench, "run_episode_files", counted)
+    monkeypatch.setattr(bench, "BENCHMARK", dataclasses.replace(bench.BENCHMARK, job=counted))
     return calls
 
 
@@ -143,33 +144,6 @@ def test_no_normaliser_without_a_reference_or_with_a_zero_scale():
     assert isinstance(normalisers["f"], str) and normed["normalised"].isna().all()
 
 
-def test_bootstrap_ci_is_scipys_percentile_interval():
-    from scipy.stats import bootstrap
-
-    x = np.random.default_rng(3).normal(1.0, 2.0, 40)
-    kwargs = dict(n_resamples=10_000, method="percentile", confidence_level=0.95, vectorized=True)
-    # the same generator draws the same resamples: scipy's interval to rounding
-    same = bootstrap((x,), np.mean, rng=np.random.default_rng(bench.BOOTSTRAP_SEED), **kwargs).confidence_interval
-    np.testing.assert_allclose(bench.bootstrap_ci(x), (same.low, same.high), rtol=0, atol=1e-12)
-    # other resamples: within Monte Carlo error (~0.04 standard errors of the mean at 10,000 resamples)
-    other = bootstrap((x,), np.mean, rng=np.random.default_rng(123), **kwargs).confidence_interval
-    se = x.std(ddof=1) / math.sqrt(x.size)
-    lo, hi = bench.bootstrap_ci(x)
-    assert abs(lo - other.low) < 0.15 * se and abs(hi - other.high) < 0.15 * se
-    assert lo < x.mean() < hi and (hi - lo) == pytest.approx(2 * 1.96 * se, rel=0.1)
-    assert bench.bootstrap_ci([0.7]) == (0.7, 0.7)
-    assert bench.bootstrap_ci(x) == bench.bootstrap_ci(x)  # fixed seed
-
-
-def test_paired_difference_pairs_the_same_episodes():
-    frame = _frame([("f", "a", v) for v in (1.0, 2.0, 5.0)] + [("f", "b", v) for v in (0.5, 1.5, 4.5)])
-    frame = pd.concat([frame, _frame([("f", "b", 9.0)] * 4).iloc[3:]])  # b's seed 3: no pair, left out
-    comparison = bench.paired_difference(frame, "a", "b", "raw")
-    assert comparison.pairs == 3
-    assert comparison.mean == pytest.approx(0.5)
-    assert comparison.ci == pytest.approx((0.5, 0.5))  # every pair differs by 0.5
-
-
 def test_comparisons_resolve_the_better_scheduler_and_name_what_is_missing():
     frame = _frame([("f", "fuzzy", 0.4), ("f", "best_fixed", 0.6), ("f", "oracle", 1.0), ("f", "stiff", 0.0)])
     stats = {p: bench.policy_stats(rows, "raw", []) for p, rows in frame.groupby("policy")}
@@ -182,8 +156,8 @@ def test_comparisons_resolve_the_better_scheduler_and_name_what_is_missing():
 def test_metric_means_average_each_metric_key_over_the_steps():
     infos = [{"metric_force_n": 1.0, "metric_err_mm": 4.0, "reward": 1.0}, {"metric_force_n": 3.0},
              {"metric_force_n": 5.0, "metric_err_mm": 6.0}]
-    assert bench.metric_means(infos) == {"err_mm": 5.0, "force_n": 3.0}
-    assert bench.metric_means([{"reward": 1.0}]) == {}
+    assert metric_means(infos) == {"err_mm": 5.0, "force_n": 3.0}
+    assert metric_means([{"reward": 1.0}]) == {}
     assert bench.metric_label("err_mm") == "err_mm (mm)" and bench.metric_label("share") == "share"
 
 
@@ -297,7 +271,8 @@ def test_a_rerun_computes_nothing_and_a_deleted_or_corrupt_result_is_recomputed(
     corrupt.write_text("{not json")
     redone = bench.benchmark(TINY_POLICIES, TINY_FAMILIES, TINY, out, workers=1, progress=False)
     assert redone.episodes_run == 2 and len(count_runs) == 2
-    assert {runner.episode_key(c, runner.configs_digest()) for c in count_runs} == {deleted.stem, corrupt.stem}
+    redone_keys = {keys.episode_key(c, keys.files_digest(keys.episode_files(c.env_id, c.policy))) for c in count_runs}
+    assert redone_keys == {deleted.stem, corrupt.stem}
     assert redone.summary == first.summary
 
 

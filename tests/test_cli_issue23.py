@@ -41,7 +41,7 @@ def test_evaluate_lists_every_policy_and_runs_the_oracle(tmp_path, capsys):
     (("search-references",), "worker processes scoring candidates"),
     (("records", "--db", "x", "add-patient"), "--notes NOTES free text about the patient"),
     (("train-sweep",), "(no ADDRESS, --cpus CPUs)"),
-    (("train",), "bilateral_env/configs/agents/ppo_active.yaml"),
+    (("train",), "agents/configs/ppo_active.yaml"),
 ])
 def test_help_texts(argv, phrase):
     assert phrase in _help(*argv)

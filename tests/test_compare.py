@@ -4,7 +4,6 @@ tiny end-to-end comparison with a trained agent."""
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +13,6 @@ import pytest
 from benchmarks import cli, runner
 from benchmarks import compare as cmp
 from benchmarks.episodes import run_episode
-from bilateral_env.metrics import episode_metrics
 from bilateral_env.protocols import PROTOCOLS
 from bilateral_env.score import TERMS
 from controllers.baselines import ConstantActionPolicy
@@ -27,47 +25,6 @@ class LimpAdmittance(ConstantActionPolicy):
 
     def __init__(self) -> None:
         super().__init__(-1.0)
-
-
-# ------------------------------------------------------------------------------------ paired statistics
-def test_better_by_a_constant_on_every_pair_is_significant_with_the_right_difference():
-    reference = np.random.default_rng(0).normal(0.7, 0.05, size=30)
-    test = cmp.paired_test(reference + 0.02, reference)
-    assert test.n_pairs == 30
-    assert test.mean_difference == pytest.approx(0.02, abs=1e-12)
-    assert test.sd_difference == pytest.approx(0.0, abs=1e-12)
-    assert test.wilcoxon_p < 1e-6          # 30 positive differences of one size
-    assert test.ttest_p < 1e-6
-
-
-def test_identical_policies_differ_by_zero_with_p_one():
-    values = np.linspace(0.5, 0.9, 15)
-    test = cmp.paired_test(values, values.copy())
-    assert (test.n_pairs, test.mean_difference, test.wilcoxon_p, test.ttest_p) == (15, 0.0, 1.0, 1.0)
-
-
-def test_noise_without_an_effect_is_not_significant_and_nan_pairs_are_left_out():
-    rng = np.random.default_rng(1)
-    reference = rng.normal(0.7, 0.05, size=40)
-    values = reference + rng.normal(0.0, 0.01, size=40)
-    values[[3, 7]] = np.nan
-    test = cmp.paired_test(values, reference)
-    d = np.delete(values - reference, [3, 7])
-    assert test.n_pairs == 38
-    assert test.mean_difference == pytest.approx(d.mean())
-    assert test.wilcoxon_p > 0.05 and test.ttest_p > 0.05
-    assert math.isnan(cmp.paired_test([np.nan], [0.5]).wilcoxon_p)
-
-
-def test_paired_test_matches_scipy_on_uneven_differences():
-    from scipy import stats
-
-    rng = np.random.default_rng(2)
-    reference = rng.normal(0.7, 0.05, size=20)
-    values = reference + rng.normal(0.01, 0.02, size=20)
-    test = cmp.paired_test(values, reference)
-    assert test.wilcoxon_p == pytest.approx(stats.wilcoxon(values, reference).pvalue)
-    assert test.ttest_p == pytest.approx(stats.ttest_rel(values, reference).pvalue)
 
 
 # ------------------------------------------------------------------------------------ a synthetic report
@@ -156,10 +113,9 @@ def test_missing_run_dir_or_model_is_refused_before_any_work(tmp_path):
 # ------------------------------------------------------------------------------------ the reward is not gameable
 def score_of(policy, env_id: str) -> float:
     protocol = runner.ENV_IDS[env_id][0]
-    record, _ = run_episode(env_id, policy, 0, subject="S8", stage=PROTOCOLS[protocol].default_stage)
-    metrics = episode_metrics(record)
-    assert metrics["score"] == pytest.approx(sum(metrics[f"score_{t}"] for t in TERMS))
-    return metrics["score"]
+    _, _, scores = run_episode(env_id, policy, 0, subject="S8", stage=PROTOCOLS[protocol].default_stage)
+    assert scores["score"] == pytest.approx(sum(scores[f"score_{t}"] for t in TERMS))
+    return scores["score"]
 
 
 @pytest.mark.parametrize("failing, env_id", [
@@ -175,13 +131,6 @@ def test_rigid_and_limp_schedulers_score_below_fuzzy_where_they_fail(failing, en
 
 
 # ------------------------------------------------------------------------------------ end to end
-@pytest.fixture
-def frozen_configs_digest(monkeypatch):
-    """Other work editing configs/ must not re-key episodes between the policies of one comparison."""
-    frozen = runner.configs_digest()
-    monkeypatch.setattr(runner, "configs_digest", lambda config_dir=None: frozen)
-
-
 @pytest.fixture(scope="module")
 def tiny_agent(tmp_path_factory):
     """PPO trained for 640 steps on active abduction: one complete 560-step episode, one learning-curve row."""

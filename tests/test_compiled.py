@@ -7,7 +7,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
-from reference_models import posture_difference, quat_to_matrix, relax_posture, shoulder_angles
+from crosscheck_models import posture_difference, quat_to_matrix, relax_posture, shoulder_angles
 
 from bilateral_env.arm import angles_to_posture, arm_angles
 from bilateral_env.patient import (
@@ -17,8 +17,8 @@ from bilateral_env.patient import (
     arm_readouts,
     hand_force,
     patient_torques,
+    shoulder_hand_swivel,
     spasticity,
-    swivel_angle,
 )
 from bilateral_env.sensors import handle_forces, sensor_filter
 from bilateral_env.substeps import MjViews
@@ -45,7 +45,7 @@ def _hand_force(p_int, v_int, p_hand, v_hand, gains, strength):
 
 
 def reference_torques(patient: PatientModel, hands, q, qd, jac, joints, jac_upper, gravcomp=None) -> np.ndarray:
-    """patient.patient_torques written with vectorised NumPy (tests/reference_models.py); advances ``patient``."""
+    """patient.patient_torques written with vectorised NumPy (tests/crosscheck_models.py); advances ``patient``."""
     p, s = patient.params, patient.state
     k = min(patient.tick, len(s.hand_hist) - 1)
     s.hand_hist[k], s.qd_hist[k] = hands, qd
@@ -159,17 +159,17 @@ def test_spasticity_is_velocity_dependent_above_its_threshold():
     np.testing.assert_allclose(tau, [0.0, 2.0 * 0.4, 0.0, -2.0 * 1.0, 0.0, 0.0, 0.0])  # wrist/pronation: none
 
 
-def test_swivel_angle_known_answers():
+def test_shoulder_hand_swivel_known_answers():
     """002 eq. 1: 0 with the elbow straight below the shoulder-hand axis, +-90 deg with it out to a side."""
     axis = np.empty(3)
     hand = np.array([0.3, 0.0, 0.0])
-    assert abs(swivel_angle(np.zeros(3), np.array([0.15, 0.0, -0.2]), hand, axis)) < 1e-12
+    assert abs(shoulder_hand_swivel(np.zeros(3), np.array([0.15, 0.0, -0.2]), hand, axis)) < 1e-12
     np.testing.assert_allclose(axis, [1, 0, 0])
-    np.testing.assert_allclose(swivel_angle(np.zeros(3), np.array([0.15, 0.2, 0.0]), hand, axis), np.pi / 2)
+    np.testing.assert_allclose(shoulder_hand_swivel(np.zeros(3), np.array([0.15, 0.2, 0.0]), hand, axis), np.pi / 2)
     rng = np.random.default_rng(0)
     s, e, h = rng.normal(size=(3, 2, 3))
     expected, _ = _swivel_angle(s, e, h)
-    np.testing.assert_allclose([swivel_angle(s[r], e[r], h[r], axis) for r in range(2)], expected)
+    np.testing.assert_allclose([shoulder_hand_swivel(s[r], e[r], h[r], axis) for r in range(2)], expected)
 
 
 def test_sensor_filter_equals_scipy_lfilter():
@@ -314,7 +314,7 @@ def test_patient_kernel_with_the_transmitted_swivel_equals_the_numpy_model():
                                    rtol=1e-10, atol=1e-12)
         np.testing.assert_array_equal(compiled.state.swivel_rest, reference.state.swivel_rest)
         joints, hands = readouts[4], readouts[0]
-        unaffected = swivel_angle(joints[0, 0], joints[0, 1], hands[0], np.empty(3))
+        unaffected = shoulder_hand_swivel(joints[0, 0], joints[0, 1], hands[0], np.empty(3))
         assert compiled.state.swivel_rest[1] == -unaffected
         mujoco.mj_step(u.model, u.data, nstep=10)
 

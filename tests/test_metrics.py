@@ -10,6 +10,7 @@ import pytest
 from benchmarks.reports import paper_values
 from bilateral_env import metrics, movement, score
 from bilateral_env.config import ConfigError, config_path, from_mapping, load_yaml
+from engine import stats
 
 DT = 0.1
 T = 200
@@ -87,7 +88,7 @@ def test_no_reference_has_no_deviation():
 
 def test_perfect_linear_correlation_has_r_one_and_p_near_zero():
     x = np.linspace(0.2, 1.7, 10)
-    table = metrics.pearson_table({"a": x, "b": 3 * x + 1, "c": -x}, criteria=("a", "b", "c"))
+    table = stats.pearson_table({"a": x, "b": 3 * x + 1, "c": -x}, criteria=("a", "b", "c"))
     assert table.at("a", "b")[0] == pytest.approx(1.0, abs=1e-12)
     assert table.at("a", "b")[1] < 1e-12
     assert table.at("a", "c")[0] == pytest.approx(-1.0, abs=1e-12)
@@ -99,7 +100,7 @@ def test_perfect_linear_correlation_has_r_one_and_p_near_zero():
 def test_table_10_is_pearson_of_the_rms_columns_of_tables_6_and_7(exercise):
     source = paper_values.TABLE_10_SOURCE[exercise]
     data = {c: source.column(c) for c in paper_values.TABLE_10_CRITERIA}
-    table = metrics.pearson_table(data)
+    table = stats.pearson_table(data, paper_values.TABLE_10_CRITERIA)
     # The rows are rounded to 0.01 mm, so r from them may differ from the paper's by a little more
     # than its own rounding (abduction/adduction M-S vs D: 0.86499 here, 0.87 printed).
     np.testing.assert_allclose(table.r, paper_values.TABLE_10[exercise], atol=0.006)
@@ -108,13 +109,9 @@ def test_table_10_is_pearson_of_the_rms_columns_of_tables_6_and_7(exercise):
 
 def test_pearson_table_refuses_constant_and_too_few_subjects():
     with pytest.raises(ValueError, match="b: constant"):
-        metrics.pearson_table({"a": [1.0, 2.0, 3.0], "b": [1.0, 1.0, 1.0]}, criteria=("a", "b"))
+        stats.pearson_table({"a": [1.0, 2.0, 3.0], "b": [1.0, 1.0, 1.0]}, criteria=("a", "b"))
     with pytest.raises(ValueError, match="at least 3"):
-        metrics.pearson_table({"a": [1.0, 2.0], "b": [1.0, 3.0]}, criteria=("a", "b"))
-
-
-def test_paper_criteria_names_match_table_10():
-    assert paper_values.TABLE_10_CRITERIA == metrics.PAPER_CRITERIA
+        stats.pearson_table({"a": [1.0, 2.0], "b": [1.0, 3.0]}, criteria=("a", "b"))
 
 
 # ------------------------------------------------------------------------ effort, jerk and speed
@@ -263,7 +260,7 @@ def test_step_rewards_sum_to_the_episode_score(cfg, stop, protocol):
     if protocol == "self_mimic":
         rec["reference"] = None
     total, terms_sum = _step_by_step(cfg, rec, score.family_of(protocol))
-    out = metrics.episode_metrics(rec, cfg)
+    out = metrics.series_score(rec, cfg)
     assert total == pytest.approx(out["score"], abs=1e-12)
     for term in score.TERMS:
         assert terms_sum[term] == pytest.approx(out[f"score_{term}"], abs=1e-12)
@@ -271,7 +268,7 @@ def test_step_rewards_sum_to_the_episode_score(cfg, stop, protocol):
 
 
 def test_perfect_complete_episode_scores_zero(cfg):
-    out = metrics.episode_metrics(perfect_record(), cfg)
+    out = metrics.series_score(perfect_record(), cfg)
     assert out["score"] == 0.0
     for term in score.ERROR_TERMS:
         assert out[f"metric_{term}_{score.ERROR_UNITS[term]}"] == 0.0
@@ -281,7 +278,7 @@ def test_a_stop_forfeits_every_step_not_reached_at_the_stop_cost(cfg):
     rec = perfect_record(n=50)
     rec["n_nominal"] = 100
     rec["safety_stop"] = "speed_limit"
-    out = metrics.episode_metrics(rec, cfg)
+    out = metrics.episode_metrics(rec) | metrics.series_score(rec, cfg)
     assert out["safety_stops"] == 1 and out["safety_stop_reason"] == "speed_limit"
     assert out["score_stop"] == pytest.approx(-cfg.stop_cost * 50 / 100, abs=1e-12)
     assert out["score"] == pytest.approx(-cfg.stop_cost * 0.5, abs=1e-12)   # no error otherwise
@@ -291,7 +288,7 @@ def test_a_stop_at_the_first_step_is_scored(cfg):
     rec = perfect_record(n=1)
     rec["n_nominal"] = 10
     rec["safety_stop"] = "force_limit"
-    out = metrics.episode_metrics(rec, cfg)
+    out = metrics.episode_metrics(rec) | metrics.series_score(rec, cfg)
     assert out["score"] == pytest.approx(-cfg.stop_cost * 9 / 10, abs=1e-12)
     assert math.isnan(out["affected_vel_intensity_deg_s"])  # the 5-point stencils need 5 samples
 
@@ -330,7 +327,7 @@ def test_episode_longer_than_nominal_is_refused(cfg):
     rec = perfect_record(n=20)
     rec["n_nominal"] = 10
     with pytest.raises(ValueError, match="more than n_nominal = 10"):
-        metrics.episode_metrics(rec, cfg)
+        metrics.series_score(rec, cfg)
 
 
 # ------------------------------------------------------------------------- the episode record
@@ -342,7 +339,7 @@ def test_episode_metrics_keys_and_values_on_a_known_episode(cfg):
     rec["force"][:, 0] = [4.0, 0.0, 0.0]
     rec["velocity"][:, 0] = [0.05, 0.0, 0.0]
     rec["velocity"][:50, 1] = [0.0, 0.2, 0.0]
-    out = metrics.episode_metrics(rec, cfg)
+    out = metrics.episode_metrics(rec) | metrics.series_score(rec, cfg)
     assert out["master_rms_mm"] == pytest.approx(2.0)
     assert out["ms_max_mm"] == pytest.approx(1.0)
     assert out["deviation_rms_mm"] == pytest.approx(2.0)  # reference == desired here

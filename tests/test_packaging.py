@@ -40,6 +40,15 @@ def test_agent_config_by_bare_name_from_any_folder(tmp_path, monkeypatch):
         AgentConfig.load("nope.yaml")
 
 
+def test_a_path_into_the_agents_configs_old_folder_still_finds_the_config():
+    """The agents' configs moved from bilateral_env/configs/agents/ to agents/configs/ (their layer's)."""
+    shipped = AgentConfig.load(AGENT_CONFIG_DIR / "ppo_active.yaml")
+    assert AgentConfig.load("bilateral_env/configs/agents/ppo_active.yaml") == shipped
+    assert AGENT_CONFIG_DIR.parent.name == "agents" and not (ROOT / "bilateral_env/configs/agents").exists()
+    with pytest.raises(FileNotFoundError, match="elsewhere/ppo_active.yaml"):   # another folder is not the old one
+        AgentConfig.load("elsewhere/ppo_active.yaml")
+
+
 def _working_tree_copy(dest: Path) -> Path:
     """The tracked files as they are now (committed or not), without build outputs or the venv."""
     files = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, check=True).stdout

@@ -3,7 +3,7 @@
 import mujoco
 import numpy as np
 import pytest
-from reference_models import pinocchio_ik
+from crosscheck_models import pinocchio_ik
 
 from bilateral_env.layout import ROLES
 from bilateral_env.physics import RESET_IK_ITERS, RESET_IK_TOL, Indices, build_world, default_configs, subject_arm
@@ -140,7 +140,7 @@ def _rotation(angles, side):
 
 
 def test_quaternion_helpers_agree_with_rotation_matrices():
-    from reference_models import quat_to_matrix
+    from crosscheck_models import quat_to_matrix
 
     from bilateral_env.arm import shoulder_angles, shoulder_quat
 

@@ -13,9 +13,11 @@ import pytest
 
 from benchmarks import cli, episodes, runner
 from bilateral_env import episode_steps
-from bilateral_env.metrics import episode_metrics
-from bilateral_env.score import TERMS
+from bilateral_env.metrics import episode_metrics, series_score
+from bilateral_env.score import TERMS, score_config_of
+from engine import keys
 from engine.atomic import atomic_write_bytes
+from engine.experiment import episode_json_path, store_files
 from engine.policies import load_policy
 
 TINY = runner.Design(subjects=("S1",), protocols=("active",), exercises=("abduction",), seeds=(0,))
@@ -45,14 +47,21 @@ def replay(evaluated, monkeypatch) -> list[tuple]:
     """Replace run_episode by a replay of the stored episode and count the calls (a run is then instant)."""
     out, frame = evaluated
     series = runner.load_series(out, frame["hash"].iloc[0])
+    stored = json.loads(episode_json_path(out, frame["hash"].iloc[0]).read_text())["metrics"]
+    scores = {name: value for name, value in stored.items() if name.startswith(("score", "metric_"))}
     calls = []
 
     def fake_run_episode(env_id, policy, seed, **env_kwargs):
         calls.append((env_id, seed, env_kwargs))
-        return episodes.record_from_series(series, "active", episode_steps("abduction"), None), series
+        return episodes.record_from_series(series, "active", episode_steps("abduction"), None), series, scores
 
     monkeypatch.setattr(episodes, "run_episode", fake_run_episode)
     return calls
+
+
+def _key(config: runner.EpisodeConfig) -> str:
+    """The episode's key: its config and the files it reads (engine/keys.py)."""
+    return keys.episode_key(config, keys.files_digest(keys.episode_files(config.env_id, config.policy)))
 
 
 def _only_key(frame: pd.DataFrame) -> str:
@@ -69,21 +78,26 @@ def test_evaluate_writes_one_tidy_row_with_config_and_metrics_of_the_stored_seri
            ("fuzzy", "BilateralActiveAbduction-v0", "active", "abduction", "S1")
     assert (row["stage"], row["master"], row["seed"]) == (6, "ur10", 0)  # active protocol: stage 6 (000 Table 2)
     config = runner.episode_configs("fuzzy", TINY)[0]
-    assert row["hash"] == runner.episode_key(config, runner.configs_digest())
+    assert row["hash"] == _key(config)
     series = runner.load_series(out, row["hash"])
     assert set(series) == set(episodes.SERIES_KEYS)
     assert len(series["t"]) == row["n_steps"]
     assert series["action"].shape == (row["n_steps"], 12)
-    # The stored metrics are metrics.episode_metrics of the stored series, not a recomputation.
+    # The stored measures are metrics.episode_metrics of the stored series, not a recomputation.
     record = episodes.record_from_series(series, "active", episode_steps("abduction"), row["safety_stop_reason"]
                                          if row["safety_stops"] else None)
     recomputed = episode_metrics(record)
-    for name in ("master_rms_mm", "ms_max_mm", "deviation_rms_mm", "intention_slave_rms_mm", "score"):
-        assert row[name] == pytest.approx(recomputed[name], rel=1e-12)
-    # The episode's rewards per term sum to its score's terms (metrics.py: the reward is the score's
-    # per-step split), the smoothness term included (the env pads its DT history as desired_jerk does).
+    for name in ("master_rms_mm", "ms_max_mm", "deviation_rms_mm", "intention_slave_rms_mm"):
+        assert row[name] == recomputed[name]
+    # The score is the env's rewards summed (the one metric path), and the series' recomputation
+    # (series_score, the smoothness term included: the env pads its DT history as desired_jerk does)
+    # agrees with it term by term within rounding.
+    assert row["score"] == pytest.approx(series["reward"].sum(), abs=1e-12)
+    from_series = series_score(record, score_config_of(row["env_id"]))
+    for name in ("score", *(f"score_{term}" for term in TERMS), "metric_intention_mm", "metric_jerk_m_s3"):
+        assert row[name] == pytest.approx(from_series[name], abs=1e-12)
     for term in TERMS:
-        assert series[f"reward_{term}"].sum() == pytest.approx(row[f"score_{term}"], abs=1e-12)
+        assert row[f"score_{term}"] == series[f"reward_{term}"].sum()
 
 
 def test_csv_and_parquet_hold_the_same_rows(evaluated):
@@ -97,7 +111,7 @@ def test_csv_and_parquet_hold_the_same_rows(evaluated):
 
 
 def test_passive_episode_series_intended_is_the_reference_and_rewards_sum():
-    record, series = episodes.run_episode("BilateralPassiveAbduction-v0", load_policy("fixed"), seed=0,
+    record, series, _ = episodes.run_episode("BilateralPassiveAbduction-v0", load_policy("fixed"), seed=0,
                                           subject="S1")
     assert record["protocol"] == "passive"
     np.testing.assert_allclose(record["intended"][:, 0], record["reference"], rtol=0, atol=1e-12)
@@ -122,8 +136,8 @@ def test_two_workers_give_the_same_result_as_one(evaluated, tmp_path):
 # ------------------------------------------------------------------------------- resuming
 
 def test_rerun_skips_done_episodes(results_copy, replay):
-    key = runner.episode_key(runner.episode_configs("fuzzy", TINY)[0], runner.configs_digest())
-    json_path = runner.episode_json_path(results_copy, key)
+    key = _key(runner.episode_configs("fuzzy", TINY)[0])
+    json_path = episode_json_path(results_copy, key)
     mtime = json_path.stat().st_mtime_ns
     frame = runner.evaluate("fuzzy", TINY, results_copy, workers=1, progress=False)
     assert replay == []
@@ -132,14 +146,14 @@ def test_rerun_skips_done_episodes(results_copy, replay):
 
 
 def _truncate_json(out: Path, key: str) -> None:
-    path = runner.episode_json_path(out, key)
+    path = episode_json_path(out, key)
     path.write_bytes(path.read_bytes()[:100])
 
 
 def _wrong_hash(out: Path, key: str) -> None:
-    path = runner.episode_json_path(out, key)
+    path = episode_json_path(out, key)
     document = json.loads(path.read_text())
-    document["hash"] = "0" * runner.KEY_LENGTH
+    document["hash"] = "0" * keys.KEY_LENGTH
     path.write_text(json.dumps(document))
 
 
@@ -155,7 +169,7 @@ def _truncate_series(out: Path, key: str) -> None:
 @pytest.mark.parametrize("corrupt", [_truncate_json, _wrong_hash, _remove_series, _truncate_series])
 def test_corrupt_or_partial_result_is_detected_and_redone(results_copy, replay, corrupt, capsys):
     config = runner.episode_configs("fuzzy", TINY)[0]
-    key = runner.episode_key(config, runner.configs_digest())
+    key = _key(config)
     corrupt(results_copy, key)
     assert runner.read_stored_episode(results_copy, key, config)[0] is None
     frame = runner.evaluate("fuzzy", TINY, results_copy, workers=1, progress=False)
@@ -166,22 +180,10 @@ def test_corrupt_or_partial_result_is_detected_and_redone(results_copy, replay, 
     assert _only_key(frame) == key
 
 
-def test_a_changed_config_file_changes_every_key(tmp_path):
-    shutil.copytree(runner.CONFIG_DIR, tmp_path / "configs")
-    config = runner.episode_configs("fuzzy", TINY)[0]
-    before = runner.configs_digest(tmp_path / "configs")
-    with (tmp_path / "configs" / "fuzzy.yaml").open("a") as f:
-        f.write("\n# edited\n")
-    after = runner.configs_digest(tmp_path / "configs")
-    assert runner.episode_key(config, before) != runner.episode_key(config, after)
-
-
 def test_keys_differ_for_every_config_field():
-    digest = runner.configs_digest()
     design = runner.Design(subjects=("S1", "S2"), protocols=("active", "passive"), exercises=("abduction",),
                            seeds=(0, 1))
-    keys = {runner.episode_key(c, digest) for c in runner.episode_configs("fuzzy", design)}
-    assert len(keys) == 8
+    assert len({_key(c) for c in runner.episode_configs("fuzzy", design)}) == 8
 
 
 # ------------------------------------------------------------------------------- atomic writes
@@ -204,8 +206,8 @@ def test_failing_serialiser_leaves_no_result_file(tmp_path):
     config = runner.episode_configs("fuzzy", TINY)[0]
     series = {"t": np.arange(3.0)}
     with pytest.raises(TypeError, match="not JSON serialisable"):
-        runner.store_files(tmp_path, runner.episode_files("abc", config, {"bad": object()}, series, wall_s=1.0))
-    assert not runner.episode_json_path(tmp_path, "abc").exists()
+        store_files(tmp_path, runner.evaluation_files("abc", config, {"bad": object()}, series, wall_s=1.0))
+    assert not episode_json_path(tmp_path, "abc").exists()
     assert runner.read_stored_episode(tmp_path, "abc", config) == (None, "not run")
 
 

@@ -3,7 +3,7 @@
 import gymnasium as gym
 import numpy as np
 import pytest
-from reference_models import shoulder_angles
+from crosscheck_models import shoulder_angles
 
 from bilateral_env import layout
 from bilateral_env.arm import angles_to_posture

@@ -16,6 +16,7 @@ import pytest
 from benchmarks import benchmark as bench
 from benchmarks import runner
 from engine import scaleout
+from engine.experiment import episode_json_path, run_stored
 
 pytestmark = pytest.mark.xdist_group("ray")
 
@@ -52,7 +53,7 @@ def test_ray_episodes_equal_the_process_pools(pool_and_ray):
 def test_interrupted_ray_run_reruns_only_what_is_missing(pool_and_ray):
     (_, pool), (ray_dir, _) = pool_and_ray
     lost = pool["hash"].iloc[1]
-    runner.episode_json_path(ray_dir, lost).unlink()       # as if interrupted before its done-mark
+    episode_json_path(ray_dir, lost).unlink()       # as if interrupted before its done-mark
     again = runner.evaluate("fuzzy", TWO_EPISODES, ray_dir, workers=2, progress=False, ray="local")
     assert (again.attrs["episodes_run"], again.attrs["episodes_reused"]) == (1, 1)
     assert again.drop(columns=MEASURED_ONLY).equals(pool.drop(columns=MEASURED_ONLY))
@@ -69,7 +70,8 @@ def test_ray_benchmark_equals_the_process_pools(tmp_path, local_ray, frozen_conf
 def test_a_failing_task_raises_in_the_driver_and_stores_nothing(tmp_path, local_ray, frozen_configs_digest):
     config = dataclasses.replace(runner.episode_configs("fuzzy", TWO_EPISODES)[0], env_id="BilateralNoSuch-v0")
     with pytest.raises(Exception, match="BilateralNoSuch"):
-        runner.run_all(tmp_path, {"k": config}, workers=2, total=1, progress=False, ray="local")
+        run_stored(tmp_path, {"k": config}, runner.run_episode_files, workers=2, total=1, progress=False, ray="local",
+                   read=runner.read_stored_episode)
     assert not (tmp_path / "episodes").exists()
 
 

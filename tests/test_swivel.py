@@ -24,7 +24,7 @@ from benchmarks.reports.swivel_predictors import (
 )
 from bilateral_env.anthropometry import SubjectsConfig, arm_geometry
 from bilateral_env.arm import angles_to_posture
-from bilateral_env.patient import swivel_angle as patient_swivel_angle
+from bilateral_env.patient import shoulder_hand_swivel
 from bilateral_env.swivel import elbow_from_swivel, shoulder_wrist_swivel, swivel_frame, transmitted_swivel, wrap
 
 ARM = arm_geometry(SubjectsConfig.load().get("S3"))
@@ -93,17 +93,17 @@ def test_reference_vector_is_projected_on_the_plane_normal_to_the_axis():
 
 
 def test_swivel_is_the_patient_models_angle_about_the_axis_it_is_given():
-    """patient.swivel_angle (compiled) measures about the shoulder-hand axis; given the wrist for the
+    """patient.shoulder_hand_swivel (compiled) measures about the shoulder-hand axis; given the wrist for the
     hand it is 002's angle. About the hand the angle differs when the hand is off the shoulder-wrist line."""
     rng = np.random.default_rng(3)
     axis = np.empty(3)
     for wrist in _reachable_wrists(rng, 20):
         elbow = elbow_from_swivel(SHOULDER, wrist, rng.uniform(-np.pi, np.pi), L1, L2)
         about_wrist = shoulder_wrist_swivel(SHOULDER, elbow, wrist)
-        assert abs(patient_swivel_angle(SHOULDER, elbow, wrist, axis) - about_wrist) < 1e-12
+        assert abs(shoulder_hand_swivel(SHOULDER, elbow, wrist, axis) - about_wrist) < 1e-12
         hand = wrist + 0.07 * (wrist - elbow) / L2          # the grip, beyond the wrist along the forearm
         about_hand = shoulder_wrist_swivel(SHOULDER, elbow, hand)   # the same formula, the hand for the wrist
-        assert abs(patient_swivel_angle(SHOULDER, elbow, hand, axis) - about_hand) < 1e-12
+        assert abs(shoulder_hand_swivel(SHOULDER, elbow, hand, axis) - about_hand) < 1e-12
         assert abs(about_hand - about_wrist) > 1e-6
 
 

@@ -10,7 +10,7 @@ import pytest
 
 from benchmarks import episodes
 from bilateral_env.intention import REST
-from bilateral_env.metrics import episode_metrics
+from bilateral_env.metrics import series_score
 from bilateral_env.training_modes import TrainingSetup, handle_weights, session_factor
 from controllers.baselines import FuzzyGainScheduler
 
@@ -97,11 +97,12 @@ def test_bilateral_slave_follows_both_arms_motion(make_env):
 
 
 def test_unilateral_rewards_sum_to_the_score_of_the_affected_hand():
-    record, series = episodes.run_episode("BilateralActive-v1", FuzzyGainScheduler(), 1, mode="unilateral",
-                                          stage=6)
-    metrics = episode_metrics(record)
+    record, series, scores = episodes.run_episode("BilateralActive-v1", FuzzyGainScheduler(), 1, mode="unilateral",
+                                                  stage=6)
+    metrics = series_score(record)
     assert metrics["score"] == pytest.approx(float(np.sum(series["reward"])), rel=1e-9, abs=1e-12)
-    bilateral_view = episode_metrics(record | {"mode": "bilateral"})   # the resting hand's errors would count
+    assert scores["score"] == pytest.approx(metrics["score"], rel=1e-9, abs=1e-12)
+    bilateral_view = series_score(record | {"mode": "bilateral"})   # the resting hand's errors would count
     assert bilateral_view["metric_intention_mm"] < metrics["metric_intention_mm"]
 
 

@@ -1,6 +1,6 @@
 """``bilateral-bench swivel-report``: 002's swivel-angle predictors against the simulated patient's arm.
 
-    bilateral-bench swivel-report --out docs/results/swivel [--quick] [--workers 2]
+    bilateral-bench swivel-report --out docs/results/swivel [--quick] [--workers 2] [--ray [ADDRESS]]
 
 Each episode of the design (env ids x subjects, one seed, the fuzzy baseline) records the shoulder,
 elbow and wrist centres of both arms at every control step; the affected arm's measured swivel (002
@@ -22,11 +22,14 @@ import csv
 import io
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
+
+from engine.scaleout import add_ray_argument
+from engine.stats import median_iqr
+from engine.workers import run_jobs
 
 DESIGN_ENVS = ("BilateralPassive-v1", "BilateralActive-v1", "BilateralSelfMimic-v1", "BilateralSelfCooperative-v1")
 DESIGN_SUBJECTS = tuple(f"S{i}" for i in range(1, 11))
@@ -186,19 +189,14 @@ def mirrored_envs(env_ids: tuple[str, ...]) -> tuple[str, ...]:
 
 
 def run_design(env_ids: tuple[str, ...], subjects: tuple[str, ...], seed: int, max_steps: int | None,
-               workers: int) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+               workers: int, ray: str | None = None) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """The predictors' rows for every episode of the design, and the tone target's rows (start and
-    transmitted) for the mirrored envs and the first TONE_SUBJECTS subjects."""
+    transmitted) for the mirrored envs and the first TONE_SUBJECTS subjects; on ``workers`` processes or
+    Ray (engine/workers.py)."""
     jobs = [("predict", env_id, subject, seed, max_steps) for env_id in env_ids for subject in subjects]
     jobs += [(target, env_id, subject, seed, max_steps) for env_id in mirrored_envs(env_ids)
              for subject in subjects[:TONE_SUBJECTS] for target in ("start", "transmitted")]
-    if workers <= 1 or len(jobs) == 1:
-        results = [_episode_job(job) for job in jobs]
-    else:
-        import multiprocessing
-
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            results = list(pool.map(_episode_job, jobs))
+    results = run_jobs(_episode_job, [(job,) for job in jobs], workers, ray)
     rows = [row for rows in results for row in rows]
     return [r for r in rows if "predictor" in r], [r for r in rows if "swivel_target" in r]
 
@@ -220,10 +218,10 @@ def summary(rows: list[dict[str, Any]], where=lambda row: True) -> dict[str, dic
         chosen = [r for r in rows if r["predictor"] == name and where(r)]
         if not chosen:
             continue
-        mean = np.array([r["mean_abs_error_deg"] for r in chosen])
-        sd = np.array([r["sd_abs_error_deg"] for r in chosen])
-        out[name] = {"n": len(chosen), "mean_median": float(np.median(mean)), "mean_q": np.percentile(mean, [25, 75]),
-                     "sd_median": float(np.median(sd)), "sd_q": np.percentile(sd, [25, 75])}
+        mean_median, mean_q = median_iqr([r["mean_abs_error_deg"] for r in chosen])
+        sd_median, sd_q = median_iqr([r["sd_abs_error_deg"] for r in chosen])
+        out[name] = {"n": len(chosen), "mean_median": mean_median, "mean_q": mean_q, "sd_median": sd_median,
+                     "sd_q": sd_q}
     return out
 
 
@@ -383,6 +381,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
     parser.add_argument("--max-steps", type=int, default=None, help="stop each episode after N steps")
     parser.add_argument("--workers", type=int, default=2, help="processes (default: 2)")
+    add_ray_argument(parser)
 
 
 def _command(args: argparse.Namespace) -> str:
@@ -410,7 +409,7 @@ def main(args: argparse.Namespace) -> int:
         print(f"bilateral-bench swivel-report: --max-steps must be at least 2, got {max_steps}", file=sys.stderr)
         return 2
     start = time.perf_counter()
-    rows, tone_rows = run_design(envs, subjects, args.seed, max_steps, args.workers)
+    rows, tone_rows = run_design(envs, subjects, args.seed, max_steps, args.workers, args.ray)
     seconds = time.perf_counter() - start
     command = _command(args)
     out = Path(args.out)

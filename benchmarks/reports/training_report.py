@@ -15,8 +15,8 @@ the same way in either mode):
 Per episode, of the affected (paretic) arm, as 002 compares only the paretic arms: range of motion of
 each joint (deg, max - min), peak hand speed (m/s), 002 eq. 63 intensity (velocity, deg/s) and eq. 62
 joint proportions, and safety stops (not the score: unilateral training scores the affected hand only,
-so the two modes' scores are not like for like). The episodes go through the evaluation runner's
-machinery (resumable per-episode files, process pool or Ray); written under ``--out``: ``episodes/``,
+so the two modes' scores are not like for like). A thin command over the experiment engine
+(engine/experiment.py: resumable per-episode files, process pool or Ray); written under ``--out``: ``episodes/``,
 ``modes.csv``, ``programme.csv``, ``report.md`` and ``figures/*.png``, each atomically.
 """
 
@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import io
-import json
 import sys
 import time
 from dataclasses import dataclass
@@ -36,7 +35,9 @@ from benchmarks import episodes, runner
 from bilateral_env.scene import ARM_JOINTS
 from bilateral_env.training_modes import MODES, N_SESSIONS, TrainingSetup
 from engine.atomic import atomic_write_bytes, check_output_dir
+from engine.experiment import Experiment, cached_policy, document_bytes, field_reader, run_experiment
 from engine.scaleout import add_ray_argument
+from engine.stats import mean_sd, paired_test
 
 ENV_ID = "BilateralActive-v1"
 POLICY = "fuzzy"
@@ -56,7 +57,7 @@ MEASURES = {  # column -> what it is (the affected arm)
 
 @dataclass(frozen=True)
 class ModeEpisode:
-    """Everything that determines one episode's result (configs/ enters its key separately)."""
+    """Everything that determines one episode's result (the files it reads enter its key separately)."""
 
     design: str              # "modes" or "programme"
     env_id: str
@@ -81,45 +82,24 @@ def design_episodes(quick: bool, subject: str = PROGRAMME_SUBJECT,
 def run_episode_files(key: str, config: ModeEpisode) -> dict[str, bytes]:
     """Run one episode under fuzzy; its result file. Top-level, for pool workers and Ray tasks."""
     from bilateral_env.metrics import episode_metrics
-    from bilateral_env.score import score_config_of
 
     start = time.perf_counter()
     kwargs = {"subject": config.subject, "stage": config.stage, "mode": config.mode}
     if config.session is not None:
         kwargs["session"] = config.session
-    record, _ = episodes.run_episode(config.env_id, runner.cached_policy(config.policy, ""), config.seed, **kwargs)
-    metrics = episode_metrics(record, score_config_of(config.env_id))
-    document = {"hash": key, "config": dataclasses.asdict(config), "metrics": metrics,
-                "wall_s": time.perf_counter() - start}
-    return {f"episodes/{key}.json": json.dumps(document, default=runner._json_default).encode()}
+    record, _, scores = episodes.run_episode(config.env_id, cached_policy(config.policy, ""), config.seed, **kwargs)
+    return {f"episodes/{key}.json": document_bytes(key, config, metrics=episode_metrics(record) | scores,
+                                                   wall_s=time.perf_counter() - start)}
 
 
-def read_result(out_dir: Path, key: str, config: ModeEpisode) -> tuple[dict[str, Any] | None, str]:
-    return runner.read_keyed_result(runner.episode_json_path(out_dir, key), key, config, "metrics")
+def episode_row(key: str, config: ModeEpisode, document: dict[str, Any]) -> dict[str, Any]:
+    """The frame's row: the episode's design, its programme's coupling and support, its metrics."""
+    setup = TrainingSetup.validated(config.mode, None, None, config.session, has_reference=True)
+    return {**dataclasses.asdict(config), "hash": key, "coupling": setup.coupling,
+            "gravity_support": setup.gravity_support, **document["metrics"]}
 
 
-def run(out_dir: Path, quick: bool, workers: int, progress: bool, ray: str | None,
-        subject: str = PROGRAMME_SUBJECT, stage: int = PROGRAMME_STAGE):
-    """Run (or reuse) every episode; the tidy frame (one row per episode: config, then metrics), with
-    ``attrs`` episodes_run and episodes_reused."""
-    import pandas as pd
-
-    digest = runner.configs_digest()
-    keyed = {runner.episode_key(c, digest): c for c in design_episodes(quick, subject, stage)}
-    todo = runner.episodes_to_run(out_dir, keyed, read=read_result)
-    runner.run_all(out_dir, todo, workers, total=len(keyed), progress=progress, job=run_episode_files, ray=ray,
-                   read=read_result)
-    rows = []
-    for key, config in keyed.items():
-        document, problem = read_result(out_dir, key, config)
-        if document is None:
-            raise RuntimeError(f"episode {key} ({config}) has no valid result after the run: {problem}")
-        setup = TrainingSetup.validated(config.mode, None, None, config.session, has_reference=True)
-        rows.append({**dataclasses.asdict(config), "hash": key, "coupling": setup.coupling,
-                     "gravity_support": setup.gravity_support, **document["metrics"]})
-    frame = pd.DataFrame(rows)
-    frame.attrs.update(episodes_run=len(todo), episodes_reused=len(keyed) - len(todo))
-    return frame
+TRAINING_MODES = Experiment(run_episode_files, field_reader("metrics"), episode_row)
 
 
 # ------------------------------------------------------------------------------------- the report
@@ -133,15 +113,12 @@ def subject_list(frame) -> str:
 
 def modes_table(modes) -> list[dict[str, Any]]:
     """Per measure: mean and SD per mode over subjects, and the paired bilateral - unilateral test."""
-    from benchmarks.compare import paired_test
-
     wide = modes.pivot(index="subject", columns="mode")
     table = []
     for column, label in MEASURES.items():
         bilateral, unilateral = wide[(column, "bilateral")], wide[(column, "unilateral")]
         test = paired_test(bilateral.to_numpy(), unilateral.to_numpy())
-        table.append({"measure": label, "bilateral": (bilateral.mean(), bilateral.std(ddof=1)),
-                      "unilateral": (unilateral.mean(), unilateral.std(ddof=1)),
+        table.append({"measure": label, "bilateral": mean_sd(bilateral), "unilateral": mean_sd(unilateral),
                       "difference": test.mean_difference, "wilcoxon_p": test.wilcoxon_p, "n": test.n_pairs})
     return table
 
@@ -275,7 +252,7 @@ def training_modes(out_dir: str | Path, quick: bool = False, workers: int = 2, p
     start = time.perf_counter()
     out_dir = Path(out_dir)
     runner.validate_design(runner.Design(subjects=(subject,), stage=stage))
-    frame = run(out_dir, quick, workers, progress, ray, subject, stage)
+    frame = run_experiment(TRAINING_MODES, design_episodes(quick, subject, stage), out_dir, workers, progress, ray)
     return write_outputs(frame, out_dir, time.perf_counter() - start, quick)
 
 

@@ -1,4 +1,4 @@
-"""Readable NumPy references of the compiled models, for the tests to hold them to (vectorised, plain)."""
+"""Readable NumPy cross-check models of the compiled ones, for the tests to hold them to (vectorised, plain)."""
 
 from __future__ import annotations
 
