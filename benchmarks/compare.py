@@ -9,15 +9,15 @@ agent (its run directory's ``model.zip``) on its own family only (the family who
 agent's ``config.json`` env_ids, bilateral_env.PAPER_FAMILIES). The design: held-out subjects S8-S10 x the
 family's protocols and exercises x seeds 0-4, each protocol at its own Brunnstrom stage (000 Table 2).
 
-Statistics (engine/stats.py, every report's). Episodes of a policy and of fuzzy are paired by
-(subject, protocol, exercise, stage, master, seed): the same patient, exercise and noise seed. Per metric the difference policy - fuzzy of each pair
-enters the Wilcoxon signed-rank test (scipy.stats.wilcoxon, two-sided; it decides the verdict) and the
-paired t-test (reported beside it). Pairs with a NaN (no deviation D in the self protocols) are left
-out. SDs are sample SDs (ddof = 1). A learned agent "beats fuzzy" in a family when its mean composite
-score is higher and the Wilcoxon p is below ALPHA; nothing is tuned toward that outcome. Below
-MIN_PAIRS pairs there is no verdict (and no "better"/"worse" in the tables): the smallest two-sided
-p of the exact signed-rank test on n pairs is 2 / 2^n, which is 0.0625 at n = 5, so below 6 pairs the
-test cannot reach p < 0.05 whatever the data.
+Statistics (engine/stats.py, every report's). Episodes of a policy and of fuzzy are paired by (subject,
+protocol, exercise, stage, master, seed): the same patient, exercise and noise seed. Per metric the
+difference policy - fuzzy of each pair enters the Wilcoxon signed-rank test (scipy.stats.wilcoxon,
+two-sided; it decides the verdict) and the paired t-test (reported beside it). Pairs with a NaN (no deviation
+D in the self protocols) are left out. SDs are sample SDs (ddof = 1). A learned agent "beats fuzzy" in a
+family when its mean composite score is higher and the Wilcoxon p is below ALPHA; nothing is tuned toward
+that outcome. Below MIN_PAIRS pairs there is no verdict (and no "better"/"worse" in the tables): the
+smallest two-sided p of the exact signed-rank test on n pairs is 2 / 2^n, which is 0.0625 at n = 5, so
+below 6 pairs the test cannot reach p < 0.05 whatever the data.
 
 Writes under ``--out``: ``episodes/<policy>/`` (the runner's resumable per-episode results),
 ``results.csv`` (all episodes, with ``label`` and ``family`` columns), ``stats.csv`` (the paired tests),
