@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import json
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +29,8 @@ from bilateral_env import PATIENT_FAMILIES
 from bilateral_env.config import UserError
 from bilateral_env.layout import ROLES
 from engine.atomic import atomic_write_bytes
+from engine.stats import bootstrap_ci
+from engine.workers import Workers
 
 AXES = ("x", "y", "z")
 GAIN_COMPONENTS = {"damping": "U_B", "stiffness": "U_K"}
@@ -95,11 +96,11 @@ def family_rows(frame, family: str):
     return fixed, normaliser
 
 
-def check_family(pool: ProcessPoolExecutor, family: str, patient: str, frame, out: Path, delta: float,
+def check_family(pool: Workers, family: str, patient: str, frame, out: Path, delta: float,
                  references: Path | None = None, max_steps: int | None = None, log=print) -> dict:
     """The family's probes (resumed from ``out``), their paired normalised differences to best_fixed
     (``references``: the references_v2.yaml whose best_fixed the benchmark ran; default the package's)."""
-    from benchmarks.benchmark import PAIR_COLUMNS, bootstrap_ci
+    from benchmarks.benchmark import PAIR_COLUMNS
     from controllers.references import SpasticReferencesConfig, make_spastic_reference
 
     fixed, normaliser = family_rows(frame, family)
@@ -115,7 +116,7 @@ def check_family(pool: ProcessPoolExecutor, family: str, patient: str, frame, ou
         else:
             jobs = [(tuple(map(float, action)), env_id, subject, int(stage), int(seed), max_steps)
                     for env_id, subject, stage, seed in episodes]
-            raws = np.array(list(pool.map(probe_score, jobs, chunksize=1)))
+            raws = np.array(pool.map(probe_score, [(job,) for job in jobs]))
             atomic_write_bytes(path, json.dumps({"action": action.tolist(), "episodes": [list(map(str, e)) for e in
                                                                                           episodes],
                                                  "raw": raws.tolist()}).encode())
@@ -171,7 +172,7 @@ def main(args: argparse.Namespace) -> int:
     unknown = sorted(set(families) - set(PATIENT_FAMILIES[args.patient]))
     if unknown:
         raise UserError(f"unknown families {unknown}; valid: {sorted(PATIENT_FAMILIES[args.patient])}")
-    with ProcessPoolExecutor(args.workers) as pool:
+    with Workers(args.workers) as pool:
         checks = {f: check_family(pool, f, args.patient, frame, args.out, args.delta, args.references)
                   for f in families}
     atomic_write_bytes(args.out / "summary.json", json.dumps(checks, indent=1).encode())

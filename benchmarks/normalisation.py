@@ -89,9 +89,10 @@ def score_policy(policy, family: str, design: Any = None, references: Mapping[st
                  ) -> tuple[float, tuple[float, float], list[float]]:
     """A policy object (``predict(obs, deterministic=True)``) on the benchmark design's episodes of
     ``family`` (benchmark.family_episodes; default the full design): its mean normalised score, the
-    95 % bootstrap CI of the mean (benchmark.bootstrap_ci) and the episodes' raw scores."""
-    from benchmarks.benchmark import FULL, bootstrap_ci, family_episodes
+    95 % bootstrap CI of the mean (engine.stats.bootstrap_ci) and the episodes' raw scores."""
+    from benchmarks.benchmark import FULL, family_episodes
     from engine.rollout import rollout_by_id
+    from engine.stats import bootstrap_ci
 
     entry = recorded_reference_scores(family, references)   # refused before any episode runs
     raws = [float(rollout_by_id(e.env_id, policy, e.seed, max_steps=e.max_steps, subject=e.subject,

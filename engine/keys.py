@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import importlib.util
 import json
 from collections.abc import Iterable
 from pathlib import Path
@@ -50,10 +51,7 @@ def file_sha256(path: Path) -> str:
 def files_digest(paths: Iterable[Path]) -> str:
     """sha256 over the names and bytes of the files (names relative to the package's configs/ where
     they are in it), so that a changed byte or another file changes it."""
-    h = hashlib.sha256()
-    for path in sorted(Path(p) for p in paths):
-        h.update(_file_name(path).encode() + b"\0" + path.read_bytes() + b"\0")
-    return h.hexdigest()
+    return _named_digest({_file_name(Path(p)): Path(p) for p in paths})
 
 
 def _file_name(path: Path) -> str:
@@ -61,12 +59,32 @@ def _file_name(path: Path) -> str:
 
 
 def folder_digest(config_dir: Path = CONFIG_DIR) -> str:
-    """The digest of every file under ``config_dir`` (the key of the stores before episode_files)."""
-    return files_digest(path for path in config_dir.rglob("*") if path.is_file())
+    """The digest of every file under ``config_dir``, named relative to it."""
+    return _named_digest({path.relative_to(config_dir).as_posix(): path
+                          for path in config_dir.rglob("*") if path.is_file()})
+
+
+def legacy_folder_digest() -> str:
+    """The digest the stores before :func:`episode_files` keyed every episode with: every file under the
+    package's configs/ as it was laid out then, the agents' YAML inside it (configs/agents/, since moved
+    to agents/configs/, the agents' layer; located, not imported: engine sits below agents)."""
+    files = {path.relative_to(CONFIG_DIR).as_posix(): path for path in CONFIG_DIR.rglob("*") if path.is_file()}
+    agents = importlib.util.find_spec("agents")
+    moved = Path(agents.origin).parent / "configs" if agents is not None and agents.origin else None
+    if moved is not None and moved.is_dir():
+        files |= {f"agents/{path.relative_to(moved).as_posix()}": path for path in moved.rglob("*") if path.is_file()}
+    return _named_digest(files)
+
+
+def _named_digest(files: dict[str, Path]) -> str:
+    h = hashlib.sha256()
+    for name in sorted(files):
+        h.update(name.encode() + b"\0" + files[name].read_bytes() + b"\0")
+    return h.hexdigest()
 
 
 def legacy_key(config: Any, digest_of_folder: str) -> str:
-    """The key an episode had when every config file entered it (:func:`folder_digest`)."""
+    """The key an episode had when every config file entered it (:func:`legacy_folder_digest`)."""
     return episode_key(config, digest_of_folder)
 
 
@@ -85,7 +103,7 @@ class Digests:
 
     def folder(self) -> str:
         if self._folder is None:
-            self._folder = folder_digest()
+            self._folder = legacy_folder_digest()
         return self._folder
 
     def changed(self) -> list[Path]:

@@ -3,8 +3,6 @@ family's check gives each probe's paired normalised difference to best_fixed, re
 
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor
-
 import numpy as np
 import pandas as pd
 import pytest
@@ -12,6 +10,7 @@ import yaml
 
 from benchmarks.best_fixed_check import check_family, probe_actions, probe_score
 from bilateral_env.layout import gains_from_action
+from engine.workers import Workers
 
 
 @pytest.mark.parametrize(("base", "gains", "expected"), [(0.0, ("damping", "stiffness"), 24), (0.0, ("damping",), 12),
@@ -46,7 +45,7 @@ def test_a_check_gives_the_paired_normalised_difference_and_resumes_from_its_fil
     rows += [{"family": "self", "policy": p, "env_id": e[0], "subject": e[1], "stage": e[2], "seed": e[3], "raw": raw}
              for p, raw in (("limp", -2.0), ("stiff", -3.0), ("oracle", 0.0)) for e in episodes]
     frame = pd.DataFrame(rows)
-    with ProcessPoolExecutor(2) as pool:
+    with Workers(2) as pool:
         check = check_family(pool, "self", "v2", frame, tmp_path / "out", 0.5, references, max_steps=15,
                              log=lambda s: None)
     assert len(check["probes"]) == 12

@@ -82,13 +82,23 @@ def test_workers_map_in_the_jobs_order_in_process_and_in_a_pool():
 def test_a_store_under_the_old_keys_is_read_not_rerun(tmp_path):
     """A store written when every config file entered every key: its episodes keep their keys while no
     config file changed (what those keys hashed), so an old results folder regenerates without a rerun."""
-    digest = keys.folder_digest()
+    digest = keys.legacy_folder_digest()
     for config in TOY_DESIGN:
         experiment.store_files(tmp_path, toy_job(keys.legacy_key(config, digest), config))
     never = dataclasses.replace(TOY, job=interrupting(after=0))
     frame = experiment.run_experiment(never, TOY_DESIGN, tmp_path, workers=1, progress=False)
     assert frame.attrs["episodes_run"] == 0
     assert frame["hash"].tolist() == [keys.legacy_key(c, digest) for c in TOY_DESIGN]
+
+
+def test_the_old_keys_digest_is_the_old_configs_folders(tmp_path):
+    """The folder as it was before the agents' YAML moved to agents/configs/: the old keys' digest."""
+    from agents.config import AGENT_CONFIG_DIR
+
+    old = tmp_path / "configs"
+    shutil.copytree(bilateral_env.config.CONFIG_DIR, old)
+    shutil.copytree(AGENT_CONFIG_DIR, old / "agents")
+    assert keys.legacy_folder_digest() == keys.folder_digest(old) != keys.folder_digest()
 
 
 # ------------------------------------------------------------------------------------- keys

@@ -133,10 +133,10 @@ def test_the_v2_families_alternate_their_two_exercises_evenly():
 
 
 def test_a_checkpoint_of_another_start_or_population_is_refused(tmp_path):
-    from concurrent.futures import ProcessPoolExecutor
+    from engine.workers import Workers
 
     episodes = [ss.TrainingEpisode("BilateralSelfMimic-v2", "S1", 7, 1000)]
-    with ProcessPoolExecutor(1) as pool:
+    with Workers(1) as pool:
         ss.run_cma(pool, "self", "best_fixed", np.zeros(4), ss.Budget(popsize=2, generations=1), tmp_path,
                    lambda _: None, episodes)
         with pytest.raises(ValueError, match="popsize"):

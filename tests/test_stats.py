@@ -113,13 +113,13 @@ def test_noise_without_an_effect_is_not_significant_and_nan_pairs_are_left_out()
 
 
 def test_paired_test_matches_scipy_on_uneven_differences():
-    from scipy import stats
+    import scipy.stats
 
     rng = np.random.default_rng(2)
     reference = rng.normal(0.7, 0.05, size=20)
     values = reference + rng.normal(0.01, 0.02, size=20)
     test = stats.paired_test(values, reference)
-    assert test.wilcoxon_p == pytest.approx(stats.wilcoxon(values, reference).pvalue)
-    assert test.ttest_p == pytest.approx(stats.ttest_rel(values, reference).pvalue)
+    assert test.wilcoxon_p == pytest.approx(scipy.stats.wilcoxon(values, reference).pvalue)
+    assert test.ttest_p == pytest.approx(scipy.stats.ttest_rel(values, reference).pvalue)
 
 
