@@ -59,7 +59,7 @@ from bilateral_env.score import SCORE_FILES
 from controllers import registry
 from engine.atomic import atomic_write_bytes, check_output_dir
 from engine.experiment import Experiment, cached_policy, document_bytes, field_reader, run_experiment
-from engine.keys import file_sha256
+from engine.keys import model_sha256
 from engine.policies import BENCHMARK_POLICIES, FAMILY_REFERENCES, load_policy
 from engine.rollout import Rollout, metric_means, rollout_by_id
 from engine.scaleout import add_ray_argument
@@ -449,8 +449,7 @@ def benchmark(policies: Sequence[str] = BENCHMARK_POLICIES, families: Sequence[s
 
 def policy_episodes(spec: str, families: Sequence[str], design: BenchmarkDesign) -> list[BenchmarkEpisode]:
     """One policy's episodes of every family, the model file's digest in each."""
-    sha = file_sha256(Path(spec)) if registry.is_file_spec(spec) else ""
-    return [config for family in families for config in family_episodes(spec, family, design, sha)]
+    return [config for family in families for config in family_episodes(spec, family, design, model_sha256(spec))]
 
 
 def _write_outputs(frame, design: BenchmarkDesign, out_dir: Path, wall_s: float, episodes_run: int,

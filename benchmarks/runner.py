@@ -51,7 +51,7 @@ from engine.experiment import (
     read_keyed_result,
     run_experiment,
 )
-from engine.keys import file_sha256
+from engine.keys import file_sha256, model_sha256
 from engine.policies import FAMILY_REFERENCES, load_policy
 from engine.scaleout import add_ray_argument
 
@@ -145,7 +145,7 @@ def _check_members(kind: str, values: Sequence[str], known: Iterable[str], where
 
 def episode_configs(policy_spec: str, design: Design) -> list[EpisodeConfig]:
     """The design's episodes, subject-major; each protocol's default stage unless the design sets one."""
-    digest = file_sha256(Path(policy_spec)) if registry.is_file_spec(policy_spec) else ""
+    digest = model_sha256(policy_spec)
     return [EpisodeConfig(policy_spec, digest, ENV_ID_OF[(protocol, exercise)], protocol, exercise, subject,
                           _stage(design, protocol), design.master, seed)
             for subject in design.subjects for protocol, exercise in design.combos() for seed in design.seeds]

@@ -22,9 +22,10 @@ as in ``benchmark``), the rest nominal; ``nominal`` is the in-range design itsel
 Per shift and policy: the mean score on the fixed scale of ``benchmark`` (benchmarks/normalisation.py:
 0 = the worse constant extreme, 1 = the oracle, both measured on the nominal held-out design) with a
 95 % bootstrap CI, the raw mean, safety stops / episodes with their reasons, and each learned policy's
-paired difference against fuzzy (same env id, subject, stage, seed). Episodes run through the
-benchmark's own episode function and store (resumable, atomic; ``--ray``); a shift's parameters are part
-of each episode's key, so a changed shift never reuses a stale result. Outputs under ``--out``:
+paired difference against fuzzy (same env id, subject, stage, seed; engine/stats.py). A thin command over
+the experiment engine (engine/experiment.py) with the benchmark's own episode function and store
+(resumable, atomic; ``--ray``); a shift's parameters are part of each episode's key, so a changed shift
+never reuses a stale result. Outputs under ``--out``:
 ``episodes/``, ``episodes.csv``, ``summary.json``, ``report.md``.
 """
 
@@ -44,15 +45,17 @@ from typing import Any
 import numpy as np
 
 from benchmarks import benchmark as bench
-from benchmarks import runner
 from benchmarks.normalisation import get_normalized_score
-from benchmarks.runner import BadInputError, file_sha256, policy_name
+from benchmarks.runner import BadInputError
 from bilateral_env.config import UserError
 from controllers import registry
 from engine.atomic import atomic_write_bytes, check_output_dir
+from engine.experiment import run_experiment
+from engine.keys import model_sha256
 from engine.scaleout import add_ray_argument
+from engine.stats import Difference, bootstrap_ci, paired_difference
 
-REFERENCE = "fuzzy"
+AGAINST = "fuzzy"   # what every policy is paired against (not a reference policy of the benchmark)
 DEFAULT_POLICIES = ("fuzzy", "best_fixed")
 DEFAULT_SEEDS = 3
 # The strongest spasticity the configs accept (their bounds), per patient version.
@@ -122,6 +125,15 @@ class ShiftedEpisode(bench.BenchmarkEpisode):
         return kwargs
 
 
+def shifted_row(key: str, config: ShiftedEpisode, document: dict[str, Any]) -> dict[str, Any]:
+    """The benchmark's row of the episode with its shift beside the family."""
+    row = bench.episode_row(key, config, document)
+    return {"family": row.pop("family"), "shift": config.shift, **row}
+
+
+SHIFTED = dataclasses.replace(bench.BENCHMARK, row=shifted_row)
+
+
 def shifted_episodes(spec: str, sha256: str, family: str, design: bench.BenchmarkDesign, shift: Shift
                      ) -> list[ShiftedEpisode]:
     """The benchmark's episodes of ``family`` under ``shift`` (its stages only, where it names some)."""
@@ -157,18 +169,18 @@ def shift_stats(frame, column: str) -> dict[str, dict[str, dict[str, Any]]]:
         for policy, policy_rows in rows.groupby("policy", sort=False):
             values = policy_rows[column].to_numpy(dtype=np.float64)
             reasons = policy_rows.loc[policy_rows["stopped"], "stop_reason"].value_counts().to_dict()
-            stats[shift][policy] = {"mean": float(values.mean()), "ci": list(bench.bootstrap_ci(values)),
+            stats[shift][policy] = {"mean": float(values.mean()), "ci": list(bootstrap_ci(values)),
                                     "raw_mean": float(policy_rows["raw"].mean()),
                                     "stops": int(policy_rows["stopped"].sum()), "episodes": len(policy_rows),
                                     "stop_reasons": {str(k): int(v) for k, v in reasons.items()}}
     return stats
 
 
-def against_reference(frame, column: str) -> dict[str, dict[str, bench.Comparison]]:
+def against_fuzzy(frame, column: str) -> dict[str, dict[str, Difference]]:
     """shift -> policy -> the paired difference policy - fuzzy over the shift's episodes."""
-    return {shift: {policy: bench.paired_difference(rows, policy, REFERENCE, column)
-                    for policy in rows["policy"].unique() if policy != REFERENCE}
-            for shift, rows in frame.groupby("shift", sort=False) if REFERENCE in set(rows["policy"])}
+    return {shift: {policy: paired_difference(rows, policy, AGAINST, column, bench.PAIR_COLUMNS)
+                    for policy in rows["policy"].unique() if policy != AGAINST}
+            for shift, rows in frame.groupby("shift", sort=False) if AGAINST in set(rows["policy"])}
 
 
 # ------------------------------------------------------------------------------------- outputs
@@ -194,12 +206,12 @@ def report_markdown(stats, diffs, family: str, design: bench.BenchmarkDesign, co
         cells = [f"{bench.with_ci(s['mean'], tuple(s['ci']))}, {s['stops']} / {s['episodes']} stops"
                  if (s := by_policy.get(p)) else "n/a" for p in policies]
         lines.append(f"| {shift} | " + " | ".join(cells) + " |")
-    lines += ["", f"## Paired against {REFERENCE} (a - {REFERENCE}, {score}; stops beside {REFERENCE}'s)", "",
+    lines += ["", f"## Paired against {AGAINST} (a - {AGAINST}, {score}; stops beside {AGAINST}'s)", "",
               "| shift | policy | mean [95 % CI] | pairs | stops (policy / fuzzy) | no more stops than fuzzy |",
               "|---|---|---|---|---|---|"]
     for shift, by_policy in diffs.items():
         for policy, c in by_policy.items():
-            mine, ref = stats[shift][policy]["stops"], stats[shift][REFERENCE]["stops"]
+            mine, ref = stats[shift][policy]["stops"], stats[shift][AGAINST]["stops"]
             lines.append(f"| {shift} | {policy} | {bench.with_ci(c.mean, c.ci)} | {c.pairs} | {mine} / {ref} | "
                          f"{'yes' if mine <= ref else 'no'} |")
     reasons = [(shift, p, s["stop_reasons"]) for shift, by_policy in stats.items() for p, s in by_policy.items()
@@ -219,25 +231,17 @@ def run_shifts(policies: Sequence[str], family: str = "active", design: bench.Be
     """Run (or reuse) every policy x shift x episode; write the outputs; return summary.json's document."""
     policies = list(policies)
     bench.validate(policies, [family], design)
-    if REFERENCE not in policies:
-        raise BadInputError(f"the policies must include {REFERENCE!r}: every shift is read beside it")
+    if AGAINST not in policies:
+        raise BadInputError(f"the policies must include {AGAINST!r}: every shift is read beside it")
     out_dir, start = Path(out_dir), time.perf_counter()
-    digest = runner.configs_digest()
-    keyed = {}
-    for spec in policies:
-        sha = file_sha256(Path(spec)) if registry.is_file_spec(spec) else ""
-        for shift in shifts:
-            keyed |= {runner.episode_key(c, digest): c for c in shifted_episodes(spec, sha, family, design, shift)}
-    todo = runner.episodes_to_run(out_dir, keyed, read=bench.read_result)
-    runner.run_all(out_dir, todo, workers, total=len(keyed), progress=progress, job=bench.run_episode_files,
-                   ray=ray, read=bench.read_result)
-    frame = bench.episodes_frame(out_dir, keyed)
-    frame.insert(1, "shift", [keyed[h].shift for h in frame["hash"]])
+    configs = [config for spec in policies for shift in shifts
+               for config in shifted_episodes(spec, model_sha256(spec), family, design, shift)]
+    frame = run_experiment(SHIFTED, configs, out_dir, workers, progress, ray)
     normalised, scale_note = fixed_scale(family, frame)
     column = "raw" if normalised is None else "normalised"
     if normalised is not None:
         frame["normalised"] = normalised
-    stats, diffs = shift_stats(frame, column), against_reference(frame, column)
+    stats, diffs = shift_stats(frame, column), against_fuzzy(frame, column)
     summary = {"family": family, "patient": design.patient, "score": column, "shifts": stats,
                "against_fuzzy": {s: {p: {"mean": c.mean, "ci": list(c.ci), "pairs": c.pairs} for p, c in d.items()}
                                  for s, d in diffs.items()}}
@@ -245,14 +249,14 @@ def run_shifts(policies: Sequence[str], family: str = "active", design: bench.Be
     atomic_write_bytes(out_dir / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
     atomic_write_bytes(out_dir / "report.md", report_markdown(stats, diffs, family, design, column, scale_note,
                                                               shifts, time.perf_counter() - start,
-                                                              len(todo)).encode())
+                                                              frame.attrs["episodes_run"]).encode())
     return summary
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--policies", nargs="+", default=list(DEFAULT_POLICIES),
                         help=f"policy names {list(registry.names())} or agent .zip paths; must include "
-                             f"{REFERENCE} (default: {' '.join(DEFAULT_POLICIES)})")
+                             f"{AGAINST} (default: {' '.join(DEFAULT_POLICIES)})")
     parser.add_argument("--family", default="active", help="the family whose episodes are shifted")
     parser.add_argument("--patient", choices=("v1", "v2"), default="v1", help="the benchmark patient (v1, v2)")
     parser.add_argument("--shifts", nargs="+", choices=SHIFT_NAMES, default=list(SHIFT_NAMES),

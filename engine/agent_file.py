@@ -230,7 +230,9 @@ def plain_algorithm(path: Path, data: dict[str, Any]) -> str:
 
 
 def normalisation_candidates(path: Path) -> tuple[Path, Path, Path]:
-    return path.parent / "vecnormalize.pkl", path.with_suffix("") / "vecnormalize.pkl", path.parent / "vec_normalize.pkl"
+    """Where a plain policy file's VecNormalize statistics may be: agents.train's, rl-zoo3's, imitation's."""
+    return (path.parent / "vecnormalize.pkl", path.with_suffix("") / "vecnormalize.pkl",
+            path.parent / "vec_normalize.pkl")
 
 
 def plain_normalisation(path: Path) -> ObsNormalization | None:

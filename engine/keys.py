@@ -48,6 +48,12 @@ def file_sha256(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
+def model_sha256(spec: str) -> str:
+    """The digest of a policy file's bytes (an episode config's ``policy_sha256``); "" for a registered
+    name, whose parameters are its code and the config files it reads."""
+    return file_sha256(Path(spec)) if registry.is_file_spec(spec) else ""
+
+
 def files_digest(paths: Iterable[Path]) -> str:
     """sha256 over the names and bytes of the files (names relative to the package's configs/ where
     they are in it), so that a changed byte or another file changes it."""

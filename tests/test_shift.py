@@ -21,6 +21,7 @@ from bilateral_env.anthropometry import TABLE_V_LENGTHS
 from bilateral_env.config import ConfigError
 from bilateral_env.patient import ArmProfile
 from bilateral_env.sensors import ForceSensors, SensorModel
+from engine import keys
 from engine.policies import load_policy
 from engine.rollout import rollout_by_id
 
@@ -34,7 +35,8 @@ def _frozen_digest(frozen_configs_digest):
 
 
 def first_episode(shift: str, patient: str = "v1", stage: int = 5) -> sh.ShiftedEpisode:
-    design = dataclasses.replace(bench.DESIGNS[patient, True], stages=(stage,), seeds=bench.DESIGNS[patient, True].seeds[:1])
+    quick = bench.DESIGNS[patient, True]
+    design = dataclasses.replace(quick, stages=(stage,), seeds=quick.seeds[:1])
     return sh.shifted_episodes("fuzzy", "", "active", design, SHIFT[shift])[0]
 
 
@@ -52,7 +54,8 @@ def test_the_nominal_shift_is_the_benchmarks_episode_bit_for_bit():
     shifted = first_episode("nominal")
     plain = bench.family_episodes("fuzzy", "active", TINY)[0]
     assert shifted.env_kwargs() == plain.env_kwargs() == {"subject": "S8", "stage": 5}
-    runs = [rollout_by_id(e.env_id, load_policy("fuzzy"), e.seed, max_steps=6, **e.env_kwargs()) for e in (shifted, plain)]
+    runs = [rollout_by_id(e.env_id, load_policy("fuzzy"), e.seed, max_steps=6, **e.env_kwargs())
+            for e in (shifted, plain)]
     assert runs[0].score == runs[1].score and runs[0].steps == runs[1].steps == 6
 
 
@@ -96,7 +99,8 @@ def test_sensor_and_delay_shifts_set_their_one_value():
     assert bias.physics.sensors.cfg.bias_offset == (0.0, 0.0, 5.0)
     assert dataclasses.replace(bias.patient_cfg, sensor=nominal.patient_cfg.sensor) == nominal.patient_cfg
     assert delay.patient_cfg.reaction_delay == 0.3
-    assert dataclasses.replace(delay.patient_cfg, reaction_delay=nominal.patient_cfg.reaction_delay) == nominal.patient_cfg
+    undelayed = dataclasses.replace(delay.patient_cfg, reaction_delay=nominal.patient_cfg.reaction_delay)
+    assert undelayed == nominal.patient_cfg
 
 
 def test_the_bias_offset_adds_exactly_to_the_drawn_bias_of_both_sensors():
@@ -114,11 +118,11 @@ def test_an_out_of_range_bias_offset_names_the_key():
 
 
 def test_a_shifts_parameters_are_part_of_its_episodes_key():
-    digest = runner.configs_digest()
     one = first_episode("reaction_delay_300ms")
+    digest = keys.files_digest(keys.episode_files(one.env_id, one.policy))
     other = dataclasses.replace(one, shift_spec=json.dumps({"patient": {"reaction_delay": 0.35}, "arm_length": None}))
-    assert runner.episode_key(one, digest) != runner.episode_key(other, digest)
-    assert runner.episode_key(one, digest) != runner.episode_key(first_episode("nominal"), digest)
+    assert keys.episode_key(one, digest) != keys.episode_key(other, digest)
+    assert keys.episode_key(one, digest) != keys.episode_key(first_episode("nominal"), digest)
 
 
 # ------------------------------------------------------------------------------- the command
@@ -134,7 +138,8 @@ def tiny_shift(tmp_path_factory):
 def test_the_summary_is_the_frames_means_on_the_fixed_scale(tiny_shift):
     out, summary, _ = tiny_shift
     frame = pd.read_csv(out / "episodes.csv")
-    assert summary["score"] == "normalised" and set(summary["shifts"]) == {"nominal", "sensor_bias_5n", "spasticity_max"}
+    assert summary["score"] == "normalised"
+    assert set(summary["shifts"]) == {"nominal", "sensor_bias_5n", "spasticity_max"}
     for (shift, policy), rows in frame.groupby(["shift", "policy"]):
         entry = summary["shifts"][shift][policy]
         assert entry["mean"] == pytest.approx(float(np.mean(get_normalized_score("active", rows["raw"]))), abs=1e-12)
@@ -154,7 +159,7 @@ def test_the_shifted_episodes_differ_from_the_nominal_ones(tiny_shift):
 def test_a_rerun_computes_nothing_and_the_report_lists_every_shift(tiny_shift, monkeypatch):
     out, summary, shifts = tiny_shift
     calls = []
-    monkeypatch.setattr(bench, "run_episode_files", lambda key, config: calls.append(key))
+    monkeypatch.setattr(sh, "SHIFTED", dataclasses.replace(sh.SHIFTED, job=lambda key, config: calls.append(key)))
     assert sh.run_shifts(("fuzzy", "limp"), "active", TINY, shifts, out, workers=1, progress=False) == summary
     assert calls == []
     report = (out / "report.md").read_text()

@@ -11,7 +11,7 @@ writes ``report.md``, ``report.html`` and ``figures/*.png``:
   subjects were healthy (Brunnstrom stage 7, paper_values.PAPER_STAGE): only episodes at that stage
   are compared; a cell simulated only at another stage (evaluate's default, each protocol's own stage)
   is shown with its stage and listed as not comparable, never counted;
-- Table 10's Pearson correlations (bilateral_env.metrics.pearson_table) beside the paper's;
+- Table 10's Pearson correlations (engine.stats.pearson_table) beside the paper's;
 - figures like 000 Figs. 7-10 (trajectories per axis, forces, gains) for one episode per protocol
   and exercise, and 004-style cyclograms (shoulder vs elbow flexion).
 
@@ -246,7 +246,7 @@ def factor2_markdown(summary: Factor2Summary) -> str:
 
 def table10_pearson(frame) -> dict[str, Any]:
     """Per exercise, Table 10's Pearson table of the simulated subjects, or why it cannot be computed."""
-    from bilateral_env.metrics import pearson_table
+    from engine.stats import pearson_table
 
     out: dict[str, Any] = {}
     for exercise, source in TABLE_10_SOURCE.items():
