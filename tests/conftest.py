@@ -55,6 +55,16 @@ def make_env():
         env.close()
 
 
+def synthetic_episodes(rows):
+    """Synthetic benchmark episodes: (family, policy, raw) per row, paired by seed within a policy."""
+    import pandas as pd
+
+    frame = pd.DataFrame(rows, columns=["family", "policy", "raw"])
+    frame["seed"] = frame.groupby(["family", "policy"]).cumcount()
+    frame[["env_id", "subject", "stage", "stopped"]] = ("E", "S8", 5, False)
+    return frame
+
+
 class ObservingPolicy:
     """A policy that keeps every observation it is asked about and answers with ``policy``'s action."""
 

@@ -9,6 +9,7 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import synthetic_episodes
 
 from benchmarks import benchmark as bench
 from benchmarks import cli, runner
@@ -87,14 +88,6 @@ def count_runs(monkeypatch):
     return calls
 
 
-def _frame(rows):
-    """Synthetic episodes: (family, policy, raw) per row, paired by seed within a policy."""
-    frame = pd.DataFrame(rows, columns=["family", "policy", "raw"])
-    frame["seed"] = frame.groupby(["family", "policy"]).cumcount()
-    frame[["env_id", "subject", "stage", "stopped"]] = ("E", "S8", 5, False)
-    return frame
-
-
 # ------------------------------------------------------------------------------- the design
 
 def test_full_design_is_90_episodes_per_family_with_env_ids_alternating_by_seed():
@@ -113,7 +106,7 @@ def test_full_design_is_90_episodes_per_family_with_env_ids_alternating_by_seed(
 # ------------------------------------------------------------------------------- statistics
 
 def test_normalisation_limp_worse_maps_limp_to_0_and_oracle_to_1():
-    frame = _frame([("f", "limp", 0.1), ("f", "limp", 0.3), ("f", "stiff", 0.5), ("f", "stiff", 0.7),
+    frame = synthetic_episodes([("f", "limp", 0.1), ("f", "limp", 0.3), ("f", "stiff", 0.5), ("f", "stiff", 0.7),
                     ("f", "oracle", 1.0), ("f", "oracle", 1.4), ("f", "fuzzy", 0.7), ("f", "fuzzy", 0.9)])
     normed, normalisers = bench.normalise_frame(frame)
     assert normalisers["f"] == bench.Normaliser(worst=0.2, oracle=1.2, worst_policy="limp")
@@ -125,7 +118,7 @@ def test_normalisation_limp_worse_maps_limp_to_0_and_oracle_to_1():
 
 
 def test_normalisation_stiff_worse_maps_stiff_to_0_per_family():
-    frame = _frame([("a", "limp", 0.6), ("a", "stiff", 0.2), ("a", "oracle", 1.0), ("a", "fuzzy", 0.4),
+    frame = synthetic_episodes([("a", "limp", 0.6), ("a", "stiff", 0.2), ("a", "oracle", 1.0), ("a", "fuzzy", 0.4),
                     ("b", "limp", 0.0), ("b", "stiff", 1.0), ("b", "oracle", 2.0), ("b", "fuzzy", 1.5)])
     normed, normalisers = bench.normalise_frame(frame)
     assert normalisers["a"].worst_policy == "stiff" and normalisers["b"].worst_policy == "limp"
@@ -140,12 +133,13 @@ def test_no_normaliser_without_a_reference_or_with_a_zero_scale():
     assert "limp and stiff not in the run" in bench.family_normaliser({"oracle": 1.0, "fuzzy": 0.5})
     assert "no scale" in bench.family_normaliser({"limp": 0.3, "stiff": 0.5, "oracle": 0.3})
     assert "is not above limp's" in bench.family_normaliser({"limp": 0.3, "stiff": 0.5, "oracle": 0.2})
-    normed, normalisers = bench.normalise_frame(_frame([("f", "limp", 0.1), ("f", "fuzzy", 0.4)]))
+    normed, normalisers = bench.normalise_frame(synthetic_episodes([("f", "limp", 0.1), ("f", "fuzzy", 0.4)]))
     assert isinstance(normalisers["f"], str) and normed["normalised"].isna().all()
 
 
 def test_comparisons_resolve_the_better_scheduler_and_name_what_is_missing():
-    frame = _frame([("f", "fuzzy", 0.4), ("f", "best_fixed", 0.6), ("f", "oracle", 1.0), ("f", "stiff", 0.0)])
+    frame = synthetic_episodes([("f", "fuzzy", 0.4), ("f", "best_fixed", 0.6), ("f", "oracle", 1.0),
+                                ("f", "stiff", 0.0)])
     stats = {p: bench.policy_stats(rows, "raw", []) for p, rows in frame.groupby("policy")}
     done, notes = bench.family_comparisons(frame, stats, "raw")
     assert [(c.a, c.b) for c in done] == [("fuzzy", "best_fixed"), ("oracle", "best_fixed"), ("stiff", "fuzzy")]
@@ -341,7 +335,8 @@ def test_beside_joins_a_snapshots_other_policies_on_the_same_episodes_and_refuse
 
 
 def test_a_trained_agent_is_compared_with_the_better_scheduler():
-    frame = _frame([("active", p, r) for p, r in (("fuzzy", -1.0), ("best_fixed", -0.8), ("my_agent", -0.5))] * 3)
+    scores = (("fuzzy", -1.0), ("best_fixed", -0.8), ("my_agent", -0.5))
+    frame = synthetic_episodes([("active", p, r) for p, r in scores] * 3)
     stats = {p: bench.policy_stats(frame[frame["policy"] == p], "raw", []) for p in ("fuzzy", "best_fixed", "my_agent")}
     done, _ = bench.family_comparisons(frame, stats, "raw")
     agent = [c for c in done if c.a == "my_agent"]

@@ -11,18 +11,11 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import synthetic_episodes
 
 from engine import stats
 
 PAIR_COLUMNS = ("env_id", "subject", "stage", "seed")
-
-
-def synthetic_episodes(rows):
-    """Synthetic episodes: (family, policy, raw) per row, paired by seed within a policy."""
-    frame = pd.DataFrame(rows, columns=["family", "policy", "raw"])
-    frame["seed"] = frame.groupby(["family", "policy"]).cumcount()
-    frame[["env_id", "subject", "stage", "stopped"]] = ("E", "S8", 5, False)
-    return frame
 
 
 def test_the_numbers_are_the_old_codes_on_a_synthetic_set():
