@@ -20,13 +20,18 @@ from agents.config import AGENT_CONFIG_DIR, AgentConfig
 from bilateral_env.config import CONFIG_DIR
 
 ROOT = Path(__file__).resolve().parent.parent
-SHIPPED_YAML = sorted(p.relative_to(CONFIG_DIR).as_posix() for p in CONFIG_DIR.rglob("*.yaml"))
+# Each layer's configs, as paths in the wheel: the env's and the agents' own.
+SHIPPED_YAML = sorted(p.relative_to(ROOT).as_posix() for folder in (CONFIG_DIR, AGENT_CONFIG_DIR)
+                      for p in folder.rglob("*.yaml"))
 
 
 def test_configs_are_inside_the_package():
+    import agents
     import bilateral_env
     assert CONFIG_DIR.parent == Path(bilateral_env.__file__).parent
-    assert {"exercises.yaml", "patient.yaml", "references.yaml", "agents/ppo_active.yaml"} <= set(SHIPPED_YAML)
+    assert AGENT_CONFIG_DIR.parent == Path(agents.__file__).parent
+    assert {"bilateral_env/configs/exercises.yaml", "bilateral_env/configs/references.yaml",
+            "agents/configs/ppo_active.yaml"} <= set(SHIPPED_YAML)
 
 
 def test_agent_config_by_bare_name_from_any_folder(tmp_path, monkeypatch):
@@ -72,9 +77,7 @@ def _build_wheel(tmp_path: Path) -> Path:
 def test_wheel_installs_and_runs_outside_the_checkout(tmp_path):
     wheel = _build_wheel(tmp_path)
     with zipfile.ZipFile(wheel) as zf:
-        shipped = {n.removeprefix("bilateral_env/configs/") for n in zf.namelist()
-                   if n.startswith("bilateral_env/configs/")}
-    assert set(SHIPPED_YAML) <= shipped
+        assert set(SHIPPED_YAML) <= set(zf.namelist())
 
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)

@@ -13,6 +13,7 @@ from bilateral_env.intention import REST
 from bilateral_env.metrics import series_score
 from bilateral_env.training_modes import TrainingSetup, handle_weights, session_factor
 from controllers.baselines import FuzzyGainScheduler
+from engine.experiment import run_experiment
 
 RT, DP_M, DP_S, REST_POINT = (np.array(v, float) for v in ([0.4, -0.2, 0.1], [0.01, 0, 0], [0, 0.02, 0], [1, 2, 3]))
 
@@ -160,5 +161,5 @@ def test_training_modes_report_on_a_tiny_design(tmp_path, monkeypatch, frozen_co
         == [("bilateral", 1, 1.0, 1.0), ("bilateral", 12, 0.0, 0.0), ("unilateral", 1, 0.0, 1.0),
             ("unilateral", 12, 0.0, 0.0)]
     assert (tmp_path / "figures" / "modes.png").stat().st_size > 10_000
-    again = tr.run(tmp_path, True, 1, False, None)
+    again = run_experiment(tr.TRAINING_MODES, tr.design_episodes(True), tmp_path, workers=1, progress=False)
     assert again.attrs == {"episodes_run": 0, "episodes_reused": 6}
