@@ -36,6 +36,7 @@ import copy
 import dataclasses
 import functools
 import json
+import re
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -162,18 +163,35 @@ def fixed_scale(family: str, frame) -> tuple[Any, str]:
 
 
 def shift_stats(frame, column: str) -> dict[str, dict[str, dict[str, Any]]]:
-    """shift -> policy -> mean, CI, raw mean, stops, episodes and stop reasons (reason -> count)."""
+    """shift -> policy -> mean, CI, raw mean, stops, episodes and stop reasons (the quantity the watchdog
+    stopped on -> the episodes it stopped, and the largest value it read)."""
     stats: dict[str, dict[str, dict[str, Any]]] = {}
     for shift, rows in frame.groupby("shift", sort=False):
         stats[shift] = {}
         for policy, policy_rows in rows.groupby("policy", sort=False):
             values = policy_rows[column].to_numpy(dtype=np.float64)
-            reasons = policy_rows.loc[policy_rows["stopped"], "stop_reason"].value_counts().to_dict()
+            reasons = stop_reasons(policy_rows.loc[policy_rows["stopped"], "stop_reason"])
             stats[shift][policy] = {"mean": float(values.mean()), "ci": list(bootstrap_ci(values)),
                                     "raw_mean": float(policy_rows["raw"].mean()),
                                     "stops": int(policy_rows["stopped"].sum()), "episodes": len(policy_rows),
-                                    "stop_reasons": {str(k): int(v) for k, v in reasons.items()}}
+                                    "stop_reasons": reasons}
     return stats
+
+
+def stop_reasons(reasons) -> dict[str, dict[str, Any]]:
+    """The watchdog's stop reasons (``"<quantity> (<value>) at substep <n>"``, bilateral_env/safety.py) by
+    quantity: how many episodes, and the largest value read where the reason gives one (else None)."""
+    out: dict[str, dict[str, Any]] = {}
+    for reason in reasons:
+        quantity, detail = re.match(r"(\S+)(?: \(([^)]*)\))?", str(reason)).groups()
+        entry = out.setdefault(quantity, {"episodes": 0, "largest": None})
+        entry["episodes"] += 1
+        try:
+            value = float(detail)
+        except (TypeError, ValueError):   # a reason without a number (a range check, the simulator's warnings)
+            continue
+        entry["largest"] = value if entry["largest"] is None else max(entry["largest"], value)
+    return out
 
 
 def against_fuzzy(frame, column: str) -> dict[str, dict[str, Difference]]:
@@ -217,8 +235,9 @@ def report_markdown(stats, diffs, family: str, design: bench.BenchmarkDesign, co
     reasons = [(shift, p, s["stop_reasons"]) for shift, by_policy in stats.items() for p, s in by_policy.items()
                if s["stop_reasons"]]
     if reasons:
-        lines += ["", "Stop reasons:", ""]
-        lines += [f"- {shift}, {p}: " + "; ".join(f"{r} x {n}" for r, n in sorted(rs.items()))
+        lines += ["", "Stop reasons (the quantity the watchdog stopped on: episodes, the largest value read):", ""]
+        lines += [f"- {shift}, {p}: " + "; ".join(f"{q} x {r['episodes']}" + ("" if r["largest"] is None else f" (up to {r['largest']:g})")
+                                                 for q, r in sorted(rs.items()))
                   for shift, p, rs in reasons]
     return "\n".join(lines) + "\n"
 

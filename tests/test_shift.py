@@ -174,3 +174,14 @@ def test_fuzzy_is_required_and_bad_seeds_are_refused(tmp_path, capsys):
     assert cli.main(["shift", "--seeds", "0", "--out", str(tmp_path / "b")]) == 2
     assert "--seeds must be 1..10" in capsys.readouterr().err
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_stop_reasons_group_by_the_watchdogs_quantity_with_the_largest_value():
+    from bilateral_env.safety import describe_violation
+
+    reasons = ["handle_speed (0.252) at substep 16", "handle_speed (0.264) at substep 1",
+               "simulator_instability (MuJoCo warnings [3])", describe_violation(5, 5, 0.0)]
+    grouped = sh.stop_reasons(reasons)
+    assert grouped["handle_speed"] == {"episodes": 2, "largest": 0.264}
+    assert grouped["simulator_instability"] == {"episodes": 1, "largest": None}
+    assert sum(r["episodes"] for r in grouped.values()) == len(reasons) and len(grouped) == 3
