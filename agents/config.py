@@ -91,6 +91,10 @@ class PopulationConfig:
     reaction_delay: tuple[float, float] = field(metadata=bounds(0.0, 0.5))
     max_force_scale: tuple[float, float] = field(metadata=bounds(0.0, 5.0, open_lo=True))
     noise_std_scale: tuple[float, float] = field(metadata=bounds(0.0, 10.0))
+    # N: each axis of both sensors' bias offset (sensors.py bias_offset) drawn from U(-b, b) per episode,
+    # a tared sensor's drift or an uncompensated handle mass; 0 (the default) draws nothing, so a config
+    # without it samples its patients exactly as before.
+    sensor_bias: float = field(default=0.0, metadata=bounds(0.0, 20.0))
 
     def __post_init__(self) -> None:
         if not self.subjects or not self.stages:

@@ -40,20 +40,25 @@ class PatientVariant:
 
 
 def patient_overrides(base: PatientConfig, reaction_delay: float, max_force_scale: float,
-                      noise_std_scale: float) -> dict[str, Any]:
-    """configs/patient.yaml overrides for the three sampled parameters (scales relative to ``base``)."""
+                      noise_std_scale: float, sensor_bias: Sequence[float] | None = None) -> dict[str, Any]:
+    """configs/patient.yaml overrides for the sampled parameters (scales relative to ``base``; the sensor
+    bias offset in N, only where one was drawn)."""
+    sensor = {"noise_std": float(base.sensor.noise_std * noise_std_scale)}
+    if sensor_bias is not None:
+        sensor["bias_offset"] = [float(b) for b in sensor_bias]
     return {"reaction_delay": float(reaction_delay),
-            "voluntary": {"max_force": float(base.voluntary.max_force * max_force_scale)},
-            "sensor": {"noise_std": float(base.sensor.noise_std * noise_std_scale)}}
+            "voluntary": {"max_force": float(base.voluntary.max_force * max_force_scale)}, "sensor": sensor}
 
 
 def sample_patient(population: PopulationConfig, base: PatientConfig, rng: np.random.Generator) -> PatientVariant:
-    """A patient drawn uniformly from the population (subject, stage, then each parameter range)."""
+    """A patient drawn uniformly from the population (subject, stage, then each parameter range; the sensor
+    bias last, and only where the population has one)."""
     subject = population.subjects[int(rng.integers(len(population.subjects)))]
     stage = population.stages[int(rng.integers(len(population.stages)))]
-    overrides = patient_overrides(base, rng.uniform(*population.reaction_delay),
-                                  rng.uniform(*population.max_force_scale), rng.uniform(*population.noise_std_scale))
-    return PatientVariant(subject, int(stage), overrides)
+    drawn = (rng.uniform(*population.reaction_delay), rng.uniform(*population.max_force_scale),
+             rng.uniform(*population.noise_std_scale))
+    bias = rng.uniform(-population.sensor_bias, population.sensor_bias, 3) if population.sensor_bias > 0 else None
+    return PatientVariant(subject, int(stage), patient_overrides(base, *drawn, sensor_bias=bias))
 
 
 def out_of_range_variants(population: PopulationConfig, subject: str, stage: int = 6,

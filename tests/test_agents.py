@@ -161,6 +161,35 @@ def test_population_env_uses_the_drawn_patient():
     env.close()
 
 
+def test_a_population_sensor_bias_is_drawn_per_axis_within_its_range_and_reaches_the_sensors():
+    from agents.population import sample_patient
+
+    pop = dataclasses.replace(tiny().population, sensor_bias=3.0)
+    rng = np.random.default_rng(5)
+    biases = np.array([sample_patient(pop, BASE_PATIENT, rng).patient["sensor"]["bias_offset"] for _ in range(50)])
+    assert biases.shape == (50, 3) and np.all(np.abs(biases) <= 3.0) and np.all(biases.std(axis=0) > 1.0)
+    env = PopulationEnv(["BilateralActive-v1"], pop)
+    _, info = env.reset(seed=2)
+    assert env.unwrapped.physics.sensors.cfg.bias_offset == tuple(info["patient"]["sensor"]["bias_offset"])
+    env.close()
+
+
+def test_without_a_sensor_bias_the_population_draws_no_more_than_before():
+    """sensor_bias 0 (the default) draws nothing: the generator is where the three parameters leave it,
+    so every config written before the field samples the same patients."""
+    from agents.population import sample_patient
+
+    pop = tiny().population
+    assert pop.sensor_bias == 0.0
+    rng, twin = np.random.default_rng(9), np.random.default_rng(9)
+    variant = sample_patient(pop, BASE_PATIENT, rng)
+    twin.integers(len(pop.subjects)), twin.integers(len(pop.stages))
+    delay = twin.uniform(*pop.reaction_delay)
+    twin.uniform(*pop.max_force_scale), twin.uniform(*pop.noise_std_scale)
+    assert variant.patient["reaction_delay"] == delay and "bias_offset" not in variant.patient["sensor"]
+    assert rng.bit_generator.state == twin.bit_generator.state
+
+
 def test_out_of_range_variants_leave_exactly_one_training_range():
     pop = tiny().population
     variants = out_of_range_variants(pop, "S8", 6, BASE_PATIENT)
