@@ -25,6 +25,7 @@ shoulder translation. The demand's speed is bounded besides (loop.bounded_demand
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -79,9 +80,14 @@ class AssistanceConfig:
         c_high, k_high = self.si()
         return c_high.copy(), k_high * np.asarray(assistance, float)
 
+    @functools.cached_property
+    def _scales(self) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+        # si() and ratio_ranges() once: gains() runs every env step (read only, never handed out)
+        return self.si(), self.ratio_ranges()
+
     def gains(self, u_damping: np.ndarray, u_stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Denormalise the action's u in [-1, 1] per joint into (c, k), SI."""
-        (c_high, k_high), (c_range, k_range) = self.si(), self.ratio_ranges()
+        (c_high, k_high), (c_range, k_range) = self._scales
         return c_high * _geometric(u_damping, c_range), k_high * _geometric(u_stiffness, k_range)
 
     def actions(self, damping: np.ndarray, stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -27,6 +27,7 @@ ERROR_SCALE = np.where(PRISMATIC, 1000.0, 180.0 / math.pi)   # m -> mm, rad -> d
 STOP_COMPLETION_LIMIT = 30.0   # s: a stop profile that has not come to rest by then is a defect
 STOP_COST = 50.0      # per forfeited step: above any step's tracking cost seen (deg + mm/10)
 TRANSLATION_WEIGHT = 0.1   # 1 mm of shoulder translation error costs as 0.1 deg
+COST_WEIGHTS = np.where(PRISMATIC, TRANSLATION_WEIGHT, 1.0)
 
 
 def obs_slice(name: str) -> slice:
@@ -39,6 +40,8 @@ def validated_action(action) -> np.ndarray:
     a = np.asarray(action, dtype=np.float64)
     if a.shape != (ACTION_SIZE,):
         raise ValueError(f"action must have shape ({ACTION_SIZE},), got {a.shape}")
+    if (np.abs(a) <= 1.0 + 1e-6).all():   # one test for the valid case (NaN compares False)
+        return a
     if not np.all(np.isfinite(a)):
         raise ValueError(f"action has NaN or inf at indices {np.flatnonzero(~np.isfinite(a)).tolist()}")
     bad = np.flatnonzero(np.abs(a) > 1.0 + 1e-6)
@@ -118,6 +121,8 @@ class IpamEnv(gym.Env):
         self.ticks_per_step = int(round(ticks))
         self.dt = self.ticks_per_step * self.physics.dt
         self.n_nominal = int(math.ceil(self.movement.duration / self.dt - 1e-9))
+        # q_p at every tick of the nominal episode, interpolated once (step reads its period's rows)
+        self._prescribed = self.movement.at(np.arange(1, self.n_nominal * self.ticks_per_step + 1) * self.physics.dt)
         self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (ACTION_SIZE,), np.float32)
         self._renderer = None
@@ -129,7 +134,7 @@ class IpamEnv(gym.Env):
         physics.reset()
         self.state = LoopState.start(physics)
         self.u_damping, self.u_stiffness = np.zeros(N_JOINTS), np.ones(N_JOINTS)   # Table IV case 1
-        c, k = self.cfg.assistance.gains(self.u_damping, self.u_stiffness)
+        self.gains = c, k = self.cfg.assistance.gains(self.u_damping, self.u_stiffness)
         settle = int(round(self.cfg.control.settle_time / physics.dt))
         # start-up: iPAM takes the arm's weight at the start posture before the watchdog is armed
         self.last_log = run_ticks(physics, self.state, loop_params(physics, watchdog_on=False),
@@ -145,21 +150,21 @@ class IpamEnv(gym.Env):
         self._check_episode_running()
         a = validated_action(action)
         self.u_damping, self.u_stiffness = a[:N_JOINTS].copy(), a[N_JOINTS:].copy()
-        c, k = self.cfg.assistance.gains(self.u_damping, self.u_stiffness)
+        self.gains = c, k = self.cfg.assistance.gains(self.u_damping, self.u_stiffness)
         n = self.ticks_per_step
-        t = (self.step_count * n + np.arange(1, n + 1)) * self.physics.dt
         # The press is seen by the next scheduler period (never before it happens: up to 100 ms after).
-        if self.patient_stop_time is not None and t[0] - self.physics.dt >= self.patient_stop_time - 1e-12:
+        if (self.patient_stop_time is not None
+                and self.step_count * n * self.physics.dt >= self.patient_stop_time - 1e-12):
             self.state.patient_request = True
-        log = run_ticks(self.physics, self.state, self.params, self.movement.at(t), c, k)
+        log = run_ticks(self.physics, self.state, self.params,
+                        self._prescribed[self.step_count * n:(self.step_count + 1) * n], c, k)
         if self.state.mode != RUN:   # the stop ends the episode in this step: run it to its completion
             log = concat_logs(log, self._complete_stop(c, k))
         self.last_log = log
         self.step_count += 1
         terminated = self.state.mode != RUN
         err = (log.q_true - log.q_prescribed) * ERROR_SCALE
-        weights = np.where(PRISMATIC, TRANSLATION_WEIGHT, 1.0)
-        cost = float(np.sqrt(np.mean(np.sum((err * weights) ** 2, axis=1))))
+        cost = float(np.sqrt(np.mean(np.sum((err * COST_WEIGHTS) ** 2, axis=1))))
         terms = {"tracking": -cost / self.n_nominal,
                  "stop": -STOP_COST * (self.n_nominal - self.step_count) / self.n_nominal if terminated else 0.0}
         if terminated:
@@ -205,7 +210,7 @@ class IpamEnv(gym.Env):
 
     def _info(self, terms: dict[str, float] | None) -> dict[str, Any]:
         log = self.last_log
-        c, k = self.cfg.assistance.gains(self.u_damping, self.u_stiffness)
+        c, k = (g.copy() for g in self.gains)
         shoulder, elbow = clinical_degrees(log.q_true[-1])
         info = {"time": self.step_count * self.dt, "q_true": log.q_true[-1].copy(), "q_est": log.q_est[-1].copy(),
                 "q_demand": log.q_demand[-1].copy(), "q_prescribed": log.q_prescribed[-1].copy(),

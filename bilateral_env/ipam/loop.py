@@ -14,6 +14,7 @@ the loop around it and mj_step, so a period costs little more than its physics.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -28,7 +29,6 @@ from ..robots import serial_chain_ik
 from .arm_model import newton_ik, orthosis_positions
 from .control import admittance_tick
 from .physics import IpamPhysics
-from .rawdata import raw_data
 from .watchdog import (
     EVENT_MODES,
     HARD,
@@ -127,6 +127,11 @@ class LoopParams:
     rest_q: np.ndarray
     patient_stop_duration: float
     watchdog_on: bool = True
+
+    @functools.cached_property
+    def compiled(self) -> TickParams:
+        """These parameters as the compiled tick reads them, built once (run_ticks runs every env step)."""
+        return tick_params(self)
 
 
 def loop_params(physics: IpamPhysics, watchdog_on: bool = True) -> LoopParams:
@@ -338,9 +343,9 @@ def run_ticks(physics: IpamPhysics, state: LoopState, params: LoopParams, prescr
     prescribed = np.ascontiguousarray(prescribed, dtype=float)
     log = TickLog(*(np.zeros((n, *shape), dtype) for shape, dtype in LOG_LAYOUT))
     log.q_prescribed[:] = prescribed
-    st, tp = state.arrays(), tick_params(params)
+    st, tp = state.arrays(), params.compiled
     m, d = physics.model, physics.data
-    fixed = (MJ_STEP, m._address, d._address, raw_data(m, d), d.qpos, d.qvel, d.ctrl, d.site_xpos,
+    fixed = (MJ_STEP, m._address, d._address, physics.raw, d.qpos, d.qvel, d.ctrl, d.site_xpos,
              physics.index, prescribed, np.asarray(damping, float), np.asarray(stiffness, float), physics.arm,
              physics.robot_ik, tp, st, log)
     i = 0

@@ -19,6 +19,7 @@ from ..config import ConfigError, bounds, config_path, from_mapping, load_yaml
 from ..robots import IK_DAMPING, IK_MAX_STEP, JOINT_NAMES, RobotKinematics, RobotsConfig, SerialChain, serial_chain_ik
 from .arm_model import N_JOINTS, PRISMATIC, ArmParams, arm_params, orthosis_positions
 from .control import PER_DEG, AssistanceConfig, JointFuzzyRanges
+from .rawdata import RawData, raw_data
 from .scene import ROBOTS, ArmBody, IpamSceneConfig, build_scene
 from .watchdog import PatientStopConfig, WatchdogConfig
 
@@ -175,6 +176,21 @@ class IpamPhysics:
         self.q_robot_seed = self.robot_targets(start_q, np.concatenate([seeds[r] for r in ROBOTS]),
                                                iters=SEED_IK_ITERS)
         self.start_q = np.asarray(start_q, float).copy()
+        self._raw: RawData | None = None
+
+    @property
+    def raw(self) -> RawData:
+        """The live views of this MjData that the compiled loop reads (rawdata.py), built on first use:
+        building them costs more than a tenth of an env step, and they stay valid for the MjData's life."""
+        if self._raw is None:
+            self._raw = raw_data(self.model, self.data)
+        return self._raw
+
+    def __getstate__(self) -> dict:
+        # the views point into this process's MjData; a pickle would carry a dead copy of them
+        state = self.__dict__.copy()
+        state["_raw"] = None
+        return state
 
     def robot_targets(self, q_arm: np.ndarray, seed: np.ndarray, iters: int = TRACK_IK_ITERS) -> np.ndarray:
         """Both UR5s' joint targets (12,) that put their orthosis centres at FK(q_arm) (004 eq. 2)."""
