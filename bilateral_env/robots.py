@@ -332,6 +332,117 @@ def serial_chain_ik(q_seed, R_des, p_des, chain, iters, tol, damping, max_step):
     return q, err_norm
 
 
+class UrGeometry(NamedTuple):
+    """A UR arm's lengths as the closed-form IK reads them (from its SerialChain, ur_geometry): joint 1
+    turns about the base's z, joints 2-4 about parallel axes (y of joint 1's frame), joint 5 about the
+    forearm's z, joint 6 about y, and the frame sits on joint 6's axis."""
+
+    base_R: np.ndarray     # (3, 3) world
+    base_p: np.ndarray     # (3,) world
+    shoulder: np.ndarray   # (3,) joint 1's origin in the base frame
+    y_offset: float        # d4: joints 2-6's common offset along joint 1's y (m)
+    upper_arm: float       # joint 2 to joint 3 (m)
+    forearm: float         # joint 3 to joint 4 (m)
+    wrist: float           # joint 5 to joint 6, along joint 5's axis (m)
+    tool: float            # joint 6's origin to the frame, along joint 6's axis (m)
+    frame_R: np.ndarray    # (3, 3) the frame in joint 6
+
+
+UR_AXES = ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0), (0.0, 1.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.0, 1.0, 0.0))
+UR_QUARTER_TURNS = (False, True, False, True, False, False)   # joint placements turned pi/2 about y
+# The nonzero entries of each joint placement and of the frame's (all others 0): UR's kinematic pattern.
+UR_OFFSETS = ((2,), (1,), (1, 2), (2,), (1,), (2,))
+
+
+def ur_geometry(chain: SerialChain, tol: float = 1e-9) -> UrGeometry:
+    """The closed-form IK's lengths of a UR chain; ValueError where the chain has another structure
+    (then only the iterative serial_chain_ik applies)."""
+    quarter = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])   # Ry(pi / 2)
+    for i in range(6):
+        R_expected = quarter if UR_QUARTER_TURNS[i] else np.eye(3)
+        zero = np.delete(chain.joint_p[i], UR_OFFSETS[i])
+        if (not np.allclose(chain.axes[i], UR_AXES[i], atol=tol) or not np.allclose(chain.joint_R[i], R_expected,
+                                                                                      atol=tol)
+                or not np.allclose(zero, 0.0, atol=tol)):
+            raise ValueError(f"joint {i + 1} of the chain does not have a UR arm's axis and placement")
+    if not np.allclose(chain.frame_p[[0, 2]], 0.0, atol=tol):
+        raise ValueError("the chain's frame is not on joint 6's axis")
+    p = chain.joint_p
+    return UrGeometry(chain.base_R, chain.base_p, p[0].copy(), float(p[1, 1] + p[2, 1] + p[4, 1]), float(p[2, 2]),
+                      float(p[3, 2]), float(p[5, 2]), float(chain.frame_p[1]), chain.frame_R)
+
+
+@njit(cache=True)
+def _nearest_turn(angle, near):
+    """angle + 2 pi k closest to ``near``."""
+    return angle + 2.0 * math.pi * round((near - angle) / (2.0 * math.pi))
+
+
+@njit(cache=True)
+def _closer(a, b, near):
+    """a or b, whichever lies closer to ``near`` on the circle."""
+    return a if abs(_nearest_turn(a, near) - near) <= abs(_nearest_turn(b, near) - near) else b
+
+
+@njit(cache=True)
+def ur_analytic_ik(R_des, p_des, q_near, geo):
+    """The joint angles putting a UR's frame at (R_des, p_des), world, in closed form: of the 8
+    solutions the one on ``q_near``'s branches (shoulder, wrist, elbow), each angle within pi of
+    q_near's. Returns (q, ok); ok is False out of reach or within 1e-6 of the wrist singularity
+    (sin q5 = 0), where q is meaningless."""
+    q = np.empty(6)
+    # joint 6's rotated frame and origin, in the base frame relative to joint 1's origin
+    R6 = np.empty((3, 3))
+    for a in range(3):
+        for b in range(3):
+            R6[a, b] = (geo.base_R[0, a] * (R_des[0, 0] * geo.frame_R[b, 0] + R_des[0, 1] * geo.frame_R[b, 1]
+                                            + R_des[0, 2] * geo.frame_R[b, 2])
+                        + geo.base_R[1, a] * (R_des[1, 0] * geo.frame_R[b, 0] + R_des[1, 1] * geo.frame_R[b, 1]
+                                              + R_des[1, 2] * geo.frame_R[b, 2])
+                        + geo.base_R[2, a] * (R_des[2, 0] * geo.frame_R[b, 0] + R_des[2, 1] * geo.frame_R[b, 1]
+                                              + R_des[2, 2] * geo.frame_R[b, 2]))
+    o6 = np.empty(3)
+    for a in range(3):
+        d = (geo.base_R[0, a] * (p_des[0] - geo.base_p[0]) + geo.base_R[1, a] * (p_des[1] - geo.base_p[1])
+             + geo.base_R[2, a] * (p_des[2] - geo.base_p[2]))
+        o6[a] = d - geo.shoulder[a] - geo.tool * R6[a, 1]
+    # q1: joint 6's origin lies y_offset along joint 1's y axis (-sin q1, cos q1, 0)
+    r = math.hypot(o6[0], o6[1])
+    if r <= abs(geo.y_offset):
+        return q, False
+    phi, lean = math.atan2(o6[1], o6[0]), math.asin(geo.y_offset / r)
+    q[0] = _closer(phi - lean, phi - math.pi + lean, q_near[0])
+    c1, s1 = math.cos(q[0]), math.sin(q[0])
+    # M = Rz(q1)^T R6 = Ry(theta) Rz(q5) Ry(q6), theta = pi + q2 + q3 + q4 (two quarter turns about y)
+    M = np.empty((3, 3))
+    for b in range(3):
+        M[0, b] = c1 * R6[0, b] + s1 * R6[1, b]
+        M[1, b] = -s1 * R6[0, b] + c1 * R6[1, b]
+        M[2, b] = R6[2, b]
+    q5 = math.acos(min(max(M[1, 1], -1.0), 1.0))
+    q[4] = _closer(q5, -q5, q_near[4])
+    s5 = math.sin(q[4])
+    if abs(s5) < 1e-6:
+        return q, False
+    q[5] = math.atan2(M[1, 2] / s5, M[1, 0] / s5)
+    theta = math.atan2(M[2, 1] / s5, -M[0, 1] / s5)
+    # joints 2-4: a planar two-link arm in joint 1's xz plane, from joint 2 to joint 5's origin
+    x = c1 * o6[0] + s1 * o6[1] - geo.wrist * math.sin(theta)
+    z = o6[2] - geo.wrist * math.cos(theta)
+    L2, L3 = geo.upper_arm, geo.forearm
+    c3 = (x * x + z * z - L2 * L2 - L3 * L3) / (2.0 * L2 * L3)
+    if abs(c3) > 1.0:
+        return q, False
+    q3 = math.acos(c3)
+    q[2] = _closer(q3, -q3, q_near[2])
+    alpha = math.atan2(x, z) - math.atan2(L3 * math.sin(q[2]), L2 + L3 * math.cos(q[2]))
+    q[1] = alpha - 0.5 * math.pi
+    q[3] = theta - math.pi - q[1] - q[2]
+    for i in range(6):
+        q[i] = _nearest_turn(q[i], q_near[i])
+    return q, True
+
+
 @njit(cache=True)
 def robot_targets(desired, mirror_R, mirror_t, R_des, q_target, q_previous, master_chain, slave_chain, iters, tol,
                   damping, max_step):

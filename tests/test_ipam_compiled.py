@@ -2,10 +2,13 @@
 
 import gymnasium as gym
 import numpy as np
+import pytest
 
+import bilateral_env
 from bilateral_env.ipam import arm_model as am
 from bilateral_env.ipam import loop
 from bilateral_env.ipam.rawdata import raw_data
+from bilateral_env.robots import serial_chain_pose
 
 
 def _moving_env():
@@ -53,3 +56,30 @@ def test_one_compiled_call_per_tick_or_per_period_give_the_same_log():
         logs.append(loop.run_ticks(u.physics, u.state, u.params, u.movement.at(t), c, k, external=external))
     for a, b in zip(*logs):
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("env_id", sorted(bilateral_env.IPAM_IDS))
+def test_robot_targets_put_the_orthoses_at_the_demand(env_id):
+    """Every tick's UR5 targets are the closed-form IK of FK(q_demand) (004 eq. 2): within 1e-9 m of the
+    orthosis positions and 1e-9 rad of the tool's rotation, under random actions on each arm (the one
+    Newton step it falls back on near a singularity leaves up to 3e-8 m on P50M's nominal run)."""
+    env = gym.make(env_id)
+    u = env.unwrapped
+    rng = np.random.default_rng(0)
+    env.reset(seed=0)
+    worst_p = worst_R = 0.0
+    for _ in range(u.n_nominal):
+        _, _, terminated, truncated, _ = env.step(rng.uniform(-1.0, 1.0, 12).astype(np.float32))
+        log = u.last_log
+        for q_demand, cmd in zip(log.q_demand, log.robot_cmd):
+            target = np.empty(6)
+            am.orthosis_positions(q_demand, u.physics.arm, target)
+            for r, chain in enumerate((u.physics.robot_ik.upper, u.physics.robot_ik.lower)):
+                R, p = np.empty((3, 3)), np.empty(3)
+                serial_chain_pose(cmd[6 * r:6 * r + 6], chain, R, p, np.empty((6, 3)), np.empty((6, 3)))
+                worst_p = max(worst_p, np.abs(p - target[3 * r:3 * r + 3]).max())
+                worst_R = max(worst_R, np.abs(R - u.physics.tool_R).max())
+        if terminated or truncated:
+            break
+    assert truncated and not terminated
+    assert worst_p < 1e-9 and worst_R < 1e-9

@@ -7,7 +7,15 @@ from reference_models import pinocchio_ik
 
 from bilateral_env.layout import ROLES
 from bilateral_env.physics import RESET_IK_ITERS, RESET_IK_TOL, Indices, build_world, default_configs, subject_arm
-from bilateral_env.robots import RobotsConfig, inverse_task_inertia, serial_chain_ik, serial_chain_pose
+from bilateral_env.robots import (
+    RobotsConfig,
+    SerialChain,
+    inverse_task_inertia,
+    serial_chain_ik,
+    serial_chain_pose,
+    ur_analytic_ik,
+    ur_geometry,
+)
 from bilateral_env.scene import HANDLE_ROT_WORLD
 
 
@@ -190,3 +198,61 @@ def test_compiled_tracking_ik_reaches_the_pose_pinocchio_measures(world):
             np.testing.assert_allclose(R, HANDLE_ROT_WORLD, atol=1e-9)
             q_pin, _ = pinocchio_ik(k, target, HANDLE_ROT_WORLD, q0, iters=50, tol=1e-12)
             np.testing.assert_allclose(q, q_pin, atol=1e-7)   # the same solution branch as pinocchio's IK
+
+
+def _chain_pose(chain, q):
+    R, p = np.empty((3, 3)), np.empty(3)
+    serial_chain_pose(q, chain, R, p, np.empty((6, 3)), np.empty((6, 3)))
+    return R, p
+
+
+def test_closed_form_ik_inverts_the_chain_on_the_seeds_branch(world):
+    """robots.ur_analytic_ik returns the joint angles of poses serial_chain_pose computes (the UR10 and the
+    UR5), from a seed 0.02 rad away, wherever the elbow (q3), the wrist (q5) and the shoulder are
+    0.1 away from their singularities."""
+    _, _, _, kin = world
+    rng = np.random.default_rng(0)
+    for role in ROLES:
+        chain, checked = kin[role].chain, 0
+        geo = ur_geometry(chain)
+        for _ in range(300):
+            q_true = rng.uniform(-3.0, 3.0, 6)
+            R, p = _chain_pose(chain, q_true)
+            shoulder = np.linalg.norm((geo.base_R.T @ (p - geo.base_p) - geo.shoulder - geo.tool * (geo.base_R.T @ R
+                                                                                                    @ geo.frame_R.T)[:, 1])[:2])
+            if min(abs(np.sin(q_true[2])), abs(np.sin(q_true[4]))) < 0.1 or shoulder < abs(geo.y_offset) + 0.1:
+                continue
+            q, exact = ur_analytic_ik(R, p, q_true + rng.uniform(-0.02, 0.02, 6), geo)
+            assert exact
+            np.testing.assert_allclose(q, q_true, atol=1e-9)
+            checked += 1
+        assert checked > 100
+
+
+def test_closed_form_ik_agrees_with_the_iterative_ik(world):
+    """The closed form and serial_chain_ik iterated to 1e-12 from the same seed reach the same angles."""
+    _, _, _, kin = world
+    for role in ROLES:
+        chain = kin[role].chain
+        q0 = np.array([0.3, -1.2, 1.4, -1.8, 1.2, 0.4])
+        R, p = _chain_pose(chain, q0 + 0.05)
+        q_iter, err = serial_chain_ik(q0, R, p, chain, 50, 1e-12, 1e-12, 0.3)
+        q_closed, exact = ur_analytic_ik(R, p, q0, ur_geometry(chain))
+        assert exact and err < 1e-12
+        np.testing.assert_allclose(q_closed, q_iter, atol=1e-9)
+        np.testing.assert_allclose(q_closed, q0 + 0.05, atol=1e-9)
+
+
+def test_closed_form_ik_reports_a_pose_out_of_reach(world):
+    _, _, _, kin = world
+    chain = kin["slave"].chain
+    R, p = _chain_pose(chain, np.zeros(6))
+    _, exact = ur_analytic_ik(R, p + np.array([0.0, 0.0, 5.0]), np.zeros(6), ur_geometry(chain))
+    assert not exact
+
+
+def test_closed_form_ik_refuses_a_chain_of_another_structure(world):
+    chain = world[3]["slave"].chain
+    swapped = chain._replace(axes=chain.axes[[1, 0, 2, 3, 4, 5]])
+    with pytest.raises(ValueError, match="joint 1"):
+        ur_geometry(SerialChain(*swapped))

@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from ..mujoco_c import MJ_STEP, call_model_data
-from ..robots import serial_chain_ik
+from ..robots import serial_chain_ik, ur_analytic_ik
 from .arm_model import newton_ik, orthosis_positions
 from .control import admittance_tick
 from .physics import IpamPhysics
@@ -218,13 +218,16 @@ def _all_finite(a):
 
 @njit(cache=True)
 def _robot_targets(q_arm, seed, arm, rik):
-    """Both UR5s' joint targets (12,) putting their orthosis centres at FK(q_arm) (004 eq. 2)."""
+    """Both UR5s' joint targets (12,) putting their orthosis centres at FK(q_arm) (004 eq. 2): the
+    closed form on the branches of ``seed`` (the last targets), else one Newton step from it."""
     p, out = np.empty(6), np.empty(12)
     orthosis_positions(q_arm, arm, p)
     for r in range(2):
-        chain = rik.upper if r == 0 else rik.lower
-        q, _ = serial_chain_ik(seed[6 * r:6 * r + 6], rik.tool_R, p[3 * r:3 * r + 3], chain, rik.iters, rik.tol,
-                               rik.damping, rik.max_step)
+        last, target = seed[6 * r:6 * r + 6], p[3 * r:3 * r + 3]
+        q, exact = ur_analytic_ik(rik.tool_R, target, last, rik.upper_geometry if r == 0 else rik.lower_geometry)
+        if not exact or np.max(np.abs(q - last)) > rik.max_jump:
+            q, _ = serial_chain_ik(last, rik.tool_R, target, rik.upper if r == 0 else rik.lower, rik.iters, rik.tol,
+                                   rik.damping, rik.max_step)
         out[6 * r:6 * r + 6] = q
     return out
 

@@ -16,7 +16,17 @@ import numpy as np
 
 from ..anthropometry import ArmGeometry, Subject, SubjectsConfig, arm_geometry
 from ..config import ConfigError, bounds, config_path, from_mapping, load_yaml
-from ..robots import IK_DAMPING, IK_MAX_STEP, JOINT_NAMES, RobotKinematics, RobotsConfig, SerialChain, serial_chain_ik
+from ..robots import (
+    IK_DAMPING,
+    IK_MAX_STEP,
+    JOINT_NAMES,
+    RobotKinematics,
+    RobotsConfig,
+    SerialChain,
+    UrGeometry,
+    serial_chain_ik,
+    ur_geometry,
+)
 from .arm_model import N_JOINTS, PRISMATIC, ArmParams, arm_params, orthosis_positions
 from .control import PER_DEG, AssistanceConfig, JointFuzzyRanges
 from .rawdata import RawData, raw_data
@@ -25,10 +35,13 @@ from .watchdog import PatientStopConfig, WatchdogConfig
 
 SEED_IK_ITERS, SEED_IK_TOL = 300, 1e-10
 TRACK_IK_ITERS = 8   # per tick, warm-started from the last targets (robot_targets' default)
-# The compiled loop's per-tick IK: one Newton step from the last tick's targets toward this tick's
-# (absolute) orthosis positions leaves about 1 um (measured), 5 mN on the 5000 N/m cuff, and the next
-# tick's step corrects it, so nothing accumulates; checking convergence would cost another FK.
+# The compiled loop's per-tick IK is the UR5's closed form (robots.ur_analytic_ik: exact, a quarter of
+# one Newton step's cost). Near its singularities (the wrist's sin q5 = 0, out of reach) or where it
+# lands on another branch than the last targets' (a jump above TRACK_IK_MAX_JUMP), one Newton step from
+# the last tick's targets instead: it leaves about 1 um (measured), 5 mN on the 5000 N/m cuff, and the
+# next tick corrects it.
 TRACK_IK_STEPS, TRACK_IK_TOL = 1, 0.0
+TRACK_IK_MAX_JUMP = 0.1   # rad in one 2 ms tick: 50 rad/s, far above any UR5 joint's speed limit
 
 
 class DataIndex(NamedTuple):
@@ -43,10 +56,14 @@ class DataIndex(NamedTuple):
 
 
 class RobotIK(NamedTuple):
-    """Both UR5s' per-tick IK as the compiled tick runs it (robots.serial_chain_ik)."""
+    """Both UR5s' per-tick IK as the compiled tick runs it: closed form (robots.ur_analytic_ik), one
+    Newton step (robots.serial_chain_ik) where the closed form does not apply (TRACK_IK_MAX_JUMP)."""
 
     upper: SerialChain
     lower: SerialChain
+    upper_geometry: UrGeometry
+    lower_geometry: UrGeometry
+    max_jump: float
     tool_R: np.ndarray
     iters: int
     tol: float
@@ -170,7 +187,8 @@ class IpamPhysics:
         self.dt = m.opt.timestep
         self.index = DataIndex(self.arm_qpos, self.robot_qpos, self.robot_dof, self.actuators, self.orthosis_sites,
                                self.cuffs)
-        self.robot_ik = RobotIK(self.kinematics[ROBOTS[0]].chain, self.kinematics[ROBOTS[1]].chain,
+        chains = [self.kinematics[r].chain for r in ROBOTS]
+        self.robot_ik = RobotIK(*chains, *(ur_geometry(c) for c in chains), TRACK_IK_MAX_JUMP,
                                 np.ascontiguousarray(self.tool_R, dtype=float), TRACK_IK_STEPS, TRACK_IK_TOL,
                                 IK_DAMPING, IK_MAX_STEP)
         self.q_robot_seed = self.robot_targets(start_q, np.concatenate([seeds[r] for r in ROBOTS]),
