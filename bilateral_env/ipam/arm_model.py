@@ -41,6 +41,10 @@ SHOULDER_FLEXION, ELBOW = 3, 5   # indices of theta4 and theta6 (004 Table IV's 
 # 004 Table I: (alpha, A, theta offset, D) per link; D of links 1-2 and theta of links 3-6 are the variables.
 TABLE_I_ALPHA = (math.pi / 2, 0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, 0.0)
 TABLE_I_THETA_OFFSET = (math.pi / 2, math.pi / 2, 0.0, -math.pi / 2, 0.0, 0.0)
+# cos and sin of Table I's constant angles (every alpha; theta of the prismatic links 1-2), taken once:
+# arm_frames runs three times a tick.
+ALPHA_COS_SIN = tuple((math.cos(a), math.sin(a)) for a in TABLE_I_ALPHA)
+PRISMATIC_THETA_COS_SIN = tuple((math.cos(t), math.sin(t)) for t in TABLE_I_THETA_OFFSET[:2])
 
 
 class ArmParams(NamedTuple):
@@ -67,7 +71,12 @@ def arm_params(upper_arm: float, upper_orthosis: float, forearm_orthosis: float,
 @njit(cache=True)
 def dh_transform(theta, d, a, alpha, out):
     """out = Rz(theta) Tz(d) Tx(a) Rx(alpha), the standard DH link transform (4 x 4)."""
-    ct, st, ca, sa = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
+    dh_link(math.cos(theta), math.sin(theta), d, a, math.cos(alpha), math.sin(alpha), out)
+
+
+@njit(cache=True)
+def dh_link(ct, st, d, a, ca, sa, out):
+    """dh_transform from the cosines and sines of theta (ct, st) and alpha (ca, sa)."""
     out[0, 0], out[0, 1], out[0, 2], out[0, 3] = ct, -st * ca, st * sa, a * ct
     out[1, 0], out[1, 1], out[1, 2], out[1, 3] = st, ct * ca, -ct * sa, a * st
     out[2, 0], out[2, 1], out[2, 2], out[2, 3] = 0.0, sa, ca, d
@@ -95,24 +104,31 @@ def arm_frames(q, arm, axes, origins, p_upper, p_lower):
         axes[0, i], origins[0, i] = T[i, 2], T[i, 3]
     # links 1-4 of Table I: (theta, D) = (pi/2, d1), (pi/2, d2), (theta3, 0), (theta4 - pi/2, 0); A = 0
     for k in range(4):
-        theta = q[k] + TABLE_I_THETA_OFFSET[k] if k >= 2 else TABLE_I_THETA_OFFSET[k]
-        d = q[k] if k < 2 else 0.0
-        dh_transform(theta, d, 0.0, TABLE_I_ALPHA[k], link)
+        if k < 2:
+            (ct, st), d = PRISMATIC_THETA_COS_SIN[k], q[k]
+        else:
+            theta = q[k] + TABLE_I_THETA_OFFSET[k]
+            ct, st, d = math.cos(theta), math.sin(theta), 0.0
+        ca, sa = ALPHA_COS_SIN[k]
+        dh_link(ct, st, d, 0.0, ca, sa, link)
         _chain(T, link, tmp)
         T[:, :] = tmp
         for i in range(3):
             axes[k + 1, i], origins[k + 1, i] = T[i, 2], T[i, 3]
     # link 5b: the upper orthosis (eq. 3, first line)
-    dh_transform(q[4], arm.upper_orthosis, 0.0, TABLE_I_ALPHA[4], link)
+    c5, s5 = math.cos(q[4]), math.sin(q[4])
+    ca, sa = ALPHA_COS_SIN[4]
+    dh_link(c5, s5, arm.upper_orthosis, 0.0, ca, sa, link)
     _chain(T, link, tmp)
     for i in range(3):
         p_upper[i] = tmp[i, 3]
     # link 5a, then 6: the elbow, then the lower orthosis (eq. 3, second line)
-    dh_transform(q[4], arm.upper_arm, 0.0, TABLE_I_ALPHA[4], link)
+    dh_link(c5, s5, arm.upper_arm, 0.0, ca, sa, link)
     _chain(T, link, tmp)
     for i in range(3):
         axes[5, i], origins[5, i] = tmp[i, 2], tmp[i, 3]
-    dh_transform(q[5], 0.0, arm.forearm_orthosis, TABLE_I_ALPHA[5], link)
+    ca, sa = ALPHA_COS_SIN[5]
+    dh_link(math.cos(q[5]), math.sin(q[5]), 0.0, arm.forearm_orthosis, ca, sa, link)
     _chain(tmp, link, T)
     for i in range(3):
         p_lower[i] = T[i, 3]

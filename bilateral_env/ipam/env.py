@@ -30,9 +30,11 @@ TRANSLATION_WEIGHT = 0.1   # 1 mm of shoulder translation error costs as 0.1 deg
 COST_WEIGHTS = np.where(PRISMATIC, TRANSLATION_WEIGHT, 1.0)
 
 
+OBS_SLICES = {name: slice(i * N_JOINTS, (i + 1) * N_JOINTS) for i, name in enumerate(OBS_FIELDS)}
+
+
 def obs_slice(name: str) -> slice:
-    i = OBS_FIELDS.index(name)
-    return slice(i * N_JOINTS, (i + 1) * N_JOINTS)
+    return OBS_SLICES[name]
 
 
 def validated_action(action) -> np.ndarray:

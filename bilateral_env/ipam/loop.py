@@ -257,14 +257,12 @@ def _next_demand(st, q_p, c, k, q_force, params):
 def control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, idx, q_p, c, k, arm, rik, params,
                  st, log):
     """One 500 Hz tick of the controller up to the robots' joint targets (written to ``ctrl``); fills
-    row i of ``log`` (and q_true of row i - 1: the state this tick reads). Returns the watchdog's
+    row i of ``log`` but q_true (run_period's, after the tick's mj_step). Returns the watchdog's
     (event, joint, value), NO_EVENT when none began this tick."""
     force, p_robot = log.force[i], np.empty(6)
     _orthosis_forces(efc_type, efc_id, efc_force, idx.cuffs, force)
     for r in range(2):
         p_robot[3 * r:3 * r + 3] = site_xpos[idx.orthosis_sites[r]]
-    if i > 0:
-        log.q_true[i - 1] = qpos[idx.arm_qpos]
     # eq. 4 warm-started from the last estimate moved by the last tick's demand change (the robots
     # moved the arm by about that much): the iteration then only corrects what the arm did itself.
     J = np.empty((6, 6))
@@ -320,7 +318,7 @@ CUFF_ROWS = 6   # two connect constraints, three rows each
 @njit(cache=True)
 def run_period(n, step_address, model_address, data_address, raw, qpos, qvel, ctrl, site_xpos, idx, prescribed, c, k,
                arm, rik, params, st, log, first):
-    """Ticks first .. first + n - 1 of ``log``, each control_tick then mj_step. Returns (tick, event,
+    """Ticks first .. first + n - 1 of ``log``, each control_tick, mj_step, then q_true. Returns (tick, event,
     joint, value) of the stop that began (tick -1: none), or tick -2 where the cuffs' constraint rows
     were not where expected."""
     for i in range(first, first + n):
@@ -331,6 +329,7 @@ def run_period(n, step_address, model_address, data_address, raw, qpos, qvel, ct
         event, joint, value = control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, idx,
                                            prescribed[i], c, k, arm, rik, params, st, log)
         call_model_data(step_address, model_address, data_address)
+        log.q_true[i] = qpos[idx.arm_qpos]   # the state the next tick reads
         if event != NO_EVENT:
             return i, event, joint, value
     return -1, NO_EVENT, -1, 0.0
@@ -363,8 +362,5 @@ def run_ticks(physics: IpamPhysics, state: LoopState, params: LoopParams, prescr
             state.reason = event_reason(event, joint, value, tp.limits)
         done = chunk if tick < 0 else tick - i + 1
         i, state.tick = i + done, state.tick + done
-        if i > 0 and i < n:
-            log.q_true[i - 1] = d.qpos[physics.arm_qpos]
-    log.q_true[n - 1] = d.qpos[physics.arm_qpos]
     state.take(st)
     return log
