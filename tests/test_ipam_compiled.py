@@ -1,5 +1,7 @@
 """The iPAM loop's compiled period (issue 23) against the readouts and the iteration it replaces."""
 
+import pickle
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -83,3 +85,21 @@ def test_robot_targets_put_the_orthoses_at_the_demand(env_id):
             break
     assert truncated and not terminated
     assert worst_p < 1e-9 and worst_R < 1e-9
+
+
+def test_pickled_env_reads_its_own_mjdata():
+    """The compiled loop's views of MjData (physics.raw, built once) are rebuilt for an unpickled env, never
+    carried as a copy of the original's: the clone's views point into its own MjData and it continues as
+    the original does."""
+    u = _moving_env()
+    clone = pickle.loads(pickle.dumps(u))
+    for env in (u, clone):
+        raw, data = env.physics.raw, env.physics.data
+        assert raw.arena_f64.ctypes.data == raw.arena_address
+        assert int(raw.pointers[raw.efc_force]) == data.efc_force.ctypes.data
+    assert clone.physics.raw.arena_address != u.physics.raw.arena_address
+    action = np.full(12, 0.3, np.float32)
+    for _ in range(3):
+        o1, r1, *_ = u.step(action)
+        o2, r2, *_ = clone.step(action)
+        assert np.array_equal(o1, o2) and r1 == r2

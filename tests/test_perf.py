@@ -49,6 +49,8 @@ def test_measure_env_reports_consistent_figures():
     assert (row["steps"], row["substeps"]) == (20, 50)  # 10 Hz control, 2 ms MuJoCo timestep
     assert row["env_realtime"] == pytest.approx(20 * 0.1 / row["env_wall_s"])
     assert row["ratio"] == pytest.approx(row["env_wall_s"] / row["floor_wall_s"])
+    # the env does the floor's physics and more, on either clock
+    assert row["cpu_ratios"] == [row["cpu_ratio"]] and row["cpu_ratio"] > 1.0
     assert row["floor_steps_per_s"] == pytest.approx(20 / row["floor_wall_s"])
     assert row["episode_s"] == pytest.approx(1040 * 0.1)  # the flexion exercise: 104 s
 

@@ -6,7 +6,9 @@ For each env, in one run and alternating every 10 env steps so that machine nois
   and the same motion (each period replayed from the env's recorded state; see _time_interleaved),
   and beside it the static floor, stepping the reset state where nothing moves.
 Medians over ``--repeats`` runs of ``--steps`` steps, and the median of their ratios (issue 2 section
-10: env <= 1.5 x floor, >= 50 x real time at the 500 Hz servo). Peak memory is the max RSS of a fresh
+10: env <= 1.5 x floor, >= 50 x real time at the 500 Hz servo). Beside the wall-clock ratio, the same
+ratio of this thread's CPU time (``time.thread_time``): on a loaded machine the wall clock also counts
+the slices other processes take from this one, in whichever block they fall, and the CPU clock does not. Peak memory is the max RSS of a fresh
 process that imports only the env (no torch), makes one env and runs one episode. Then the fuzzy
 inference beside scikit-fuzzy (benchmarks/perf/fuzzy.py), and the cost of recording
 (benchmarks/perf/recording.py).
@@ -45,9 +47,10 @@ def replay_period(model, data, state, spec, n_sub: int) -> None:
         mujoco.mj_step(model, data)
 
 
-def _time_interleaved(env, steps: int, block: int) -> tuple[float, float, float]:
+def _time_interleaved(env, steps: int, block: int) -> tuple[float, float, float, float, float]:
     """Wall time of ``steps`` env steps and of the physics floor, alternating in blocks of ``block`` env
-    steps so that both see the same machine load. Returns (env, floor, static floor) seconds.
+    steps so that both see the same machine load. Returns (env, floor, static floor, env CPU, floor CPU)
+    seconds (CPU: this thread's, time.thread_time).
 
     The floor is a bare loop of ``mj_step``, ``n_substeps`` per env step, on the same MjModel from the
     env's own states: before each env step its full integration state (positions, velocities, actuator
@@ -70,24 +73,24 @@ def _time_interleaved(env, steps: int, block: int) -> tuple[float, float, float]
     replay, static = mujoco.MjData(model), mujoco.MjData(model)
     mujoco.mj_copyData(static, model, data)
     states = np.empty((block, mujoco.mj_stateSize(model, spec)))
-    env_s = floor_s = static_s = 0.0
+    env_s = floor_s = static_s = env_cpu = floor_cpu = 0.0
     for start in range(0, steps, block):
         n = min(block, steps - start)
         for k in range(n):
             mujoco.mj_getState(model, data, states[k], spec)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.thread_time()
             env.step(action)
-            env_s += time.perf_counter() - t0
-        t0 = time.perf_counter()
+            env_s, env_cpu = env_s + time.perf_counter() - t0, env_cpu + time.thread_time() - c0
+        t0, c0 = time.perf_counter(), time.thread_time()
         for k in range(n):
             replay_period(model, replay, states[k], spec, n_sub)
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.thread_time()
         for _ in range(n * n_sub):
             mujoco.mj_step(model, static)
         t2 = time.perf_counter()
-        floor_s += t1 - t0
+        floor_s, floor_cpu = floor_s + t1 - t0, floor_cpu + c1 - c0
         static_s += t2 - t1
-    return env_s, floor_s, static_s
+    return env_s, floor_s, static_s, env_cpu, floor_cpu
 
 
 def substeps(env) -> int:
@@ -111,7 +114,8 @@ def measure_env(env_id: str, steps: int, repeats: int, block: int = 10) -> dict:
     _time_interleaved(env, min(steps, 2 * block), block)   # warm-up: first calls load the compiled kernels
     runs = [_time_interleaved(env, steps, block) for _ in range(repeats)]
     env_times, floor_times, static_times = ([r[i] for r in runs] for i in range(3))
-    ratios = [e / f for e, f, _ in runs]
+    ratios = [r[0] / r[1] for r in runs]
+    cpu_ratios = [r[3] / r[4] for r in runs]
     env_s, floor_s = statistics.median(env_times), statistics.median(floor_times)
     static_s = statistics.median(static_times)
     sim_s = steps * u.dt
@@ -119,7 +123,8 @@ def measure_env(env_id: str, steps: int, repeats: int, block: int = 10) -> dict:
             "floor_wall_s": floor_s, "static_floor_wall_s": static_s, "env_steps_per_s": steps / env_s,
             "env_realtime": sim_s / env_s, "floor_steps_per_s": steps / floor_s, "floor_realtime": sim_s / floor_s,
             "static_floor_realtime": sim_s / static_s, "ratio": statistics.median(ratios), "ratios": ratios,
-            "static_ratio": statistics.median([e / s for e, _, s in runs]),
+            "cpu_ratio": statistics.median(cpu_ratios), "cpu_ratios": cpu_ratios,
+            "static_ratio": statistics.median([r[0] / r[2] for r in runs]),
             "episode_s": u.n_nominal * u.dt, "episode_wall_s": u.n_nominal * env_s / steps}
 
 
@@ -134,11 +139,12 @@ def measure_memory(env_id: str) -> float:
 
 def format_env_rows(rows: list[dict]) -> str:
     lines = ["| env | steps/s | sim s / wall s | floor steps/s | floor sim s / wall s | env / floor | "
-             "static floor sim s / wall s (env / it) | episode wall (s) | peak RSS (MB) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "env / floor (CPU) | static floor sim s / wall s (env / it) | episode wall (s) | peak RSS (MB) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['env_id']} | {r['env_steps_per_s']:.0f} | {r['env_realtime']:.1f} | "
                      f"{r['floor_steps_per_s']:.0f} | {r['floor_realtime']:.1f} | {r['ratio']:.2f} | "
+                     f"{r['cpu_ratio']:.2f} | "
                      f"{r['static_floor_realtime']:.1f} ({r['static_ratio']:.2f}) | "
                      f"{r['episode_wall_s']:.2f} ({r['episode_s']:.0f} s simulated) | {r.get('peak_rss_mb', 0):.0f} |")
     return "\n".join(lines)
