@@ -218,8 +218,9 @@ def test_closed_form_ik_inverts_the_chain_on_the_seeds_branch(world):
         for _ in range(300):
             q_true = rng.uniform(-3.0, 3.0, 6)
             R, p = _chain_pose(chain, q_true)
-            shoulder = np.linalg.norm((geo.base_R.T @ (p - geo.base_p) - geo.shoulder - geo.tool * (geo.base_R.T @ R
-                                                                                                    @ geo.frame_R.T)[:, 1])[:2])
+            joint_6_axis = (geo.base_R.T @ R @ geo.frame_R.T)[:, 1]
+            wrist = geo.base_R.T @ (p - geo.base_p) - geo.shoulder - geo.tool * joint_6_axis
+            shoulder = np.linalg.norm(wrist[:2])   # the wrist's distance from joint 1's axis
             if min(abs(np.sin(q_true[2])), abs(np.sin(q_true[4]))) < 0.1 or shoulder < abs(geo.y_offset) + 0.1:
                 continue
             q, exact = ur_analytic_ik(R, p, q_true + rng.uniform(-0.02, 0.02, 6), geo)

@@ -8,8 +8,9 @@ For each env, in one run and alternating every 10 env steps so that machine nois
 Medians over ``--repeats`` runs of ``--steps`` steps, and the median of their ratios (issue 2 section
 10: env <= 1.5 x floor, >= 50 x real time at the 500 Hz servo). Beside the wall-clock ratio, the same
 ratio of this thread's CPU time (``time.thread_time``): on a loaded machine the wall clock also counts
-the slices other processes take from this one, in whichever block they fall, and the CPU clock does not. Peak memory is the max RSS of a fresh
-process that imports only the env (no torch), makes one env and runs one episode. Then the fuzzy
+the slices other processes take from this one, in whichever block they fall, and the CPU clock does not.
+Peak memory is the max RSS of a fresh process that imports only the env (no torch), makes one env and
+runs one episode. Then the fuzzy
 inference beside scikit-fuzzy (benchmarks/perf/fuzzy.py), and the cost of recording
 (benchmarks/perf/recording.py).
 """

@@ -38,7 +38,7 @@ TRACK_IK_ITERS = 8   # per tick, warm-started from the last targets (robot_targe
 # The compiled loop's per-tick IK is the UR5's closed form (robots.ur_analytic_ik: exact, a quarter of
 # one Newton step's cost). Near its singularities (the wrist's sin q5 = 0, out of reach) or where it
 # lands on another branch than the last targets' (a jump above TRACK_IK_MAX_JUMP), one Newton step from
-# the last tick's targets instead: it leaves about 1 um (measured), 5 mN on the 5000 N/m cuff, and the
+# the last tick's targets instead: it leaves up to 3e-8 m on P50M's hand-to-mouth (measured), and the
 # next tick corrects it.
 TRACK_IK_STEPS, TRACK_IK_TOL = 1, 0.0
 TRACK_IK_MAX_JUMP = 0.1   # rad in one 2 ms tick: 50 rad/s, far above any UR5 joint's speed limit
