@@ -14,6 +14,7 @@ the loop around it and mj_step, so a period costs little more than its physics.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -24,11 +25,10 @@ import numpy as np
 from numba import njit
 
 from ..mujoco_c import MJ_STEP, call_model_data
-from ..robots import serial_chain_ik
+from ..robots import serial_chain_ik, ur_analytic_ik
 from .arm_model import newton_ik, orthosis_positions
 from .control import admittance_tick
 from .physics import IpamPhysics
-from .rawdata import raw_data
 from .watchdog import (
     EVENT_MODES,
     HARD,
@@ -128,6 +128,11 @@ class LoopParams:
     patient_stop_duration: float
     watchdog_on: bool = True
 
+    @functools.cached_property
+    def compiled(self) -> TickParams:
+        """These parameters as the compiled tick reads them, built once (run_ticks runs every env step)."""
+        return tick_params(self)
+
 
 def loop_params(physics: IpamPhysics, watchdog_on: bool = True) -> LoopParams:
     cfg = physics.cfg
@@ -213,13 +218,16 @@ def _all_finite(a):
 
 @njit(cache=True)
 def _robot_targets(q_arm, seed, arm, rik):
-    """Both UR5s' joint targets (12,) putting their orthosis centres at FK(q_arm) (004 eq. 2)."""
+    """Both UR5s' joint targets (12,) putting their orthosis centres at FK(q_arm) (004 eq. 2): the
+    closed form on the branches of ``seed`` (the last targets), else one Newton step from it."""
     p, out = np.empty(6), np.empty(12)
     orthosis_positions(q_arm, arm, p)
     for r in range(2):
-        chain = rik.upper if r == 0 else rik.lower
-        q, _ = serial_chain_ik(seed[6 * r:6 * r + 6], rik.tool_R, p[3 * r:3 * r + 3], chain, rik.iters, rik.tol,
-                               rik.damping, rik.max_step)
+        last, target = seed[6 * r:6 * r + 6], p[3 * r:3 * r + 3]
+        q, exact = ur_analytic_ik(rik.tool_R, target, last, rik.upper_geometry if r == 0 else rik.lower_geometry)
+        if not exact or np.max(np.abs(q - last)) > rik.max_jump:
+            q, _ = serial_chain_ik(last, rik.tool_R, target, rik.upper if r == 0 else rik.lower, rik.iters, rik.tol,
+                                   rik.damping, rik.max_step)
         out[6 * r:6 * r + 6] = q
     return out
 
@@ -249,14 +257,12 @@ def _next_demand(st, q_p, c, k, q_force, params):
 def control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, idx, q_p, c, k, arm, rik, params,
                  st, log):
     """One 500 Hz tick of the controller up to the robots' joint targets (written to ``ctrl``); fills
-    row i of ``log`` (and q_true of row i - 1: the state this tick reads). Returns the watchdog's
+    row i of ``log`` but q_true (run_period's, after the tick's mj_step). Returns the watchdog's
     (event, joint, value), NO_EVENT when none began this tick."""
     force, p_robot = log.force[i], np.empty(6)
     _orthosis_forces(efc_type, efc_id, efc_force, idx.cuffs, force)
     for r in range(2):
         p_robot[3 * r:3 * r + 3] = site_xpos[idx.orthosis_sites[r]]
-    if i > 0:
-        log.q_true[i - 1] = qpos[idx.arm_qpos]
     # eq. 4 warm-started from the last estimate moved by the last tick's demand change (the robots
     # moved the arm by about that much): the iteration then only corrects what the arm did itself.
     J = np.empty((6, 6))
@@ -312,7 +318,7 @@ CUFF_ROWS = 6   # two connect constraints, three rows each
 @njit(cache=True)
 def run_period(n, step_address, model_address, data_address, raw, qpos, qvel, ctrl, site_xpos, idx, prescribed, c, k,
                arm, rik, params, st, log, first):
-    """Ticks first .. first + n - 1 of ``log``, each control_tick then mj_step. Returns (tick, event,
+    """Ticks first .. first + n - 1 of ``log``, each control_tick, mj_step, then q_true. Returns (tick, event,
     joint, value) of the stop that began (tick -1: none), or tick -2 where the cuffs' constraint rows
     were not where expected."""
     for i in range(first, first + n):
@@ -323,6 +329,7 @@ def run_period(n, step_address, model_address, data_address, raw, qpos, qvel, ct
         event, joint, value = control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, idx,
                                            prescribed[i], c, k, arm, rik, params, st, log)
         call_model_data(step_address, model_address, data_address)
+        log.q_true[i] = qpos[idx.arm_qpos]   # the state the next tick reads
         if event != NO_EVENT:
             return i, event, joint, value
     return -1, NO_EVENT, -1, 0.0
@@ -338,9 +345,9 @@ def run_ticks(physics: IpamPhysics, state: LoopState, params: LoopParams, prescr
     prescribed = np.ascontiguousarray(prescribed, dtype=float)
     log = TickLog(*(np.zeros((n, *shape), dtype) for shape, dtype in LOG_LAYOUT))
     log.q_prescribed[:] = prescribed
-    st, tp = state.arrays(), tick_params(params)
+    st, tp = state.arrays(), params.compiled
     m, d = physics.model, physics.data
-    fixed = (MJ_STEP, m._address, d._address, raw_data(m, d), d.qpos, d.qvel, d.ctrl, d.site_xpos,
+    fixed = (MJ_STEP, m._address, d._address, physics.raw, d.qpos, d.qvel, d.ctrl, d.site_xpos,
              physics.index, prescribed, np.asarray(damping, float), np.asarray(stiffness, float), physics.arm,
              physics.robot_ik, tp, st, log)
     i = 0
@@ -355,8 +362,5 @@ def run_ticks(physics: IpamPhysics, state: LoopState, params: LoopParams, prescr
             state.reason = event_reason(event, joint, value, tp.limits)
         done = chunk if tick < 0 else tick - i + 1
         i, state.tick = i + done, state.tick + done
-        if i > 0 and i < n:
-            log.q_true[i - 1] = d.qpos[physics.arm_qpos]
-    log.q_true[n - 1] = d.qpos[physics.arm_qpos]
     state.take(st)
     return log
