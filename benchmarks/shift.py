@@ -194,6 +194,12 @@ def stop_reasons(reasons) -> dict[str, dict[str, Any]]:
     return out
 
 
+def reason_text(quantity: str, reason: dict[str, Any]) -> str:
+    """``handle_speed x 5 (up to 0.254)``: a quantity's stops and the largest value read, where there is one."""
+    largest = "" if reason["largest"] is None else f" (up to {reason['largest']:g})"
+    return f"{quantity} x {reason['episodes']}{largest}"
+
+
 def against_fuzzy(frame, column: str) -> dict[str, dict[str, Difference]]:
     """shift -> policy -> the paired difference policy - fuzzy over the shift's episodes."""
     return {shift: {policy: paired_difference(rows, policy, AGAINST, column, bench.PAIR_COLUMNS)
@@ -236,8 +242,7 @@ def report_markdown(stats, diffs, family: str, design: bench.BenchmarkDesign, co
                if s["stop_reasons"]]
     if reasons:
         lines += ["", "Stop reasons (the quantity the watchdog stopped on: episodes, the largest value read):", ""]
-        lines += [f"- {shift}, {p}: " + "; ".join(f"{q} x {r['episodes']}" + ("" if r["largest"] is None else f" (up to {r['largest']:g})")
-                                                 for q, r in sorted(rs.items()))
+        lines += [f"- {shift}, {p}: " + "; ".join(reason_text(q, r) for q, r in sorted(rs.items()))
                   for shift, p, rs in reasons]
     return "\n".join(lines) + "\n"
 

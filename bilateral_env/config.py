@@ -186,7 +186,8 @@ def _partial_override(current: Any, value: Any, where: str) -> Any:
     if dataclasses.is_dataclass(current):
         return replace_checked(current, value, where)
     if isinstance(current, dict) and current and all(dataclasses.is_dataclass(v) for v in current.values()):
-        return {**current, **{str(k): _partial_override(current.get(str(k)), v, f"{where}.{k}") for k, v in value.items()}}
+        named = {str(k): _partial_override(current.get(str(k)), v, f"{where}.{k}") for k, v in value.items()}
+        return {**current, **named}
     return value
 
 
