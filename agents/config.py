@@ -289,13 +289,17 @@ class DistillConfig:
     throughput_steps: int = field(metadata=bounds(0))   # the same VecEnv stepped without learning, first
     max_episode_steps: int | None = field(metadata=bounds(1))   # cut episodes (tests); null: the exercise
     population: PopulationConfig
+    # the patient of the family's env ids and of the teacher's searched table: "v1" the adaptive
+    # patient (references.yaml), "v2" the spastic one (issue 20; references_v2.yaml)
+    patient: str = "v1"
 
     def __post_init__(self) -> None:
-        from bilateral_env import FAMILIES as BENCHMARK_FAMILIES
-        from bilateral_env import layout
+        from bilateral_env import PATIENT_FAMILIES, layout
 
-        if self.family not in BENCHMARK_FAMILIES:
-            raise ConfigError(f"family: unknown {self.family!r}; valid are {list(BENCHMARK_FAMILIES)}")
+        if self.patient not in PATIENT_FAMILIES:
+            raise ConfigError(f"patient: unknown {self.patient!r}; valid are {sorted(PATIENT_FAMILIES)}")
+        if self.family not in PATIENT_FAMILIES[self.patient]:
+            raise ConfigError(f"family: unknown {self.family!r}; valid are {list(PATIENT_FAMILIES[self.patient])}")
         if self.teacher != "oracle":
             raise ConfigError(f"teacher: {self.teacher!r}; the privileged teacher is 'oracle'")
         if self.observation not in layout.OBSERVATIONS:
@@ -308,9 +312,9 @@ class DistillConfig:
 
     @property
     def env_ids(self) -> tuple[str, ...]:
-        from bilateral_env import FAMILIES as BENCHMARK_FAMILIES
+        from bilateral_env import PATIENT_FAMILIES
 
-        return BENCHMARK_FAMILIES[self.family]
+        return PATIENT_FAMILIES[self.patient][self.family]
 
     @classmethod
     def load(cls, path: str | Path, overrides: Mapping[str, Any] | None = None) -> DistillConfig:

@@ -106,7 +106,7 @@ def make_vec_env(config: DistillConfig, student_input: StudentInput) -> Any:
             env: gym.Env = PopulationEnv(config.env_ids, config.population, env_kwargs=kwargs)
             if config.max_episode_steps is not None:
                 env = gym.wrappers.TimeLimit(env, config.max_episode_steps)
-            return StudentEnv(env, student_input, load_policy(config.teacher, config.family))
+            return StudentEnv(env, student_input, load_policy(config.teacher, config.family, config.patient))
         return _init
 
     return DummyVecEnv([make(rank) for rank in range(config.n_envs)])

@@ -90,6 +90,18 @@ def test_config_rejects_unknown_keys_and_bad_values():
         DistillConfig.load("distill_active.yaml", {"n_envs": 2, "steps_per_iteration": 301})
     with pytest.raises(ConfigError, match="unknown 'nope'"):
         DistillConfig.load("distill_active.yaml", {"family": "nope"})
+    with pytest.raises(ConfigError, match="patient: unknown 'v3'"):
+        DistillConfig.load("distill_active.yaml", {"patient": "v3"})
+
+
+def test_the_patient_key_picks_the_familys_env_ids():
+    from bilateral_env import FAMILIES, SPASTIC_FAMILIES
+
+    assert tiny().env_ids == FAMILIES["active"]                  # a config without the key: v1, as before
+    for family in SPASTIC_FAMILIES:
+        config = tiny(family=family, patient="v2")
+        assert config.env_ids == SPASTIC_FAMILIES[family]
+        assert all(env_id.endswith("-v2") for env_id in config.env_ids)
 
 
 def test_bad_config_is_one_line_and_exit_2(tmp_path, capsys):
