@@ -1,6 +1,6 @@
 """``bilateral-bench probe``: how much of the oracle's state an observation-only policy can know (issue 21, item 1).
 
-    bilateral-bench probe --family active [--windows 1 4 16] [--observations v1 v2] --out DIR
+    bilateral-bench probe --family active [--patient v2] [--windows 1 4 16] [--observations v1 v2] --out DIR
                           [--driver best_fixed] [--train-seeds 100 101] [--test-seeds 0 1] [--stages 5 6]
 
 Learnability is measured before any training (docs/design.md, "The benchmark's objective"). A non-privileged
@@ -13,6 +13,12 @@ own action, left out; oldest first):
 - a linear probe: multinomial logistic regression on standardised features (Alain & Bengio 2016's
   linear probes), the floor of what is plainly in the observation;
 - gradient boosting (scikit-learn's HistGradientBoostingClassifier), what a nonlinear reader finds.
+
+On the spastic patient (``--patient v2``, issue 20) the states are the v2 oracle's (its phase, or the
+strongest of its continuous features above 0.2: spasm, reflex, end range, slack;
+controllers.references.spastic_state, read from the info whatever the oracle's table), and since that
+oracle acts on the features themselves, regressors of the same two kinds (ridge, gradient boosting)
+also predict each feature, scored by held-out R^2.
 
 Both are trained on the training patients (S1-S7) and scored on held-out patients (S8-S10) with
 disjoint seeds: a seed draws the patient's intention schedule whatever the subject, so with shared
@@ -36,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from bilateral_env import BRUNNSTROM_STAGES, FAMILIES, HELD_OUT_SUBJECTS, TRAINING_SUBJECTS, layout
+from bilateral_env import BRUNNSTROM_STAGES, HELD_OUT_SUBJECTS, PATIENT_FAMILIES, TRAINING_SUBJECTS, layout
 from bilateral_env.config import UserError
 from engine.atomic import atomic_path, atomic_write_bytes, check_output_dir
 from engine.history import check_frames, observation_columns, observation_features, stack_windows
@@ -65,12 +71,13 @@ class ProbeEpisode:
     driver: str
     observation: str
     max_steps: int | None
+    patient: str = "v1"
 
     @property
     def name(self) -> str:
         cut = "" if self.max_steps is None else f"_n{self.max_steps}"
         return (f"{self.family}_{self.env_id}_{self.subject}_stage{self.stage}_seed{self.seed}_{self.driver}_"
-                f"{self.observation}{cut}")
+                f"{self.observation}{cut}")   # the env id names the patient
 
 
 def check_splits(train: Split, test: Split, allow_shared_seeds: bool = False) -> None:
@@ -92,34 +99,65 @@ def check_splits(train: Split, test: Split, allow_shared_seeds: bool = False) ->
 
 
 def split_episodes(family: str, split: Split, driver: str, observation: str,
-                   max_steps: int | None = None) -> list[ProbeEpisode]:
-    env_ids = FAMILIES[family]
-    return [ProbeEpisode(family, env_ids[seed % len(env_ids)], subject, stage, seed, driver, observation, max_steps)
+                   max_steps: int | None = None, patient: str = "v1") -> list[ProbeEpisode]:
+    env_ids = PATIENT_FAMILIES[patient][family]
+    return [ProbeEpisode(family, env_ids[seed % len(env_ids)], subject, stage, seed, driver, observation, max_steps,
+                         patient)
             for subject in split.subjects for stage in split.stages for seed in split.seeds]
+
+
+class StateReader:
+    """The oracle's state per arm from each info: on the v1 patient the benchmark oracle's (its phase or
+    spasm, PhaseOracle.state); on the v2 patient the v2 oracle's names and continuous features
+    (controllers.references.spastic_state), which need no searched table."""
+
+    def __init__(self, family: str, patient: str) -> None:
+        from engine.policies import load_policy
+
+        self.oracle = load_policy("oracle", family) if patient == "v1" else None
+        self.states: list[list[str]] = []
+        self.features: list[np.ndarray] = []
+
+    def read(self, info: dict[str, Any]) -> None:
+        if self.oracle is not None:
+            self.oracle.observe(info)
+            self.states.append(list(self.oracle.state))
+            return
+        from controllers.references import spastic_state
+
+        names, features = spastic_state(info)
+        self.states.append(names)
+        self.features.append(features)
+
+    def record(self) -> dict[str, np.ndarray]:
+        out = {"state": np.array(self.states, dtype=str)}
+        if self.features:
+            out["features"] = np.array(self.features, dtype=np.float32)
+        return out
 
 
 # ------------------------------------------------------------------------------------- collection
 
 def run_probe_episode(episode: ProbeEpisode) -> dict[str, np.ndarray]:
     """The episode's observations (T+1, obs size; the reset's first) and the oracle's state per arm at
-    each of them (T+1, 2), under the driver (a privileged driver, the oracle, observes as in a rollout)."""
+    each of them (T+1, 2; on the v2 patient also its features, (T+1, 2, 4)), under the driver (a
+    privileged driver, the oracle, observes as in a rollout)."""
     import gymnasium as gym
 
     from engine.policies import load_policy
 
-    oracle = load_policy("oracle", episode.family)
-    driver = load_policy(episode.driver, episode.family)
+    reader = StateReader(episode.family, episode.patient)
+    driver = load_policy(episode.driver, episode.family, episode.patient)
     kwargs = {} if episode.observation == "v1" else {"observation": episode.observation}
     env = gym.make(episode.env_id, subject=episode.subject, stage=episode.stage, max_episode_steps=episode.max_steps,
                    **kwargs)
     observe = driver.observe if getattr(driver, "privileged", False) else None
     try:
         obs, info = env.reset(seed=episode.seed)
-        observations, states, state, start = [], [], None, np.ones(1, dtype=bool)
+        observations, state, start = [], None, np.ones(1, dtype=bool)
         while True:
-            oracle.observe(info)
+            reader.read(info)
             observations.append(obs)
-            states.append(list(oracle.state))
             if observe is not None:
                 observe(info)
             # Every version begins with v1's fields: a driver of v1 (every reference) reads those.
@@ -133,10 +171,9 @@ def run_probe_episode(episode: ProbeEpisode) -> dict[str, np.ndarray]:
         env.close()
     # The state after the last step has no step to act on; it is recorded with its observation all the
     # same, as the oracle would read it.
-    oracle.observe(info)
+    reader.read(info)
     observations.append(obs)
-    states.append(list(oracle.state))
-    return {"obs": np.array(observations, dtype=np.float32), "state": np.array(states, dtype=str)}
+    return {"obs": np.array(observations, dtype=np.float32), **reader.record()}
 
 
 def collect(episodes: Sequence[ProbeEpisode], out_dir: Path, log: Any = None) -> list[dict[str, np.ndarray]]:
@@ -153,7 +190,7 @@ def collect(episodes: Sequence[ProbeEpisode], out_dir: Path, log: Any = None) ->
             if log is not None:
                 print(f"{episode.name}: {len(record['obs'])} steps, {time.perf_counter() - start:.1f} s", file=log)
         with np.load(path) as data:
-            records.append({"obs": data["obs"], "state": data["state"]})
+            records.append({key: data[key] for key in data.files})
     return records
 
 
@@ -163,6 +200,14 @@ def design_matrix(records: Sequence[dict[str, np.ndarray]], observation: str, ke
     (rows, 2 arms); windows never reach across episodes."""
     features = [stack_windows(observation_features(r["obs"], observation, keep_gains), frames) for r in records]
     return np.concatenate(features), np.concatenate([r["state"] for r in records])
+
+
+def feature_targets(records: Sequence[dict[str, np.ndarray]]) -> np.ndarray | None:
+    """The v2 oracle's continuous features of every row of :func:`design_matrix` (rows, 2, 4); None for
+    records without them (the v1 patient)."""
+    if not all("features" in r for r in records):
+        return None
+    return np.concatenate([r["features"] for r in records])
 
 
 # ------------------------------------------------------------------------------------- classifiers
@@ -195,6 +240,43 @@ def state_scores(truth: np.ndarray, predicted: np.ndarray) -> dict[str, Any]:
             "chance": 1.0 / len(states), "states": per_state}
 
 
+def make_regressor(model: str):
+    from sklearn.ensemble import HistGradientBoostingRegressor
+    from sklearn.linear_model import Ridge
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    if model == "linear":
+        return make_pipeline(StandardScaler(), Ridge(alpha=1.0))
+    if model == "boosting":
+        return HistGradientBoostingRegressor(random_state=RANDOM_STATE)
+    raise ValueError(f"unknown probe model {model!r}; valid: {list(MODELS)}")
+
+
+def feature_scores(model: str, train: tuple[np.ndarray, np.ndarray], test: tuple[np.ndarray, np.ndarray],
+                   arm: int) -> dict[str, Any]:
+    """Per v2 state feature of arm ``arm``: the held-out R^2 of a regressor fitted on ``train``
+    (observation windows, features (rows, 2, 4)), with the share of held-out steps where the feature names
+    the state (above FEATURE_STATE_LEVEL). A feature constant on either split (never active there) has no
+    R^2 (None): nothing to predict."""
+    from sklearn.metrics import r2_score
+    from threadpoolctl import threadpool_limits
+
+    from controllers.references import FEATURE_STATE_LEVEL, FEATURES
+
+    out = {}
+    for i, name in enumerate(FEATURES):
+        y_train, y_test = train[1][:, arm, i], test[1][:, arm, i]
+        share = float(np.mean(y_test > FEATURE_STATE_LEVEL))
+        if np.ptp(y_train) == 0 or np.ptp(y_test) == 0:
+            out[name] = {"r2": None, "active_share": share}
+            continue
+        with threadpool_limits(1):
+            predicted = make_regressor(model).fit(train[0], y_train).predict(test[0])
+        out[name] = {"r2": float(r2_score(y_test, predicted)), "active_share": share}
+    return out
+
+
 def fit_and_score(model: str, train: tuple[np.ndarray, np.ndarray], test: tuple[np.ndarray, np.ndarray],
                   arm: int) -> dict[str, Any]:
     """One classifier of arm ``arm``'s state, fitted on ``train`` and scored on ``test`` (features, states)."""
@@ -218,13 +300,17 @@ class ProbeSettings:
     keep_gains: bool = False
     allow_shared_seeds: bool = False
     models: tuple[str, ...] = MODELS
+    patient: str = "v1"   # v2: the spastic patient, its oracle's states and continuous features
 
 
 def validate(settings: ProbeSettings) -> None:
     """UserError naming the first wrong setting, before any episode runs."""
     try:
-        if settings.family not in FAMILIES:
-            raise ValueError(f"unknown family {settings.family!r}; valid: {list(FAMILIES)}")
+        if settings.patient not in PATIENT_FAMILIES:
+            raise ValueError(f"unknown patient {settings.patient!r}; valid: {sorted(PATIENT_FAMILIES)}")
+        families = PATIENT_FAMILIES[settings.patient]
+        if settings.family not in families:
+            raise ValueError(f"unknown family {settings.family!r}; valid: {list(families)}")
         check_frames(settings.windows)
         for version in settings.observations:
             layout.observation_layout(version)
@@ -236,7 +322,7 @@ def validate(settings: ProbeSettings) -> None:
             raise ValueError(f"max_steps must be at least 1, got {settings.max_steps}")
         from engine.policies import load_policy
 
-        load_policy(settings.driver, settings.family)
+        load_policy(settings.driver, settings.family, settings.patient)
     except (ValueError, FileNotFoundError) as exc:
         raise UserError(str(exc)) from exc
 
@@ -244,28 +330,36 @@ def validate(settings: ProbeSettings) -> None:
 def run_probe(settings: ProbeSettings, out_dir: Path, log: Any = None) -> dict[str, Any]:
     """Collect the episodes and score every observation version x window x model x arm (module docstring)."""
     validate(settings)
-    results = {}
+    results, regression = {}, {}
     for version in settings.observations:
-        train = collect(split_episodes(settings.family, settings.train, settings.driver, version,
-                                       settings.max_steps), out_dir, log)
-        test = collect(split_episodes(settings.family, settings.test, settings.driver, version,
-                                      settings.max_steps), out_dir, log)
+        train, test = (collect(split_episodes(settings.family, split, settings.driver, version, settings.max_steps,
+                                              settings.patient), out_dir, log)
+                       for split in (settings.train, settings.test))
+        targets_train, targets_test = feature_targets(train), feature_targets(test)
         for frames in settings.windows:
             data_train = design_matrix(train, version, settings.keep_gains, frames)
             data_test = design_matrix(test, version, settings.keep_gains, frames)
             for model in settings.models:
                 for arm, role in enumerate(layout.ROLES):
-                    results[f"{version}/{frames}/{model}/{role}"] = fit_and_score(model, data_train, data_test, arm)
-    return {"settings": asdict(settings), "columns": {v: observation_columns(v, settings.keep_gains).tolist()
-                                                      for v in settings.observations},
-            "results": results}
+                    key = f"{version}/{frames}/{model}/{role}"
+                    results[key] = fit_and_score(model, data_train, data_test, arm)
+                    if targets_train is not None:
+                        regression[key] = feature_scores(model, (data_train[0], targets_train),
+                                                         (data_test[0], targets_test), arm)
+    summary = {"settings": asdict(settings), "columns": {v: observation_columns(v, settings.keep_gains).tolist()
+                                                         for v in settings.observations},
+               "results": results}
+    if regression:
+        summary["regression"] = regression
+    return summary
 
 
 # ------------------------------------------------------------------------------------- report
 
 def report_markdown(summary: dict[str, Any]) -> str:
     s = summary["settings"]
-    lines = [f"# Learnability probe: {s['family']} family", "",
+    patient = s.get("patient", "v1")
+    lines = [f"# Learnability probe: {s['family']} family" + (f", {patient} patient" if patient != "v1" else ""), "",
              f"Driver `{s['driver']}`; train {', '.join(s['train']['subjects'])} x stages {s['train']['stages']} "
              f"x seeds {s['train']['seeds']}; held out {', '.join(s['test']['subjects'])} x stages "
              f"{s['test']['stages']} x seeds {s['test']['seeds']}; gains "
@@ -281,8 +375,25 @@ def report_markdown(summary: dict[str, Any]) -> str:
                             for state, v in r["states"].items())
         lines.append(f"| {version} | {frames} | {model} | {role} | {r['balanced_accuracy']:.3f} "
                      f"({r['chance']:.2f}) | {recalls} |")
-    lines += _gain_table(summary)
+    lines += _gain_table(summary) + _regression_table(summary)
     return "\n".join(lines) + "\n"
+
+
+def _regression_table(summary: dict[str, Any]) -> list[str]:
+    """The v2 patient's continuous features: held-out R^2 per feature (the share of held-out steps where
+    it names the state in brackets; '-' where it never varies)."""
+    if "regression" not in summary:
+        return []
+    from controllers.references import FEATURES
+
+    lines = ["", "## The v2 oracle's continuous features: held-out R^2 (share of steps where the feature names "
+             "the state)", "", "| observation | window | model | arm | " + " | ".join(FEATURES) + " |",
+             "|---|---|---|---|" + "---|" * len(FEATURES)]
+    for key, per_feature in summary["regression"].items():
+        cells = [("-" if v["r2"] is None else f"{v['r2']:.2f}") + f" ({v['active_share']:.2f})"
+                 for v in (per_feature[f] for f in FEATURES)]
+        lines.append("| " + " | ".join(key.split("/")) + " | " + " | ".join(cells) + " |")
+    return lines
 
 
 def _gain_table(summary: dict[str, Any]) -> list[str]:
@@ -309,7 +420,10 @@ def _gain_table(summary: dict[str, Any]) -> list[str]:
 # ------------------------------------------------------------------------------------- command line
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--family", default="active", help=f"episode family, one of {list(FAMILIES)}")
+    parser.add_argument("--family", default="active", help=f"episode family, one of {list(PATIENT_FAMILIES['v1'])}")
+    parser.add_argument("--patient", choices=sorted(PATIENT_FAMILIES), default="v1",
+                        help="v1: the adaptive patient; v2: the spastic patient (issue 20), its oracle's states "
+                             "and continuous features")
     parser.add_argument("--windows", type=int, nargs="+", default=[1, 4, 16], help="window lengths, steps")
     parser.add_argument("--observations", nargs="+", default=["v1"], help="observation versions (layout.py)")
     parser.add_argument("--driver", default="best_fixed", help="the policy that drives the episodes")
@@ -329,7 +443,7 @@ def main(args: argparse.Namespace) -> int:
     settings = ProbeSettings(args.family, tuple(args.windows), tuple(args.observations), args.driver,
                              Split(TRAINING_SUBJECTS, tuple(args.stages), tuple(args.train_seeds)),
                              Split(HELD_OUT_SUBJECTS, tuple(args.stages), tuple(args.test_seeds)),
-                             args.max_steps, args.keep_gains, args.allow_shared_seeds)
+                             args.max_steps, args.keep_gains, args.allow_shared_seeds, patient=args.patient)
     start = time.perf_counter()
     summary = run_probe(settings, out, log=sys.stderr)
     summary["wall_s"] = time.perf_counter() - start

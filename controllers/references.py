@@ -221,6 +221,21 @@ def state_features(info: dict[str, Any]) -> np.ndarray:
                             axis=1), 0.0, 1.0)
 
 
+def arm_states(phases: list[str], features: np.ndarray) -> list[str]:
+    """Each arm's state name from its phase and its state_features (2, 4): the strongest feature above
+    FEATURE_STATE_LEVEL, else the phase (the v2 oracle's ``state``; the learnability probe's labels)."""
+    strongest = features.argmax(axis=1)
+    return [FEATURES[strongest[r]] if features[r, strongest[r]] > FEATURE_STATE_LEVEL else phases[r]
+            for r in range(len(phases))]
+
+
+def spastic_state(info: dict[str, Any]) -> tuple[list[str], np.ndarray]:
+    """The v2 patient's state per arm as the v2 oracle reads it from an info, whatever its table: the
+    state names (arm_states) and the continuous features (state_features, (2, 4))."""
+    features = state_features(info)
+    return arm_states([PHASES[int(p)] for p in np.asarray(info["phase"])], features), features
+
+
 class PhaseStateOracle:
     """The v2 oracle: each arm's gains from its phase (info["phase"]) by a table, moved by a slope per
     continuous state feature (state_features), per axis group, clipped to [-1, 1]. Privileged like
@@ -237,9 +252,7 @@ class PhaseStateOracle:
     def observe(self, info: dict[str, Any]) -> None:
         self._phase = [PHASES[int(p)] for p in np.asarray(info["phase"])]
         self._features = state_features(info)
-        strongest = self._features.argmax(axis=1)
-        self.state = [FEATURES[strongest[r]] if self._features[r, strongest[r]] > FEATURE_STATE_LEVEL
-                      else self._phase[r] for r in range(2)]
+        self.state = arm_states(self._phase, self._features)
 
     def _arm_gains(self, r: int) -> GroupGains:
         arm = self.schedule[r]

@@ -99,3 +99,61 @@ def test_a_second_observation_version_is_probed_beside_the_first(tmp_path):
     assert len(summary["columns"]["v1"]) == 33 and len(summary["columns"]["v2"]) == 51
     assert summary["columns"]["v2"][:33] == summary["columns"]["v1"]
     assert "## v2 against v1: recall gained per state" in probe.report_markdown(summary)
+
+
+def test_the_regressors_r2_is_one_on_a_linear_feature_and_none_on_a_constant_one():
+    """Known answers: a feature that is a linear function of the window is read with R^2 ~ 1 by the
+    linear probe; a feature that never varies has nothing to predict (None)."""
+    from controllers.references import FEATURES
+
+    rng = np.random.default_rng(0)
+    x_train, x_test = rng.normal(size=(400, 5)), rng.normal(size=(200, 5))
+    weights = np.array([0.3, -0.2, 0.1, 0.0, 0.05])
+
+    def targets(x):
+        y = np.zeros((len(x), 2, len(FEATURES)))
+        y[:, 1, FEATURES.index("reflex")] = x @ weights + 0.5
+        return y
+
+    scores = probe.feature_scores("linear", (x_train, targets(x_train)), (x_test, targets(x_test)), arm=1)
+    assert scores["reflex"]["r2"] > 0.999
+    assert scores["spasm"]["r2"] is None and scores["spasm"]["active_share"] == 0.0
+    expected_share = np.mean(x_test @ weights + 0.5 > 0.2)
+    assert scores["reflex"]["active_share"] == pytest.approx(expected_share)
+
+
+def test_the_v2_probe_labels_with_the_v2_oracles_states_and_features(tmp_path):
+    """On the spastic patient the labels are the v2 oracle's (controllers.references.PhaseStateOracle:
+    the strongest feature above 0.2, else the phase) and its continuous features, read from the same
+    infos whatever the oracle's table; the report adds their R^2."""
+    import gymnasium as gym
+
+    from controllers.references import FEATURE_STATE_LEVEL, FEATURES, state_features
+    from engine.policies import load_policy
+
+    episode = probe.ProbeEpisode("active", "BilateralActive-v2", "S8", 5, 0, "nominal", "v1", 80, "v2")
+    record = probe.run_probe_episode(episode)
+    env = gym.make("BilateralActive-v2", subject="S8", stage=5, max_episode_steps=80)
+    policy = load_policy("nominal")
+    obs, info = env.reset(seed=0)
+    features = [state_features(info)]
+    for _ in range(80):
+        obs, _, terminated, truncated, info = env.step(policy.predict(obs)[0])
+        features.append(state_features(info))
+        if terminated or truncated:
+            break
+    np.testing.assert_allclose(record["features"], np.array(features, dtype=np.float32))
+    for names, f in zip(record["state"], record["features"]):
+        for arm in range(2):
+            strongest = int(np.argmax(f[arm]))
+            assert names[arm] == FEATURES[strongest] if f[arm, strongest] > FEATURE_STATE_LEVEL \
+                else names[arm] in ("rest", "move", "hold")
+    settings = probe.ProbeSettings("active", (1,), ("v1",), "nominal", probe.Split(("S1",), (5,), (100,)),
+                                   probe.Split(("S8",), (5,), (0,)), max_steps=80, models=("linear",),
+                                   patient="v2")
+    summary = probe.run_probe(settings, tmp_path)
+    assert set(summary["regression"]["v1/1/linear/slave"]) == set(FEATURES)
+    assert "continuous features: held-out R^2" in probe.report_markdown(summary)
+    with pytest.raises(probe.UserError, match="unknown patient 'v9'"):
+        probe.validate(probe.ProbeSettings("active", (1,), ("v1",), "nominal", settings.train, settings.test,
+                                           patient="v9"))
