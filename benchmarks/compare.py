@@ -6,8 +6,10 @@
 Every policy goes through the same runner (:func:`benchmarks.runner.evaluate`) and so the same metric code
 (bilateral_env/metrics.py): the fuzzy, fixed and stiff baselines on every requested family, each trained
 agent (its run directory's ``model.zip``) on its own family only (the family whose env ids hold the
-agent's ``config.json`` env_ids, bilateral_env.PAPER_FAMILIES). The design: held-out subjects S8-S10 x the
-family's protocols and exercises x seeds 0-4, each protocol at its own Brunnstrom stage (000 Table 2).
+agent's ``config.json`` env_ids, or a distillation run's family and patient), on the patient the agents
+were trained on (the paper's, v0, or the benchmark's v1 / v2 ids; one per run). The design: held-out
+subjects S8-S10 x the family's protocols and exercises x seeds 0-4, each protocol at its own Brunnstrom
+stage (000 Table 2).
 
 Statistics (engine/stats.py, every report's). Episodes of a policy and of fuzzy are paired by (subject,
 protocol, exercise, stage, master, seed): the same patient, exercise and noise seed. Per metric the
@@ -49,7 +51,7 @@ from benchmarks.runner import (
     seeds_from_args,
     validate_design,
 )
-from bilateral_env import ENV_IDS, FAMILY_OF_PROTOCOL, HELD_OUT_SUBJECTS, PAPER_FAMILIES
+from bilateral_env import ENV_IDS, FAMILY_OF_PROTOCOL, HELD_OUT_SUBJECTS, PAPER_FAMILIES, PATIENT_FAMILIES
 from bilateral_env.score import TERMS
 from engine.policies import BASELINE_NAMES, load_policy
 from engine.scaleout import add_ray_argument, ray_session
@@ -65,6 +67,8 @@ METRICS = {"score": True, **{f"score_{term}": True for term in TERMS},
            "intention_master_rms_mm": False, "intention_slave_rms_mm": False,
            "force_master_mean_n": False, "force_slave_mean_n": False, "safety_stops": False}
 EXAMPLE_SUBJECT = "S9"  # the trajectory plots' episode: the middle held-out subject when it ran
+# Each patient's families (bilateral_env): an agent is compared on the patient it was trained on.
+FAMILIES_OF_PATIENT = {"v0": PAPER_FAMILIES, **PATIENT_FAMILIES}
 
 
 # ------------------------------------------------------------------------------------- agents
@@ -78,6 +82,7 @@ class Agent:
     model: Path
     family: str
     trained_subjects: tuple[str, ...]
+    patient: str = "v0"   # the patient of its env ids (FAMILIES_OF_PATIENT)
 
     @property
     def learning_curve(self) -> Path:
@@ -95,33 +100,44 @@ def read_agent(run_dir: str | Path) -> Agent:
             raise BadInputError(f"agent {run_dir}: no {what} file {path.name} (is the training finished?)")
     try:
         config = json.loads(config_path.read_text())
-        env_ids = tuple(config["env_ids"])
+        env_ids = agent_env_ids(config)
         trained_subjects = tuple(config["population"]["subjects"])
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise BadInputError(f"agent {run_dir}: unreadable {config_path.name} ({exc!r})") from exc
-    families = [f for f, ids in PAPER_FAMILIES.items() if set(env_ids) <= set(ids)]
-    if not env_ids or not families:
-        raise BadInputError(f"agent {run_dir}: env_ids {list(env_ids)} are not of one protocol family "
-                            f"{ {f: list(ids) for f, ids in PAPER_FAMILIES.items()} }")
-    return Agent(run_dir.resolve().name, run_dir, model, families[0], trained_subjects)
+    found = [(patient, f) for patient, families in FAMILIES_OF_PATIENT.items() for f, ids in families.items()
+             if env_ids and set(env_ids) <= set(ids)]
+    if not found:
+        known = {p: {f: list(ids) for f, ids in fams.items()} for p, fams in FAMILIES_OF_PATIENT.items()}
+        raise BadInputError(f"agent {run_dir}: env_ids {list(env_ids)} are not of one protocol family of one "
+                            f"patient {known}")
+    patient, family = found[0]
+    return Agent(run_dir.resolve().name, run_dir, model, family, trained_subjects, patient)
+
+
+def agent_env_ids(config: dict[str, Any]) -> tuple[str, ...]:
+    """The env ids an agent was trained on: a `train` run's ``env_ids``; a `distill` run's family of its
+    patient (agents/config.py DistillConfig: ``family``, ``patient``, v1 where a run predates the key)."""
+    if "env_ids" in config:
+        return tuple(config["env_ids"])
+    return tuple(PATIENT_FAMILIES[config.get("patient", "v1")][config["family"]])
 
 
 def family_design(family: str, subjects: Sequence[str], seeds: Sequence[int],
-                  exercises: Sequence[str] | None) -> Design:
-    """The family's (protocol, exercise) pairs, restricted to ``exercises`` when given."""
+                  exercises: Sequence[str] | None, patient: str = "v0") -> Design:
+    """The family's (protocol, exercise) pairs, restricted to ``exercises`` when given, on ``patient``."""
     combos = [ENV_IDS[env_id] for env_id in PAPER_FAMILIES[family]
               if exercises is None or ENV_IDS[env_id][1] in exercises]
     if not combos:
         raise BadInputError(f"family {family!r} has no episode with exercises {list(exercises or [])}; its "
-                            f"env ids are {list(PAPER_FAMILIES[family])}")
-    return union_design([combos], subjects, seeds)
+                            f"env ids are {list(FAMILIES_OF_PATIENT[patient][family])}")
+    return union_design([combos], subjects, seeds, patient)
 
 
 def union_design(combo_lists: Sequence[Sequence[tuple[str, str]]], subjects: Sequence[str],
-                 seeds: Sequence[int]) -> Design:
+                 seeds: Sequence[int], patient: str = "v0") -> Design:
     combos = [c for combos in combo_lists for c in combos]
     design = Design(tuple(subjects), tuple(dict.fromkeys(p for p, _ in combos)),
-                    tuple(dict.fromkeys(e for _, e in combos)), tuple(seeds))
+                    tuple(dict.fromkeys(e for _, e in combos)), tuple(seeds), patient=patient)
     # The cross product protocols x exercises must give exactly these pairs (true of PAPER_FAMILIES: the
     # families share no protocol and the self protocols have only the square).
     assert sorted(design.combos()) == sorted(set(combos)), (design.combos(), combos)
@@ -361,7 +377,8 @@ def report_markdown(comparison: Comparison, agents: Sequence[Agent], out_dir: Pa
     design = results.drop_duplicates(list(PAIR_KEYS))
     parts = ["# Learned gain schedulers against the fuzzy baseline",
              f"{len(results)} episodes; subjects {', '.join(dict.fromkeys(design['subject']))}; seeds "
-             f"{', '.join(map(str, sorted(design['seed'].unique())))}; each protocol at its own stage; metrics "
+             f"{', '.join(map(str, sorted(design['seed'].unique())))}; env ids "
+             f"{', '.join(dict.fromkeys(design['env_id']))}; each protocol at its own stage; metrics "
              f"from bilateral_env/metrics.py. Episodes are paired with fuzzy's by {', '.join(PAIR_KEYS)}; "
              f"the verdict uses the two-sided Wilcoxon signed-rank test at {ALPHA} (scipy), the paired t-test "
              f"is shown beside it; with fewer than {MIN_PAIRS} pairs there is no verdict, as the test cannot "
@@ -411,6 +428,15 @@ def resolve_families(agents: Sequence[Agent], families: Sequence[str] | None) ->
     return tuple(f for f in PAPER_FAMILIES if f in families)
 
 
+def agents_patient(agents: Sequence[Agent]) -> str:
+    """The one patient the agents were trained on (the baselines run on it too); v0 without agents."""
+    patients = sorted({a.patient for a in agents})
+    if len(patients) > 1:
+        raise BadInputError("agents of different patients cannot be compared in one run: "
+                            + ", ".join(f"{a.run_dir} ({a.patient})" for a in agents))
+    return patients[0] if patients else "v0"
+
+
 def _check_agents(agents: Sequence[Agent], subjects: Sequence[str]) -> None:
     labels = [a.label for a in agents]
     clashes = sorted({lb for lb in labels if labels.count(lb) > 1 or lb in BASELINES})
@@ -441,9 +467,10 @@ def compare(agent_dirs: Sequence[str | Path], families: Sequence[str] | None = N
     import pandas as pd
 
     agents = [read_agent(d) for d in agent_dirs]
+    patient = agents_patient(agents)
     families = resolve_families(agents, families)
-    designs = {f: family_design(f, subjects, seeds, exercises) for f in families}
-    baseline_design = union_design([d.combos() for d in designs.values()], subjects, seeds)
+    designs = {f: family_design(f, subjects, seeds, exercises, patient) for f in families}
+    baseline_design = union_design([d.combos() for d in designs.values()], subjects, seeds, patient)
     _check_agents(agents, subjects)
     if workers < 1:
         raise BadInputError(f"workers must be at least 1, got {workers}")

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from benchmarks import episodes
-from bilateral_env import BRUNNSTROM_STAGES, ENV_IDS, FAMILY_OF_PROTOCOL
+from bilateral_env import BEHAVIOUR_OF_VERSION, BRUNNSTROM_STAGES, ENV_IDS, FAMILY_OF_PROTOCOL
 from bilateral_env.config import UserError
 from bilateral_env.protocols import PROTOCOLS
 from controllers import registry
@@ -84,11 +84,16 @@ class Design:
     seeds: tuple[int, ...] = (0,)
     stage: int | None = None  # None: each protocol's own stage (000 Table 2)
     master: str = "ur10"
+    patient: str = "v0"       # the env ids' patient version (BEHAVIOUR_OF_VERSION): v0 the paper's
 
     def combos(self) -> list[tuple[str, str]]:
         """The (protocol, exercise) pairs of the design, in ENV_IDS order."""
         return [combo for combo in ENV_IDS.values()
                 if combo[0] in self.protocols and combo[1] in self.exercises]
+
+    def env_id(self, combo: tuple[str, str]) -> str:
+        """The registered id of a (protocol, exercise) pair on the design's patient."""
+        return f"{ENV_ID_OF[combo].rsplit('-', 1)[0]}-{self.patient}"
 
 
 @dataclass(frozen=True)
@@ -123,6 +128,8 @@ def validate_design(design: Design) -> None:
     _check_members("exercise", design.exercises, ALL_EXERCISES, "the exercises")
     if design.stage is not None and design.stage not in BRUNNSTROM_STAGES:
         raise BadInputError(f"stage must be a Brunnstrom stage {BRUNNSTROM_STAGES} (000 Table 2), got {design.stage!r}")
+    if design.patient not in BEHAVIOUR_OF_VERSION:
+        raise BadInputError(f"patient must be one of {sorted(BEHAVIOUR_OF_VERSION)}, got {design.patient!r}")
     if design.master not in MASTERS:
         raise BadInputError(f"master must be one of {MASTERS}, got {design.master!r}")
     bad_seeds = [s for s in design.seeds if isinstance(s, bool) or not isinstance(s, int) or s < 0]
@@ -146,7 +153,7 @@ def _check_members(kind: str, values: Sequence[str], known: Iterable[str], where
 def episode_configs(policy_spec: str, design: Design) -> list[EpisodeConfig]:
     """The design's episodes, subject-major; each protocol's default stage unless the design sets one."""
     digest = model_sha256(policy_spec)
-    return [EpisodeConfig(policy_spec, digest, ENV_ID_OF[(protocol, exercise)], protocol, exercise, subject,
+    return [EpisodeConfig(policy_spec, digest, design.env_id((protocol, exercise)), protocol, exercise, subject,
                           _stage(design, protocol), design.master, seed)
             for subject in design.subjects for protocol, exercise in design.combos() for seed in design.seeds]
 

@@ -171,3 +171,37 @@ def test_compare_runs_baselines_and_agent_through_the_runner(tiny_agent, tmp_pat
                  "gains_active_stiff"):
         assert (out / "figures" / f"{name}.png").stat().st_size > 10_000
     assert len(pd.read_csv(out / "results.csv")) == 6   # five baselines and the agent, one episode each
+
+
+def test_a_distilled_student_is_compared_on_its_own_patient(tmp_path):
+    """A distillation run (config.json: family, no env_ids) of the v1 patient is compared on the v1 ids,
+    the baselines beside it on the same episodes; its score is the env's own summed reward of an
+    independent rollout of the same episode."""
+    from engine.policies import load_policy
+    from engine.rollout import rollout_by_id
+
+    run_dir = Path(__file__).resolve().parents[1] / "models" / "distill_active_seed0"
+    agent = cmp.read_agent(run_dir)
+    assert (agent.family, agent.patient) == ("active", "v1")
+    comparison = cmp.compare([run_dir], ["active"], [0], tmp_path / "out", workers=1, subjects=["S8"],
+                             exercises=["abduction"])
+    results = comparison.results
+    assert set(results["env_id"]) == {"BilateralActiveAbduction-v1"}
+    assert set(results["label"]) == {*cmp.BASELINES, "distill_active_seed0"}
+    student = results.set_index("label").loc["distill_active_seed0"]
+    episode = rollout_by_id("BilateralActiveAbduction-v1", load_policy(run_dir / "model.zip"), 0, subject="S8",
+                            stage=int(student["stage"]))
+    assert student["score"] == pytest.approx(episode.score, rel=1e-9)
+    assert "env ids BilateralActiveAbduction-v1" in comparison.markdown_path.read_text()
+
+
+def test_agents_of_different_patients_are_refused_before_any_work(tmp_path):
+    paper = tmp_path / "paper_agent"
+    paper.mkdir()
+    (paper / "model.zip").write_bytes(b"")
+    (paper / "config.json").write_text(json.dumps({"env_ids": ["BilateralActive-v0"],
+                                                   "population": {"subjects": ["S1"]}}))
+    student = Path(__file__).resolve().parents[1] / "models" / "distill_active_seed0"
+    with pytest.raises(runner.BadInputError, match="agents of different patients"):
+        cmp.compare([paper, student], out_dir=tmp_path / "out")
+    assert not (tmp_path / "out").exists()
