@@ -1,0 +1,74 @@
+"""How much a gain schedule can gain over constants on the v2 patient, on a few training episodes.
+
+A cheap look before a reference search (issue 20): the family's training episodes of ``--subjects``
+(S1-S7 x stages 5-7 x seeds 1000-1001, as benchmarks/spastic_search.py draws them) under named search
+vectors of that module: best_fixed vectors (a constant per arm and axis group) and oracle vectors
+(benchmarks.spastic_search.decode_oracle: gains per phase, slopes per state feature). Prints each
+candidate's mean score and its mean metrics. The candidates are the ones docs/results/search_v2/README.md
+cites for the self family (17 December, 23:40):
+
+    python scripts/headroom_pilot.py --family self --subjects S2 S5
+    python scripts/headroom_pilot.py --family passive --subjects S2 S5
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import defaultdict
+
+import numpy as np
+
+from benchmarks import spastic_search as search
+from engine.rollout import rollout_by_id
+
+
+def self_oracle(m_move: float, m_hold: float, s_move: float, s_hold: float, slopes: list[float]) -> list[float]:
+    """The self family's oracle vector: master then slave, move then hold, (horizontal, vertical) damping
+    alike, then the slave's damping slope per feature (spasm, reflex, end_range, slack)."""
+    return [m_move, m_move, m_hold, m_hold, s_move, s_move, s_hold, s_hold, *slopes]
+
+
+def candidates(family: str) -> dict[str, tuple[str, list[float]]]:
+    n = search.dimension(family, "best_fixed")
+    out = {"limp": ("best_fixed", [-1.0] * n), "nominal": ("best_fixed", [0.0] * n),
+           "stiff": ("best_fixed", [1.0] * n)}
+    if family == "self":   # best_fixed: master (horizontal, vertical), slave (horizontal, vertical)
+        out |= {f"master -1, slave {s:+g}": ("best_fixed", [-1, -1, s, s]) for s in (-0.5, 0.0, 0.5, 1.0)}
+        out |= {"slave move -1, hold +1": ("oracle", self_oracle(-1, -1, -1, 1, [0, 0, 0, 0])),
+                "slave move -1, hold 0": ("oracle", self_oracle(-1, -1, -1, 0, [0, 0, 0, 0])),
+                "master hold 0, slave -1 / 0": ("oracle", self_oracle(-1, 0, -1, 0, [0, 0, 0, 0])),
+                "slave -1, every slope +2": ("oracle", self_oracle(-1, -1, -1, -1, [2, 2, 2, 2])),
+                "slave -0.5, slopes spasm reflex slack +2": ("oracle", self_oracle(-1, -1, -0.5, -0.5, [2, 2, 0, 2])),
+                "slave -1, slack slope +2": ("oracle", self_oracle(-1, -1, -1, -1, [0, 0, 0, 2])),
+                "slave -1, spasm slope +2": ("oracle", self_oracle(-1, -1, -1, -1, [2, 0, 0, 0]))}
+    return out
+
+
+def evaluate(family: str, kind: str, x: list[float], episodes) -> tuple[float, dict[str, float]]:
+    scores, metrics = [], defaultdict(float)
+    for ep in episodes:
+        episode = rollout_by_id(ep.env_id, search.policy_of(family, kind, x), ep.seed, subject=ep.subject,
+                                stage=ep.stage)
+        scores.append(episode.score)
+        for info in episode.infos:
+            for key, value in info.items():
+                if key.startswith("metric_"):
+                    metrics[key[len("metric_"):]] += value / len(episode.infos) / len(episodes)
+    return float(np.mean(scores)), dict(metrics)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--family", required=True, choices=list(search.FAMILY_GAINS))
+    parser.add_argument("--subjects", nargs="+", default=["S2", "S5"], help="training subjects (S1-S7)")
+    args = parser.parse_args()
+    episodes = [ep for ep in search.training_episodes(args.family) if ep.subject in args.subjects]
+    print(f"{args.family}: {len(episodes)} training episodes")
+    for name, (kind, x) in candidates(args.family).items():
+        score, metrics = evaluate(args.family, kind, x, episodes)
+        shown = ", ".join(f"{k} {v:.2f}" for k, v in metrics.items() if k != "tracking_mm" or v)
+        print(f"{name:42s} {score:8.3f}   {shown}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
