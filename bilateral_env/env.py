@@ -215,7 +215,7 @@ class BilateralRehabEnv(gym.Env):
         self.q_target_previous = self.q_target.copy()
         self.force_obs, self.dforce_obs, self.force_true = np.zeros((2, 3)), np.zeros((2, 3)), np.zeros((2, 3))
         self.desired = np.stack([self.reference_path[0]] * 2)   # (master's, slave's before the mirror map)
-        self.handle_history: list[np.ndarray] = []   # the last 4 post-step handle positions, master's frame
+        self.handle_history: np.ndarray | None = None   # (4, 2, 3) the last 4 post-step handles, master's frame
         self.force_history.reset()
         self.patient.start(self.physics.hand_positions())
         self.physics.start_servo(self.q_target)

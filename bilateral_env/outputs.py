@@ -8,8 +8,10 @@ import math
 from collections.abc import Mapping
 
 import numpy as np
+from numba import njit
 
 from . import layout, score
+from .series import MM_PER_M
 
 
 def step_signals(physics, mirror, intended_master_frame: np.ndarray, tick: int,
@@ -24,23 +26,77 @@ def step_signals(physics, mirror, intended_master_frame: np.ndarray, tick: int,
             "intended": intended_master_frame[k].copy(), "velocity": velocity, "force": force_true.copy(), "tick": k}
 
 
-def handle_history_after(history: list[np.ndarray], signals: dict[str, np.ndarray], step: int) -> list[np.ndarray]:
-    """The last 4 post-step handle positions (master's frame) after step ``step`` (1 the first). The first
-    sample stands for the ones before it, as score.backward_jerk pads the episode's series, so the summed
-    jerk reward equals the episode score's term exactly."""
-    handles = np.stack([signals["master"], signals["slave_mapped"]])
-    return ([handles] * 3 if step == 1 else history[1:]) + [handles]
+def handle_history_after(history: np.ndarray | None, signals: dict[str, np.ndarray], step: int) -> np.ndarray:
+    """The last 4 post-step handle positions (master's frame), (4, 2, 3) oldest first, after step ``step``
+    (1 the first; ``history`` the previous step's, shifted in place). The first sample stands for the ones
+    before it, as score.backward_jerk pads the episode's series, so the summed jerk reward equals the
+    episode score's term exactly."""
+    if step == 1:
+        history = np.empty((4, 2, 3))
+    else:
+        history[:-1] = history[1:]
+    history[-1, 0], history[-1, 1] = signals["master"], signals["slave_mapped"]
+    if step == 1:
+        history[:-1] = history[-1]
+    return history
 
 
-def step_errors(signals: dict[str, np.ndarray], handle_history: list[np.ndarray], reference: np.ndarray | None,
+def step_errors(signals: dict[str, np.ndarray], handle_history: np.ndarray, reference: np.ndarray | None,
                 dt: float, handle_weights: tuple[float, float], force_comfort: float | None) -> dict[str, float]:
-    """The score's errors of this step in physical units (score.step_errors)."""
-    p_t3, p_t2, p_t1, p_t = handle_history
-    jerk = [score.last_jerk(p_t[r], p_t1[r], p_t2[r], p_t3[r], dt) for r in range(2)]
-    errors = score.step_errors(reference=reference, master=signals["master"], slave_mapped=signals["slave_mapped"],
-                               intended=signals["intended"], force=signals["force"], jerk=jerk,
-                               handle_weights=handle_weights, force_comfort=force_comfort)
-    return {term: float(value) for term, value in errors.items()}
+    """The score's errors of this step in physical units: score.step_errors of one step, with the jerk of
+    score.last_jerk, in one compiled call (:func:`step_error_values`; tests/test_metrics.py holds the two
+    equal to the bit)."""
+    out = np.empty(len(STEP_ERROR_KEYS))
+    step_error_values(signals["master"], signals["slave_mapped"], signals["intended"], signals["force"],
+                      _NO_REFERENCE if reference is None else reference, reference is not None,
+                      np.asarray(handle_history, np.float64), dt ** 3, handle_weights[0], handle_weights[1],
+                      math.inf if force_comfort is None else force_comfort, out)
+    errors = dict(zip(STEP_ERROR_KEYS, out.tolist()))
+    if force_comfort is None:
+        del errors["force_above"]
+    return errors
+
+
+STEP_ERROR_KEYS = (*score.ERROR_TERMS, "force_above")
+_NO_REFERENCE = np.zeros(3)
+
+
+@njit(cache=True)
+def _norm3(x0: float, x1: float, x2: float) -> float:
+    # (x0^2 + x2^2) + x1^2: the order in which NumPy's einsum sums a 3-vector here (series.vector_norm; its
+    # SIMD kernel pairs the lanes), so that the step's errors equal score.step_errors' bit for bit.
+    return math.sqrt((x0 * x0 + x2 * x2) + x1 * x1)
+
+
+@njit(cache=True)
+def _norm_of_difference(a, b) -> float:
+    return _norm3(a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@njit(cache=True)
+def step_error_values(master, slave_mapped, intended, force, reference, has_reference, history, dt3, w_master,
+                      w_slave, force_comfort, out):
+    """score.step_errors of one step into ``out`` (STEP_ERROR_KEYS): positions (3,) and (2, 3) as there,
+    ``history`` (4, 2, 3) the last four handle positions oldest first (handle_history_after), ``dt3`` the
+    period cubed; ``force_comfort`` inf for a score without one. The jerk is score.backward_jerk's third
+    difference, each operation in its order."""
+    jerk = np.empty(2)
+    for r in range(2):
+        d = (history[3, r] - 3 * history[2, r] + 3 * history[1, r] - history[0, r]) / dt3
+        jerk[r] = _norm3(d[0], d[1], d[2])
+    intention = (_norm_of_difference(intended[0], master), _norm_of_difference(intended[1], slave_mapped))
+    pushes = (_norm3(force[0, 0], force[0, 1], force[0, 2]), _norm3(force[1, 0], force[1, 1], force[1, 2]))
+    tracking = 0.0
+    if has_reference:
+        tracking = w_master * _norm_of_difference(reference, master) + w_slave * _norm_of_difference(reference,
+                                                                                                    slave_mapped)
+    out[0] = tracking * MM_PER_M
+    out[1] = (w_master * intention[0] + w_slave * intention[1]) * MM_PER_M
+    out[2] = _norm_of_difference(master, slave_mapped) * MM_PER_M
+    out[3] = w_master * pushes[0] + w_slave * pushes[1]
+    out[4] = w_master * jerk[0] + w_slave * jerk[1]
+    above = (1.0 if pushes[0] > force_comfort else 0.0, 1.0 if pushes[1] > force_comfort else 0.0)
+    out[5] = w_master * above[0] + w_slave * above[1]
 
 
 def no_errors(force_comfort: float | None) -> dict[str, float]:

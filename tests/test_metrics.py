@@ -446,3 +446,29 @@ def test_tables_match_the_reference_summary():
         got = tuple(table.reported_mean(c) for c in ("master_rms_mm", "ms_rms_mm", "master_max_mm",
                                                        "ms_max_mm"))
         assert got == values, key
+
+
+@pytest.mark.parametrize("weights", [(0.5, 0.5), (0.0, 1.0)])
+@pytest.mark.parametrize("comfort", [None, 25.0])
+@pytest.mark.parametrize("with_reference", [True, False])
+def test_the_compiled_step_errors_equal_the_score_definition_bit_for_bit(weights, comfort, with_reference):
+    """outputs.step_errors (one compiled call per env step) against score.step_errors with score.last_jerk
+    (the definition, vectorised NumPy) on random steps: the same floats, so the env's rollouts and the
+    series score agree exactly."""
+    from bilateral_env import outputs
+
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        master, slave_mapped, reference = (rng.normal(0.0, 0.3, 3) for _ in range(3))
+        intended = rng.normal(0.0, 0.3, (2, 3))
+        force = rng.normal(0.0, 20.0, (2, 3))
+        history = [rng.normal(0.0, 0.3, (2, 3)) for _ in range(4)]
+        dt = 0.1
+        signals = {"master": master, "slave_mapped": slave_mapped, "intended": intended, "force": force}
+        compiled = outputs.step_errors(signals, history, reference if with_reference else None, dt, weights, comfort)
+        p_t3, p_t2, p_t1, p_t = history
+        jerk = [score.last_jerk(p_t[r], p_t1[r], p_t2[r], p_t3[r], dt) for r in range(2)]
+        definition = score.step_errors(reference=reference if with_reference else None, master=master,
+                                       slave_mapped=slave_mapped, intended=intended, force=force, jerk=jerk,
+                                       handle_weights=weights, force_comfort=comfort)
+        assert compiled == {term: float(value) for term, value in definition.items()}
