@@ -45,7 +45,7 @@ from typing import Any, NamedTuple
 import gymnasium as gym
 import numpy as np
 
-from bilateral_env.config import ConfigError, to_plain
+from bilateral_env.config import ConfigError, from_mapping, to_plain
 from engine.agent_file import import_sb3, save_agent
 from engine.atomic import atomic_path, atomic_write_bytes, check_output_dir
 from engine.history import StudentInput
@@ -236,7 +236,9 @@ def save_checkpoint(paths: RunPaths, model: Any, optimizer: Any, student_input: 
 
 
 def check_resumable(paths: RunPaths, config: DistillConfig) -> None:
-    saved = json.loads(paths.file("config.json").read_text())
+    # The run's config read back as a config, so that a key added since (with its default, e.g.
+    # ``patient``, ``population.sensor_bias``) is what the run had, not a difference.
+    saved = to_plain(from_mapping(DistillConfig, json.loads(paths.file("config.json").read_text()), "config.json"))
     now = to_plain(config)
     differ = sorted(k for k in now if k not in ("iterations", "max_train_minutes") and saved.get(k) != now[k])
     if differ:

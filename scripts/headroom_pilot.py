@@ -8,13 +8,15 @@ candidate's mean score and its mean metrics. The candidates are the ones docs/re
 cites for the self family (17 December, 23:40):
 
     python scripts/headroom_pilot.py --family self --subjects S2 S5
-    python scripts/headroom_pilot.py --family passive --subjects S2 S5
+    python scripts/headroom_pilot.py --family active --subjects S2 S5
 """
 
 from __future__ import annotations
 
 import argparse
+import pickle
 from collections import defaultdict
+from pathlib import Path
 
 import numpy as np
 
@@ -41,7 +43,45 @@ def candidates(family: str) -> dict[str, tuple[str, list[float]]]:
                 "slave -0.5, slopes spasm reflex slack +2": ("oracle", self_oracle(-1, -1, -0.5, -0.5, [2, 2, 0, 2])),
                 "slave -1, slack slope +2": ("oracle", self_oracle(-1, -1, -1, -1, [0, 0, 0, 2])),
                 "slave -1, spasm slope +2": ("oracle", self_oracle(-1, -1, -1, -1, [2, 0, 0, 0]))}
+    if family == "active":   # the searched best_fixed as an oracle, then one change at a time
+        out |= active_variants()
     return out
+
+
+ACTIVE_BEST_FIXED = Path(__file__).resolve().parents[1] / "docs" / "results" / "search_v2" / "active_best_fixed.pkl"
+
+
+def active_variants() -> dict[str, tuple[str, list[float]]]:
+    """The active oracle's start (the best_fixed CMA-ES found, its checkpoint's best_x) and single
+    changes of it: a slope (dB, dK) on one slave feature, or both arms' gains in one phase."""
+    with open(ACTIVE_BEST_FIXED, "rb") as f:
+        best = np.asarray(pickle.load(f)["best_x"], float)
+    start = search.oracle_start("active", best)
+    features, phases = search.FAMILY_FEATURES["active"], search.FAMILY_PHASES["active"]
+
+    def sloped(feature: str, gains: tuple[float, float]) -> list[float]:
+        x = start.copy()
+        i = 24 + 2 * features.index(feature)   # after both arms' phase tables (2 x 3 phases x 2 groups x 2)
+        x[i:i + 2] = gains
+        return x.tolist()
+
+    def phased(phase: str, gains: tuple[float, float]) -> list[float]:
+        x = start.copy()
+        for arm in range(2):
+            for group in range(2):
+                i = 12 * arm + 4 * phases.index(phase) + 2 * group
+                x[i:i + 2] = gains
+        return x.tolist()
+
+    return {"best_fixed as the oracle's start": ("oracle", start.tolist()),
+            "reflex slope (-1, -1)": ("oracle", sloped("reflex", (-1, -1))),
+            "reflex slope (+1, -1)": ("oracle", sloped("reflex", (1, -1))),
+            "end_range slope (0, -2)": ("oracle", sloped("end_range", (0, -2))),
+            "spasm slope (+1, -1)": ("oracle", sloped("spasm", (1, -1))),
+            "slack slope (0, +1)": ("oracle", sloped("slack", (0, 1))),
+            "rest: both arms (+1, +1)": ("oracle", phased("rest", (1, 1))),
+            "hold: both arms (+1, +1)": ("oracle", phased("hold", (1, 1))),
+            "hold: both arms (-1, -1)": ("oracle", phased("hold", (-1, -1)))}
 
 
 def evaluate(family: str, kind: str, x: list[float], episodes) -> tuple[float, dict[str, float]]:

@@ -80,6 +80,14 @@ def test_resume_continues_the_run(run, tmp_path):
                                student_actions(full.model.policy, full.student_input, probe), atol=1e-6)
     with pytest.raises(ConfigError, match=r"differs from the run's in \['frames'\]"):
         distill(tiny(iterations=4, frames=2), tmp_path, resume=True)
+    # A run written before the keys `patient` and `population.sensor_bias` existed had their defaults:
+    # it resumes (and a config that sets another value does not).
+    saved = json.loads((tmp_path / "config.json").read_text())
+    del saved["patient"], saved["population"]["sensor_bias"]
+    (tmp_path / "config.json").write_text(json.dumps(saved))
+    distill(tiny(iterations=3), tmp_path, resume=True)
+    with pytest.raises(ConfigError, match=r"differs from the run's in \['population'\]"):
+        distill(tiny(iterations=4, **{"population.sensor_bias": 2.0}), tmp_path, resume=True)
 
 
 def test_config_rejects_unknown_keys_and_bad_values():
