@@ -238,7 +238,11 @@ def save_checkpoint(paths: RunPaths, model: Any, optimizer: Any, student_input: 
 def check_resumable(paths: RunPaths, config: DistillConfig) -> None:
     # The run's config read back as a config, so that a key added since (with its default, e.g.
     # ``patient``, ``population.sensor_bias``) is what the run had, not a difference.
-    saved = to_plain(from_mapping(DistillConfig, json.loads(paths.file("config.json").read_text()), "config.json"))
+    path = paths.file("config.json")
+    try:
+        saved = to_plain(from_mapping(DistillConfig, json.loads(path.read_text()), "config.json"))
+    except ConfigError as exc:
+        raise ConfigError(f"--resume: the run's {path} is not a config of this version: {exc}") from exc
     now = to_plain(config)
     differ = sorted(k for k in now if k not in ("iterations", "max_train_minutes") and saved.get(k) != now[k])
     if differ:

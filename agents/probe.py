@@ -257,8 +257,8 @@ def feature_scores(model: str, train: tuple[np.ndarray, np.ndarray], test: tuple
                    arm: int) -> dict[str, Any]:
     """Per v2 state feature of arm ``arm``: the held-out R^2 of a regressor fitted on ``train``
     (observation windows, features (rows, 2, 4)), with the share of held-out steps where the feature names
-    the state (above FEATURE_STATE_LEVEL). A feature constant on either split (never active there) has no
-    R^2 (None): nothing to predict."""
+    the state (above FEATURE_STATE_LEVEL). A feature constant on either split (at 0 where it never acts)
+    has no R^2 (None): nothing to predict."""
     from sklearn.metrics import r2_score
     from threadpoolctl import threadpool_limits
 

@@ -119,7 +119,11 @@ def agent_env_ids(config: dict[str, Any]) -> tuple[str, ...]:
     patient (agents/config.py DistillConfig: ``family``, ``patient``, v1 where a run predates the key)."""
     if "env_ids" in config:
         return tuple(config["env_ids"])
-    return tuple(PATIENT_FAMILIES[config.get("patient", "v1")][config["family"]])
+    patient, family = config.get("patient", "v1"), config["family"]
+    if patient not in PATIENT_FAMILIES or family not in PATIENT_FAMILIES[patient]:
+        raise ValueError(f"patient {patient!r} / family {family!r}: valid patients {sorted(PATIENT_FAMILIES)}, "
+                         f"families {list(PATIENT_FAMILIES['v1'])}")
+    return tuple(PATIENT_FAMILIES[patient][family])
 
 
 def family_design(family: str, subjects: Sequence[str], seeds: Sequence[int],

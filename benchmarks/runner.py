@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from benchmarks import episodes
-from bilateral_env import BEHAVIOUR_OF_VERSION, BRUNNSTROM_STAGES, ENV_IDS, FAMILY_OF_PROTOCOL
+from bilateral_env import BEHAVIOUR_OF_VERSION, BRUNNSTROM_STAGES, ENV_IDS, FAMILY_OF_PROTOCOL, PATIENT_IDS
 from bilateral_env.config import UserError
 from bilateral_env.protocols import PROTOCOLS
 from controllers import registry
@@ -93,7 +93,7 @@ class Design:
 
     def env_id(self, combo: tuple[str, str]) -> str:
         """The registered id of a (protocol, exercise) pair on the design's patient."""
-        return f"{ENV_ID_OF[combo].rsplit('-', 1)[0]}-{self.patient}"
+        return next(env_id for env_id, pair in PATIENT_IDS[self.patient].items() if pair == combo)
 
 
 @dataclass(frozen=True)

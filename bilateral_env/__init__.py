@@ -52,6 +52,7 @@ ADAPTIVE_IDS = {env_id.replace("-v0", "-v1"): combo for env_id, combo in ENV_IDS
 # spasms that are muscles, end-range resistance, tone that declines, and an affected arm that slacks.
 SPASTIC_IDS = {env_id.replace("-v0", "-v2"): combo for env_id, combo in ENV_IDS.items()}
 BEHAVIOUR_OF_VERSION = {"v0": "paper", "v1": "adaptive", "v2": "spastic"}
+PATIENT_IDS = {"v0": ENV_IDS, "v1": ADAPTIVE_IDS, "v2": SPASTIC_IDS}   # each patient's ids -> (protocol, exercise)
 
 
 

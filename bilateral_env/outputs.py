@@ -45,16 +45,29 @@ def step_errors(signals: dict[str, np.ndarray], handle_history: np.ndarray, refe
                 dt: float, handle_weights: tuple[float, float], force_comfort: float | None) -> dict[str, float]:
     """The score's errors of this step in physical units: score.step_errors of one step, with the jerk of
     score.last_jerk, in one compiled call (:func:`step_error_values`; tests/test_metrics.py holds the two
-    equal to the bit)."""
+    equal, to the bit on this NumPy build). ValueError for an input of the wrong shape (the compiled
+    call does not check its indices)."""
+    history = np.asarray(handle_history, np.float64)
+    _check_shapes(master=(signals["master"], (3,)), slave_mapped=(signals["slave_mapped"], (3,)),
+                  intended=(signals["intended"], (2, 3)), force=(signals["force"], (2, 3)),
+                  handle_history=(history, (4, 2, 3)),
+                  reference=(_NO_REFERENCE if reference is None else reference, (3,)))
     out = np.empty(len(STEP_ERROR_KEYS))
-    step_error_values(signals["master"], signals["slave_mapped"], signals["intended"], signals["force"],
-                      _NO_REFERENCE if reference is None else reference, reference is not None,
-                      np.asarray(handle_history, np.float64), dt ** 3, handle_weights[0], handle_weights[1],
-                      math.inf if force_comfort is None else force_comfort, out)
+    step_error_values(master=signals["master"], slave_mapped=signals["slave_mapped"], intended=signals["intended"],
+                      force=signals["force"], reference=_NO_REFERENCE if reference is None else reference,
+                      has_reference=reference is not None, history=history, dt3=dt ** 3,
+                      w_master=handle_weights[0], w_slave=handle_weights[1],
+                      force_comfort=math.inf if force_comfort is None else force_comfort, out=out)
     errors = dict(zip(STEP_ERROR_KEYS, out.tolist()))
     if force_comfort is None:
         del errors["force_above"]
     return errors
+
+
+def _check_shapes(**named: tuple[np.ndarray, tuple[int, ...]]) -> None:
+    for name, (value, shape) in named.items():
+        if np.shape(value) != shape:
+            raise ValueError(f"step_errors: {name} must have shape {shape}, got {np.shape(value)}")
 
 
 STEP_ERROR_KEYS = (*score.ERROR_TERMS, "force_above")
@@ -63,8 +76,9 @@ _NO_REFERENCE = np.zeros(3)
 
 @njit(cache=True)
 def _norm3(x0: float, x1: float, x2: float) -> float:
-    # (x0^2 + x2^2) + x1^2: the order in which NumPy's einsum sums a 3-vector here (series.vector_norm; its
-    # SIMD kernel pairs the lanes), so that the step's errors equal score.step_errors' bit for bit.
+    # (x0^2 + x2^2) + x1^2: the order in which NumPy's einsum sums a 3-vector on this build (series.vector_norm;
+    # its two-lane SIMD kernel pairs x0 with x2), so that the step's errors equal score.step_errors' bit for bit
+    # here and the rollouts their fingerprints; a build that pairs the lanes otherwise differs in the last bit.
     return math.sqrt((x0 * x0 + x2 * x2) + x1 * x1)
 
 

@@ -205,3 +205,16 @@ def test_agents_of_different_patients_are_refused_before_any_work(tmp_path):
     with pytest.raises(runner.BadInputError, match="agents of different patients"):
         cmp.compare([paper, student], out_dir=tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+def test_a_v2_distillation_run_is_read_as_its_family_on_the_spastic_patient(tmp_path):
+    run_dir = tmp_path / "distill_self_v2_seed0"
+    run_dir.mkdir()
+    (run_dir / "model.zip").write_bytes(b"")
+    config = {"family": "self", "patient": "v2", "population": {"subjects": ["S1", "S2"]}}
+    (run_dir / "config.json").write_text(json.dumps(config))
+    agent = cmp.read_agent(run_dir)
+    assert (agent.family, agent.patient, agent.trained_subjects) == ("self", "v2", ("S1", "S2"))
+    (run_dir / "config.json").write_text(json.dumps({**config, "patient": "v9"}))
+    with pytest.raises(runner.BadInputError, match="patient 'v9' / family 'self': valid patients"):
+        cmp.read_agent(run_dir)

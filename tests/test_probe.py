@@ -128,26 +128,31 @@ def test_the_v2_probe_labels_with_the_v2_oracles_states_and_features(tmp_path):
     infos whatever the oracle's table; the report adds their R^2."""
     import gymnasium as gym
 
-    from controllers.references import FEATURE_STATE_LEVEL, FEATURES, state_features
+    from benchmarks.spastic_search import dimension, policy_of
+    from controllers.references import FEATURES, state_features
     from engine.policies import load_policy
 
     episode = probe.ProbeEpisode("active", "BilateralActive-v2", "S8", 5, 0, "nominal", "v1", 80, "v2")
     record = probe.run_probe_episode(episode)
     env = gym.make("BilateralActive-v2", subject="S8", stage=5, max_episode_steps=80)
     policy = load_policy("nominal")
+    oracle = policy_of("active", "oracle", np.zeros(dimension("active", "oracle")))   # any table
     obs, info = env.reset(seed=0)
-    features = [state_features(info)]
-    for _ in range(80):
-        obs, _, terminated, truncated, info = env.step(policy.predict(obs)[0])
+    features, states = [], []
+    while True:
+        oracle.observe(info)
         features.append(state_features(info))
+        states.append(list(oracle.state))
+        if len(states) > 80:
+            break
+        obs, _, terminated, truncated, info = env.step(policy.predict(obs)[0])
         if terminated or truncated:
+            oracle.observe(info)
+            features.append(state_features(info))
+            states.append(list(oracle.state))
             break
     np.testing.assert_allclose(record["features"], np.array(features, dtype=np.float32))
-    for names, f in zip(record["state"], record["features"]):
-        for arm in range(2):
-            strongest = int(np.argmax(f[arm]))
-            assert names[arm] == FEATURES[strongest] if f[arm, strongest] > FEATURE_STATE_LEVEL \
-                else names[arm] in ("rest", "move", "hold")
+    assert record["state"].tolist() == states
     settings = probe.ProbeSettings("active", (1,), ("v1",), "nominal", probe.Split(("S1",), (5,), (100,)),
                                    probe.Split(("S8",), (5,), (0,)), max_steps=80, models=("linear",),
                                    patient="v2")
