@@ -14,6 +14,7 @@ cites for the self family (17 December, 23:40):
 from __future__ import annotations
 
 import argparse
+import json
 import pickle
 from collections import defaultdict
 from pathlib import Path
@@ -84,11 +85,13 @@ def active_variants() -> dict[str, tuple[str, list[float]]]:
             "hold: both arms (-1, -1)": ("oracle", phased("hold", (-1, -1)))}
 
 
-def evaluate(family: str, kind: str, x: list[float], episodes) -> tuple[float, dict[str, float]]:
+def evaluate(family: str, kind: str, x: list[float], episodes, patient: dict | None = None) -> tuple[
+        float, dict[str, float]]:
     scores, metrics = [], defaultdict(float)
+    kwargs = {"patient": patient} if patient else {}
     for ep in episodes:
         episode = rollout_by_id(ep.env_id, search.policy_of(family, kind, x), ep.seed, subject=ep.subject,
-                                stage=ep.stage)
+                                stage=ep.stage, **kwargs)
         scores.append(episode.score)
         for info in episode.infos:
             for key, value in info.items():
@@ -101,11 +104,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--family", required=True, choices=list(search.FAMILY_GAINS))
     parser.add_argument("--subjects", nargs="+", default=["S2", "S5"], help="training subjects (S1-S7)")
+    parser.add_argument("--patient", type=json.loads, default=None,
+                        help='the env\'s patient overrides as JSON, e.g. \'{"spastic": {"slack_error_mm": 50}}\' '
+                             "(a physiology variant to try)")
+    parser.add_argument("--only", nargs="+", default=None, help="the candidates to run (default all)")
     args = parser.parse_args()
     episodes = [ep for ep in search.training_episodes(args.family) if ep.subject in args.subjects]
-    print(f"{args.family}: {len(episodes)} training episodes")
+    print(f"{args.family}: {len(episodes)} training episodes; patient overrides {args.patient}")
     for name, (kind, x) in candidates(args.family).items():
-        score, metrics = evaluate(args.family, kind, x, episodes)
+        if args.only and name not in args.only:
+            continue
+        score, metrics = evaluate(args.family, kind, x, episodes, args.patient)
         shown = ", ".join(f"{k} {v:.2f}" for k, v in metrics.items() if k != "tracking_mm" or v)
         print(f"{name:42s} {score:8.3f}   {shown}", flush=True)
 
