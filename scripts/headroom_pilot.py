@@ -34,7 +34,7 @@ def self_oracle(m_move: float, m_hold: float, s_move: float, s_hold: float, slop
 def candidates(family: str) -> dict[str, tuple[str, list[float]]]:
     n = search.dimension(family, "best_fixed")
     out = {"limp": ("best_fixed", [-1.0] * n), "nominal": ("best_fixed", [0.0] * n),
-           "stiff": ("best_fixed", [1.0] * n)}
+           "stiff": ("best_fixed", [1.0] * n), "half stiff": ("best_fixed", [0.5] * n)}
     if family == "self":   # best_fixed: master (horizontal, vertical), slave (horizontal, vertical)
         out |= {f"master -1, slave {s:+g}": ("best_fixed", [-1, -1, s, s]) for s in (-0.5, 0.0, 0.5, 1.0)}
         out |= {"slave move -1, hold +1": ("oracle", self_oracle(-1, -1, -1, 1, [0, 0, 0, 0])),
