@@ -231,9 +231,9 @@ def episode_score(cfg: ScoreConfig, family: str, errors: Mapping[str, Any], *, n
 
 
 def record_errors(rec: Mapping[str, Any], dt: float, force_comfort: float | None = None) -> dict[str, np.ndarray]:
-    """Per-step score errors (T,) of a validated record, exactly as the env computes them per step."""
-    jerk = np.stack([np.linalg.norm(backward_jerk(rec[key], dt), axis=-1) for key in ("master", "slave_mapped")],
-                    axis=-1)
+    """Per-step score errors (T,) of a validated record, as the env computes them per step (the jerk's
+    norm by vector_norm, as last_jerk takes it: equal to the bit on this NumPy build)."""
+    jerk = np.stack([vector_norm(backward_jerk(rec[key], dt)) for key in ("master", "slave_mapped")], axis=-1)
     return step_errors(reference=rec["reference"], master=rec["master"], slave_mapped=rec["slave_mapped"],
                        intended=rec["intended"], force=rec["force"], jerk=jerk,
                        handle_weights=handle_weights(rec["mode"]), force_comfort=force_comfort)
