@@ -71,7 +71,13 @@ class ProbeEpisode:
     driver: str
     observation: str
     max_steps: int | None
-    patient: str = "v1"
+
+    @property
+    def patient(self) -> str:
+        """The env id's patient version (v1, v2): whose oracle labels the episode."""
+        from bilateral_env import patient_of
+
+        return patient_of(self.env_id)
 
     @property
     def name(self) -> str:
@@ -101,8 +107,7 @@ def check_splits(train: Split, test: Split, allow_shared_seeds: bool = False) ->
 def split_episodes(family: str, split: Split, driver: str, observation: str,
                    max_steps: int | None = None, patient: str = "v1") -> list[ProbeEpisode]:
     env_ids = PATIENT_FAMILIES[patient][family]
-    return [ProbeEpisode(family, env_ids[seed % len(env_ids)], subject, stage, seed, driver, observation, max_steps,
-                         patient)
+    return [ProbeEpisode(family, env_ids[seed % len(env_ids)], subject, stage, seed, driver, observation, max_steps)
             for subject in split.subjects for stage in split.stages for seed in split.seeds]
 
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks import spastic_search as search
-from engine.rollout import rollout_by_id
+from engine.rollout import metric_means, rollout_by_id
 
 
 def self_oracle(m_move: float, m_hold: float, s_move: float, s_hold: float, slopes: list[float]) -> list[float]:
@@ -93,10 +93,8 @@ def evaluate(family: str, kind: str, x: list[float], episodes, patient: dict | N
         episode = rollout_by_id(ep.env_id, search.policy_of(family, kind, x), ep.seed, subject=ep.subject,
                                 stage=ep.stage, **kwargs)
         scores.append(episode.score)
-        for info in episode.infos:
-            for key, value in info.items():
-                if key.startswith("metric_"):
-                    metrics[key[len("metric_"):]] += value / len(episode.infos) / len(episodes)
+        for name, value in metric_means(episode.infos).items():
+            metrics[name] += value / len(episodes)
     return float(np.mean(scores)), dict(metrics)
 
 

@@ -132,7 +132,8 @@ def test_the_v2_probe_labels_with_the_v2_oracles_states_and_features(tmp_path):
     from controllers.references import FEATURES, state_features
     from engine.policies import load_policy
 
-    episode = probe.ProbeEpisode("active", "BilateralActive-v2", "S8", 5, 0, "nominal", "v1", 80, "v2")
+    episode = probe.ProbeEpisode("active", "BilateralActive-v2", "S8", 5, 0, "nominal", "v1", 80)
+    assert episode.patient == "v2"
     record = probe.run_probe_episode(episode)
     env = gym.make("BilateralActive-v2", subject="S8", stage=5, max_episode_steps=80)
     policy = load_policy("nominal")
