@@ -25,6 +25,7 @@ Outputs under ``--out``: ``episodes/<key>.json`` (one per policy x episode, writ
 is the hash of the episode's config and of the files it reads, engine/keys.py, so a rerun reuses what
 is valid and reruns only what is missing, corrupt or stale), ``episodes.csv`` (one row per policy x
 episode), ``summary.json`` (:func:`summary_document`), ``report.md``, ``figures/benchmark.png`` and
+``criterion.json`` (issue 20's criterion per family on the headroom scale, benchmarks/headroom.py) and
 ``reference_scores.json`` (this run's reference raw scores, benchmarks/normalisation.py; with
 ``--refresh-reference-scores`` a full run also replaces the package's record, the fixed scale).
 An unknown policy or family, or a missing model file, is refused before any episode runs.
@@ -44,7 +45,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from benchmarks import runner
+from benchmarks import headroom, runner
 from benchmarks.normalisation import REFERENCE_FILE, record_from_frame, write_record
 from benchmarks.runner import BadInputError, policy_name
 from bilateral_env import (
@@ -322,7 +323,8 @@ def with_ci(mean: float, ci: tuple[float, float]) -> str:
 
 
 def report_markdown(stats, comparisons, notes, normalisers, metric_names, design: BenchmarkDesign,
-                    wall_s: float, episodes_run: int, reused: int = 0) -> str:
+                    wall_s: float, episodes_run: int, reused: int = 0, criteria=None) -> str:
+    """report.md; ``criteria``: per family issue 20's checks (benchmarks/headroom.py), shown after its table."""
     lines = ["# Benchmark: gain schedulers on held-out patients", "",
              f"Design: the {design.patient} patient; subjects {', '.join(design.subjects)}; Brunnstrom stages "
              f"{', '.join(map(str, design.stages))}; {_seeds_text(design)}, each family's two env ids alternating "
@@ -367,6 +369,8 @@ def report_markdown(stats, comparisons, notes, normalisers, metric_names, design
                 lines.append(f"| {c.a} - {c.b} | {with_ci(c.mean, c.ci)} | {c.pairs} | {excludes} |")
         lines += [f"- not compared: {note}" for note in notes[family]]
         lines.append("")
+        if criteria is not None:
+            lines += headroom.criterion_markdown(family, criteria[family])
     lines += [f"![normalised score per policy and family](figures/{FIGURE_NAME})", ""]
     return "\n".join(lines)
 
@@ -459,20 +463,23 @@ def _write_outputs(frame, design: BenchmarkDesign, out_dir: Path, wall_s: float,
     tail = ["steps", "stopped", "stop_reason"]
     metric_columns = [c for c in frame.columns if c not in fixed and c not in tail]
     frame = frame[fixed + metric_columns + tail]
-    stats, comparisons, notes, metric_names = {}, {}, {}, {}
+    stats, comparisons, notes, metric_names, criteria = {}, {}, {}, {}, {}
     for family, rows in frame.groupby("family", sort=False):
         column = score_column(normalisers[family])
         metric_names[family] = [m for m in metric_columns if rows[m].notna().any()]
         stats[family] = {policy: policy_stats(policy_rows, column, metric_names[family])
                          for policy, policy_rows in rows.groupby("policy", sort=False)}
         comparisons[family], notes[family] = family_comparisons(rows, stats[family], column)
+        criteria[family] = headroom.family_checks(rows, PAIR_COLUMNS)
     summary = summary_document(stats)
     atomic_write_bytes(out_dir / "episodes.csv", frame.to_csv(index=False).encode())
     atomic_write_bytes(out_dir / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
+    atomic_write_bytes(out_dir / "criterion.json",
+                       (json.dumps(headroom.criterion_document(criteria), indent=2) + "\n").encode())
     atomic_write_bytes(out_dir / "figures" / FIGURE_NAME, _figure_bytes(stats, normalisers, design))
     joined = 0 if beside is None else len(beside[1])
     report = report_markdown(stats, comparisons, notes, normalisers, metric_names, design, wall_s, episodes_run,
-                             reused=len(frame) - episodes_run - joined)
+                             reused=len(frame) - episodes_run - joined, criteria=criteria)
     if beside is not None:
         names = ", ".join(sorted(set(beside[1]["policy"])))
         report = report.replace("\n\n## ", f"\n\n{joined} episodes ({names}) are {beside[0]}'s rows, not rerun "

@@ -341,3 +341,13 @@ def test_a_trained_agent_is_compared_with_the_better_scheduler():
     done, _ = bench.family_comparisons(frame, stats, "raw")
     agent = [c for c in done if c.a == "my_agent"]
     assert len(agent) == 1 and agent[0].b == "best_fixed" and agent[0].mean == pytest.approx(0.3)
+
+
+def test_the_criterion_is_not_judged_without_best_fixed_and_says_so(tiny_run):
+    out, _, _ = tiny_run
+    document = json.loads((out / "criterion.json").read_text())
+    assert set(document["families"]) == set(TINY_FAMILIES)
+    for entry in document["families"].values():
+        assert entry == {"met": False, "reason": "best_fixed not in the run"}
+    assert "Issue 20's criterion (headroom scale: 0 = the better of limp and stiff, 1 = the oracle): not judged, " \
+           "best_fixed not in the run." in (out / "report.md").read_text()
