@@ -1,0 +1,94 @@
+"""An optimistic bound on what a state-dependent schedule can gain over constants (issue 20).
+
+Each constant of a one-parameter family of actions runs the family's training episodes of
+``--subjects`` (benchmarks/spastic_search.py's: stages 5-7 x seeds 1000-1001, the two env ids
+alternating); each step is put in the bucket of the affected arm's state under the middle constant
+(reflex, spasm, end range above 0.1; slacking: drive below 0.9), and each bucket is given the constant
+that collects the most reward there. The sum of those bests against the best constant bounds a
+schedule on these states from above, dynamics between buckets ignored (a switch costs nothing here).
+
+    python scripts/state_headroom.py --family self --subjects S2 S5
+    python scripts/state_headroom.py --family passive --subjects S2 S5
+
+The constants: self, the master at U_B = -1 (the least lag behind the unaffected hand) and the slave's
+U_B in LEVELS (K has no effect); passive and active, U_B = U_K = U on both arms and axes.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import defaultdict
+
+import gymnasium as gym
+import numpy as np
+
+import bilateral_env  # noqa: F401  (registers the ids)
+from benchmarks.spastic_search import training_episodes
+from bilateral_env.layout import action_from_gains
+
+LEVELS = (-1.0, -0.5, 0.0, 0.5, 1.0)
+STATES = ("reflex", "spasm", "end_range", "slack")
+
+
+def constant_action(family: str, level: float) -> np.ndarray:
+    if family == "self":
+        b, k = np.array([[-1.0] * 3, [level] * 3]), np.zeros((2, 3))
+    else:
+        b = k = np.full((2, 3), level)
+    return action_from_gains(b, k).astype(np.float32)
+
+
+def affected_state(info) -> tuple[bool, ...]:
+    return (info["reflex"][1] > 0.1, info["spasm"][1] > 0.1, info["end_range"][1] > 0.1, info["drive"][1] < 0.9)
+
+
+def run(episode, action) -> tuple[np.ndarray, list[tuple[bool, ...]], object]:
+    env = gym.make(episode.env_id, subject=episode.subject, stage=episode.stage)
+    env.reset(seed=episode.seed)
+    rewards, states = [], []
+    while True:
+        _, reward, terminated, truncated, info = env.step(action)
+        rewards.append(reward)
+        states.append(affected_state(info))
+        if terminated or truncated:
+            return np.asarray(rewards), states, info.get("safety_stop")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--family", choices=("passive", "active", "self"), required=True)
+    parser.add_argument("--subjects", nargs="+", default=["S2", "S5"])
+    args = parser.parse_args()
+    episodes = [e for e in training_episodes(args.family) if e.subject in args.subjects]
+    totals = dict.fromkeys(LEVELS, 0.0)
+    buckets: dict[tuple, dict[float, float]] = defaultdict(lambda: dict.fromkeys(LEVELS, 0.0))
+    counts: dict[tuple, int] = defaultdict(int)
+    for episode in episodes:
+        runs = {level: run(episode, constant_action(args.family, level)) for level in LEVELS}
+        for level, (rewards, _, stop) in runs.items():
+            totals[level] += rewards.sum()
+            if stop:
+                print(f"{episode.subject} stage {episode.stage} seed {episode.seed} U {level:+g}: stopped, {stop}")
+        n = max(len(r[0]) for r in runs.values())
+        # a stopped run's stop cost is in its last reward; it collects nothing after it
+        padded = {level: np.pad(r[0], (0, n - len(r[0]))) for level, r in runs.items()}
+        states = runs[0.0][1] + [runs[0.0][1][-1]] * (n - len(runs[0.0][1]))
+        for k in range(n):
+            counts[states[k]] += 1
+            for level in LEVELS:
+                buckets[states[k]][level] += padded[level][k]
+    per_episode = len(episodes)
+    print(f"{args.family}: {per_episode} training episodes; mean score per constant:",
+          ", ".join(f"U {level:+g}: {v / per_episode:.4f}" for level, v in totals.items()))
+    print("bucket (" + ", ".join(STATES) + "): steps, the best constant there and its sum / episode")
+    bound = 0.0
+    for state, sums in sorted(buckets.items(), key=lambda item: -counts[item[0]]):
+        best = max(sums, key=sums.get)
+        bound += sums[best] / per_episode
+        print(f"{tuple(int(s) for s in state)}: {counts[state]} steps, U {best:+g}: {sums[best] / per_episode:.4f} "
+              f"(U 0: {sums[0.0] / per_episode:.4f})")
+    print(f"bucket-wise best {bound:.4f} against the best constant {max(totals.values()) / per_episode:.4f}")
+
+
+if __name__ == "__main__":
+    main()
