@@ -11,12 +11,14 @@ schedule on these states from above, dynamics between buckets ignored (a switch 
     python scripts/state_headroom.py --family passive --subjects S2 S5
 
 The constants: self, the master at U_B = -1 (the least lag behind the unaffected hand) and the slave's
-U_B in LEVELS (K has no effect); passive and active, U_B = U_K = U on both arms and axes.
+U_B in LEVELS (K has no effect), or with ``--arm master`` the slave at 0 and the master's U_B in LEVELS;
+passive and active, U_B = U_K = U on both arms and axes.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from collections import defaultdict
 
 import gymnasium as gym
@@ -30,9 +32,10 @@ LEVELS = (-1.0, -0.5, 0.0, 0.5, 1.0)
 STATES = ("reflex", "spasm", "end_range", "slack")
 
 
-def constant_action(family: str, level: float) -> np.ndarray:
-    if family == "self":
-        b, k = np.array([[-1.0] * 3, [level] * 3]), np.zeros((2, 3))
+def constant_action(family: str, level: float, arm: str = "slave") -> np.ndarray:
+    if family == "self":   # the other arm where the constants found it best (master -1, slave 0)
+        pair = (-1.0, level) if arm == "slave" else (level, 0.0)
+        b, k = np.array([[pair[0]] * 3, [pair[1]] * 3]), np.zeros((2, 3))
     else:
         b = k = np.full((2, 3), level)
     return action_from_gains(b, k).astype(np.float32)
@@ -42,8 +45,9 @@ def affected_state(info) -> tuple[bool, ...]:
     return (info["reflex"][1] > 0.1, info["spasm"][1] > 0.1, info["end_range"][1] > 0.1, info["drive"][1] < 0.9)
 
 
-def run(episode, action) -> tuple[np.ndarray, list[tuple[bool, ...]], object]:
-    env = gym.make(episode.env_id, subject=episode.subject, stage=episode.stage)
+def run(episode, action, patient: dict | None = None) -> tuple[np.ndarray, list[tuple[bool, ...]], object]:
+    kwargs = {"patient": patient} if patient else {}
+    env = gym.make(episode.env_id, subject=episode.subject, stage=episode.stage, **kwargs)
     env.reset(seed=episode.seed)
     rewards, states = [], []
     while True:
@@ -58,13 +62,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--family", choices=("passive", "active", "self"), required=True)
     parser.add_argument("--subjects", nargs="+", default=["S2", "S5"])
+    parser.add_argument("--arm", choices=("master", "slave"), default="slave",
+                        help="self: the arm whose U_B varies (the other held at master -1 / slave 0)")
+    parser.add_argument("--patient", type=json.loads, default=None,
+                        help="the env's patient overrides as JSON (as scripts/headroom_pilot.py takes them)")
     args = parser.parse_args()
     episodes = [e for e in training_episodes(args.family) if e.subject in args.subjects]
     totals = dict.fromkeys(LEVELS, 0.0)
     buckets: dict[tuple, dict[float, float]] = defaultdict(lambda: dict.fromkeys(LEVELS, 0.0))
     counts: dict[tuple, int] = defaultdict(int)
     for episode in episodes:
-        runs = {level: run(episode, constant_action(args.family, level)) for level in LEVELS}
+        runs = {level: run(episode, constant_action(args.family, level, args.arm), args.patient) for level in LEVELS}
         for level, (rewards, _, stop) in runs.items():
             totals[level] += rewards.sum()
             if stop:
@@ -78,7 +86,7 @@ def main() -> None:
             for level in LEVELS:
                 buckets[states[k]][level] += padded[level][k]
     per_episode = len(episodes)
-    print(f"{args.family}: {per_episode} training episodes; mean score per constant:",
+    print(f"{args.family}: {per_episode} training episodes, patient overrides {args.patient}; mean score per constant:",
           ", ".join(f"U {level:+g}: {v / per_episode:.4f}" for level, v in totals.items()))
     print("bucket (" + ", ".join(STATES) + "): steps, the best constant there and its sum / episode")
     bound = 0.0
