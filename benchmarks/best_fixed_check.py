@@ -8,9 +8,11 @@ and y together as its horizontal group, the probes do not) and per gain (U_B, U_
 U_K has no effect and is not probed), clipped to [-1, 1] (a component already at a bound has one probe).
 
 Each probe runs the design's episodes (the benchmark's: held-out subjects x stages x seeds, the same
-env ids); its paired difference to best_fixed on the same episodes is normalised by a benchmark run's
-own scale (``--benchmark DIR``: that run's episodes.csv, which also gives best_fixed's scores, so the
-benchmark must have run best_fixed, limp, stiff and the oracle on this design). Each probe's scores are
+env ids); its paired difference to best_fixed on the same episodes is normalised on the headroom scale
+of a benchmark run (0 = the better of limp and stiff, 1 = the oracle, benchmarks/headroom.py, where the
+rest of issue 20's criterion is judged; D4RL's value beside it) (``--benchmark DIR``: that run's
+episodes.csv, which also gives best_fixed's scores, so the benchmark must have run best_fixed, limp,
+stiff and the oracle on this design). Each probe's scores are
 written to ``--out`` as it finishes (atomically), so an interrupted check resumes with the probes left.
 
     bilateral-bench check-best-fixed --patient v2 --benchmark docs/results/benchmark --out DIR [--families ...]
@@ -83,17 +85,17 @@ def probe_score(job: tuple[tuple[float, ...], str, str, int, int, int | None]) -
 
 
 def family_rows(frame, family: str):
-    """best_fixed's episodes of the family in a benchmark frame, and the family's normaliser."""
-    from benchmarks.benchmark import PAIR_COLUMNS, Normaliser, family_normaliser
+    """best_fixed's episodes of the family in a benchmark frame, and the family's headroom scale
+    (benchmarks/headroom.py: issue 20's criterion, this limit among it, is judged on it)."""
+    from benchmarks.benchmark import PAIR_COLUMNS
+    from benchmarks.headroom import Scale, family_scale
 
     rows = frame[frame["family"] == family]
-    normaliser = family_normaliser(rows.groupby("policy")["raw"].mean().to_dict())
-    if not isinstance(normaliser, Normaliser):
-        raise UserError(f"the benchmark run has no scale for {family!r}: {normaliser}")
+    scale = family_scale(rows.groupby("policy")["raw"].mean().to_dict())
+    if not isinstance(scale, Scale):
+        raise UserError(f"the benchmark run has no scale for {family!r}: {scale}")
     fixed = rows[rows["policy"] == "best_fixed"].sort_values(list(PAIR_COLUMNS))
-    if fixed.empty:
-        raise UserError(f"the benchmark run has no best_fixed episodes of {family!r}")
-    return fixed, normaliser
+    return fixed, scale
 
 
 def check_family(pool: Workers, family: str, patient: str, frame, out: Path, delta: float,
@@ -103,7 +105,7 @@ def check_family(pool: Workers, family: str, patient: str, frame, out: Path, del
     from benchmarks.benchmark import PAIR_COLUMNS
     from controllers.references import SpasticReferencesConfig, make_spastic_reference
 
-    fixed, normaliser = family_rows(frame, family)
+    fixed, scale = family_rows(frame, family)
     base = make_spastic_reference("best_fixed", family, SpasticReferencesConfig.load(references)).action
     gains = ("damping",) if family == "self" else tuple(GAIN_COMPONENTS)
     episodes = [tuple(row) for row in fixed[list(PAIR_COLUMNS)].itertuples(index=False)]
@@ -120,8 +122,10 @@ def check_family(pool: Workers, family: str, patient: str, frame, out: Path, del
             atomic_write_bytes(path, json.dumps({"action": action.tolist(), "episodes": [list(map(str, e)) for e in
                                                                                           episodes],
                                                  "raw": raws.tolist()}).encode())
-        diff = (raws - fixed["raw"].to_numpy()) / (normaliser.oracle - normaliser.worst)
+        raw_diff = raws - fixed["raw"].to_numpy()
+        diff = raw_diff / (scale.oracle_raw - scale.better_raw)
         results[name] = {"mean": float(diff.mean()), "ci": [float(v) for v in bootstrap_ci(diff)],
+                         "d4rl_mean": float(raw_diff.mean() / (scale.oracle_raw - scale.worse_raw)),
                          "better_in": int((diff > 0).sum()), "episodes": len(diff)}
         log(f"{family} {name}: {diff.mean():+.4f} normalised vs best_fixed")
     worst = max(results.items(), key=lambda item: item[1]["mean"])
@@ -132,7 +136,8 @@ def check_family(pool: Workers, family: str, patient: str, frame, out: Path, del
 def report_markdown(checks: dict[str, dict]) -> str:
     lines = ["# Is best_fixed the best constant? (bilateral-bench check-best-fixed)", "",
              f"Probes: best_fixed's 12-value action moved by +-delta along one arm's one axis's one gain; "
-             f"paired normalised difference to best_fixed on the benchmark's episodes; limit {LIMIT} (issue 20).", ""]
+             f"paired difference to best_fixed on the benchmark's episodes, on the headroom scale (0 = the better of "
+             f"limp and stiff, 1 = the oracle: benchmarks/headroom.py); limit {LIMIT} (issue 20).", ""]
     for family, check in checks.items():
         largest = check["largest"]
         lines += [f"## {family}: {'passes' if check['passes'] else 'FAILS'} (delta {check['delta']:g})", "",

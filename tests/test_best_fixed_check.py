@@ -53,8 +53,10 @@ def test_a_check_gives_the_paired_normalised_difference_and_resumes_from_its_fil
     probe = np.zeros(12)
     probe[np.flatnonzero(probe_actions(np.zeros(12, np.float32), ("damping",), 0.5)[name])] = 0.5
     raw = [probe_score((tuple(probe), *e, 15)) for e in episodes]
-    expected = np.mean((np.array(raw) - fixed_raw) / (0.0 - -3.0))   # scale: the worse of limp, stiff -> oracle
-    assert check["probes"][name]["mean"] == pytest.approx(expected, abs=1e-12)
+    difference = np.array(raw) - fixed_raw
+    # the headroom scale: the better of limp and stiff (limp, -2) -> 0, the oracle (0) -> 1; D4RL's from stiff
+    assert check["probes"][name]["mean"] == pytest.approx(np.mean(difference / (0.0 - -2.0)), abs=1e-12)
+    assert check["probes"][name]["d4rl_mean"] == pytest.approx(np.mean(difference / (0.0 - -3.0)), abs=1e-12)
     assert check["largest"]["mean"] == max(p["mean"] for p in check["probes"].values())
     again = check_family(NoPool(), "self", "v2", frame, tmp_path / "out", 0.5, references, max_steps=15,
                          log=lambda s: None)
