@@ -25,7 +25,8 @@ Outputs under ``--out``: ``episodes/<key>.json`` (one per policy x episode, writ
 is the hash of the episode's config and of the files it reads, engine/keys.py, so a rerun reuses what
 is valid and reruns only what is missing, corrupt or stale), ``episodes.csv`` (one row per policy x
 episode), ``summary.json`` (:func:`summary_document`), ``report.md``, ``figures/benchmark.png`` and
-``criterion.json`` (issue 20's criterion per family on the headroom scale, benchmarks/headroom.py) and
+``criterion.json`` (issue 20's criterion per family on the D4RL and the headroom scale, a verdict on the
+held-out design only: benchmarks/headroom.py) and
 ``reference_scores.json`` (this run's reference raw scores, benchmarks/normalisation.py; with
 ``--refresh-reference-scores`` a full run also replaces the package's record, the fixed scale).
 An unknown policy or family, or a missing model file, is refused before any episode runs.
@@ -117,6 +118,7 @@ FULL = BenchmarkDesign()
 QUICK = BenchmarkDesign(subjects=("S8",), stages=(5, 7), seeds=(0, 1))
 FULL_V2 = BenchmarkDesign(seeds=benchmark_seeds(10), patient="v2")
 QUICK_V2 = BenchmarkDesign(subjects=("S8",), stages=(5, 7), seeds=benchmark_seeds(2), patient="v2")
+HELD_OUT_DESIGNS = (FULL, FULL_V2)   # the designs issue 20's criterion is judged on (criterion.json's verdict)
 DESIGNS = {("v1", False): FULL, ("v1", True): QUICK, ("v2", False): FULL_V2, ("v2", True): QUICK_V2}
 
 
@@ -231,10 +233,10 @@ class Normaliser(NamedTuple):
 
 def family_normaliser(raw_means: Mapping[str, float]) -> Normaliser | str:
     """The family's normaliser from the policies' mean raw scores, or the reason there is none."""
-    missing = [name for name in ("limp", "stiff", "oracle") if name not in raw_means]
+    missing = headroom.missing_references(list(raw_means), ("limp", "stiff", "oracle"))
     if missing:
-        return f"{' and '.join(missing)} not in the run: raw scores only"
-    worst_policy = min(("limp", "stiff"), key=lambda name: raw_means[name])
+        return f"{missing}: raw scores only"
+    worst_policy = headroom.ordered_extremes(raw_means)[1]
     worst, oracle = raw_means[worst_policy], raw_means["oracle"]
     if not oracle > worst:  # also NaN: a scale that inverts or vanishes would mislead
         return (f"the oracle's mean raw score {oracle:.6g} is not above {worst_policy}'s {worst:.6g}: no scale, "
@@ -370,7 +372,7 @@ def report_markdown(stats, comparisons, notes, normalisers, metric_names, design
         lines += [f"- not compared: {note}" for note in notes[family]]
         lines.append("")
         if criteria is not None:
-            lines += headroom.criterion_markdown(family, criteria[family])
+            lines += headroom.criterion_markdown(family, criteria[family], design in HELD_OUT_DESIGNS)
     lines += [f"![normalised score per policy and family](figures/{FIGURE_NAME})", ""]
     return "\n".join(lines)
 
@@ -474,8 +476,8 @@ def _write_outputs(frame, design: BenchmarkDesign, out_dir: Path, wall_s: float,
     summary = summary_document(stats)
     atomic_write_bytes(out_dir / "episodes.csv", frame.to_csv(index=False).encode())
     atomic_write_bytes(out_dir / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
-    atomic_write_bytes(out_dir / "criterion.json",
-                       (json.dumps(headroom.criterion_document(criteria), indent=2) + "\n").encode())
+    document = headroom.criterion_document(criteria, headroom.design_record(design, design in HELD_OUT_DESIGNS))
+    atomic_write_bytes(out_dir / "criterion.json", (json.dumps(document, indent=2) + "\n").encode())
     atomic_write_bytes(out_dir / "figures" / FIGURE_NAME, _figure_bytes(stats, normalisers, design))
     joined = 0 if beside is None else len(beside[1])
     report = report_markdown(stats, comparisons, notes, normalisers, metric_names, design, wall_s, episodes_run,

@@ -8,11 +8,11 @@ and y together as its horizontal group, the probes do not) and per gain (U_B, U_
 U_K has no effect and is not probed), clipped to [-1, 1] (a component already at a bound has one probe).
 
 Each probe runs the design's episodes (the benchmark's: held-out subjects x stages x seeds, the same
-env ids); its paired difference to best_fixed on the same episodes is normalised on the headroom scale
-of a benchmark run (0 = the better of limp and stiff, 1 = the oracle, benchmarks/headroom.py, where the
-rest of issue 20's criterion is judged; D4RL's value beside it) (``--benchmark DIR``: that run's
-episodes.csv, which also gives best_fixed's scores, so the benchmark must have run best_fixed, limp,
-stiff and the oracle on this design). Each probe's scores are
+env ids); its paired difference to best_fixed on the same episodes is normalised on a benchmark run's
+two scales: D4RL's (0 = the worse of limp and stiff, 1 = the oracle) and the headroom scale (0 = the
+better of them; benchmarks/headroom.py), the limit applying on each. ``--benchmark DIR`` names that
+run: its episodes.csv also gives best_fixed's scores, so it must have run best_fixed, limp, stiff and
+the oracle on this design. Each probe's scores are
 written to ``--out`` as it finishes (atomically), so an interrupted check resumes with the probes left.
 
     bilateral-bench check-best-fixed --patient v2 --benchmark docs/results/benchmark --out DIR [--families ...]
@@ -36,7 +36,7 @@ from engine.workers import Workers
 
 AXES = ("x", "y", "z")
 GAIN_COMPONENTS = {"damping": "U_B", "stiffness": "U_K"}
-LIMIT = 0.02   # issue 20: no constant beats best_fixed by more than this, normalised
+LIMIT = 0.02   # issue 20: no constant beats best_fixed by more than this, normalised (on each scale)
 
 
 def probe_actions(base: np.ndarray, gains: Sequence[str], delta: float) -> dict[str, np.ndarray]:
@@ -85,17 +85,23 @@ def probe_score(job: tuple[tuple[float, ...], str, str, int, int, int | None]) -
 
 
 def family_rows(frame, family: str):
-    """best_fixed's episodes of the family in a benchmark frame, and the family's headroom scale
-    (benchmarks/headroom.py: issue 20's criterion, this limit among it, is judged on it)."""
+    """best_fixed's episodes of the family in a benchmark frame, and the spans of the family's two scales
+    (D4RL's, oracle - the worse of limp and stiff, and the headroom scale's, oracle - the better:
+    benchmarks/headroom.py), from the run's mean raw scores; a span that is not positive is NaN."""
     from benchmarks.benchmark import PAIR_COLUMNS
-    from benchmarks.headroom import Scale, family_scale
+    from benchmarks.headroom import missing_references, ordered_extremes
 
     rows = frame[frame["family"] == family]
-    scale = family_scale(rows.groupby("policy")["raw"].mean().to_dict())
-    if not isinstance(scale, Scale):
-        raise UserError(f"the benchmark run has no scale for {family!r}: {scale}")
-    fixed = rows[rows["policy"] == "best_fixed"].sort_values(list(PAIR_COLUMNS))
-    return fixed, scale
+    means = rows.groupby("policy")["raw"].mean().to_dict()
+    missing = missing_references(list(means), ("limp", "stiff", "oracle", "best_fixed"))
+    if missing:
+        raise UserError(f"the benchmark run has no scale for {family!r}: {missing}")
+    better, worse = ordered_extremes(means)
+    spans = {scale: means["oracle"] - means[zero] for scale, zero in (("d4rl", worse), ("headroom", better))}
+    if not spans["d4rl"] > 0:
+        raise UserError(f"the benchmark run has no scale for {family!r}: the oracle is not above {worse}")
+    spans = {scale: span if span > 0 else float("nan") for scale, span in spans.items()}
+    return rows[rows["policy"] == "best_fixed"].sort_values(list(PAIR_COLUMNS)), spans
 
 
 def check_family(pool: Workers, family: str, patient: str, frame, out: Path, delta: float,
@@ -105,7 +111,7 @@ def check_family(pool: Workers, family: str, patient: str, frame, out: Path, del
     from benchmarks.benchmark import PAIR_COLUMNS
     from controllers.references import SpasticReferencesConfig, make_spastic_reference
 
-    fixed, scale = family_rows(frame, family)
+    fixed, spans = family_rows(frame, family)
     base = make_spastic_reference("best_fixed", family, SpasticReferencesConfig.load(references)).action
     gains = ("damping",) if family == "self" else tuple(GAIN_COMPONENTS)
     episodes = [tuple(row) for row in fixed[list(PAIR_COLUMNS)].itertuples(index=False)]
@@ -123,30 +129,38 @@ def check_family(pool: Workers, family: str, patient: str, frame, out: Path, del
                                                                                           episodes],
                                                  "raw": raws.tolist()}).encode())
         raw_diff = raws - fixed["raw"].to_numpy()
-        diff = raw_diff / (scale.oracle_raw - scale.better_raw)
+        diff = raw_diff / spans["d4rl"]
         results[name] = {"mean": float(diff.mean()), "ci": [float(v) for v in bootstrap_ci(diff)],
-                         "d4rl_mean": float(raw_diff.mean() / (scale.oracle_raw - scale.worse_raw)),
+                         "headroom_mean": float(raw_diff.mean() / spans["headroom"]),
                          "better_in": int((diff > 0).sum()), "episodes": len(diff)}
-        log(f"{family} {name}: {diff.mean():+.4f} normalised vs best_fixed")
+        log(f"{family} {name}: {diff.mean():+.4f} (D4RL scale) vs best_fixed")
     worst = max(results.items(), key=lambda item: item[1]["mean"])
-    return {"probes": results, "largest": {"probe": worst[0], **worst[1]}, "passes": worst[1]["mean"] <= LIMIT,
+    largest_headroom = max(r["headroom_mean"] for r in results.values())
+    return {"probes": results, "largest": {"probe": worst[0], **worst[1]},
+            "passes": {"d4rl": worst[1]["mean"] <= LIMIT, "headroom": bool(largest_headroom <= LIMIT)},
             "delta": delta, "patient": patient}
+
+
+def _passes_text(passes: dict[str, bool]) -> str:
+    return ", ".join(f"{'passes' if ok else 'FAILS'} on the {scale} scale" for scale, ok in passes.items())
 
 
 def report_markdown(checks: dict[str, dict]) -> str:
     lines = ["# Is best_fixed the best constant? (bilateral-bench check-best-fixed)", "",
-             f"Probes: best_fixed's 12-value action moved by +-delta along one arm's one axis's one gain; "
-             f"paired difference to best_fixed on the benchmark's episodes, on the headroom scale (0 = the better of "
-             f"limp and stiff, 1 = the oracle: benchmarks/headroom.py); limit {LIMIT} (issue 20).", ""]
+             "Probes: best_fixed's 12-value action moved by +-delta along one arm's one axis's one gain; each "
+             "probe's paired difference to best_fixed on the benchmark's episodes, normalised on the benchmark's "
+             "D4RL scale (0 = the worse of limp and stiff, 1 = the oracle) and on the headroom scale (0 = the "
+             f"better of them: benchmarks/headroom.py); limit {LIMIT} on each (issue 20).", ""]
     for family, check in checks.items():
         largest = check["largest"]
-        lines += [f"## {family}: {'passes' if check['passes'] else 'FAILS'} (delta {check['delta']:g})", "",
+        lines += [f"## {family}: {_passes_text(check['passes'])} (delta {check['delta']:g})", "",
                   f"Largest: {largest['probe']} {largest['mean']:+.4f} [{largest['ci'][0]:+.4f}, "
-                  f"{largest['ci'][1]:+.4f}], better in {largest['better_in']} of {largest['episodes']}.", "",
-                  "| probe | normalised vs best_fixed [95 % CI] | better in |", "|---|---|---|"]
+                  f"{largest['ci'][1]:+.4f}] (D4RL), {largest['headroom_mean']:+.4f} (headroom), better in "
+                  f"{largest['better_in']} of {largest['episodes']}.", "",
+                  "| probe | D4RL vs best_fixed [95 % CI] | headroom | better in |", "|---|---|---|---|"]
         for name, r in sorted(check["probes"].items(), key=lambda item: -item[1]["mean"]):
             lines.append(f"| {name} | {r['mean']:+.4f} [{r['ci'][0]:+.4f}, {r['ci'][1]:+.4f}] | "
-                         f"{r['better_in']} / {r['episodes']} |")
+                         f"{r['headroom_mean']:+.4f} | {r['better_in']} / {r['episodes']} |")
         lines.append("")
     return "\n".join(lines)
 
@@ -183,4 +197,4 @@ def main(args: argparse.Namespace) -> int:
     atomic_write_bytes(args.out / "summary.json", json.dumps(checks, indent=1).encode())
     atomic_write_bytes(args.out / "report.md", report_markdown(checks).encode())
     print(report_markdown(checks))
-    return 0 if all(c["passes"] for c in checks.values()) else 1
+    return 0 if all(all(c["passes"].values()) for c in checks.values()) else 1

@@ -5,6 +5,8 @@ uncertainty the same way:
 
 - :func:`bootstrap_ci`: the percentile bootstrap CI of a mean (resampling episodes, a fixed seed, so a
   report regenerates to the same digits);
+- :func:`bootstrap_column_means`: the resampled means of several paired columns at once, for a CI of a
+  ratio of means (issue 20's criterion, benchmarks/headroom.py);
 - :func:`paired_difference`: a - b over the episodes both policies ran, with its bootstrap CI;
 - :func:`paired_test`: the two-sided Wilcoxon signed-rank test (the verdict) and the paired t-test;
   below :data:`MIN_PAIRS` pairs the exact signed-rank test cannot reach p < :data:`ALPHA` whatever the
@@ -40,10 +42,21 @@ def bootstrap_ci(values: Sequence[float], n_resamples: int = N_RESAMPLES, level:
     values = np.asarray(values, dtype=np.float64)
     if values.size == 0:
         return math.nan, math.nan
+    return percentile_ci(bootstrap_column_means(values[:, None], n_resamples, seed)[:, 0], level)
+
+
+def bootstrap_column_means(matrix: Any, n_resamples: int = N_RESAMPLES, seed: int = BOOTSTRAP_SEED) -> np.ndarray:
+    """(n_resamples, k) means of the k columns of ``matrix`` (n rows, k columns) over resamples of its
+    rows with replacement: a ratio of means, whose numerator and denominator share rows, resampled
+    jointly. Its column j's percentiles are :func:`bootstrap_ci` of that column (the same draws)."""
+    matrix = np.asarray(matrix, dtype=np.float64)
     rng = np.random.default_rng(seed)
-    means = values[rng.integers(0, values.size, size=(n_resamples, values.size))].mean(axis=1)
+    return matrix[rng.integers(0, matrix.shape[0], size=(n_resamples, matrix.shape[0]))].mean(axis=1)
+
+
+def percentile_ci(samples: Any, level: float = CI_LEVEL) -> tuple[float, float]:
     alpha = (1.0 - level) / 2.0
-    lo, hi = np.percentile(means, [100.0 * alpha, 100.0 * (1.0 - alpha)])
+    lo, hi = np.percentile(np.asarray(samples, np.float64), [100.0 * alpha, 100.0 * (1.0 - alpha)])
     return float(lo), float(hi)
 
 

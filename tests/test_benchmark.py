@@ -346,8 +346,8 @@ def test_a_trained_agent_is_compared_with_the_better_scheduler():
 def test_the_criterion_is_not_judged_without_best_fixed_and_says_so(tiny_run):
     out, _, _ = tiny_run
     document = json.loads((out / "criterion.json").read_text())
-    assert set(document["families"]) == set(TINY_FAMILIES)
-    for entry in document["families"].values():
-        assert entry == {"met": False, "reason": "best_fixed not in the run"}
-    assert "Issue 20's criterion (headroom scale: 0 = the better of limp and stiff, 1 = the oracle): not judged, " \
-           "best_fixed not in the run." in (out / "report.md").read_text()
+    assert document["design"] == {"patient": "v1", "subjects": ["S8"], "stages": [5], "seeds": 2, "max_steps": 4,
+                                  "held_out_design": False}
+    assert document["families"] == {family: {"reason": "best_fixed not in the run"} for family in TINY_FAMILIES}
+    assert "Issue 20's criterion (benchmarks/headroom.py): not judged, best_fixed not in the run." in \
+        (out / "report.md").read_text()

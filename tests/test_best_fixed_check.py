@@ -54,9 +54,11 @@ def test_a_check_gives_the_paired_normalised_difference_and_resumes_from_its_fil
     probe[np.flatnonzero(probe_actions(np.zeros(12, np.float32), ("damping",), 0.5)[name])] = 0.5
     raw = [probe_score((tuple(probe), *e, 15)) for e in episodes]
     difference = np.array(raw) - fixed_raw
-    # the headroom scale: the better of limp and stiff (limp, -2) -> 0, the oracle (0) -> 1; D4RL's from stiff
-    assert check["probes"][name]["mean"] == pytest.approx(np.mean(difference / (0.0 - -2.0)), abs=1e-12)
-    assert check["probes"][name]["d4rl_mean"] == pytest.approx(np.mean(difference / (0.0 - -3.0)), abs=1e-12)
+    # D4RL's scale: the worse of limp and stiff (stiff, -3) -> 0, the oracle (0) -> 1; the headroom scale from limp
+    assert check["probes"][name]["mean"] == pytest.approx(np.mean(difference / (0.0 - -3.0)), abs=1e-12)
+    assert check["probes"][name]["headroom_mean"] == pytest.approx(np.mean(difference / (0.0 - -2.0)), abs=1e-12)
+    largest_headroom = max(p["headroom_mean"] for p in check["probes"].values())
+    assert check["passes"] == {"d4rl": check["largest"]["mean"] <= 0.02, "headroom": largest_headroom <= 0.02}
     assert check["largest"]["mean"] == max(p["mean"] for p in check["probes"].values())
     again = check_family(NoPool(), "self", "v2", frame, tmp_path / "out", 0.5, references, max_steps=15,
                          log=lambda s: None)
