@@ -26,7 +26,8 @@ is the hash of the episode's config and of the files it reads, engine/keys.py, s
 is valid and reruns only what is missing, corrupt or stale), ``episodes.csv`` (one row per policy x
 episode), ``summary.json`` (:func:`summary_document`), ``report.md``, ``figures/benchmark.png`` and
 ``criterion.json`` (issue 20's criterion per family on the D4RL and the headroom scale, a verdict on the
-held-out design only: benchmarks/headroom.py) and
+held-out design only: benchmarks/headroom.py), ``learned.json`` (issue 21's criterion per trained agent:
+benchmarks/learned.py) and
 ``reference_scores.json`` (this run's reference raw scores, benchmarks/normalisation.py; with
 ``--refresh-reference-scores`` a full run also replaces the package's record, the fixed scale).
 An unknown policy or family, or a missing model file, is refused before any episode runs.
@@ -46,7 +47,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from benchmarks import headroom, runner
+from benchmarks import headroom, learned, runner
 from benchmarks.normalisation import REFERENCE_FILE, record_from_frame, write_record
 from benchmarks.runner import BadInputError, policy_name
 from bilateral_env import (
@@ -325,8 +326,9 @@ def with_ci(mean: float, ci: tuple[float, float]) -> str:
 
 
 def report_markdown(stats, comparisons, notes, normalisers, metric_names, design: BenchmarkDesign,
-                    wall_s: float, episodes_run: int, reused: int = 0, criteria=None) -> str:
-    """report.md; ``criteria``: per family issue 20's checks (benchmarks/headroom.py), shown after its table."""
+                    wall_s: float, episodes_run: int, reused: int = 0, criteria=None, agent_checks=None) -> str:
+    """report.md; ``criteria``: per family issue 20's checks (benchmarks/headroom.py), ``agent_checks`` issue
+    21's per trained agent (benchmarks/learned.py), shown after the family's comparisons."""
     lines = ["# Benchmark: gain schedulers on held-out patients", "",
              f"Design: the {design.patient} patient; subjects {', '.join(design.subjects)}; Brunnstrom stages "
              f"{', '.join(map(str, design.stages))}; {_seeds_text(design)}, each family's two env ids alternating "
@@ -373,6 +375,8 @@ def report_markdown(stats, comparisons, notes, normalisers, metric_names, design
         lines.append("")
         if criteria is not None:
             lines += headroom.criterion_markdown(family, criteria[family], design in HELD_OUT_DESIGNS)
+        if agent_checks is not None:
+            lines += learned.learned_markdown(agent_checks[family])
     lines += [f"![normalised score per policy and family](figures/{FIGURE_NAME})", ""]
     return "\n".join(lines)
 
@@ -465,7 +469,7 @@ def _write_outputs(frame, design: BenchmarkDesign, out_dir: Path, wall_s: float,
     tail = ["steps", "stopped", "stop_reason"]
     metric_columns = [c for c in frame.columns if c not in fixed and c not in tail]
     frame = frame[fixed + metric_columns + tail]
-    stats, comparisons, notes, metric_names, criteria = {}, {}, {}, {}, {}
+    stats, comparisons, notes, metric_names, criteria, agent_checks = {}, {}, {}, {}, {}, {}
     for family, rows in frame.groupby("family", sort=False):
         column = score_column(normalisers[family])
         metric_names[family] = [m for m in metric_columns if rows[m].notna().any()]
@@ -473,15 +477,19 @@ def _write_outputs(frame, design: BenchmarkDesign, out_dir: Path, wall_s: float,
                          for policy, policy_rows in rows.groupby("policy", sort=False)}
         comparisons[family], notes[family] = family_comparisons(rows, stats[family], column)
         criteria[family] = headroom.family_checks(rows, PAIR_COLUMNS)
+        agents = [name for name in stats[family] if name not in registry.names()]
+        agent_checks[family] = learned.family_agent_checks(rows, agents, column, PAIR_COLUMNS)
     summary = summary_document(stats)
     atomic_write_bytes(out_dir / "episodes.csv", frame.to_csv(index=False).encode())
     atomic_write_bytes(out_dir / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
     document = headroom.criterion_document(criteria, headroom.design_record(design, design in HELD_OUT_DESIGNS))
     atomic_write_bytes(out_dir / "criterion.json", (json.dumps(document, indent=2) + "\n").encode())
+    atomic_write_bytes(out_dir / "learned.json",
+                       (json.dumps(learned.learned_document(agent_checks), indent=2) + "\n").encode())
     atomic_write_bytes(out_dir / "figures" / FIGURE_NAME, _figure_bytes(stats, normalisers, design))
     joined = 0 if beside is None else len(beside[1])
     report = report_markdown(stats, comparisons, notes, normalisers, metric_names, design, wall_s, episodes_run,
-                             reused=len(frame) - episodes_run - joined, criteria=criteria)
+                             reused=len(frame) - episodes_run - joined, criteria=criteria, agent_checks=agent_checks)
     if beside is not None:
         names = ", ".join(sorted(set(beside[1]["policy"])))
         report = report.replace("\n\n## ", f"\n\n{joined} episodes ({names}) are {beside[0]}'s rows, not rerun "
