@@ -8,11 +8,13 @@ name, family and patient must give the same class and the same actions (or the s
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
 from bilateral_env import FAMILIES, layout
-from bilateral_env.config import CONFIG_DIR
+from bilateral_env.config import CONFIG_DIR, ConfigError
 from controllers import baselines, references, registry
 from engine import agent_file
 from engine.policies import BASELINE_NAMES, BENCHMARK_POLICIES, FAMILY_REFERENCES, REFERENCE_NAMES, load_policy
@@ -45,8 +47,8 @@ def test_a_name_gives_the_policy_the_old_tables_gave(name, family, patient):
         pytest.skip("per-family: refused without a family (test below)")
     try:
         old = old_policy(name, family, patient)
-    except FileNotFoundError as exc:   # the spastic patient's searched references are not in this checkout
-        with pytest.raises(FileNotFoundError, match=str(exc)):
+    except (FileNotFoundError, ConfigError) as exc:   # the spastic patient's searched references are not in
+        with pytest.raises(type(exc), match=re.escape(str(exc))):   # this checkout, or not for this family yet
             load_policy(name, family, patient)
         return
     new = load_policy(name, family, patient)
