@@ -1,0 +1,29 @@
+"""The shipped v2 students (models/distill_spastic_active_seed*) score what the committed snapshot says.
+
+docs/results/benchmark_v2_active/episodes.csv holds each student's held-out episodes; one of them, run
+again from the shipped model.zip through load_policy (its window and normalisation), must give the same
+raw score (torch's float32 inference may differ across CPUs in the last bits: 1e-6 relative)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from engine.policies import load_policy
+from engine.rollout import rollout_by_id
+
+ROOT = Path(__file__).resolve().parents[1]
+SNAPSHOT = ROOT / "docs" / "results" / "benchmark_v2_active" / "episodes.csv"
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_shipped_student_reproduces_its_snapshot_episode(seed):
+    name = f"distill_spastic_active_seed{seed}"
+    rows = pd.read_csv(SNAPSHOT)
+    row = rows[(rows["policy"] == name) & (rows["stage"] == 6)].iloc[seed]
+    policy = load_policy(str(ROOT / "models" / name / "model.zip"))
+    run = rollout_by_id(row["env_id"], policy, int(row["seed"]), subject=row["subject"], stage=int(row["stage"]))
+    assert run.score == pytest.approx(row["raw"], rel=1e-6) and run.steps == row["steps"]
+    assert bool(row["stopped"]) is False
