@@ -35,6 +35,7 @@ population:
   reaction_delay: [0.06, 0.16]             # s, about configs/patient.yaml reaction_delay
   max_force_scale: [0.7, 1.3]              # x configs/patient.yaml voluntary.max_force
   noise_std_scale: [0.5, 2.0]              # x configs/patient.yaml sensor.noise_std
+  sensor_bias: 3.0                         # N per axis, as the v2 students' (distill_active_v2.yaml)
 evaluation:
   enabled: true
   subjects: [S8, S9, S10]
