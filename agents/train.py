@@ -413,10 +413,10 @@ def train(config: AgentConfig, run_dir: str | Path, resume: bool = False, comman
                 raise KeyboardInterrupt(f"{paths.root} keeps its last checkpoint, if one was reached; continue "
                                         "with --resume") from None
         learn_s = time.perf_counter() - learn_start
-        raw_rate = raw_vecenv_rate(model, config)
-        save_model(model, config, paths.model)
+        save_model(model, config, paths.model)   # before the measurement: a failure there loses no training
         if model.get_vec_normalize_env() is not None:
             save_vec_normalize(model.get_vec_normalize_env(), paths.file("vecnormalize.pkl"))
+        raw_rate = raw_vecenv_rate(model, config)
     finally:
         model.get_env().close()
     curve_rows = curve.final_rows(model.num_timesteps) or [evaluated_curve_row(paths, config, model.num_timesteps)]
@@ -446,8 +446,10 @@ def raw_vecenv_rate(model: Any, config: AgentConfig) -> float | None:
         return None
     venv = normalized(config, make_vec_env(config))
     try:
-        if isinstance(venv, VecNormalize):   # the trained statistics, frozen
-            venv.obs_rms, venv.training = model.get_vec_normalize_env().obs_rms, False
+        if isinstance(venv, VecNormalize):   # the trained statistics, frozen (a reward-only VecNormalize has
+            venv.training = False            # no observation statistics: SB3 makes obs_rms only with norm_obs)
+            if venv.norm_obs:
+                venv.obs_rms = model.get_vec_normalize_env().obs_rms
         venv.seed(THROUGHPUT_SEED)
         obs = venv.reset()
         state, starts = None, np.ones(venv.num_envs, dtype=bool)

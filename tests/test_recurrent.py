@@ -84,3 +84,13 @@ def test_the_training_measures_its_vecenvs_raw_rate_beside_its_own(tmp_path):
     a = PPO.load(tmp_path / "measured" / "model.zip", device="cpu").policy.state_dict()
     b = PPO.load(tmp_path / "plain" / "model.zip", device="cpu").policy.state_dict()
     assert all(np.array_equal(a[k].numpy(), b[k].numpy()) for k in a)
+
+
+def test_the_raw_rate_is_measured_when_only_the_reward_is_normalised(tmp_path):
+    """normalize_obs false, normalize_reward true (a fine-tuned student's set-up): the VecNormalize holds no
+    observation statistics, and the measurement must not ask for them (it did, after 12 minutes of training)."""
+    import json
+
+    run(AgentConfig.from_dict(tiny_dict(throughput_steps=64, normalize_obs=False, normalize_reward=True)), tmp_path)
+    meta = json.loads((tmp_path / "metadata.json").read_text())
+    assert meta["raw_vecenv_steps_per_s"] > 0 and (tmp_path / "model.zip").is_file()
