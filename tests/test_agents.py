@@ -74,7 +74,8 @@ def heldout_obs(n=40, seed=5):
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.name)
 def test_shipped_configs_cover_a_family_and_hold_out_s8_s10(path):
     config = AgentConfig.load(path)
-    assert tuple(config.env_ids) in [*PAPER_FAMILIES.values(), *bilateral_env.FAMILIES.values()]   # v0 or v1 ids
+    families = [*PAPER_FAMILIES.values(), *bilateral_env.FAMILIES.values(), *bilateral_env.SPASTIC_FAMILIES.values()]
+    assert tuple(config.env_ids) in families   # v0, v1 or v2 ids: one family's
     assert set(config.evaluation.subjects) == {"S8", "S9", "S10"}
     assert set(config.population.subjects) == {f"S{i}" for i in range(1, 8)}
     assert config.checkpoint_every % config.rollout_steps == 0
