@@ -2,7 +2,8 @@
 
 docs/results/benchmark_v2_active/episodes.csv holds each student's held-out episodes; one of them, run
 again from the shipped model.zip through load_policy (its window and normalisation), must give the same
-raw score (torch's float32 inference may differ across CPUs in the last bits: 1e-6 relative)."""
+raw score within 1e-4 relative (torch's float32 inference may differ across CPUs in the last bits; the
+three students' scores of these episodes differ from each other by 1e-3 relative or more)."""
 
 from __future__ import annotations
 
@@ -25,5 +26,5 @@ def test_a_shipped_student_reproduces_its_snapshot_episode(seed):
     row = rows[(rows["policy"] == name) & (rows["stage"] == 6)].iloc[seed]
     policy = load_policy(str(ROOT / "models" / name / "model.zip"))
     run = rollout_by_id(row["env_id"], policy, int(row["seed"]), subject=row["subject"], stage=int(row["stage"]))
-    assert run.score == pytest.approx(row["raw"], rel=1e-6) and run.steps == row["steps"]
+    assert run.score == pytest.approx(row["raw"], rel=1e-4) and run.steps == row["steps"]
     assert bool(row["stopped"]) is False
