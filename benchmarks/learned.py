@@ -63,7 +63,8 @@ def agent_check(rows, agent: str, means: Mapping[str, float], column: str,
                       int(fuzzy_stops.sum()), over.pairs)
 
 
-def family_agent_checks(rows, agents: Sequence[str], column: str, pair_columns: Sequence[str]) -> list[AgentCheck] | str:
+def family_agent_checks(rows, agents: Sequence[str], column: str,
+                        pair_columns: Sequence[str]) -> list[AgentCheck] | str:
     """The family's agents' checks, or why there are none (no agent, no scale, a reference missing)."""
     if not agents:
         return "no trained agent in the run"

@@ -47,7 +47,8 @@ def test_the_ci_resamples_numerator_and_span_together():
     rng = np.random.default_rng(0)
     n = 30
     raws = {"limp": list(-1.2 + 0.2 * rng.standard_normal(n)), "stiff": [-3.0] * n,
-            "best_fixed": list(-0.8 + 0.1 * rng.standard_normal(n)), "oracle": list(-0.7 + 0.3 * rng.standard_normal(n))}
+            "best_fixed": list(-0.8 + 0.1 * rng.standard_normal(n)),
+            "oracle": list(-0.7 + 0.3 * rng.standard_normal(n))}
     check = checks_of(raws)["oracle", "best_fixed"]
     table = np.column_stack([raws[p] for p in headroom.REFERENCES])
     means = bootstrap_column_means(table)
