@@ -277,11 +277,16 @@ def policy_stats(rows, column: str, metric_names: Sequence[str]) -> PolicyStats:
                        {m: float(rows[m].mean()) for m in metric_names}, int(rows["stopped"].sum()), len(rows))
 
 
+def trained_agents(policies) -> list[str]:
+    """The policies of a run that the registry does not name: trained agents (model files)."""
+    return [name for name in policies if name not in registry.names()]
+
+
 def family_comparisons(rows, stats: Mapping[str, PolicyStats], column: str) -> tuple[list[Difference], list[str]]:
     """The report's comparisons that the run allows, and a note for each it does not: COMPARISONS, and
     each policy the registry does not name (a trained agent) against the better of the schedulers."""
     done, notes = [], []
-    agents = [(name, BEST_OF_SCHEDULERS) for name in stats if name not in registry.names()]
+    agents = [(name, BEST_OF_SCHEDULERS) for name in trained_agents(stats)]
     for a, b in (*COMPARISONS, *agents):
         if isinstance(b, tuple):
             present = [name for name in b if name in stats]
@@ -477,8 +482,7 @@ def _write_outputs(frame, design: BenchmarkDesign, out_dir: Path, wall_s: float,
                          for policy, policy_rows in rows.groupby("policy", sort=False)}
         comparisons[family], notes[family] = family_comparisons(rows, stats[family], column)
         criteria[family] = headroom.family_checks(rows, PAIR_COLUMNS)
-        agents = [name for name in stats[family] if name not in registry.names()]
-        agent_checks[family] = learned.family_agent_checks(rows, agents, column, PAIR_COLUMNS)
+        agent_checks[family] = learned.family_agent_checks(rows, trained_agents(stats[family]), column, PAIR_COLUMNS)
     summary = summary_document(stats)
     atomic_write_bytes(out_dir / "episodes.csv", frame.to_csv(index=False).encode())
     atomic_write_bytes(out_dir / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
