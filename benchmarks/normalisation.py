@@ -85,6 +85,20 @@ def get_normalized_score(family: str, raw, references: Mapping[str, Any] | None 
     return (np.asarray(raw, dtype=float) - entry["worst_raw"]) / (entry["oracle_raw"] - entry["worst_raw"])
 
 
+def normalised_or_why(family: str, env_ids, raw, references: Mapping[str, Any] | None = None):
+    """(the normalised scores of ``raw``, "") where every id of ``env_ids`` (the envs ``raw`` came from)
+    is one the family's scale was recorded on, else (None, why not): the v2 ids' raw scores are never
+    put on the v1 record's scale."""
+    try:
+        recorded = recorded_reference_scores(family, references)["env_ids"]
+    except UserError as exc:
+        return None, f"no normalised score ({exc})"
+    ran = sorted(set(env_ids))
+    if not set(ran) <= set(recorded):
+        return None, f"no normalised score: the fixed scale is of {recorded}, this run is of {ran}"
+    return get_normalized_score(family, raw, references), ""
+
+
 def score_policy(policy, family: str, design: Any = None, references: Mapping[str, Any] | None = None,
                  ) -> tuple[float, tuple[float, float], list[float]]:
     """A policy object (``predict(obs, deterministic=True)``) on the benchmark design's episodes of

@@ -394,18 +394,11 @@ def main(args: argparse.Namespace) -> int:
 def normalised_lines(frame) -> list[str]:
     """Per family of the frame's protocols: its mean normalised score on the fixed scale
     (benchmarks/normalisation.py) where the family's recorded env ids are the ones run, else why not."""
-    from benchmarks.normalisation import get_normalized_score, recorded_reference_scores
+    from benchmarks.normalisation import normalised_or_why
 
     lines = []
     for family, rows in frame.groupby(frame["protocol"].map(FAMILY_OF_PROTOCOL), sort=False):
-        try:
-            recorded = recorded_reference_scores(family)["env_ids"]
-        except UserError as exc:
-            lines.append(f"{family}: no normalised score ({exc})")
-            continue
-        if not set(rows["env_id"]) <= set(recorded):
-            lines.append(f"{family}: no normalised score: the fixed scale is of {recorded}, this run is of "
-                         f"{sorted(set(rows['env_id']))}")
-            continue
-        lines.append(f"{family}: mean normalised score {float(get_normalized_score(family, rows['score']).mean()):.3f}")
+        normalised, why = normalised_or_why(family, rows["env_id"], rows["score"])
+        lines.append(f"{family}: {why}" if normalised is None else
+                     f"{family}: mean normalised score {float(normalised.mean()):.3f}")
     return lines

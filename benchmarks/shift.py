@@ -46,9 +46,8 @@ from typing import Any
 import numpy as np
 
 from benchmarks import benchmark as bench
-from benchmarks.normalisation import get_normalized_score
+from benchmarks.normalisation import normalised_or_why
 from benchmarks.runner import BadInputError
-from bilateral_env.config import UserError
 from controllers import registry
 from engine.atomic import atomic_write_bytes, check_output_dir
 from engine.experiment import run_experiment
@@ -155,11 +154,8 @@ def shift_design(patient: str, n_seeds: int, quick: bool) -> bench.BenchmarkDesi
 
 def fixed_scale(family: str, frame) -> tuple[Any, str]:
     """(the normalised scores of ``frame``'s raw scores on the committed fixed scale, "") or (None, why
-    there is none: the scale belongs to other env ids)."""
-    try:
-        return get_normalized_score(family, frame["raw"].to_numpy()), ""
-    except UserError as exc:
-        return None, str(exc)
+    there is none: the scale belongs to other env ids, e.g. the v1 ids where the frame ran the v2 ones)."""
+    return normalised_or_why(family, frame["env_id"], frame["raw"].to_numpy())
 
 
 def shift_stats(frame, column: str) -> dict[str, dict[str, dict[str, Any]]]:

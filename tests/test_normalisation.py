@@ -50,6 +50,17 @@ def test_a_family_on_other_env_ids_is_refused():
         normalisation.get_normalized_score("bogus", -0.5)
 
 
+def test_raw_scores_of_other_ids_are_not_put_on_the_scale():
+    """The v2 ids' raw scores (another patient, another score) are never normalised on the v1 record,
+    whose ids are the family's: shift --patient v2 and run report raw, saying why."""
+    raw = np.array([-0.5, -1.0])
+    normalised, why = normalisation.normalised_or_why("active", ["BilateralActive-v2"], raw)
+    assert normalised is None and "this run is of ['BilateralActive-v2']" in why
+    normalised, why = normalisation.normalised_or_why("active", ["BilateralActive-v1", "BilateralActive-v1"], raw)
+    assert why == "" and normalised == pytest.approx(normalisation.get_normalized_score("active", raw), abs=0)
+    assert normalisation.normalised_or_why("bogus", ["X-v1"], raw)[0] is None
+
+
 def test_score_policy_reruns_the_snapshots_episode(snapshot):
     """A policy object on one episode of the design gives the snapshot's raw score for that episode."""
     design = BenchmarkDesign(subjects=("S8",), stages=(5,), seeds=(1,))
