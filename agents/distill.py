@@ -56,7 +56,7 @@ from .config import DistillConfig
 TEACHER_ACTION = "teacher_action"   # the info key of the teacher's action for the coming step
 THROUGHPUT_STREAM = 1_000_000   # the seed stream of the throughput measurement, apart from every iteration's
 CURVE_FIELDS = ("iteration", "beta", "steps", "episodes", "error_new_before", "error_all_after", "samples",
-                "collect_s", "fit_s", "elapsed_s")
+                "collect_s", "fit_s", "collect_cpu_s", "fit_cpu_s", "elapsed_s")
 
 
 # ------------------------------------------------------------------------------------- the student's env
@@ -262,18 +262,21 @@ def start(paths: RunPaths, config: DistillConfig, resume: bool) -> dict[str, Any
     return json.loads(state_file.read_text())
 
 
-def measure_raw_steps(venv: Any, steps: int, seed: int) -> float:
-    """Steps/s of the VecEnv stepped by the teacher's labels alone: no student, no learning."""
+def measure_raw_steps(venv: Any, steps: int, seed: int) -> tuple[float, float]:
+    """Steps/s of the VecEnv stepped by the teacher's labels alone (no student, no learning): per second
+    of wall time and per second of this process's CPU time. The envs run in this process (DummyVecEnv),
+    so the CPU-time rate is the one the shared machine's load leaves alone."""
     if steps == 0:
-        return float("nan")
+        return float("nan"), float("nan")
     venv.seed(seed)
     venv.reset()
     labels = np.stack([info[TEACHER_ACTION] for info in venv.reset_infos])
-    begin = time.perf_counter()
+    begin, begin_cpu = time.perf_counter(), time.process_time()
     for _ in range(max(steps // venv.num_envs, 1)):
         _, _, dones, infos = venv.step(labels.astype(np.float32))
         labels = next_labels(venv, dones, infos)
-    return max(steps // venv.num_envs, 1) * venv.num_envs / (time.perf_counter() - begin)
+    done = max(steps // venv.num_envs, 1) * venv.num_envs
+    return done / (time.perf_counter() - begin), done / (time.process_time() - begin_cpu)
 
 
 class Distilled(NamedTuple):
@@ -298,8 +301,9 @@ def distill(config: DistillConfig, run_dir: str | Path, resume: bool = False, co
     if state is None:
         train.write_json(paths.file("config.json"), to_plain(config))
         model = new_model(config, venv)
-        raw = measure_raw_steps(venv, config.throughput_steps, iteration_seed(config.seed, THROUGHPUT_STREAM))
-        state = {"iterations_done": 0, "elapsed_s": 0.0, "curve": [], "steps": 0, "raw_steps_per_s": [raw]}
+        raw, raw_cpu = measure_raw_steps(venv, config.throughput_steps, iteration_seed(config.seed, THROUGHPUT_STREAM))
+        state = {"iterations_done": 0, "elapsed_s": 0.0, "curve": [], "steps": 0, "raw_steps_per_s": [raw],
+                 "raw_cpu_steps_per_s": [raw_cpu]}
     else:
         student_input = StudentInput.from_json(state["student_input"])   # the envs' window is the same
         model = sb3.PPO.load(paths.model, env=venv, device="cpu")
@@ -324,8 +328,9 @@ def distill(config: DistillConfig, run_dir: str | Path, resume: bool = False, co
             print(json.dumps(row), file=log)
     # Measured again at the end: the machine's load drifts over a run (its cores are shared), and the
     # ratio is taken to the mean of the two.
-    state["raw_steps_per_s"].append(measure_raw_steps(venv, config.throughput_steps,
-                                                      iteration_seed(config.seed, THROUGHPUT_STREAM + 1)))
+    raw, raw_cpu = measure_raw_steps(venv, config.throughput_steps, iteration_seed(config.seed, THROUGHPUT_STREAM + 1))
+    state["raw_steps_per_s"].append(raw)
+    state.setdefault("raw_cpu_steps_per_s", []).append(raw_cpu)   # a run started before it was measured lacks it
     venv.close()
     summary = run_summary(config, state, stopped_by, command)
     train.write_json(paths.file("metadata.json"), summary)
@@ -338,7 +343,7 @@ def iteration(config: DistillConfig, paths: RunPaths, model: Any, optimizer: Any
     """Collect with the mixture, aggregate, fit; the curve's row and the aggregated data."""
     beta = config.beta_decay ** i
     seed = iteration_seed(config.seed, i)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     batch = collect(model.get_env(), model.policy, student_input, config.steps_per_iteration, beta, seed)
     with atomic_path(paths.data(i)) as tmp:
         np.savez(tmp, windows=batch.windows, actions=batch.actions, episodes=batch.episodes)
@@ -347,13 +352,14 @@ def iteration(config: DistillConfig, paths: RunPaths, model: Any, optimizer: Any
     error_new = action_error(model.policy, student_input, batch.windows, batch.actions)
     windows = batch.windows if windows is None else np.concatenate([windows, batch.windows])
     actions = batch.actions if actions is None else np.concatenate([actions, batch.actions])
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     fit(model.policy, optimizer, student_input, windows, actions, config.epochs, config.batch_size, seed,
         config.max_updates_per_iteration)
     row = {"iteration": i, "beta": beta, "steps": len(batch.windows), "episodes": batch.episodes,
            "error_new_before": error_new,
            "error_all_after": action_error(model.policy, student_input, windows, actions),
-           "samples": len(windows), "collect_s": t1 - t0, "fit_s": time.perf_counter() - t1}
+           "samples": len(windows), "collect_s": t1 - t0, "fit_s": time.perf_counter() - t1,
+           "collect_cpu_s": c1 - c0, "fit_cpu_s": time.process_time() - c1}
     return row, windows, actions
 
 
@@ -372,12 +378,25 @@ def write_curve(paths: RunPaths, rows: list[dict[str, Any]]) -> None:
     atomic_write_bytes(paths.file("curve.csv"), text.getvalue().encode())
 
 
+def cpu_throughput(state: dict[str, Any]) -> dict[str, float]:
+    """Steps per second of this process's CPU time over the iterations' collection and fitting, beside
+    the raw VecEnv's (issue 21, item 4, on a clock the other processes' load leaves alone); empty where
+    an iteration or a raw measurement has no CPU time (a run resumed from before it was recorded)."""
+    curve, raw = state["curve"], state.get("raw_cpu_steps_per_s", [])
+    if not curve or not raw or any("collect_cpu_s" not in r for r in curve):
+        return {}
+    per_cpu_s = state["steps"] / sum(r["collect_cpu_s"] + r["fit_cpu_s"] for r in curve)
+    return {"cpu_steps_per_s": per_cpu_s, "raw_vecenv_cpu_steps_per_s": float(np.mean(raw)),
+            "cpu_ratio_to_raw": per_cpu_s / float(np.mean(raw))}
+
+
 def run_summary(config: DistillConfig, state: dict[str, Any], stopped_by: str, command: list[str] | None) -> dict:
     curve = state["curve"]
     collect_s, fit_s = sum(r["collect_s"] for r in curve), sum(r["fit_s"] for r in curve)
     steps_per_s = state["steps"] / (collect_s + fit_s) if curve else float("nan")
     raw = float(np.mean(state["raw_steps_per_s"]))
     summary = train.metadata(config, command, state["elapsed_s"])   # the same record as train's runs
+    summary.update(cpu_throughput(state))
     summary.update({"iterations": state["iterations_done"], "steps": state["steps"], "stopped_by": stopped_by,
                     "train_wall_s": state["elapsed_s"], "steps_per_s": steps_per_s,
                     "raw_vecenv_steps_per_s": raw, "raw_vecenv_measurements": state["raw_steps_per_s"],
@@ -407,7 +426,7 @@ def main(args: argparse.Namespace) -> int:
     command += [a for s in args.settings for a in ("--set", s)] + (["--resume"] if args.resume else [])
     summary = distill(config, out, resume=args.resume, command=command, log=sys.stderr).summary
     keys = ("iterations", "steps", "stopped_by", "train_wall_s", "steps_per_s", "raw_vecenv_steps_per_s",
-            "ratio_to_raw", "final_error_all")
-    print(json.dumps({k: summary[k] for k in keys}))
+            "ratio_to_raw", "cpu_ratio_to_raw", "final_error_all")
+    print(json.dumps({k: summary.get(k) for k in keys}))
     print(f"reproduce: {shlex.join(command)}", file=sys.stderr)
     return 0

@@ -45,6 +45,26 @@ def test_the_students_error_to_the_teacher_falls(run):
     assert json.loads((out / "metadata.json").read_text())["steps"] == 900
 
 
+def test_the_throughput_is_measured_on_both_clocks(run):
+    """Issue 21 item 4: steps/s over collection and fitting beside the raw VecEnv's, on the wall clock and
+    on this process's CPU time (the clock another process's load leaves alone); a run whose iterations
+    lack CPU times (started before they were recorded) gets no CPU ratio rather than a wrong one."""
+    from agents.distill import cpu_throughput
+
+    out, result = run
+    state = json.loads((out / "checkpoints" / "state.json").read_text())
+    cpu_s = sum(r["collect_cpu_s"] + r["fit_cpu_s"] for r in state["curve"])
+    assert all(r["collect_cpu_s"] > 0 and r["fit_cpu_s"] > 0 for r in state["curve"])
+    summary = result.summary
+    assert summary["cpu_steps_per_s"] == pytest.approx(900 / cpu_s, rel=1e-12)
+    assert summary["raw_vecenv_cpu_steps_per_s"] > 0   # the mean of the measurements before and after
+    assert summary["cpu_ratio_to_raw"] == pytest.approx(
+        summary["cpu_steps_per_s"] / summary["raw_vecenv_cpu_steps_per_s"], rel=1e-12)
+    assert summary["cpu_ratio_to_raw"] < 1.0   # 30 epochs a fit on 300 steps: learning costs CPU beyond the envs
+    old = {**state, "curve": [{k: v for k, v in r.items() if not k.endswith("cpu_s")} for r in state["curve"]]}
+    assert cpu_throughput(old) == {}
+
+
 def test_the_saved_student_reloads_to_identical_actions(run):
     out, result = run
     policy = load_policy(out / "model.zip")
