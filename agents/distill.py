@@ -54,6 +54,7 @@ from . import train
 from .config import DistillConfig
 
 TEACHER_ACTION = "teacher_action"   # the info key of the teacher's action for the coming step
+RAW_WARMUP_STEPS = 32            # per env, before the raw VecEnv's timed steps
 THROUGHPUT_STREAM = 1_000_000   # the seed stream of the throughput measurement, apart from every iteration's
 CURVE_FIELDS = ("iteration", "beta", "steps", "episodes", "error_new_before", "error_all_after", "samples",
                 "collect_s", "fit_s", "collect_cpu_s", "fit_cpu_s", "elapsed_s")
@@ -136,9 +137,41 @@ def student_actions(policy: Any, student_input: StudentInput, windows: np.ndarra
     return np.clip(mean.numpy(), -1.0, 1.0)
 
 
+class ActorSnapshot:
+    """The student's deterministic action in NumPy, from a copy of its actor's weights, for the steps of
+    one collection, where the weights do not move. The same map as ``student_actions`` (Linear layers
+    and their activations, then the action head; float32 rounding apart) at about a fifth of its cost
+    for one window (71 against 366 us of CPU a step, against the env's 2.1 ms): torch's per-call
+    overhead, not the arithmetic, was 15 % of a collection step (issue 21, item 4)."""
+
+    ACTIVATIONS = {"Tanh": np.tanh, "ReLU": lambda x: np.maximum(x, 0.0)}
+
+    def __init__(self, policy: Any, student_input: StudentInput):
+        self.student_input = student_input
+        self.layers = [self._layer(m) for m in (*policy.mlp_extractor.policy_net, policy.action_net)]
+
+    @classmethod
+    def _layer(cls, module: Any):
+        name = type(module).__name__
+        if name == "Linear":
+            weight, bias = module.weight.detach().numpy().T.copy(), module.bias.detach().numpy().copy()
+            return lambda x: x @ weight + bias
+        if name in cls.ACTIVATIONS:
+            return cls.ACTIVATIONS[name]
+        raise ValueError(f"the student's actor has a {name} layer; ActorSnapshot reads Linear, "
+                         f"{', '.join(cls.ACTIVATIONS)}")
+
+    def __call__(self, windows: np.ndarray) -> np.ndarray:
+        x = self.student_input.normalise(windows)
+        for layer in self.layers:
+            x = layer(x)
+        return np.clip(x, -1.0, 1.0)
+
+
 def collect(venv: Any, policy: Any, student_input: StudentInput, steps: int, beta: float, seed: int) -> Batch:
     """One DAgger iteration's data: the mixture (teacher with probability ``beta`` per env and step) run
     for ``steps`` steps of all envs together from a reset seeded by ``seed``; every visit labelled."""
+    student = ActorSnapshot(policy, student_input)
     rng = np.random.default_rng(seed)
     venv.seed(seed)
     windows = venv.reset()
@@ -150,7 +183,8 @@ def collect(venv: Any, policy: Any, student_input: StudentInput, steps: int, bet
         action = labels
         if beta < 1.0:
             use_teacher = rng.random(venv.num_envs) < beta
-            action = np.where(use_teacher[:, None], labels, student_actions(policy, student_input, windows))
+            if not use_teacher.all():
+                action = np.where(use_teacher[:, None], labels, student(windows))
         windows, _, dones, infos = venv.step(action.astype(np.float32))
         labels = next_labels(venv, dones, infos)
         episodes += int(dones.sum())
@@ -271,6 +305,9 @@ def measure_raw_steps(venv: Any, steps: int, seed: int) -> tuple[float, float]:
     venv.seed(seed)
     venv.reset()
     labels = np.stack([info[TEACHER_ACTION] for info in venv.reset_infos])
+    for _ in range(RAW_WARMUP_STEPS):   # untimed: the first steps after a start load the compiled kernels
+        _, _, dones, infos = venv.step(labels.astype(np.float32))
+        labels = next_labels(venv, dones, infos)
     begin, begin_cpu = time.perf_counter(), time.process_time()
     for _ in range(max(steps // venv.num_envs, 1)):
         _, _, dones, infos = venv.step(labels.astype(np.float32))

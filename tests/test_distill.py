@@ -81,6 +81,19 @@ def test_the_saved_student_reloads_to_identical_actions(run):
     assert np.ptp(episode.actions, axis=0).max() > 0.05   # the student acted, not one constant
 
 
+def test_the_collections_numpy_actor_is_the_students_policy(run):
+    """DAgger's collection steps the student through ActorSnapshot (NumPy, weights copied): the same
+    actions as the SB3 policy's Gaussian mean, clipped, to float32 rounding, on windows far apart."""
+    from agents.distill import ActorSnapshot
+
+    _, result = run
+    windows = np.random.default_rng(1).normal(scale=30.0, size=(64, result.student_input.size))
+    torch_actions = student_actions(result.model.policy, result.student_input, windows)
+    np.testing.assert_allclose(ActorSnapshot(result.model.policy, result.student_input)(windows), torch_actions,
+                               atol=1e-5)
+    assert np.ptp(torch_actions, axis=0).max() > 0.1 and (np.abs(torch_actions) == 1.0).any()   # clipped ones too
+
+
 def test_resume_continues_the_run(run, tmp_path):
     full_dir, full = run
     distill(tiny(iterations=2), tmp_path)
