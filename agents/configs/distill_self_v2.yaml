@@ -15,7 +15,10 @@ iterations: 20
 steps_per_iteration: 4096
 beta_decay: 0.5                # teacher share 1, 0.5, 0.25, ... (Ross et al. 2011: beta_i = p^i)
 epochs: 4
-max_updates_per_iteration: null
+max_updates_per_iteration: 128  # minibatches of 256 from the whole aggregate, at most: 8 passes' worth of one
+                               # iteration's 4096 steps. Uncapped (4 epochs over the aggregate, 13,440 updates)
+                               # the fit took 31 % of an active run; capped, active seed 0 scored 0.999 against
+                               # 0.979 on the held-out design (issue 21, item 4)
 batch_size: 256
 learning_rate: 1.0e-3
 net_arch: [256, 256]
