@@ -54,6 +54,7 @@ from . import train
 from .config import DistillConfig
 
 TEACHER_ACTION = "teacher_action"   # the info key of the teacher's action for the coming step
+ERROR_SAMPLE = 8192              # windows of the aggregate the curve's error_all_after is estimated on
 RAW_WARMUP_STEPS = 32            # per env, before the raw VecEnv's timed steps
 THROUGHPUT_STREAM = 1_000_000   # the seed stream of the throughput measurement, apart from every iteration's
 CURVE_FIELDS = ("iteration", "beta", "steps", "episodes", "error_new_before", "error_all_after", "samples",
@@ -198,8 +199,14 @@ def next_labels(venv: Any, dones: np.ndarray, infos: list[dict[str, Any]]) -> np
     return np.stack([(venv.reset_infos[i] if dones[i] else infos[i])[TEACHER_ACTION] for i in range(len(infos))])
 
 
-def action_error(policy: Any, student_input: StudentInput, windows: np.ndarray, actions: np.ndarray) -> float:
-    """Mean squared error of the student's actions to the teacher's, per action value."""
+def action_error(policy: Any, student_input: StudentInput, windows: np.ndarray, actions: np.ndarray,
+                 at_most: int | None = None, seed: int = 0) -> float:
+    """Mean squared error of the student's actions to the teacher's, per action value; over ``at_most``
+    of the windows drawn without replacement by ``seed`` where there are more (an estimate whose cost
+    does not grow with DAgger's aggregate)."""
+    if at_most is not None and len(windows) > at_most:
+        index = np.sort(np.random.default_rng(seed).choice(len(windows), at_most, replace=False))
+        windows, actions = windows[index], actions[index]
     chunks = [student_actions(policy, student_input, windows[i:i + 4096]) for i in range(0, len(windows), 4096)]
     return float(np.mean((np.concatenate(chunks) - actions) ** 2))
 
@@ -212,15 +219,15 @@ def fit(policy: Any, optimizer: Any, student_input: StudentInput, windows: np.nd
     import torch
 
     generator = torch.Generator().manual_seed(seed)
-    x_all = torch.as_tensor(student_input.normalise(windows))
-    y_all = torch.as_tensor(actions)
-    starts = [start for _ in range(epochs) for start in range(0, len(x_all), batch_size)][:max_updates]
+    starts = [start for _ in range(epochs) for start in range(0, len(windows), batch_size)][:max_updates]
     for start in starts:
         if start == 0:   # a new epoch: a new order
-            order = torch.randperm(len(x_all), generator=generator)
-        index = order[start:start + batch_size]
-        mean = policy.get_distribution(x_all[index]).distribution.mean
-        loss = torch.mean((mean - y_all[index]) ** 2)
+            order = torch.randperm(len(windows), generator=generator)
+        index = order[start:start + batch_size].numpy()
+        # Each minibatch normalised as it is drawn (elementwise: the same numbers as normalising the whole
+        # aggregate first, which with the fit capped cost more than the updates).
+        mean = policy.get_distribution(torch.as_tensor(student_input.normalise(windows[index]))).distribution.mean
+        loss = torch.mean((mean - torch.as_tensor(actions[index])) ** 2)
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
@@ -394,7 +401,7 @@ def iteration(config: DistillConfig, paths: RunPaths, model: Any, optimizer: Any
         config.max_updates_per_iteration)
     row = {"iteration": i, "beta": beta, "steps": len(batch.windows), "episodes": batch.episodes,
            "error_new_before": error_new,
-           "error_all_after": action_error(model.policy, student_input, windows, actions),
+           "error_all_after": action_error(model.policy, student_input, windows, actions, ERROR_SAMPLE, seed),
            "samples": len(windows), "collect_s": t1 - t0, "fit_s": time.perf_counter() - t1,
            "collect_cpu_s": c1 - c0, "fit_cpu_s": time.process_time() - c1}
     return row, windows, actions
