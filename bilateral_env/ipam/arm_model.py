@@ -84,64 +84,63 @@ def dh_link(ct, st, d, a, ca, sa, out):
 
 
 @njit(cache=True)
-def _chain(T, link, out):
-    for i in range(4):
-        for j in range(4):
-            s = 0.0
-            for k in range(4):
-                s += T[i, k] * link[k, j]
-            out[i, j] = s
+def _dh_row(t0, t1, t2, t3, ct, st, d, a, ca, sa):
+    """One row of T dh_link(ct, st, d, a, ca, sa), (t0 .. t3) that row of T: the 4 x 4 product's sums
+    without the terms of the link's zero entries, in the same order (so the same values)."""
+    return (t0 * ct + t1 * st, t0 * (-st * ca) + t1 * (ct * ca) + t2 * sa, t0 * (st * sa) + t1 * (-ct * sa) + t2 * ca,
+            t0 * (a * ct) + t1 * (a * st) + t2 * d + t3)
 
 
 @njit(cache=True)
-def arm_frames(q, arm, axes, origins, p_upper, p_lower):
+def _dh_chain(T, ct, st, d, a, ca, sa):
+    """T dh_link(ct, st, d, a, ca, sa) for a rigid transform T given as its top three rows, a 12-tuple
+    (row-major; the bottom row 0 0 0 1 stays so). Tuples, not arrays: FK runs three times a tick, and
+    an array costs an allocation and its reference counting there."""
+    link = (ct, st, d, a, ca, sa)
+    return _dh_row(*T[0:4], *link) + _dh_row(*T[4:8], *link) + _dh_row(*T[8:12], *link)
+
+
+@njit(cache=True)
+def _z_axis(T):
+    return T[2], T[6], T[10]
+
+
+@njit(cache=True)
+def _origin(T):
+    return T[3], T[7], T[11]
+
+
+@njit(cache=True)
+def arm_frames(q, arm):
     """004 eq. 3: the joint axes z_0..z_5 and origins o_0..o_5 (world; joint i + 1 acts along / about
-    axes[i] through origins[i]) and the two orthosis centres F5b, F6."""
-    T, link, tmp = np.eye(4), np.empty((4, 4)), np.empty((4, 4))
-    T[:3, :3] = arm.base_R
-    T[:3, 3] = arm.base_p
-    for i in range(3):
-        axes[0, i], origins[0, i] = T[i, 2], T[i, 3]
+    axes[i] through origins[i]) and the two orthosis centres F5b, F6: (axes, origins, p_upper,
+    p_lower), tuples of 3-tuples."""
+    R, p = arm.base_R, arm.base_p
+    T0 = (R[0, 0], R[0, 1], R[0, 2], p[0], R[1, 0], R[1, 1], R[1, 2], p[1], R[2, 0], R[2, 1], R[2, 2], p[2])
     # links 1-4 of Table I: (theta, D) = (pi/2, d1), (pi/2, d2), (theta3, 0), (theta4 - pi/2, 0); A = 0
-    for k in range(4):
-        if k < 2:
-            (ct, st), d = PRISMATIC_THETA_COS_SIN[k], q[k]
-        else:
-            theta = q[k] + TABLE_I_THETA_OFFSET[k]
-            ct, st, d = math.cos(theta), math.sin(theta), 0.0
-        ca, sa = ALPHA_COS_SIN[k]
-        dh_link(ct, st, d, 0.0, ca, sa, link)
-        _chain(T, link, tmp)
-        T[:, :] = tmp
-        for i in range(3):
-            axes[k + 1, i], origins[k + 1, i] = T[i, 2], T[i, 3]
-    # link 5b: the upper orthosis (eq. 3, first line)
+    (c1, s1), (c2, s2) = PRISMATIC_THETA_COS_SIN
+    T1 = _dh_chain(T0, c1, s1, q[0], 0.0, *ALPHA_COS_SIN[0])
+    T2 = _dh_chain(T1, c2, s2, q[1], 0.0, *ALPHA_COS_SIN[1])
+    theta3, theta4 = q[2] + TABLE_I_THETA_OFFSET[2], q[3] + TABLE_I_THETA_OFFSET[3]
+    T3 = _dh_chain(T2, math.cos(theta3), math.sin(theta3), 0.0, 0.0, *ALPHA_COS_SIN[2])
+    T4 = _dh_chain(T3, math.cos(theta4), math.sin(theta4), 0.0, 0.0, *ALPHA_COS_SIN[3])
+    # link 5b: the upper orthosis (eq. 3, first line); link 5a, then 6: the elbow, then the lower
+    # orthosis (eq. 3, second line)
     c5, s5 = math.cos(q[4]), math.sin(q[4])
-    ca, sa = ALPHA_COS_SIN[4]
-    dh_link(c5, s5, arm.upper_orthosis, 0.0, ca, sa, link)
-    _chain(T, link, tmp)
-    for i in range(3):
-        p_upper[i] = tmp[i, 3]
-    # link 5a, then 6: the elbow, then the lower orthosis (eq. 3, second line)
-    dh_link(c5, s5, arm.upper_arm, 0.0, ca, sa, link)
-    _chain(T, link, tmp)
-    for i in range(3):
-        axes[5, i], origins[5, i] = tmp[i, 2], tmp[i, 3]
-    ca, sa = ALPHA_COS_SIN[5]
-    dh_link(math.cos(q[5]), math.sin(q[5]), 0.0, arm.forearm_orthosis, ca, sa, link)
-    _chain(tmp, link, T)
-    for i in range(3):
-        p_lower[i] = T[i, 3]
+    T5b = _dh_chain(T4, c5, s5, arm.upper_orthosis, 0.0, *ALPHA_COS_SIN[4])
+    T5 = _dh_chain(T4, c5, s5, arm.upper_arm, 0.0, *ALPHA_COS_SIN[4])
+    T6 = _dh_chain(T5, math.cos(q[5]), math.sin(q[5]), 0.0, arm.forearm_orthosis, *ALPHA_COS_SIN[5])
+    axes = (_z_axis(T0), _z_axis(T1), _z_axis(T2), _z_axis(T3), _z_axis(T4), _z_axis(T5))
+    origins = (_origin(T0), _origin(T1), _origin(T2), _origin(T3), _origin(T4), _origin(T5))
+    return axes, origins, _origin(T5b), _origin(T6)
 
 
 @njit(cache=True)
 def orthosis_positions(q, arm, out):
     """004 eq. 2: out[:3] = the upper orthosis centre, out[3:] = the lower one (world, m)."""
-    axes, origins = np.empty((6, 3)), np.empty((6, 3))
-    pu, pl = np.empty(3), np.empty(3)
-    arm_frames(q, arm, axes, origins, pu, pl)
-    out[:3] = pu
-    out[3:] = pl
+    _, _, pu, pl = arm_frames(q, arm)
+    for i in range(3):
+        out[i], out[3 + i] = pu[i], pl[i]
 
 
 @njit(cache=True)
@@ -149,11 +148,9 @@ def orthosis_jacobian(q, arm, J, p_out):
     """The 6 x 6 Jacobian d[p_upper; p_lower]/dq (world axes) and the positions themselves. Column i:
     axes[i] for the translations, axes[i] x (p - origins[i]) for the rotations; the upper orthosis does
     not move with the elbow (column 6, rows 0-2 = 0)."""
-    axes, origins = np.empty((6, 3)), np.empty((6, 3))
-    pu, pl = np.empty(3), np.empty(3)
-    arm_frames(q, arm, axes, origins, pu, pl)
-    p_out[:3] = pu
-    p_out[3:] = pl
+    axes, origins, pu, pl = arm_frames(q, arm)
+    for i in range(3):
+        p_out[i], p_out[3 + i] = pu[i], pl[i]
     for j in range(6):
         a, o = axes[j], origins[j]
         for r in range(2):
