@@ -390,8 +390,13 @@ def ur_analytic_ik(R_des, p_des, q_near, geo):
     solutions the one on ``q_near``'s branches (shoulder, wrist, elbow), each angle within pi of
     q_near's. Returns (q, ok); ok is False out of reach or within 1e-6 of the wrist singularity
     (sin q5 = 0), where q is meaningless."""
-    q = np.empty(6)
-    # joint 6's rotated frame and origin, in the base frame relative to joint 1's origin
+    return ur_analytic_ik_rotated(ur_joint6_rotation(R_des, geo), p_des, q_near, geo)
+
+
+@njit(cache=True)
+def ur_joint6_rotation(R_des, geo):
+    """Joint 6's rotated frame in the base frame (3 x 3) that puts the UR's frame at rotation R_des,
+    world: what ur_analytic_ik_rotated takes (a caller whose R_des stays fixed takes it once)."""
     R6 = np.empty((3, 3))
     for a in range(3):
         for b in range(3):
@@ -401,34 +406,46 @@ def ur_analytic_ik(R_des, p_des, q_near, geo):
                                               + R_des[1, 2] * geo.frame_R[b, 2])
                         + geo.base_R[2, a] * (R_des[2, 0] * geo.frame_R[b, 0] + R_des[2, 1] * geo.frame_R[b, 1]
                                               + R_des[2, 2] * geo.frame_R[b, 2]))
-    o6 = np.empty(3)
-    for a in range(3):
-        d = (geo.base_R[0, a] * (p_des[0] - geo.base_p[0]) + geo.base_R[1, a] * (p_des[1] - geo.base_p[1])
-             + geo.base_R[2, a] * (p_des[2] - geo.base_p[2]))
-        o6[a] = d - geo.shoulder[a] - geo.tool * R6[a, 1]
+    return R6
+
+
+@njit(cache=True)
+def _joint6_origin(R6, p_des, geo, a):
+    """Coordinate a of joint 6's origin in the base frame relative to joint 1's origin."""
+    d = (geo.base_R[0, a] * (p_des[0] - geo.base_p[0]) + geo.base_R[1, a] * (p_des[1] - geo.base_p[1])
+         + geo.base_R[2, a] * (p_des[2] - geo.base_p[2]))
+    return d - geo.shoulder[a] - geo.tool * R6[a, 1]
+
+
+@njit(cache=True)
+def ur_analytic_ik_rotated(R6, p_des, q_near, geo):
+    """ur_analytic_ik from joint 6's rotation R6 (ur_joint6_rotation), on scalars: the iPAM loop runs it
+    twice a tick, where each array would cost an allocation."""
+    q = np.empty(6)
+    x6, y6, z6 = (_joint6_origin(R6, p_des, geo, 0), _joint6_origin(R6, p_des, geo, 1),
+                  _joint6_origin(R6, p_des, geo, 2))
     # q1: joint 6's origin lies y_offset along joint 1's y axis (-sin q1, cos q1, 0)
-    r = math.hypot(o6[0], o6[1])
+    r = math.hypot(x6, y6)
     if r <= abs(geo.y_offset):
         return q, False
-    phi, lean = math.atan2(o6[1], o6[0]), math.asin(geo.y_offset / r)
+    phi, lean = math.atan2(y6, x6), math.asin(geo.y_offset / r)
     q[0] = _closer(phi - lean, phi - math.pi + lean, q_near[0])
     c1, s1 = math.cos(q[0]), math.sin(q[0])
-    # M = Rz(q1)^T R6 = Ry(theta) Rz(q5) Ry(q6), theta = pi + q2 + q3 + q4 (two quarter turns about y)
-    M = np.empty((3, 3))
-    for b in range(3):
-        M[0, b] = c1 * R6[0, b] + s1 * R6[1, b]
-        M[1, b] = -s1 * R6[0, b] + c1 * R6[1, b]
-        M[2, b] = R6[2, b]
-    q5 = math.acos(min(max(M[1, 1], -1.0), 1.0))
+    # M = Rz(q1)^T R6 = Ry(theta) Rz(q5) Ry(q6), theta = pi + q2 + q3 + q4 (two quarter turns about y);
+    # the entries of M that the angles need
+    m01 = c1 * R6[0, 1] + s1 * R6[1, 1]
+    m10, m11, m12 = (-s1 * R6[0, 0] + c1 * R6[1, 0], -s1 * R6[0, 1] + c1 * R6[1, 1], -s1 * R6[0, 2] + c1 * R6[1, 2])
+    m21 = R6[2, 1]
+    q5 = math.acos(min(max(m11, -1.0), 1.0))
     q[4] = _closer(q5, -q5, q_near[4])
     s5 = math.sin(q[4])
     if abs(s5) < 1e-6:
         return q, False
-    q[5] = math.atan2(M[1, 2] / s5, M[1, 0] / s5)
-    theta = math.atan2(M[2, 1] / s5, -M[0, 1] / s5)
+    q[5] = math.atan2(m12 / s5, m10 / s5)
+    theta = math.atan2(m21 / s5, -m01 / s5)
     # joints 2-4: a planar two-link arm in joint 1's xz plane, from joint 2 to joint 5's origin
-    x = c1 * o6[0] + s1 * o6[1] - geo.wrist * math.sin(theta)
-    z = o6[2] - geo.wrist * math.cos(theta)
+    x = c1 * x6 + s1 * y6 - geo.wrist * math.sin(theta)
+    z = z6 - geo.wrist * math.cos(theta)
     L2, L3 = geo.upper_arm, geo.forearm
     c3 = (x * x + z * z - L2 * L2 - L3 * L3) / (2.0 * L2 * L3)
     if abs(c3) > 1.0:

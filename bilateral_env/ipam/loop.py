@@ -25,8 +25,8 @@ import numpy as np
 from numba import njit
 
 from ..mujoco_c import MJ_STEP, call_model_data
-from ..robots import serial_chain_ik, ur_analytic_ik
-from .arm_model import newton_ik, orthosis_positions
+from ..robots import serial_chain_ik, ur_analytic_ik_rotated
+from .arm_model import arm_frames, newton_ik
 from .control import admittance_tick
 from .physics import IpamPhysics
 from .watchdog import (
@@ -217,19 +217,27 @@ def _all_finite(a):
 
 
 @njit(cache=True)
-def _robot_targets(q_arm, seed, arm, rik):
-    """Both UR5s' joint targets (12,) putting their orthosis centres at FK(q_arm) (004 eq. 2): the
-    closed form on the branches of ``seed`` (the last targets), else one Newton step from it."""
-    p, out = np.empty(6), np.empty(12)
-    orthosis_positions(q_arm, arm, p)
+def _max_change(q, last):
+    m = 0.0
+    for i in range(q.shape[0]):
+        m = max(m, abs(q[i] - last[i]))
+    return m
+
+
+@njit(cache=True)
+def _move_robot_targets(q_arm, cmd, arm, rik):
+    """Both UR5s' joint targets ``cmd`` (12,), from the last ones, moved to put their orthosis centres at
+    FK(q_arm) (004 eq. 2): the closed form on the branches of the last targets, else one Newton step
+    from them."""
+    _, _, p_upper, p_lower = arm_frames(q_arm, arm)
     for r in range(2):
-        last, target = seed[6 * r:6 * r + 6], p[3 * r:3 * r + 3]
-        q, exact = ur_analytic_ik(rik.tool_R, target, last, rik.upper_geometry if r == 0 else rik.lower_geometry)
-        if not exact or np.max(np.abs(q - last)) > rik.max_jump:
-            q, _ = serial_chain_ik(last, rik.tool_R, target, rik.upper if r == 0 else rik.lower, rik.iters, rik.tol,
-                                   rik.damping, rik.max_step)
-        out[6 * r:6 * r + 6] = q
-    return out
+        last, target = cmd[6 * r:6 * r + 6], p_upper if r == 0 else p_lower
+        q, exact = ur_analytic_ik_rotated(rik.upper_joint6_R if r == 0 else rik.lower_joint6_R, target, last,
+                                          rik.upper_geometry if r == 0 else rik.lower_geometry)
+        if not exact or _max_change(q, last) > rik.max_jump:
+            q, _ = serial_chain_ik(last, rik.tool_R, np.array(target), rik.upper if r == 0 else rik.lower, rik.iters,
+                                   rik.tol, rik.damping, rik.max_step)
+        last[:] = q
 
 
 @njit(cache=True)
@@ -294,7 +302,7 @@ def control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, id
         st.v_demand[:] = 0.0
     else:
         st.v_demand[:] = (q_new - st.q_demand) / params.h
-        st.robot_cmd[:] = _robot_targets(q_new, st.robot_cmd, arm, rik)
+        _move_robot_targets(q_new, st.robot_cmd, arm, rik)
     st.q_demand[:] = q_new
     ctrl[idx.actuators] = st.robot_cmd
     log.q_est[i], log.q_demand[i], log.joint_force[i] = q_est, q_new, q_force

@@ -26,6 +26,7 @@ from ..robots import (
     UrGeometry,
     serial_chain_ik,
     ur_geometry,
+    ur_joint6_rotation,
 )
 from .arm_model import N_JOINTS, PRISMATIC, ArmParams, arm_params, orthosis_positions
 from .control import PER_DEG, AssistanceConfig, JointFuzzyRanges
@@ -63,6 +64,8 @@ class RobotIK(NamedTuple):
     lower: SerialChain
     upper_geometry: UrGeometry
     lower_geometry: UrGeometry
+    upper_joint6_R: np.ndarray   # (3, 3) joint 6's rotation at tool_R (robots.ur_joint6_rotation), taken once
+    lower_joint6_R: np.ndarray
     max_jump: float
     tool_R: np.ndarray
     iters: int
@@ -188,9 +191,9 @@ class IpamPhysics:
         self.index = DataIndex(self.arm_qpos, self.robot_qpos, self.robot_dof, self.actuators, self.orthosis_sites,
                                self.cuffs)
         chains = [self.kinematics[r].chain for r in ROBOTS]
-        self.robot_ik = RobotIK(*chains, *(ur_geometry(c) for c in chains), TRACK_IK_MAX_JUMP,
-                                np.ascontiguousarray(self.tool_R, dtype=float), TRACK_IK_STEPS, TRACK_IK_TOL,
-                                IK_DAMPING, IK_MAX_STEP)
+        tool_R, geometries = np.ascontiguousarray(self.tool_R, dtype=float), [ur_geometry(c) for c in chains]
+        self.robot_ik = RobotIK(*chains, *geometries, *(ur_joint6_rotation(tool_R, g) for g in geometries),
+                                TRACK_IK_MAX_JUMP, tool_R, TRACK_IK_STEPS, TRACK_IK_TOL, IK_DAMPING, IK_MAX_STEP)
         self.q_robot_seed = self.robot_targets(start_q, np.concatenate([seeds[r] for r in ROBOTS]),
                                                iters=SEED_IK_ITERS)
         self.start_q = np.asarray(start_q, float).copy()
