@@ -417,7 +417,7 @@ def _joint6_origin(R6, p_des, geo, a):
     return d - geo.shoulder[a] - geo.tool * R6[a, 1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def ur_analytic_ik_rotated(R6, p_des, q_near, geo):
     """ur_analytic_ik from joint 6's rotation R6 (ur_joint6_rotation), on scalars: the iPAM loop runs it
     twice a tick, where each array would cost an allocation."""

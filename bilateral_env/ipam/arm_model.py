@@ -143,7 +143,7 @@ def orthosis_positions(q, arm, out):
         out[i], out[3 + i] = pu[i], pl[i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def orthosis_jacobian(q, arm, J, p_out):
     """The 6 x 6 Jacobian d[p_upper; p_lower]/dq (world axes) and the positions themselves. Column i:
     axes[i] for the translations, axes[i] x (p - origins[i]) for the rotations; the upper orthosis does
@@ -178,7 +178,7 @@ def joint_forces(q, arm, force_world):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _orthosis_error(q, arm, target, J, p, err):
     """J and p = FK(q) at q, err = target - p; returns |err| (m)."""
     orthosis_jacobian(q, arm, J, p)
@@ -212,7 +212,7 @@ def jt_ik(target, q_seed, arm, gain, tol, max_iter):
     return q, residual, it
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def newton_ik(target, q_seed, arm, tol, max_iter, J):
     """Eq. 4's fixed point P = FK(q) by Newton steps (J is square, 6 x 6): the q that ``jt_ik``
     converges to, reached in 1-3 steps from a warm start where eq. 4's J^T iteration needs hundreds

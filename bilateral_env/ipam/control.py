@@ -138,7 +138,7 @@ def _geometric_inverse(ratio, range_: np.ndarray, name: str) -> np.ndarray:
     return 2.0 * np.log(ratio / lo) / np.log(hi / lo) - 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def admittance_tick(x, force, damping, stiffness, h):
     """One exact ZOH step of c x' + k x = qF per joint (004 eq. 5's lag): the new deviation x of the
     demand from the prescribed movement. k = 0 (a pure damper, the robots passive) is the limit

@@ -9,7 +9,11 @@ and MuJoCo steps once. The watchdog checks every tick (watchdog.py); a stop chan
 moves, never the physics.
 
 The controller's tick is one compiled kernel (control_tick) on named records; Python keeps only
-the loop around it and mj_step, so a period costs little more than its physics.
+the loop around it and mj_step, so a period costs little more than its physics. The tick's kernels
+are inlined (numba's inline="always", here and in arm_model, control, watchdog and robots): a
+compiled call that takes the records increfs and decrefs every array in them, and the tick made a
+dozen such calls (measured: 5.3-5.5 us a tick in isolation, 3.3-4.5 us with control_tick and its callees
+inlined; the results are bit-equal).
 """
 
 from __future__ import annotations
@@ -185,7 +189,7 @@ def tick_params(params: LoopParams) -> TickParams:
                       params.watchdog_on, watchdog_limits(params.watchdog, params.robot_qd_limit))
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def bounded_demand(raw, q_demand, params):
     """004 III.C.2's bounded demand: within the safe range, and moving no faster than
     ``demand_speed`` from the last demand. A change of gains moves eq. 5's equilibrium x = qF / k at
@@ -196,7 +200,7 @@ def bounded_demand(raw, q_demand, params):
     return q_demand + np.minimum(np.maximum(q - q_demand, -step), step)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _orthosis_forces(efc_type, efc_id, efc_force, cuffs, out):
     """0F of 004 eq. 6 (6,): each cuff's connect-constraint rows; the constraint's force acts on the
     arm's site (its first object) as +f, so the robot's orthosis takes -f."""
@@ -208,7 +212,7 @@ def _orthosis_forces(efc_type, efc_id, efc_force, cuffs, out):
                 n += 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _all_finite(a):
     for v in a:   # noqa: SIM110 (numba compiles no generator expression)
         if not math.isfinite(v):
@@ -216,7 +220,7 @@ def _all_finite(a):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _max_change(q, last):
     m = 0.0
     for i in range(q.shape[0]):
@@ -224,7 +228,7 @@ def _max_change(q, last):
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _move_robot_targets(q_arm, cmd, arm, rik):
     """Both UR5s' joint targets ``cmd`` (12,), from the last ones, moved to put their orthosis centres at
     FK(q_arm) (004 eq. 2): the closed form on the branches of the last targets, else one Newton step
@@ -240,7 +244,7 @@ def _move_robot_targets(q_arm, cmd, arm, rik):
         last[:] = q
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _next_demand(st, q_p, c, k, q_force, params):
     """The demand of this tick by mode: eq. 5 bounded (run), the soft stop's ramp, the patient stop's
     minimum-jerk path to rest, or held (hard). Returns (q_new, bounded)."""
@@ -261,7 +265,7 @@ def _next_demand(st, q_p, c, k, q_force, params):
     return st.q_demand.copy(), False
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, idx, q_p, c, k, arm, rik, params,
                  st, log):
     """One 500 Hz tick of the controller up to the robots' joint targets (written to ``ctrl``); fills
@@ -310,7 +314,7 @@ def control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, id
     return event, joint, value
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _constraint_rows(raw, n):
     """The first n rows of efc_type, efc_id, efc_force, read through mjData's pointers (rawdata.py);
     the cuffs' equality rows come first (MuJoCo orders equality constraints before all others)."""

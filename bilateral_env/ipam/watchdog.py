@@ -88,7 +88,7 @@ def watchdog_limits(cfg: WatchdogConfig, robot_qd_limit: np.ndarray) -> Watchdog
                           float(cfg.ik_residual), cfg.robot_speed_fraction * np.asarray(robot_qd_limit, float))
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def check_events(force, demand_velocity, ik_residual, robot_qd, finite, limits):
     """(event, joint, value) of one tick's signals, the most critical first: value is what exceeded its
     limit (N, rad/s, m/s | rad/s, m); joint is -1 where none applies. NO_EVENT when all hold."""
