@@ -81,14 +81,23 @@ class AssistanceConfig:
         return c_high.copy(), k_high * np.asarray(assistance, float)
 
     @functools.cached_property
-    def _scales(self) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
-        # si() and ratio_ranges() once: gains() runs every env step (read only, never handed out)
-        return self.si(), self.ratio_ranges()
+    def _scales(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(high, lo, hi / lo), each (2, 6): rows damping, stiffness; from si() and ratio_ranges() once
+        (gains run every env step; read only, never handed out)."""
+        (c_high, k_high), (c_range, k_range) = self.si(), self.ratio_ranges()
+        lo = np.stack([c_range[0], k_range[0]])
+        return np.stack([c_high, k_high]), lo, np.stack([c_range[1], k_range[1]]) / lo
 
     def gains(self, u_damping: np.ndarray, u_stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Denormalise the action's u in [-1, 1] per joint into (c, k), SI."""
-        (c_high, k_high), (c_range, k_range) = self._scales
-        return c_high * _geometric(u_damping, c_range), k_high * _geometric(u_stiffness, k_range)
+        return self.action_gains(np.stack([np.asarray(u_damping, float), np.asarray(u_stiffness, float)]))
+
+    def action_gains(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`gains` of u (2, 6), rows damping and stiffness (the action reshaped): geometric in u,
+        c = c_high lo (hi / lo)^((u + 1) / 2), both gains in one pass of array operations."""
+        high, lo, ratio = self._scales
+        g = high * (lo * ratio ** ((u + 1.0) / 2.0))
+        return g[0], g[1]
 
     def actions(self, damping: np.ndarray, stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Inverse of :meth:`gains`; ValueError for gains outside the action's ranges."""
@@ -120,11 +129,6 @@ def case_assistance(case: int) -> np.ndarray:
     a[SHOULDER_FLEXION] = TABLE_IV_CASES[case]["shoulder"]
     a[ELBOW] = TABLE_IV_CASES[case]["elbow"]
     return a
-
-
-def _geometric(u, range_: np.ndarray) -> np.ndarray:
-    lo, hi = range_
-    return lo * (hi / lo) ** ((np.asarray(u, float) + 1.0) / 2.0)
 
 
 def _geometric_inverse(ratio, range_: np.ndarray, name: str) -> np.ndarray:

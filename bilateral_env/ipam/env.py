@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
+from numba import njit
 
 from ..rendering import OffscreenRenderer
 from .arm_model import N_JOINTS, PRISMATIC, clinical_degrees
@@ -35,6 +36,21 @@ OBS_SLICES = {name: slice(i * N_JOINTS, (i + 1) * N_JOINTS) for i, name in enume
 
 def obs_slice(name: str) -> slice:
     return OBS_SLICES[name]
+
+
+@njit(cache=True)
+def tracking_cost(q_true: np.ndarray, q_prescribed: np.ndarray) -> float:
+    """The RMS over ticks of the joint tracking error, deg for the rotations plus TRANSLATION_WEIGHT x mm
+    for the translations (the reward's tracking term, before its 1 / n_nominal). One compiled loop:
+    the same expression in NumPy was seven array operations, 30-80 us a step on a loaded machine."""
+    total = 0.0
+    for i in range(q_true.shape[0]):
+        s = 0.0
+        for j in range(q_true.shape[1]):
+            e = (q_true[i, j] - q_prescribed[i, j]) * ERROR_SCALE[j] * COST_WEIGHTS[j]
+            s += e * e
+        total += s
+    return math.sqrt(total / q_true.shape[0])
 
 
 def validated_action(action) -> np.ndarray:
@@ -150,9 +166,9 @@ class IpamEnv(gym.Env):
     # ------------------------------------------------------------------------------ step
     def step(self, action):
         self._check_episode_running()
-        a = validated_action(action)
-        self.u_damping, self.u_stiffness = a[:N_JOINTS].copy(), a[N_JOINTS:].copy()
-        self.gains = c, k = self.cfg.assistance.gains(self.u_damping, self.u_stiffness)
+        u = validated_action(action).reshape(2, N_JOINTS).copy()
+        self.u_damping, self.u_stiffness = u
+        self.gains = c, k = self.cfg.assistance.action_gains(u)
         n = self.ticks_per_step
         # The press is seen by the next scheduler period (never before it happens: up to 100 ms after).
         if (self.patient_stop_time is not None
@@ -165,8 +181,7 @@ class IpamEnv(gym.Env):
         self.last_log = log
         self.step_count += 1
         terminated = self.state.mode != RUN
-        err = (log.q_true - log.q_prescribed) * ERROR_SCALE
-        cost = float(np.sqrt(np.mean(np.sum((err * COST_WEIGHTS) ** 2, axis=1))))
+        cost = tracking_cost(log.q_true, log.q_prescribed)
         terms = {"tracking": -cost / self.n_nominal,
                  "stop": -STOP_COST * (self.n_nominal - self.step_count) / self.n_nominal if terminated else 0.0}
         if terminated:
