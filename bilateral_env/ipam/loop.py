@@ -28,7 +28,7 @@ import mujoco
 import numpy as np
 from numba import njit
 
-from ..mujoco_c import MJ_STEP, call_model_data
+from ..mujoco_c import call_model_data
 from ..robots import serial_chain_ik, ur_analytic_ik_rotated
 from .arm_model import arm_frames, newton_ik
 from .control import admittance_tick
@@ -84,8 +84,9 @@ class LoopState:
 
     def take(self, st: StateArrays) -> None:
         """The integers back from the compiled tick's flags (the arrays are this state's own)."""
-        self.mode, self.stop_ticks = int(st.flags[MODE]), int(st.flags[STOP_TICKS])
-        self.patient_request, self.done = bool(st.flags[PATIENT_FLAG]), bool(st.flags[DONE])
+        flags = st.flags.tolist()   # Python ints in one call
+        self.mode, self.stop_ticks = flags[MODE], flags[STOP_TICKS]
+        self.patient_request, self.done = bool(flags[PATIENT_FLAG]), bool(flags[DONE])
 
 
 class TickLog(NamedTuple):
@@ -105,6 +106,12 @@ class TickLog(NamedTuple):
 
 LOG_LAYOUT = (((6,), float), ((6,), float), ((6,), float), ((6,), float), ((6,), float), ((6,), float), ((), float),
               ((12,), float), ((), np.bool_), ((), np.int64))   # TickLog's fields in order: (shape per tick, dtype)
+
+
+@functools.cache
+def _log_shapes(n: int) -> tuple[tuple[tuple[int, ...], type], ...]:
+    """LOG_LAYOUT's (shape, dtype) for n ticks, built once per n (run_ticks runs every env step)."""
+    return tuple(((n, *shape), dtype) for shape, dtype in LOG_LAYOUT)
 
 
 def concat_logs(*logs: TickLog | None) -> TickLog:
@@ -355,12 +362,10 @@ def run_ticks(physics: IpamPhysics, state: LoopState, params: LoopParams, prescr
     tick then; without it, one for the whole run up to a stop's first tick)."""
     n = len(prescribed)
     prescribed = np.ascontiguousarray(prescribed, dtype=float)
-    log = TickLog(*(np.zeros((n, *shape), dtype) for shape, dtype in LOG_LAYOUT))
+    log = TickLog(*[np.zeros(shape, dtype) for shape, dtype in _log_shapes(n)])
     log.q_prescribed[:] = prescribed
     st, tp = state.arrays(), params.compiled
-    m, d = physics.model, physics.data
-    fixed = (MJ_STEP, m._address, d._address, physics.raw, d.qpos, d.qvel, d.ctrl, d.site_xpos,
-             physics.index, prescribed, np.asarray(damping, float), np.asarray(stiffness, float), physics.arm,
+    fixed = (*physics.loop_data, prescribed, np.asarray(damping, float), np.asarray(stiffness, float), physics.arm,
              physics.robot_ik, tp, st, log)
     i = 0
     while i < n:

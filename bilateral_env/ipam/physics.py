@@ -16,6 +16,7 @@ import numpy as np
 
 from ..anthropometry import ArmGeometry, Subject, SubjectsConfig, arm_geometry
 from ..config import ConfigError, bounds, config_path, from_mapping, load_yaml
+from ..mujoco_c import MJ_STEP
 from ..robots import (
     IK_DAMPING,
     IK_MAX_STEP,
@@ -198,6 +199,7 @@ class IpamPhysics:
                                                iters=SEED_IK_ITERS)
         self.start_q = np.asarray(start_q, float).copy()
         self._raw: RawData | None = None
+        self._loop_data: tuple | None = None
 
     @property
     def raw(self) -> RawData:
@@ -207,10 +209,21 @@ class IpamPhysics:
             self._raw = raw_data(self.model, self.data)
         return self._raw
 
+    @property
+    def loop_data(self) -> tuple:
+        """run_period's first arguments after the tick count: mj_step's, the model's and the data's
+        addresses, the raw views, qpos, qvel, ctrl, site_xpos and the index; built on first use (the
+        bindings make a new view of an MjData array on each access, about 3 us each every env step)."""
+        if self._loop_data is None:
+            m, d = self.model, self.data
+            self._loop_data = (MJ_STEP, m._address, d._address, self.raw, d.qpos, d.qvel, d.ctrl, d.site_xpos,
+                               self.index)
+        return self._loop_data
+
     def __getstate__(self) -> dict:
         # the views point into this process's MjData; a pickle would carry a dead copy of them
         state = self.__dict__.copy()
-        state["_raw"] = None
+        state["_raw"] = state["_loop_data"] = None
         return state
 
     def robot_targets(self, q_arm: np.ndarray, seed: np.ndarray, iters: int = TRACK_IK_ITERS) -> np.ndarray:
