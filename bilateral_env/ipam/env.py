@@ -39,18 +39,23 @@ def obs_slice(name: str) -> slice:
 
 
 @njit(cache=True)
-def tracking_cost(q_true: np.ndarray, q_prescribed: np.ndarray) -> float:
-    """The RMS over ticks of the joint tracking error, deg for the rotations plus TRANSLATION_WEIGHT x mm
-    for the translations (the reward's tracking term, before its 1 / n_nominal). One compiled loop:
-    the same expression in NumPy was seven array operations, 30-80 us a step on a loaded machine."""
-    total = 0.0
+def period_measures(q_true: np.ndarray, q_prescribed: np.ndarray, ik_residual: np.ndarray,
+                    bounded: np.ndarray) -> tuple[float, float, int]:
+    """A period's log (loop.TickLog) summed up for the step's reward and info in one compiled pass:
+    (the RMS over ticks of the joint tracking error, deg for the rotations plus TRANSLATION_WEIGHT x mm
+    for the translations; the largest eq. 4 residual (NaN if any); the ticks whose demand was bounded).
+    As NumPy expressions these were ten array operations, 40-90 us a step on a loaded machine."""
+    total, residual, n_bounded = 0.0, ik_residual[0], 0
     for i in range(q_true.shape[0]):
         s = 0.0
         for j in range(q_true.shape[1]):
             e = (q_true[i, j] - q_prescribed[i, j]) * ERROR_SCALE[j] * COST_WEIGHTS[j]
             s += e * e
         total += s
-    return math.sqrt(total / q_true.shape[0])
+        if not ik_residual[i] <= residual:
+            residual = ik_residual[i]
+        n_bounded += bounded[i]
+    return math.sqrt(total / q_true.shape[0]), residual, n_bounded
 
 
 def validated_action(action) -> np.ndarray:
@@ -161,7 +166,9 @@ class IpamEnv(gym.Env):
         self.params = loop_params(physics)
         self.step_count = 0
         self.stop: dict[str, Any] | None = None
-        return self._observation(), self._info(None)
+        log = self.last_log
+        _, residual, bounded_ticks = period_measures(log.q_true, log.q_prescribed, log.ik_residual, log.bounded)
+        return self._observation(), self._info(None, residual, bounded_ticks)
 
     # ------------------------------------------------------------------------------ step
     def step(self, action):
@@ -181,13 +188,13 @@ class IpamEnv(gym.Env):
         self.last_log = log
         self.step_count += 1
         terminated = self.state.mode != RUN
-        cost = tracking_cost(log.q_true, log.q_prescribed)
+        cost, residual, bounded_ticks = period_measures(log.q_true, log.q_prescribed, log.ik_residual, log.bounded)
         terms = {"tracking": -cost / self.n_nominal,
                  "stop": -STOP_COST * (self.n_nominal - self.step_count) / self.n_nominal if terminated else 0.0}
         if terminated:
             self.stop = {"kind": MODES[self.state.mode], "reason": self.state.reason,
                          "time": self.state.tick * self.physics.dt}
-        info = self._info(terms)
+        info = self._info(terms, residual, bounded_ticks)
         truncated = not terminated and self.step_count == self.n_nominal   # the movement's end
         return self._observation(), float(sum(terms.values())), bool(terminated), truncated, info
 
@@ -225,15 +232,16 @@ class IpamEnv(gym.Env):
         obs[-3:] = (math.sin(phase), math.cos(phase), self.step_count / self.n_nominal)
         return obs
 
-    def _info(self, terms: dict[str, float] | None) -> dict[str, Any]:
+    def _info(self, terms: dict[str, float] | None, ik_residual: float, bounded_ticks: int) -> dict[str, Any]:
+        """The step's info; ``ik_residual`` and ``bounded_ticks`` of the last log (period_measures)."""
         log = self.last_log
         c, k = (g.copy() for g in self.gains)
         shoulder, elbow = clinical_degrees(log.q_true[-1])
         info = {"time": self.step_count * self.dt, "q_true": log.q_true[-1].copy(), "q_est": log.q_est[-1].copy(),
                 "q_demand": log.q_demand[-1].copy(), "q_prescribed": log.q_prescribed[-1].copy(),
                 "joint_force": log.joint_force[-1].copy(), "orthosis_force": log.force[-1].copy(),
-                "damping": c, "stiffness": k, "ik_residual": float(log.ik_residual.max()),
-                "demand_bounded_ticks": int(log.bounded.sum()), "mode": MODES[self.state.mode],
+                "damping": c, "stiffness": k, "ik_residual": ik_residual,
+                "demand_bounded_ticks": bounded_ticks, "mode": MODES[self.state.mode],
                 "shoulder_flexion_deg": float(shoulder), "elbow_flexion_deg": float(elbow), "stop": self.stop}
         if terms is not None:
             info.update({f"reward_{name}": value for name, value in terms.items()})
