@@ -202,9 +202,12 @@ def bounded_demand(raw, q_demand, params):
     ``demand_speed`` from the last demand. A change of gains moves eq. 5's equilibrium x = qF / k at
     once (from low to high stiffness the demand would snap back to q_p at x k / c, hundreds of deg/s);
     the bound makes that a slew the watchdog's soft speed limit accepts."""
-    q = np.minimum(np.maximum(raw, params.demand_lo), params.demand_hi)
-    step = params.demand_speed * params.h
-    return q_demand + np.minimum(np.maximum(q - q_demand, -step), step)
+    out = np.empty_like(q_demand)
+    for j in range(out.shape[0]):   # per joint, not as array expressions: no temporaries in the tick
+        q = np.minimum(np.maximum(raw[j], params.demand_lo[j]), params.demand_hi[j])
+        step = params.demand_speed[j] * params.h
+        out[j] = q_demand[j] + np.minimum(np.maximum(q - q_demand[j], -step), step)
+    return out
 
 
 @njit(cache=True, inline='always')
@@ -217,6 +220,14 @@ def _orthosis_forces(efc_type, efc_id, efc_force, cuffs, out):
             if efc_type[row] == EQUALITY and efc_id[row] == cuffs[r] and n < 3:
                 out[3 * r + n] = -efc_force[row]
                 n += 1
+
+
+@njit(cache=True, inline='always')
+def _differ(a, b):
+    for i in range(a.shape[0]):   # noqa: SIM110 (numba compiles no generator expression)
+        if a[i] != b[i]:
+            return True
+    return False
 
 
 @njit(cache=True, inline='always')
@@ -260,7 +271,7 @@ def _next_demand(st, q_p, c, k, q_force, params):
         st.x[:] = admittance_tick(st.x, q_force, c, k, h)
         raw = q_p + st.x
         q_new = bounded_demand(raw, st.q_demand, params)
-        return q_new, bool(np.any(q_new != raw))
+        return q_new, _differ(q_new, raw)
     if mode == SOFT:
         v = soft_stop_velocity(st.v_demand, params.soft_decel, h)
         st.flags[DONE] = not np.any(v)
@@ -284,13 +295,16 @@ def control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, id
         p_robot[3 * r:3 * r + 3] = site_xpos[idx.orthosis_sites[r]]
     # eq. 4 warm-started from the last estimate moved by the last tick's demand change (the robots
     # moved the arm by about that much): the iteration then only corrects what the arm did itself.
-    J = np.empty((6, 6))
-    q_est, residual, _ = newton_ik(p_robot, st.q_est + st.v_demand * params.h, arm, params.ik_tol, params.ik_iters, J)
-    st.q_est[:] = q_est
-    q_force = np.zeros(6)   # eq. 6: qF = J^T(q) 0F (arm_model.joint_forces, with eq. 4's last J)
+    J, seed, q_force = np.empty((6, 6)), log.q_est[i], log.joint_force[i]   # the log's rows as buffers
     for j in range(6):
+        seed[j] = st.q_est[j] + st.v_demand[j] * params.h
+    q_est, residual, _ = newton_ik(p_robot, seed, arm, params.ik_tol, params.ik_iters, J)
+    st.q_est[:] = q_est
+    for j in range(6):   # eq. 6: qF = J^T(q) 0F (arm_model.joint_forces, with eq. 4's last J)
+        s = 0.0
         for r in range(6):
-            q_force[j] += J[r, j] * force[r]
+            s += J[r, j] * force[r]
+        q_force[j] = s
     event, joint, value = NO_EVENT, -1, 0.0
     if st.flags[MODE] == RUN:
         if params.watchdog_on:
@@ -312,11 +326,12 @@ def control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, id
     if mode == HARD:
         st.v_demand[:] = 0.0
     else:
-        st.v_demand[:] = (q_new - st.q_demand) / params.h
+        for j in range(6):
+            st.v_demand[j] = (q_new[j] - st.q_demand[j]) / params.h
         _move_robot_targets(q_new, st.robot_cmd, arm, rik)
     st.q_demand[:] = q_new
     ctrl[idx.actuators] = st.robot_cmd
-    log.q_est[i], log.q_demand[i], log.joint_force[i] = q_est, q_new, q_force
+    log.q_est[i], log.q_demand[i] = q_est, q_new
     log.ik_residual[i], log.robot_cmd[i], log.bounded[i], log.mode[i] = residual, st.robot_cmd, bounded, mode
     return event, joint, value
 
