@@ -38,13 +38,17 @@ def obs_slice(name: str) -> slice:
     return OBS_SLICES[name]
 
 
+LAST_ROWS = ("q_true", "q_est", "q_demand", "q_prescribed", "joint_force", "force")   # of a TickLog
+
+
 @njit(cache=True)
-def period_measures(q_true: np.ndarray, q_prescribed: np.ndarray, ik_residual: np.ndarray,
-                    bounded: np.ndarray) -> tuple[float, float, int]:
-    """A period's log (loop.TickLog) summed up for the step's reward and info in one compiled pass:
-    (the RMS over ticks of the joint tracking error, deg for the rotations plus TRANSLATION_WEIGHT x mm
-    for the translations; the largest eq. 4 residual (NaN if any); the ticks whose demand was bounded).
-    As NumPy expressions these were ten array operations, 40-90 us a step on a loaded machine."""
+def period_measures(q_true, q_est, q_demand, q_prescribed, joint_force, force, ik_residual, bounded):
+    """A period's log (loop.TickLog; its LAST_ROWS fields, then ik_residual and bounded) summed up for the
+    step's reward, observation and info in one compiled pass: (the RMS over ticks of the joint tracking
+    error, deg for the rotations plus TRANSLATION_WEIGHT x mm for the translations; the largest eq. 4
+    residual (NaN if any); the ticks whose demand was bounded; a copy of the last tick's LAST_ROWS,
+    (6, 6)). As NumPy expressions and copies these were some twenty calls, each a few us after
+    MuJoCo's period has evicted the interpreter's caches."""
     total, residual, n_bounded = 0.0, ik_residual[0], 0
     for i in range(q_true.shape[0]):
         s = 0.0
@@ -55,7 +59,10 @@ def period_measures(q_true: np.ndarray, q_prescribed: np.ndarray, ik_residual: n
         if not ik_residual[i] <= residual:
             residual = ik_residual[i]
         n_bounded += bounded[i]
-    return math.sqrt(total / q_true.shape[0]), residual, n_bounded
+    last = np.empty((6, 6))
+    for r, rows in enumerate((q_true, q_est, q_demand, q_prescribed, joint_force, force)):
+        last[r] = rows[-1]
+    return math.sqrt(total / q_true.shape[0]), residual, n_bounded, last
 
 
 def validated_action(action) -> np.ndarray:
@@ -166,9 +173,8 @@ class IpamEnv(gym.Env):
         self.params = loop_params(physics)
         self.step_count = 0
         self.stop: dict[str, Any] | None = None
-        log = self.last_log
-        _, residual, bounded_ticks = period_measures(log.q_true, log.q_prescribed, log.ik_residual, log.bounded)
-        return self._observation(), self._info(None, residual, bounded_ticks)
+        self._measure_period()
+        return self._observation(), self._info(None)
 
     # ------------------------------------------------------------------------------ step
     def step(self, action):
@@ -188,13 +194,13 @@ class IpamEnv(gym.Env):
         self.last_log = log
         self.step_count += 1
         terminated = self.state.mode != RUN
-        cost, residual, bounded_ticks = period_measures(log.q_true, log.q_prescribed, log.ik_residual, log.bounded)
+        cost = self._measure_period()
         terms = {"tracking": -cost / self.n_nominal,
                  "stop": -STOP_COST * (self.n_nominal - self.step_count) / self.n_nominal if terminated else 0.0}
         if terminated:
             self.stop = {"kind": MODES[self.state.mode], "reason": self.state.reason,
                          "time": self.state.tick * self.physics.dt}
-        info = self._info(terms, residual, bounded_ticks)
+        info = self._info(terms)
         truncated = not terminated and self.step_count == self.n_nominal   # the movement's end
         return self._observation(), float(sum(terms.values())), bool(terminated), truncated, info
 
@@ -221,10 +227,19 @@ class IpamEnv(gym.Env):
         return concat_logs(*logs) if logs else None
 
     # ------------------------------------------------------------------------------ outputs
+    def _measure_period(self) -> float:
+        """period_measures of the last log, kept for the observation and info; returns the tracking cost."""
+        log = self.last_log
+        cost, residual, bounded_ticks, last = period_measures(*(getattr(log, name) for name in LAST_ROWS),
+                                                              log.ik_residual, log.bounded)
+        self._last_tick = dict(zip(LAST_ROWS, last))   # rows of one private copy
+        self._period = (residual, bounded_ticks)
+        return cost
+
     def _observation(self) -> np.ndarray:
-        log, obs = self.last_log, np.empty(OBS_SIZE, np.float32)
-        obs[obs_slice("track_err")] = log.q_prescribed[-1] - log.q_est[-1]
-        obs[obs_slice("joint_force")] = log.joint_force[-1]
+        last, obs = self._last_tick, np.empty(OBS_SIZE, np.float32)
+        obs[obs_slice("track_err")] = last["q_prescribed"] - last["q_est"]
+        obs[obs_slice("joint_force")] = last["joint_force"]
         obs[obs_slice("deviation")] = self.state.x
         obs[obs_slice("u_damping")] = self.u_damping
         obs[obs_slice("u_stiffness")] = self.u_stiffness
@@ -232,14 +247,13 @@ class IpamEnv(gym.Env):
         obs[-3:] = (math.sin(phase), math.cos(phase), self.step_count / self.n_nominal)
         return obs
 
-    def _info(self, terms: dict[str, float] | None, ik_residual: float, bounded_ticks: int) -> dict[str, Any]:
-        """The step's info; ``ik_residual`` and ``bounded_ticks`` of the last log (period_measures)."""
-        log = self.last_log
+    def _info(self, terms: dict[str, float] | None) -> dict[str, Any]:
+        last, (ik_residual, bounded_ticks) = self._last_tick, self._period
         c, k = (g.copy() for g in self.gains)
-        shoulder, elbow = clinical_degrees(log.q_true[-1])
-        info = {"time": self.step_count * self.dt, "q_true": log.q_true[-1].copy(), "q_est": log.q_est[-1].copy(),
-                "q_demand": log.q_demand[-1].copy(), "q_prescribed": log.q_prescribed[-1].copy(),
-                "joint_force": log.joint_force[-1].copy(), "orthosis_force": log.force[-1].copy(),
+        shoulder, elbow = clinical_degrees(last["q_true"])
+        info = {"time": self.step_count * self.dt, "q_true": last["q_true"], "q_est": last["q_est"],
+                "q_demand": last["q_demand"], "q_prescribed": last["q_prescribed"],
+                "joint_force": last["joint_force"], "orthosis_force": last["force"],
                 "damping": c, "stiffness": k, "ik_residual": ik_residual,
                 "demand_bounded_ticks": bounded_ticks, "mode": MODES[self.state.mode],
                 "shoulder_flexion_deg": float(shoulder), "elbow_flexion_deg": float(elbow), "stop": self.stop}

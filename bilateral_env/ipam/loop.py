@@ -69,6 +69,7 @@ class LoopState:
     patient_request: bool = False
     done: bool = False             # the stop has completed (held at zero velocity / at rest / frozen)
     tick: int = 0
+    _arrays: StateArrays | None = field(default=None, repr=False, compare=False)   # arrays()' last
 
     @classmethod
     def start(cls, physics: IpamPhysics) -> LoopState:
@@ -76,11 +77,15 @@ class LoopState:
         return cls(np.zeros(6), q0.copy(), q0.copy(), np.zeros(6), physics.q_robot_seed.copy())
 
     def arrays(self) -> StateArrays:
-        """The state as the compiled tick takes it (the arrays themselves, updated in place)."""
-        for name in ("x", "q_est", "q_demand", "v_demand", "robot_cmd", "stop_from"):
-            setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
-        flags = np.array([self.mode, self.stop_ticks, self.patient_request, self.done], np.int64)
-        return StateArrays(self.x, self.q_est, self.q_demand, self.v_demand, self.robot_cmd, self.stop_from, flags)
+        """The state as the compiled tick takes it (the arrays themselves, updated in place); made again
+        only where a field was replaced since the last call (it runs every env step)."""
+        st = self._arrays
+        if st is None or any(getattr(self, name) is not a for name, a in zip(STATE_ARRAYS, st)):
+            for name in STATE_ARRAYS:
+                setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
+            st = self._arrays = StateArrays(*(getattr(self, name) for name in STATE_ARRAYS), np.empty(4, np.int64))
+        st.flags[:] = (self.mode, self.stop_ticks, self.patient_request, self.done)   # MODE .. DONE
+        return st
 
     def take(self, st: StateArrays) -> None:
         """The integers back from the compiled tick's flags (the arrays are this state's own)."""
@@ -188,6 +193,7 @@ class StateArrays(NamedTuple):
 
 
 MODE, STOP_TICKS, PATIENT_FLAG, DONE = range(4)
+STATE_ARRAYS = StateArrays._fields[:-1]   # LoopState's arrays, in StateArrays' order
 
 
 def tick_params(params: LoopParams) -> TickParams:
