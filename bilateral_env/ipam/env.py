@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
+from numba import njit
 
 from ..rendering import OffscreenRenderer
 from .arm_model import N_JOINTS, PRISMATIC, clinical_degrees
@@ -35,6 +36,33 @@ OBS_SLICES = {name: slice(i * N_JOINTS, (i + 1) * N_JOINTS) for i, name in enume
 
 def obs_slice(name: str) -> slice:
     return OBS_SLICES[name]
+
+
+LAST_ROWS = ("q_true", "q_est", "q_demand", "q_prescribed", "joint_force", "force")   # of a TickLog
+
+
+@njit(cache=True)
+def period_measures(q_true, q_est, q_demand, q_prescribed, joint_force, force, ik_residual, bounded):
+    """A period's log (loop.TickLog; its LAST_ROWS fields, then ik_residual and bounded) summed up for the
+    step's reward, observation and info in one compiled pass: (the RMS over ticks of the joint tracking
+    error, deg for the rotations plus TRANSLATION_WEIGHT x mm for the translations; the largest eq. 4
+    residual (NaN if any); the ticks whose demand was bounded; a copy of the last tick's LAST_ROWS,
+    (6, 6)). As NumPy expressions and copies these were some twenty calls, each a few us after
+    MuJoCo's period has evicted the interpreter's caches."""
+    total, residual, n_bounded = 0.0, ik_residual[0], 0
+    for i in range(q_true.shape[0]):
+        s = 0.0
+        for j in range(q_true.shape[1]):
+            e = (q_true[i, j] - q_prescribed[i, j]) * ERROR_SCALE[j] * COST_WEIGHTS[j]
+            s += e * e
+        total += s
+        if not ik_residual[i] <= residual:
+            residual = ik_residual[i]
+        n_bounded += bounded[i]
+    last = np.empty((6, 6))
+    for r, rows in enumerate((q_true, q_est, q_demand, q_prescribed, joint_force, force)):
+        last[r] = rows[-1]
+    return math.sqrt(total / q_true.shape[0]), residual, n_bounded, last
 
 
 def validated_action(action) -> np.ndarray:
@@ -145,14 +173,15 @@ class IpamEnv(gym.Env):
         self.params = loop_params(physics)
         self.step_count = 0
         self.stop: dict[str, Any] | None = None
+        self._measure_period()
         return self._observation(), self._info(None)
 
     # ------------------------------------------------------------------------------ step
     def step(self, action):
         self._check_episode_running()
-        a = validated_action(action)
-        self.u_damping, self.u_stiffness = a[:N_JOINTS].copy(), a[N_JOINTS:].copy()
-        self.gains = c, k = self.cfg.assistance.gains(self.u_damping, self.u_stiffness)
+        u = validated_action(action).reshape(2, N_JOINTS).copy()
+        self.u_damping, self.u_stiffness = u
+        self.gains = c, k = self.cfg.assistance.action_gains(u)
         n = self.ticks_per_step
         # The press is seen by the next scheduler period (never before it happens: up to 100 ms after).
         if (self.patient_stop_time is not None
@@ -165,8 +194,7 @@ class IpamEnv(gym.Env):
         self.last_log = log
         self.step_count += 1
         terminated = self.state.mode != RUN
-        err = (log.q_true - log.q_prescribed) * ERROR_SCALE
-        cost = float(np.sqrt(np.mean(np.sum((err * COST_WEIGHTS) ** 2, axis=1))))
+        cost = self._measure_period()
         terms = {"tracking": -cost / self.n_nominal,
                  "stop": -STOP_COST * (self.n_nominal - self.step_count) / self.n_nominal if terminated else 0.0}
         if terminated:
@@ -199,10 +227,19 @@ class IpamEnv(gym.Env):
         return concat_logs(*logs) if logs else None
 
     # ------------------------------------------------------------------------------ outputs
+    def _measure_period(self) -> float:
+        """period_measures of the last log, kept for the observation and info; returns the tracking cost."""
+        log = self.last_log
+        cost, residual, bounded_ticks, last = period_measures(*(getattr(log, name) for name in LAST_ROWS),
+                                                              log.ik_residual, log.bounded)
+        self._last_tick = dict(zip(LAST_ROWS, last))   # rows of one private copy
+        self._period = (residual, bounded_ticks)
+        return cost
+
     def _observation(self) -> np.ndarray:
-        log, obs = self.last_log, np.empty(OBS_SIZE, np.float32)
-        obs[obs_slice("track_err")] = log.q_prescribed[-1] - log.q_est[-1]
-        obs[obs_slice("joint_force")] = log.joint_force[-1]
+        last, obs = self._last_tick, np.empty(OBS_SIZE, np.float32)
+        obs[obs_slice("track_err")] = last["q_prescribed"] - last["q_est"]
+        obs[obs_slice("joint_force")] = last["joint_force"]
         obs[obs_slice("deviation")] = self.state.x
         obs[obs_slice("u_damping")] = self.u_damping
         obs[obs_slice("u_stiffness")] = self.u_stiffness
@@ -211,14 +248,14 @@ class IpamEnv(gym.Env):
         return obs
 
     def _info(self, terms: dict[str, float] | None) -> dict[str, Any]:
-        log = self.last_log
+        last, (ik_residual, bounded_ticks) = self._last_tick, self._period
         c, k = (g.copy() for g in self.gains)
-        shoulder, elbow = clinical_degrees(log.q_true[-1])
-        info = {"time": self.step_count * self.dt, "q_true": log.q_true[-1].copy(), "q_est": log.q_est[-1].copy(),
-                "q_demand": log.q_demand[-1].copy(), "q_prescribed": log.q_prescribed[-1].copy(),
-                "joint_force": log.joint_force[-1].copy(), "orthosis_force": log.force[-1].copy(),
-                "damping": c, "stiffness": k, "ik_residual": float(log.ik_residual.max()),
-                "demand_bounded_ticks": int(log.bounded.sum()), "mode": MODES[self.state.mode],
+        shoulder, elbow = clinical_degrees(last["q_true"])
+        info = {"time": self.step_count * self.dt, "q_true": last["q_true"], "q_est": last["q_est"],
+                "q_demand": last["q_demand"], "q_prescribed": last["q_prescribed"],
+                "joint_force": last["joint_force"], "orthosis_force": last["force"],
+                "damping": c, "stiffness": k, "ik_residual": ik_residual,
+                "demand_bounded_ticks": bounded_ticks, "mode": MODES[self.state.mode],
                 "shoulder_flexion_deg": float(shoulder), "elbow_flexion_deg": float(elbow), "stop": self.stop}
         if terms is not None:
             info.update({f"reward_{name}": value for name, value in terms.items()})

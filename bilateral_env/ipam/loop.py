@@ -9,7 +9,11 @@ and MuJoCo steps once. The watchdog checks every tick (watchdog.py); a stop chan
 moves, never the physics.
 
 The controller's tick is one compiled kernel (control_tick) on named records; Python keeps only
-the loop around it and mj_step, so a period costs little more than its physics.
+the loop around it and mj_step, so a period costs little more than its physics. The tick's kernels
+are inlined (numba's inline="always", here and in arm_model, control, watchdog and robots): a
+compiled call that takes the records increfs and decrefs every array in them, and the tick made a
+dozen such calls (measured: 5.3-5.5 us a tick in isolation, 3.3-4.5 us with control_tick and its callees
+inlined; the results are bit-equal).
 """
 
 from __future__ import annotations
@@ -24,9 +28,9 @@ import mujoco
 import numpy as np
 from numba import njit
 
-from ..mujoco_c import MJ_STEP, call_model_data
-from ..robots import serial_chain_ik, ur_analytic_ik
-from .arm_model import newton_ik, orthosis_positions
+from ..mujoco_c import call_model_data
+from ..robots import serial_chain_ik, ur_analytic_ik_rotated
+from .arm_model import arm_frames, newton_ik
 from .control import admittance_tick
 from .physics import IpamPhysics
 from .watchdog import (
@@ -65,6 +69,7 @@ class LoopState:
     patient_request: bool = False
     done: bool = False             # the stop has completed (held at zero velocity / at rest / frozen)
     tick: int = 0
+    _arrays: StateArrays | None = field(default=None, repr=False, compare=False)   # arrays()' last
 
     @classmethod
     def start(cls, physics: IpamPhysics) -> LoopState:
@@ -72,16 +77,21 @@ class LoopState:
         return cls(np.zeros(6), q0.copy(), q0.copy(), np.zeros(6), physics.q_robot_seed.copy())
 
     def arrays(self) -> StateArrays:
-        """The state as the compiled tick takes it (the arrays themselves, updated in place)."""
-        for name in ("x", "q_est", "q_demand", "v_demand", "robot_cmd", "stop_from"):
-            setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
-        flags = np.array([self.mode, self.stop_ticks, self.patient_request, self.done], np.int64)
-        return StateArrays(self.x, self.q_est, self.q_demand, self.v_demand, self.robot_cmd, self.stop_from, flags)
+        """The state as the compiled tick takes it (the arrays themselves, updated in place); made again
+        only where a field was replaced since the last call (it runs every env step)."""
+        st = self._arrays
+        if st is None or any(getattr(self, name) is not a for name, a in zip(STATE_ARRAYS, st)):
+            for name in STATE_ARRAYS:
+                setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
+            st = self._arrays = StateArrays(*(getattr(self, name) for name in STATE_ARRAYS), np.empty(4, np.int64))
+        st.flags[:] = (self.mode, self.stop_ticks, self.patient_request, self.done)   # MODE .. DONE
+        return st
 
     def take(self, st: StateArrays) -> None:
         """The integers back from the compiled tick's flags (the arrays are this state's own)."""
-        self.mode, self.stop_ticks = int(st.flags[MODE]), int(st.flags[STOP_TICKS])
-        self.patient_request, self.done = bool(st.flags[PATIENT_FLAG]), bool(st.flags[DONE])
+        flags = st.flags.tolist()   # Python ints in one call
+        self.mode, self.stop_ticks = flags[MODE], flags[STOP_TICKS]
+        self.patient_request, self.done = bool(flags[PATIENT_FLAG]), bool(flags[DONE])
 
 
 class TickLog(NamedTuple):
@@ -101,6 +111,12 @@ class TickLog(NamedTuple):
 
 LOG_LAYOUT = (((6,), float), ((6,), float), ((6,), float), ((6,), float), ((6,), float), ((6,), float), ((), float),
               ((12,), float), ((), np.bool_), ((), np.int64))   # TickLog's fields in order: (shape per tick, dtype)
+
+
+@functools.cache
+def _log_shapes(n: int) -> tuple[tuple[tuple[int, ...], type], ...]:
+    """LOG_LAYOUT's (shape, dtype) for n ticks, built once per n (run_ticks runs every env step)."""
+    return tuple(((n, *shape), dtype) for shape, dtype in LOG_LAYOUT)
 
 
 def concat_logs(*logs: TickLog | None) -> TickLog:
@@ -177,6 +193,7 @@ class StateArrays(NamedTuple):
 
 
 MODE, STOP_TICKS, PATIENT_FLAG, DONE = range(4)
+STATE_ARRAYS = StateArrays._fields[:-1]   # LoopState's arrays, in StateArrays' order
 
 
 def tick_params(params: LoopParams) -> TickParams:
@@ -185,18 +202,21 @@ def tick_params(params: LoopParams) -> TickParams:
                       params.watchdog_on, watchdog_limits(params.watchdog, params.robot_qd_limit))
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def bounded_demand(raw, q_demand, params):
     """004 III.C.2's bounded demand: within the safe range, and moving no faster than
     ``demand_speed`` from the last demand. A change of gains moves eq. 5's equilibrium x = qF / k at
     once (from low to high stiffness the demand would snap back to q_p at x k / c, hundreds of deg/s);
     the bound makes that a slew the watchdog's soft speed limit accepts."""
-    q = np.minimum(np.maximum(raw, params.demand_lo), params.demand_hi)
-    step = params.demand_speed * params.h
-    return q_demand + np.minimum(np.maximum(q - q_demand, -step), step)
+    out = np.empty_like(q_demand)
+    for j in range(out.shape[0]):   # per joint, not as array expressions: no temporaries in the tick
+        q = np.minimum(np.maximum(raw[j], params.demand_lo[j]), params.demand_hi[j])
+        step = params.demand_speed[j] * params.h
+        out[j] = q_demand[j] + np.minimum(np.maximum(q - q_demand[j], -step), step)
+    return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _orthosis_forces(efc_type, efc_id, efc_force, cuffs, out):
     """0F of 004 eq. 6 (6,): each cuff's connect-constraint rows; the constraint's force acts on the
     arm's site (its first object) as +f, so the robot's orthosis takes -f."""
@@ -208,7 +228,15 @@ def _orthosis_forces(efc_type, efc_id, efc_force, cuffs, out):
                 n += 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
+def _differ(a, b):
+    for i in range(a.shape[0]):   # noqa: SIM110 (numba compiles no generator expression)
+        if a[i] != b[i]:
+            return True
+    return False
+
+
+@njit(cache=True, inline='always')
 def _all_finite(a):
     for v in a:   # noqa: SIM110 (numba compiles no generator expression)
         if not math.isfinite(v):
@@ -216,23 +244,31 @@ def _all_finite(a):
     return True
 
 
-@njit(cache=True)
-def _robot_targets(q_arm, seed, arm, rik):
-    """Both UR5s' joint targets (12,) putting their orthosis centres at FK(q_arm) (004 eq. 2): the
-    closed form on the branches of ``seed`` (the last targets), else one Newton step from it."""
-    p, out = np.empty(6), np.empty(12)
-    orthosis_positions(q_arm, arm, p)
+@njit(cache=True, inline='always')
+def _max_change(q, last):
+    m = 0.0
+    for i in range(q.shape[0]):
+        m = max(m, abs(q[i] - last[i]))
+    return m
+
+
+@njit(cache=True, inline='always')
+def _move_robot_targets(q_arm, cmd, arm, rik):
+    """Both UR5s' joint targets ``cmd`` (12,), from the last ones, moved to put their orthosis centres at
+    FK(q_arm) (004 eq. 2): the closed form on the branches of the last targets, else one Newton step
+    from them."""
+    _, _, p_upper, p_lower = arm_frames(q_arm, arm)
     for r in range(2):
-        last, target = seed[6 * r:6 * r + 6], p[3 * r:3 * r + 3]
-        q, exact = ur_analytic_ik(rik.tool_R, target, last, rik.upper_geometry if r == 0 else rik.lower_geometry)
-        if not exact or np.max(np.abs(q - last)) > rik.max_jump:
-            q, _ = serial_chain_ik(last, rik.tool_R, target, rik.upper if r == 0 else rik.lower, rik.iters, rik.tol,
-                                   rik.damping, rik.max_step)
-        out[6 * r:6 * r + 6] = q
-    return out
+        last, target = cmd[6 * r:6 * r + 6], p_upper if r == 0 else p_lower
+        q, exact = ur_analytic_ik_rotated(rik.upper_joint6_R if r == 0 else rik.lower_joint6_R, target, last,
+                                          rik.upper_geometry if r == 0 else rik.lower_geometry)
+        if not exact or _max_change(q, last) > rik.max_jump:
+            q, _ = serial_chain_ik(last, rik.tool_R, np.array(target), rik.upper if r == 0 else rik.lower, rik.iters,
+                                   rik.tol, rik.damping, rik.max_step)
+        last[:] = q
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _next_demand(st, q_p, c, k, q_force, params):
     """The demand of this tick by mode: eq. 5 bounded (run), the soft stop's ramp, the patient stop's
     minimum-jerk path to rest, or held (hard). Returns (q_new, bounded)."""
@@ -241,7 +277,7 @@ def _next_demand(st, q_p, c, k, q_force, params):
         st.x[:] = admittance_tick(st.x, q_force, c, k, h)
         raw = q_p + st.x
         q_new = bounded_demand(raw, st.q_demand, params)
-        return q_new, bool(np.any(q_new != raw))
+        return q_new, _differ(q_new, raw)
     if mode == SOFT:
         v = soft_stop_velocity(st.v_demand, params.soft_decel, h)
         st.flags[DONE] = not np.any(v)
@@ -253,7 +289,7 @@ def _next_demand(st, q_p, c, k, q_force, params):
     return st.q_demand.copy(), False
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, idx, q_p, c, k, arm, rik, params,
                  st, log):
     """One 500 Hz tick of the controller up to the robots' joint targets (written to ``ctrl``); fills
@@ -265,13 +301,16 @@ def control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, id
         p_robot[3 * r:3 * r + 3] = site_xpos[idx.orthosis_sites[r]]
     # eq. 4 warm-started from the last estimate moved by the last tick's demand change (the robots
     # moved the arm by about that much): the iteration then only corrects what the arm did itself.
-    J = np.empty((6, 6))
-    q_est, residual, _ = newton_ik(p_robot, st.q_est + st.v_demand * params.h, arm, params.ik_tol, params.ik_iters, J)
-    st.q_est[:] = q_est
-    q_force = np.zeros(6)   # eq. 6: qF = J^T(q) 0F (arm_model.joint_forces, with eq. 4's last J)
+    J, seed, q_force = np.empty((6, 6)), log.q_est[i], log.joint_force[i]   # the log's rows as buffers
     for j in range(6):
+        seed[j] = st.q_est[j] + st.v_demand[j] * params.h
+    q_est, residual, _ = newton_ik(p_robot, seed, arm, params.ik_tol, params.ik_iters, J)
+    st.q_est[:] = q_est
+    for j in range(6):   # eq. 6: qF = J^T(q) 0F (arm_model.joint_forces, with eq. 4's last J)
+        s = 0.0
         for r in range(6):
-            q_force[j] += J[r, j] * force[r]
+            s += J[r, j] * force[r]
+        q_force[j] = s
     event, joint, value = NO_EVENT, -1, 0.0
     if st.flags[MODE] == RUN:
         if params.watchdog_on:
@@ -293,16 +332,17 @@ def control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, id
     if mode == HARD:
         st.v_demand[:] = 0.0
     else:
-        st.v_demand[:] = (q_new - st.q_demand) / params.h
-        st.robot_cmd[:] = _robot_targets(q_new, st.robot_cmd, arm, rik)
+        for j in range(6):
+            st.v_demand[j] = (q_new[j] - st.q_demand[j]) / params.h
+        _move_robot_targets(q_new, st.robot_cmd, arm, rik)
     st.q_demand[:] = q_new
     ctrl[idx.actuators] = st.robot_cmd
-    log.q_est[i], log.q_demand[i], log.joint_force[i] = q_est, q_new, q_force
+    log.q_est[i], log.q_demand[i] = q_est, q_new
     log.ik_residual[i], log.robot_cmd[i], log.bounded[i], log.mode[i] = residual, st.robot_cmd, bounded, mode
     return event, joint, value
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _constraint_rows(raw, n):
     """The first n rows of efc_type, efc_id, efc_force, read through mjData's pointers (rawdata.py);
     the cuffs' equality rows come first (MuJoCo orders equality constraints before all others)."""
@@ -343,12 +383,10 @@ def run_ticks(physics: IpamPhysics, state: LoopState, params: LoopParams, prescr
     tick then; without it, one for the whole run up to a stop's first tick)."""
     n = len(prescribed)
     prescribed = np.ascontiguousarray(prescribed, dtype=float)
-    log = TickLog(*(np.zeros((n, *shape), dtype) for shape, dtype in LOG_LAYOUT))
+    log = TickLog(*[np.zeros(shape, dtype) for shape, dtype in _log_shapes(n)])
     log.q_prescribed[:] = prescribed
     st, tp = state.arrays(), params.compiled
-    m, d = physics.model, physics.data
-    fixed = (MJ_STEP, m._address, d._address, physics.raw, d.qpos, d.qvel, d.ctrl, d.site_xpos,
-             physics.index, prescribed, np.asarray(damping, float), np.asarray(stiffness, float), physics.arm,
+    fixed = (*physics.loop_data, prescribed, np.asarray(damping, float), np.asarray(stiffness, float), physics.arm,
              physics.robot_ik, tp, st, log)
     i = 0
     while i < n:

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..anthropometry import ArmGeometry, Subject, SubjectsConfig, arm_geometry
 from ..config import ConfigError, bounds, config_path, from_mapping, load_yaml
+from ..mujoco_c import MJ_STEP
 from ..robots import (
     IK_DAMPING,
     IK_MAX_STEP,
@@ -26,6 +27,7 @@ from ..robots import (
     UrGeometry,
     serial_chain_ik,
     ur_geometry,
+    ur_joint6_rotation,
 )
 from .arm_model import N_JOINTS, PRISMATIC, ArmParams, arm_params, orthosis_positions
 from .control import PER_DEG, AssistanceConfig, JointFuzzyRanges
@@ -63,6 +65,8 @@ class RobotIK(NamedTuple):
     lower: SerialChain
     upper_geometry: UrGeometry
     lower_geometry: UrGeometry
+    upper_joint6_R: np.ndarray   # (3, 3) joint 6's rotation at tool_R (robots.ur_joint6_rotation), taken once
+    lower_joint6_R: np.ndarray
     max_jump: float
     tool_R: np.ndarray
     iters: int
@@ -188,13 +192,14 @@ class IpamPhysics:
         self.index = DataIndex(self.arm_qpos, self.robot_qpos, self.robot_dof, self.actuators, self.orthosis_sites,
                                self.cuffs)
         chains = [self.kinematics[r].chain for r in ROBOTS]
-        self.robot_ik = RobotIK(*chains, *(ur_geometry(c) for c in chains), TRACK_IK_MAX_JUMP,
-                                np.ascontiguousarray(self.tool_R, dtype=float), TRACK_IK_STEPS, TRACK_IK_TOL,
-                                IK_DAMPING, IK_MAX_STEP)
+        tool_R, geometries = np.ascontiguousarray(self.tool_R, dtype=float), [ur_geometry(c) for c in chains]
+        self.robot_ik = RobotIK(*chains, *geometries, *(ur_joint6_rotation(tool_R, g) for g in geometries),
+                                TRACK_IK_MAX_JUMP, tool_R, TRACK_IK_STEPS, TRACK_IK_TOL, IK_DAMPING, IK_MAX_STEP)
         self.q_robot_seed = self.robot_targets(start_q, np.concatenate([seeds[r] for r in ROBOTS]),
                                                iters=SEED_IK_ITERS)
         self.start_q = np.asarray(start_q, float).copy()
         self._raw: RawData | None = None
+        self._loop_data: tuple | None = None
 
     @property
     def raw(self) -> RawData:
@@ -204,10 +209,21 @@ class IpamPhysics:
             self._raw = raw_data(self.model, self.data)
         return self._raw
 
+    @property
+    def loop_data(self) -> tuple:
+        """run_period's first arguments after the tick count: mj_step's, the model's and the data's
+        addresses, the raw views, qpos, qvel, ctrl, site_xpos and the index; built on first use (the
+        bindings make a new view of an MjData array on each access, about 3 us each every env step)."""
+        if self._loop_data is None:
+            m, d = self.model, self.data
+            self._loop_data = (MJ_STEP, m._address, d._address, self.raw, d.qpos, d.qvel, d.ctrl, d.site_xpos,
+                               self.index)
+        return self._loop_data
+
     def __getstate__(self) -> dict:
         # the views point into this process's MjData; a pickle would carry a dead copy of them
         state = self.__dict__.copy()
-        state["_raw"] = None
+        state["_raw"] = state["_loop_data"] = None
         return state
 
     def robot_targets(self, q_arm: np.ndarray, seed: np.ndarray, iters: int = TRACK_IK_ITERS) -> np.ndarray:
