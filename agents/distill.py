@@ -303,21 +303,21 @@ def start(paths: RunPaths, config: DistillConfig, resume: bool) -> dict[str, Any
     return json.loads(state_file.read_text())
 
 
-def measure_raw_steps(venv: Any, steps: int, seed: int) -> tuple[float, float]:
-    """Steps/s of the VecEnv stepped by the teacher's labels alone (no student, no learning): per second
-    of wall time and per second of this process's CPU time. The envs run in this process (DummyVecEnv),
-    so the CPU-time rate is the one the shared machine's load leaves alone."""
+def measure_raw_steps(venv: Any, steps: int, seed: int, student: ActorSnapshot | None = None) -> tuple[float, float]:
+    """Steps/s of the VecEnv stepped without learning, per second of wall time and per second of this
+    process's CPU time: by the teacher's labels alone, or with ``student`` by the student's actions (its
+    inference included, as train.py's raw VecEnv is stepped by the trained policy). The envs run in this
+    process (DummyVecEnv), so the CPU-time rate is the one the shared machine's load leaves alone."""
     if steps == 0:
         return float("nan"), float("nan")
     venv.seed(seed)
-    venv.reset()
+    windows = venv.reset()
     labels = np.stack([info[TEACHER_ACTION] for info in venv.reset_infos])
-    for _ in range(RAW_WARMUP_STEPS):   # untimed: the first steps after a start load the compiled kernels
-        _, _, dones, infos = venv.step(labels.astype(np.float32))
-        labels = next_labels(venv, dones, infos)
-    begin, begin_cpu = time.perf_counter(), time.process_time()
-    for _ in range(max(steps // venv.num_envs, 1)):
-        _, _, dones, infos = venv.step(labels.astype(np.float32))
+    for i in range(RAW_WARMUP_STEPS + max(steps // venv.num_envs, 1)):
+        if i == RAW_WARMUP_STEPS:   # the steps before untimed: the first after a start load the compiled kernels
+            begin, begin_cpu = time.perf_counter(), time.process_time()
+        action = labels if student is None else student(windows)
+        windows, _, dones, infos = venv.step(action.astype(np.float32))
         labels = next_labels(venv, dones, infos)
     done = max(steps // venv.num_envs, 1) * venv.num_envs
     return done / (time.perf_counter() - begin), done / (time.process_time() - begin_cpu)
@@ -375,6 +375,10 @@ def distill(config: DistillConfig, run_dir: str | Path, resume: bool = False, co
     raw, raw_cpu = measure_raw_steps(venv, config.throughput_steps, iteration_seed(config.seed, THROUGHPUT_STREAM + 1))
     state["raw_steps_per_s"].append(raw)
     state.setdefault("raw_cpu_steps_per_s", []).append(raw_cpu)   # a run started before it was measured lacks it
+    if state["curve"]:
+        state["student_stepped_cpu_steps_per_s"] = measure_raw_steps(
+            venv, config.throughput_steps, iteration_seed(config.seed, THROUGHPUT_STREAM + 2),
+            ActorSnapshot(model.policy, student_input))[1]
     venv.close()
     summary = run_summary(config, state, stopped_by, command)
     train.write_json(paths.file("metadata.json"), summary)
@@ -430,8 +434,13 @@ def cpu_throughput(state: dict[str, Any]) -> dict[str, float]:
     if not curve or not raw or any("collect_cpu_s" not in r for r in curve):
         return {}
     per_cpu_s = state["steps"] / sum(r["collect_cpu_s"] + r["fit_cpu_s"] for r in curve)
-    return {"cpu_steps_per_s": per_cpu_s, "raw_vecenv_cpu_steps_per_s": float(np.mean(raw)),
-            "cpu_ratio_to_raw": per_cpu_s / float(np.mean(raw))}
+    record = {"cpu_steps_per_s": per_cpu_s, "raw_vecenv_cpu_steps_per_s": float(np.mean(raw)),
+              "cpu_ratio_to_raw": per_cpu_s / float(np.mean(raw))}
+    student_stepped = state.get("student_stepped_cpu_steps_per_s")
+    if student_stepped is not None:   # the trained student acting, nothing learnt: train.py's raw VecEnv
+        record.update(student_stepped_cpu_steps_per_s=student_stepped,
+                      cpu_ratio_to_student_stepped=per_cpu_s / student_stepped)
+    return record
 
 
 def run_summary(config: DistillConfig, state: dict[str, Any], stopped_by: str, command: list[str] | None) -> dict:
@@ -470,7 +479,7 @@ def main(args: argparse.Namespace) -> int:
     command += [a for s in args.settings for a in ("--set", s)] + (["--resume"] if args.resume else [])
     summary = distill(config, out, resume=args.resume, command=command, log=sys.stderr).summary
     keys = ("iterations", "steps", "stopped_by", "train_wall_s", "steps_per_s", "raw_vecenv_steps_per_s",
-            "ratio_to_raw", "cpu_ratio_to_raw", "final_error_all")
+            "ratio_to_raw", "cpu_ratio_to_raw", "cpu_ratio_to_student_stepped", "final_error_all")
     print(json.dumps({k: summary.get(k) for k in keys}))
     print(f"reproduce: {shlex.join(command)}", file=sys.stderr)
     return 0

@@ -61,6 +61,10 @@ def test_the_throughput_is_measured_on_both_clocks(run):
     assert summary["cpu_ratio_to_raw"] == pytest.approx(
         summary["cpu_steps_per_s"] / summary["raw_vecenv_cpu_steps_per_s"], rel=1e-12)
     assert summary["cpu_ratio_to_raw"] < 1.0   # 30 epochs a fit on 300 steps: learning costs CPU beyond the envs
+    # Beside the same VecEnv stepped by the trained student, nothing learnt (train.py's raw VecEnv).
+    assert summary["cpu_ratio_to_student_stepped"] == pytest.approx(
+        summary["cpu_steps_per_s"] / summary["student_stepped_cpu_steps_per_s"], rel=1e-12)
+    assert summary["cpu_ratio_to_student_stepped"] < 1.0
     old = {**state, "curve": [{k: v for k, v in r.items() if not k.endswith("cpu_s")} for r in state["curve"]]}
     assert cpu_throughput(old) == {}
 
