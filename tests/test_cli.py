@@ -99,9 +99,11 @@ def test_a_yaml_syntax_error_names_the_file_and_line(tmp_path, capsys):
 
 
 # ------------------------------------------------------------------------------------ interrupt
-INTERRUPT_DESIGN = runner.Design(subjects=("S1",), protocols=("passive",), seeds=(0, 1))  # 4 episodes
-INTERRUPT_ARGS = ["evaluate", "--policy", "fuzzy", "--subjects", "S1", "--protocols", "passive", "--seeds", "0", "1",
-                  "--workers", "2", "--no-progress"]
+INTERRUPT_DESIGN = runner.Design(subjects=("S1",), protocols=("passive",), seeds=(0, 1, 2, 3))  # 8 episodes
+# 8, not 4: under a loaded machine's scheduling all 4 could end before the signal came (exit 0, seen twice
+# on 18 December beside two other runs); after the first of 8 at least 3 more episode lengths remain.
+INTERRUPT_ARGS = ["evaluate", "--policy", "fuzzy", "--subjects", "S1", "--protocols", "passive",
+                  "--seeds", "0", "1", "2", "3", "--workers", "2", "--no-progress"]
 
 
 def ours(stderr: str) -> list[str]:
@@ -143,17 +145,17 @@ def test_ctrl_c_stops_at_once_with_one_line_no_worker_left_and_a_rerun_resumes(t
     stderr = err_path.read_text()
     assert "Traceback" not in stderr
     [line] = ours(stderr)
-    told = re.fullmatch(rf"bilateral-bench evaluate: interrupted: (\d) of 4 episodes kept in {re.escape(str(out))}; "
+    told = re.fullmatch(rf"bilateral-bench evaluate: interrupted: (\d) of 8 episodes kept in {re.escape(str(out))}; "
                         "rerun the same command to resume", line)
     assert told, stderr
     kept = sorted((out / "episodes").glob("*.json"))
-    assert 1 <= int(told.group(1)) <= len(kept) < 4
+    assert 1 <= int(told.group(1)) <= len(kept) < 8
     assert list(out.rglob("*.tmp*")) == []
     # The rerun keeps every finished episode (its files are whole) and runs only the others (cut short).
     stamps = {p: p.stat().st_mtime_ns for p in kept}
     monkeypatch.setattr(episodes, "run_episode", short_episode)
     frame = runner.evaluate("fuzzy", INTERRUPT_DESIGN, out, workers=1, progress=False)
-    assert (frame.attrs["episodes_reused"], frame.attrs["episodes_run"]) == (len(kept), 4 - len(kept))
+    assert (frame.attrs["episodes_reused"], frame.attrs["episodes_run"]) == (len(kept), 8 - len(kept))
     assert {p: p.stat().st_mtime_ns for p in kept} == stamps
     assert all(json.loads(p.read_text())["metrics"]["n_steps"] > 10 for p in kept)
 
