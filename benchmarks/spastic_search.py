@@ -7,8 +7,9 @@ Issue 20's references a reviewer can trust: each is searched with a real optimis
   ArmGroupConstant: master and slave, horizontal and vertical, U_B and U_K; U_B alone in the self
   family, where K has no effect).
 - ``oracle``: per arm, gains per phase and axis group moved by a slope per continuous state feature of
-  the spastic patient (PhaseStateOracle: spasm level, stretch reflex, end range, slacking), started
-  from the best fixed gains (so it can only match or beat them on the training episodes).
+  the spastic patient (PhaseStateOracle: spasm level, stretch reflex, end range, slacking) and, in self,
+  by an offset per Brunnstrom stage (FAMILY_STAGES), started from the best fixed gains (so it can only
+  match or beat them on the training episodes).
 
 Training episodes: subjects S1-S7 x stages 5-7 x TRAINING_SEEDS, the family's env ids alternating; the
 benchmark holds out S8-S10 and draws its seeds from a stream no training default reaches. Each
@@ -31,7 +32,7 @@ import yaml
 from benchmarks.search_references import TrainingEpisode, design_episodes
 from bilateral_env import SPASTIC_FAMILIES
 from bilateral_env.layout import GAINS, ROLES
-from controllers.references import FEATURES, GROUPS
+from controllers.references import FEATURES, GROUPS, ORACLE_STAGES
 from engine.atomic import atomic_write_bytes
 from engine.workers import Workers
 
@@ -41,6 +42,11 @@ TRAINING_SEEDS = (1000, 1001)
 FAMILY_PHASES = {"passive": ("rest",), "active": ("rest", "move", "hold"), "self": ("move", "hold")}
 FAMILY_GAINS = {"passive": GAINS, "active": GAINS, "self": ("damping",)}   # self: K has no effect
 FAMILY_FEATURES = {"passive": ("spasm", "reflex", "end_range"), "active": FEATURES, "self": FEATURES}
+# The slave's offset per Brunnstrom stage (PhaseStateOracle): in self the best constant slave differs by
+# stage (damped at 5, where a tremulous, weak arm would drag the shared path, 000 eq. 7; the least damping
+# at 7, where the arm helps drive it: scripts/state_headroom.py --by-stage). Passive and active were
+# searched without (their feature slopes carry the state).
+FAMILY_STAGES = {"passive": (), "active": (), "self": ORACLE_STAGES}
 KINDS = ("best_fixed", "oracle")
 SLOPE_BOUND = 2.0
 
@@ -73,14 +79,22 @@ def decode_oracle(family: str, x: Sequence[float]) -> dict:
         features = {f: _group_gains({g: next(it) for g in gains}) for f in FAMILY_FEATURES[family]} \
             if role == "slave" else {}
         out[role] = {"phases": phases, "features": features}
+        if role == "slave" and FAMILY_STAGES[family]:
+            out[role]["stages"] = {s: {group: _group_gains({g: next(it) for g in gains}) for group in GROUPS}
+                                   for s in FAMILY_STAGES[family]}
     return out
+
+
+def _slope_count(family: str) -> int:
+    """The slave's slopes and stage offsets: the oracle vector's last entries."""
+    return (len(FAMILY_FEATURES[family]) + len(FAMILY_STAGES[family]) * len(GROUPS)) * len(FAMILY_GAINS[family])
 
 
 def dimension(family: str, kind: str) -> int:
     n_gains = len(FAMILY_GAINS[family])
     if kind == "best_fixed":
         return len(ROLES) * len(GROUPS) * n_gains
-    return len(ROLES) * len(FAMILY_PHASES[family]) * len(GROUPS) * n_gains + len(FAMILY_FEATURES[family]) * n_gains
+    return len(ROLES) * len(FAMILY_PHASES[family]) * len(GROUPS) * n_gains + _slope_count(family)
 
 
 def oracle_start(family: str, best_fixed: Sequence[float]) -> np.ndarray:
@@ -91,15 +105,15 @@ def oracle_start(family: str, best_fixed: Sequence[float]) -> np.ndarray:
     for r, role in enumerate(ROLES):
         parts += [per_arm[r]] * len(FAMILY_PHASES[family])
         if role == "slave":
-            parts.append(np.zeros(len(FAMILY_FEATURES[family]) * n_gains))
+            parts.append(np.zeros(_slope_count(family)))
     return np.concatenate(parts)
 
 
 def bounds_of(family: str, kind: str) -> tuple[np.ndarray, np.ndarray]:
     n = dimension(family, kind)
     lo, hi = np.full(n, -1.0), np.full(n, 1.0)
-    if kind == "oracle":   # the slopes are the last entries
-        k = len(FAMILY_FEATURES[family]) * len(FAMILY_GAINS[family])
+    if kind == "oracle":   # the slopes and stage offsets are the last entries
+        k = _slope_count(family)
         lo[-k:], hi[-k:] = -SLOPE_BOUND, SLOPE_BOUND
     return lo, hi
 

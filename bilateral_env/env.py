@@ -297,6 +297,7 @@ class BilateralRehabEnv(gym.Env):
         }
         if self.options.behaviour == "spastic":
             info.update(outputs.spastic_truth(self.patient.state.spastic, self.patient.tick))
+            info["stage"] = self.options.stage   # the affected arm's Brunnstrom stage, a privileged oracle's to read
         if terms is not None:
             info.update({f"reward_{name}": value for name, value in terms.items()})
         return info

@@ -140,6 +140,7 @@ GROUPS = {"horizontal": (0, 1), "vertical": (2,)}
 FEATURES = ("spasm", "reflex", "end_range", "slack")
 FEATURE_TORQUE_NM = 5.0
 FEATURE_STATE_LEVEL = 0.2            # a feature above this names the arm's state (PhaseStateOracle.state)
+ORACLE_STAGES = ("5", "6", "7")      # the Brunnstrom stages an oracle's stage offsets name (000 Table 2)
 _SLOPE = bounds(-2.0, 2.0)
 
 
@@ -160,14 +161,27 @@ class Slope:
 
 
 @dataclass(frozen=True)
+class GroupSlopes:
+    """How much each axis group's U_B and U_K move at one Brunnstrom stage (an oracle's stage offset)."""
+
+    horizontal: Slope
+    vertical: Slope
+
+
+@dataclass(frozen=True)
 class ArmSchedule:
-    """One arm's oracle: gains per phase (intention.PHASES), plus a slope per feature (FEATURES)."""
+    """One arm's oracle: gains per phase (intention.PHASES), plus a slope per feature (FEATURES), plus an
+    offset per Brunnstrom stage of the affected arm (info["stage"]; keys "5", "6", "7"): the patient's
+    parameters, known to a privileged teacher as the terrain's are in Lee et al. 2020, and left for a
+    student to infer from its history."""
 
     phases: dict[str, GroupGains]
     features: dict[str, Slope] = field(default_factory=dict)
+    stages: dict[str, GroupSlopes] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        for name, known, where in ((set(self.phases), PHASES, "phases"), (set(self.features), FEATURES, "features")):
+        for name, known, where in ((set(self.phases), PHASES, "phases"), (set(self.features), FEATURES, "features"),
+                                   (set(self.stages), ORACLE_STAGES, "stages")):
             if name - set(known):
                 raise ConfigError(f"references_v2.yaml: unknown oracle {where} {sorted(name - set(known))}; "
                                   f"valid: {list(known)}")
@@ -238,7 +252,8 @@ def spastic_state(info: dict[str, Any]) -> tuple[list[str], np.ndarray]:
 
 class PhaseStateOracle:
     """The v2 oracle: each arm's gains from its phase (info["phase"]) by a table, moved by a slope per
-    continuous state feature (state_features), per axis group, clipped to [-1, 1]. Privileged like
+    continuous state feature (state_features) and, where its table has them, by the offset of the
+    affected arm's Brunnstrom stage (info["stage"]), per axis group, clipped to [-1, 1]. Privileged like
     PhaseOracle: ``observe(info)`` before each ``predict``. ``state`` names each arm's state: its
     strongest feature above FEATURE_STATE_LEVEL, else its phase."""
 
@@ -247,23 +262,36 @@ class PhaseStateOracle:
     def __init__(self, schedule: dict[str, ArmSchedule]) -> None:
         self.schedule = [schedule["master"], schedule["slave"]]
         self.state: list[str] | None = None
-        self._phase = self._features = None
+        self._phase = self._features = self._stage = None
 
     def observe(self, info: dict[str, Any]) -> None:
         self._phase = [PHASES[int(p)] for p in np.asarray(info["phase"])]
         self._features = state_features(info)
+        self._stage = str(info["stage"]) if "stage" in info else None
         self.state = arm_states(self._phase, self._features)
+
+    def _stage_offset(self, arm: ArmSchedule) -> GroupSlopes | None:
+        if not arm.stages:
+            return None
+        if self._stage not in arm.stages:
+            raise KeyError(f"the oracle's table has no offset for the stage {self._stage!r} (references_v2.yaml; "
+                           "info['stage'] comes from the v2 envs)")
+        return arm.stages[self._stage]
 
     def _arm_gains(self, r: int) -> GroupGains:
         arm = self.schedule[r]
         if self._phase[r] not in arm.phases:
             raise KeyError(f"the oracle's table has no gains for the phase {self._phase[r]!r} (references_v2.yaml)")
-        base = arm.phases[self._phase[r]]
+        base, offset = arm.phases[self._phase[r]], self._stage_offset(arm)
         d_b = sum(arm.features[f].damping * self._features[r, i] for i, f in enumerate(FEATURES) if f in arm.features)
         d_k = sum(arm.features[f].stiffness * self._features[r, i] for i, f in enumerate(FEATURES) if f in arm.features)
-        def moved(g: Gains) -> Gains:
-            return Gains(float(np.clip(g.damping + d_b, -1, 1)), float(np.clip(g.stiffness + d_k, -1, 1)))
-        return GroupGains(moved(base.horizontal), moved(base.vertical))
+
+        def moved(g: Gains, group: str) -> Gains:
+            b, k = g.damping + d_b, g.stiffness + d_k
+            if offset is not None:
+                b, k = b + getattr(offset, group).damping, k + getattr(offset, group).stiffness
+            return Gains(float(np.clip(b, -1, 1)), float(np.clip(k, -1, 1)))
+        return GroupGains(moved(base.horizontal, "horizontal"), moved(base.vertical, "vertical"))
 
     def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:

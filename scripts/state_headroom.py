@@ -9,6 +9,7 @@ schedule on these states from above, dynamics between buckets ignored (a switch 
 
     python scripts/state_headroom.py --family self --subjects S2 S5
     python scripts/state_headroom.py --family passive --subjects S2 S5
+    python scripts/state_headroom.py --family self --subjects S2 S5 --by-stage   # a schedule that knows the stage
 
 The constants: self, the master at U_B = -1 (the least lag behind the unaffected hand) and the slave's
 U_B in LEVELS (K has no effect), or with ``--arm master`` the slave at 0 and the master's U_B in LEVELS;
@@ -66,21 +67,27 @@ def main() -> None:
                         help="self: the arm whose U_B varies (the other held at master -1 / slave 0)")
     parser.add_argument("--patient", type=json.loads, default=None,
                         help="the env's patient overrides as JSON (as scripts/headroom_pilot.py takes them)")
+    parser.add_argument("--by-stage", action="store_true",
+                        help="bucket by (stage, state): a schedule that also knows the Brunnstrom stage")
     args = parser.parse_args()
     episodes = [e for e in training_episodes(args.family) if e.subject in args.subjects]
     totals = dict.fromkeys(LEVELS, 0.0)
     buckets: dict[tuple, dict[float, float]] = defaultdict(lambda: dict.fromkeys(LEVELS, 0.0))
     counts: dict[tuple, int] = defaultdict(int)
+    stage_totals: dict[int, dict[float, float]] = defaultdict(lambda: dict.fromkeys(LEVELS, 0.0))
     for episode in episodes:
         runs = {level: run(episode, constant_action(args.family, level, args.arm), args.patient) for level in LEVELS}
         for level, (rewards, _, stop) in runs.items():
             totals[level] += rewards.sum()
+            stage_totals[episode.stage][level] += rewards.sum()
             if stop:
                 print(f"{episode.subject} stage {episode.stage} seed {episode.seed} U {level:+g}: stopped, {stop}")
         n = max(len(r[0]) for r in runs.values())
         # a stopped run's stop cost is in its last reward; it collects nothing after it
         padded = {level: np.pad(r[0], (0, n - len(r[0]))) for level, r in runs.items()}
         states = runs[0.0][1] + [runs[0.0][1][-1]] * (n - len(runs[0.0][1]))
+        if args.by_stage:
+            states = [(episode.stage, *state) for state in states]
         for k in range(n):
             counts[states[k]] += 1
             for level in LEVELS:
@@ -88,7 +95,13 @@ def main() -> None:
     per_episode = len(episodes)
     print(f"{args.family}: {per_episode} training episodes, patient overrides {args.patient}; mean score per constant:",
           ", ".join(f"U {level:+g}: {v / per_episode:.4f}" for level, v in totals.items()))
-    print("bucket (" + ", ".join(STATES) + "): steps, the best constant there and its sum / episode")
+    for stage, sums in sorted(stage_totals.items()):
+        best = max(sums, key=sums.get)
+        print(f"stage {stage}: the best constant U {best:+g}: {sums[best] / per_episode:.4f} "
+              f"(U 0: {sums[0.0] / per_episode:.4f})")
+    print(f"stage-wise best {sum(max(s.values()) for s in stage_totals.values()) / per_episode:.4f}")
+    print("bucket (" + ("stage, " if args.by_stage else "") + ", ".join(STATES)
+          + "): steps, the best constant there and its sum / episode")
     bound = 0.0
     for state, sums in sorted(buckets.items(), key=lambda item: -counts[item[0]]):
         best = max(sums, key=sums.get)

@@ -17,9 +17,9 @@ from controllers.references import (
 )
 
 
-def info(phase=(0, 1), spasm=(0.0, 0.0), reflex=(0.0, 0.0), end_range=(0.0, 0.0), drive=(1.0, 1.0)):
+def info(phase=(0, 1), spasm=(0.0, 0.0), reflex=(0.0, 0.0), end_range=(0.0, 0.0), drive=(1.0, 1.0), stage=5):
     return {"phase": np.array(phase), "spasm": np.array(spasm), "reflex": np.array(reflex),
-            "end_range": np.array(end_range), "drive": np.array(drive)}
+            "end_range": np.array(end_range), "drive": np.array(drive), "stage": stage}
 
 
 @pytest.mark.parametrize("family", ["passive", "active", "self"])
@@ -62,6 +62,32 @@ def test_a_feature_slope_moves_the_slave_gains_by_slope_times_feature_clipped():
     features = state_features(info(spasm=(0.0, 0.3), reflex=(0.0, 10.0), drive=(1.0, 0.25)))
     np.testing.assert_allclose(features[1], [0.3, 1.0, 0.0, 0.75])
     assert len(FEATURES) == features.shape[1]
+
+
+def test_the_self_oracle_moves_the_slave_by_its_stage_offset_per_axis_group():
+    family = "self"   # U_B alone: vector = master (move h, v, hold h, v), slave (same), 4 slopes, 3 x 2 offsets
+    x = ss.oracle_start(family, np.full(ss.dimension(family, "best_fixed"), 0.25))
+    assert ss.dimension(family, "oracle") == 8 + 4 + 6 and np.all(x[-10:] == 0.0)
+    x[-6:] = [0.5, -0.5, 0.0, 0.0, -2.0, 1.0]   # stage 5 (h, v), 6 (h, v), 7 (h, v)
+    lo, hi = ss.bounds_of(family, "oracle")
+    assert np.all(lo[-10:] == -ss.SLOPE_BOUND) and np.all(hi[:-10] == 1.0)
+    oracle = ss.policy_of(family, "oracle", x)
+    for stage, slave_h, slave_v in ((5, 0.75, -0.25), (6, 0.25, 0.25), (7, -1.0, 1.0)):   # clipped to [-1, 1]
+        oracle.observe(info(phase=(1, 1), stage=stage))
+        u_b, _ = gains_from_action(oracle.predict(np.zeros(45))[0])
+        np.testing.assert_allclose(u_b[1], [slave_h, slave_h, slave_v], atol=1e-6)
+        np.testing.assert_allclose(u_b[0], 0.25, atol=1e-6)   # the master has no stage offset
+    oracle.observe({k: v for k, v in info(phase=(1, 1)).items() if k != "stage"})
+    with pytest.raises(KeyError, match="stage"):
+        oracle.predict(np.zeros(45))
+
+
+def test_the_v2_envs_tell_the_oracle_the_affected_arms_stage():
+    import gymnasium as gym
+
+    env = gym.make("BilateralSelfMimic-v2", stage=6)
+    _, first = env.reset(seed=0)
+    assert first["stage"] == 6 and env.step(env.action_space.sample())[4]["stage"] == 6
 
 
 def test_a_search_runs_resumes_from_its_checkpoint_and_writes_loadable_references(tmp_path):
