@@ -18,7 +18,9 @@ On the spastic patient (``--patient v2``, issue 20) the states are the v2 oracle
 strongest of its continuous features above 0.2: spasm, reflex, end range, slack;
 controllers.references.spastic_state, read from the info whatever the oracle's table), and since that
 oracle acts on the features themselves, regressors of the same two kinds (ridge, gradient boosting)
-also predict each feature, scored by held-out R^2.
+also predict each feature, scored by held-out R^2; and, where the splits hold more than one stage,
+classifiers of the same kinds predict the affected arm's Brunnstrom stage (which the v2 oracle may
+read: its stage offsets), scored like the states.
 
 Both are trained on the training patients (S1-S7) and scored on held-out patients (S8-S10) with
 disjoint seeds: a seed draws the patient's intention schedule whatever the subject, so with shared
@@ -122,6 +124,7 @@ class StateReader:
         self.oracle = load_policy("oracle", family) if patient == "v1" else None
         self.states: list[list[str]] = []
         self.features: list[np.ndarray] = []
+        self.stages: list[int] = []
 
     def read(self, info: dict[str, Any]) -> None:
         if self.oracle is not None:
@@ -133,11 +136,13 @@ class StateReader:
         names, features = spastic_state(info)
         self.states.append(names)
         self.features.append(features)
+        self.stages.append(int(info["stage"]))
 
     def record(self) -> dict[str, np.ndarray]:
         out = {"state": np.array(self.states, dtype=str)}
         if self.features:
             out["features"] = np.array(self.features, dtype=np.float32)
+            out["stage"] = np.array(self.stages, dtype=np.int64)
         return out
 
 
@@ -205,6 +210,14 @@ def design_matrix(records: Sequence[dict[str, np.ndarray]], observation: str, ke
     (rows, 2 arms); windows never reach across episodes."""
     features = [stack_windows(observation_features(r["obs"], observation, keep_gains), frames) for r in records]
     return np.concatenate(features), np.concatenate([r["state"] for r in records])
+
+
+def stage_targets(records: Sequence[dict[str, np.ndarray]]) -> np.ndarray | None:
+    """The affected arm's Brunnstrom stage at every row of :func:`design_matrix` (the v2 oracle reads it:
+    controllers.references.ArmSchedule.stages); None for records without it (v1, or collected before)."""
+    if not all("stage" in r for r in records):
+        return None
+    return np.concatenate([r["stage"] for r in records]).astype(str)
 
 
 def feature_targets(records: Sequence[dict[str, np.ndarray]]) -> np.ndarray | None:
@@ -283,14 +296,18 @@ def feature_scores(model: str, train: tuple[np.ndarray, np.ndarray], test: tuple
 
 
 def fit_and_score(model: str, train: tuple[np.ndarray, np.ndarray], test: tuple[np.ndarray, np.ndarray],
-                  arm: int) -> dict[str, Any]:
-    """One classifier of arm ``arm``'s state, fitted on ``train`` and scored on ``test`` (features, states)."""
+                  arm: int | None = None) -> dict[str, Any]:
+    """One classifier of arm ``arm``'s state (or, with ``arm`` None, of a per-row label such as the
+    stage), fitted on ``train`` and scored on ``test`` (features, labels)."""
     from threadpoolctl import threadpool_limits
 
+    def labels(y: np.ndarray) -> np.ndarray:
+        return y if arm is None else y[:, arm]
+
     with threadpool_limits(1):   # the machine's cores are shared: one thread, as the env runs
-        classifier = make_classifier(model).fit(train[0], train[1][:, arm])
+        classifier = make_classifier(model).fit(train[0], labels(train[1]))
         predicted = classifier.predict(test[0])
-    return state_scores(test[1][:, arm], np.asarray(predicted))
+    return state_scores(labels(test[1]), np.asarray(predicted))
 
 
 @dataclass(frozen=True)
@@ -335,12 +352,13 @@ def validate(settings: ProbeSettings) -> None:
 def run_probe(settings: ProbeSettings, out_dir: Path, log: Any = None) -> dict[str, Any]:
     """Collect the episodes and score every observation version x window x model x arm (module docstring)."""
     validate(settings)
-    results, regression = {}, {}
+    results, regression, stages = {}, {}, {}
     for version in settings.observations:
         train, test = (collect(split_episodes(settings.family, split, settings.driver, version, settings.max_steps,
                                               settings.patient), out_dir, log)
                        for split in (settings.train, settings.test))
         targets_train, targets_test = feature_targets(train), feature_targets(test)
+        stage_train, stage_test = stage_targets(train), stage_targets(test)
         for frames in settings.windows:
             data_train = design_matrix(train, version, settings.keep_gains, frames)
             data_test = design_matrix(test, version, settings.keep_gains, frames)
@@ -351,11 +369,16 @@ def run_probe(settings: ProbeSettings, out_dir: Path, log: Any = None) -> dict[s
                     if targets_train is not None:
                         regression[key] = feature_scores(model, (data_train[0], targets_train),
                                                          (data_test[0], targets_test), arm)
+                if stage_train is not None and len(set(stage_train)) > 1:
+                    stages[f"{version}/{frames}/{model}"] = fit_and_score(model, (data_train[0], stage_train),
+                                                                          (data_test[0], stage_test))
     summary = {"settings": asdict(settings), "columns": {v: observation_columns(v, settings.keep_gains).tolist()
                                                          for v in settings.observations},
                "results": results}
     if regression:
         summary["regression"] = regression
+    if stages:
+        summary["stage"] = stages
     return summary
 
 
@@ -380,8 +403,23 @@ def report_markdown(summary: dict[str, Any]) -> str:
                             for state, v in r["states"].items())
         lines.append(f"| {version} | {frames} | {model} | {role} | {r['balanced_accuracy']:.3f} "
                      f"({r['chance']:.2f}) | {recalls} |")
-    lines += _gain_table(summary) + _regression_table(summary)
+    lines += _gain_table(summary) + _regression_table(summary) + _stage_table(summary)
     return "\n".join(lines) + "\n"
+
+
+def _stage_table(summary: dict[str, Any]) -> list[str]:
+    """The v2 patient's Brunnstrom stage, which the v2 oracle may read: held-out balanced accuracy and
+    each stage's recall, from the same windows."""
+    if "stage" not in summary:
+        return []
+    lines = ["", "## The affected arm's Brunnstrom stage (the v2 oracle's stage offsets): held-out balanced "
+             "accuracy (chance in brackets)", "",
+             "| observation | window | model | balanced accuracy | recall per stage |", "|---|---|---|---|---|"]
+    for key, r in summary["stage"].items():
+        recalls = ", ".join(f"{stage} {v['recall']:.2f}" for stage, v in r["states"].items())
+        lines.append("| " + " | ".join(key.split("/")) + f" | {r['balanced_accuracy']:.3f} ({r['chance']:.2f}) | "
+                     f"{recalls} |")
+    return lines
 
 
 def _regression_table(summary: dict[str, Any]) -> list[str]:

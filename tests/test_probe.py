@@ -3,6 +3,8 @@ in time order, its splits keep seeds apart, and bad input is one line with exit 
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -122,6 +124,19 @@ def test_the_regressors_r2_is_one_on_a_linear_feature_and_none_on_a_constant_one
     assert scores["reflex"]["active_share"] == pytest.approx(expected_share)
 
 
+def test_the_stage_probe_reads_a_stage_the_observation_carries_and_not_one_it_does_not():
+    rng = np.random.default_rng(0)
+    stage = np.repeat(np.array(["5", "6", "7"]), 200)
+    carries = np.c_[stage.astype(float) + rng.normal(0, 0.1, 600), rng.normal(size=600)]
+    blind = rng.normal(size=(600, 2))
+    order = rng.permutation(600)
+    train, test = order[:400], order[400:]
+    read = probe.fit_and_score("linear", (carries[train], stage[train]), (carries[test], stage[test]))
+    assert read["balanced_accuracy"] == 1.0 and read["chance"] == pytest.approx(1 / 3)
+    guessed = probe.fit_and_score("linear", (blind[train], stage[train]), (blind[test], stage[test]))
+    assert guessed["balanced_accuracy"] < 0.5
+
+
 def test_the_v2_probe_labels_with_the_v2_oracles_states_and_features(tmp_path):
     """On the spastic patient the labels are the v2 oracle's (controllers.references.PhaseStateOracle:
     the strongest feature above 0.2, else the phase) and its continuous features, read from the same
@@ -160,6 +175,11 @@ def test_the_v2_probe_labels_with_the_v2_oracles_states_and_features(tmp_path):
     summary = probe.run_probe(settings, tmp_path)
     assert set(summary["regression"]["v1/1/linear/slave"]) == set(FEATURES)
     assert "continuous features: held-out R^2" in probe.report_markdown(summary)
+    assert np.all(record["stage"] == 5) and "stage" not in summary   # one stage: nothing to tell apart
+    two = dataclasses.replace(settings, train=probe.Split(("S1",), (5, 7), (100,)),
+                              test=probe.Split(("S8",), (5, 7), (0,)))
+    stage = probe.run_probe(two, tmp_path)["stage"]["v1/1/linear"]
+    assert set(stage["states"]) == {"5", "7"} and stage["chance"] == 0.5
     with pytest.raises(probe.UserError, match="unknown patient 'v9'"):
         probe.validate(probe.ProbeSettings("active", (1,), ("v1",), "nominal", settings.train, settings.test,
                                            patient="v9"))
