@@ -153,6 +153,10 @@ class IpamEnv(gym.Env):
         self.n_nominal = int(math.ceil(self.movement.duration / self.dt - 1e-9))
         # q_p at every tick of the nominal episode, interpolated once (step reads its period's rows)
         self._prescribed = self.movement.at(np.arange(1, self.n_nominal * self.ticks_per_step + 1) * self.physics.dt)
+        # the loop's parameters, before the watchdog is armed (reset's start-up) and after; built once:
+        # run_ticks resolves its compiled entry once per parameters and physics (loop.period_entry)
+        self._startup_params = loop_params(self.physics, watchdog_on=False)
+        self._armed_params = loop_params(self.physics)
         self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, (ACTION_SIZE,), np.float32)
         self._renderer = None
@@ -167,10 +171,10 @@ class IpamEnv(gym.Env):
         self.gains = c, k = self.cfg.assistance.gains(self.u_damping, self.u_stiffness)
         settle = int(round(self.cfg.control.settle_time / physics.dt))
         # start-up: iPAM takes the arm's weight at the start posture before the watchdog is armed
-        self.last_log = run_ticks(physics, self.state, loop_params(physics, watchdog_on=False),
+        self.last_log = run_ticks(physics, self.state, self._startup_params,
                                   np.repeat(self.movement.q[:1], max(settle, 1), 0), c, k)
         self.state.tick = 0
-        self.params = loop_params(physics)
+        self.params = self._armed_params
         self.step_count = 0
         self.stop: dict[str, Any] | None = None
         self._measure_period()

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import functools
 import math
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -82,7 +83,7 @@ class LoopState:
         st = self._arrays
         if st is None or any(getattr(self, name) is not a for name, a in zip(STATE_ARRAYS, st)):
             for name in STATE_ARRAYS:
-                setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
+                setattr(self, name, float_array(getattr(self, name), 1))
             st = self._arrays = StateArrays(*(getattr(self, name) for name in STATE_ARRAYS), np.empty(4, np.int64))
         st.flags[:] = (self.mode, self.stop_ticks, self.patient_request, self.done)   # MODE .. DONE
         return st
@@ -125,7 +126,7 @@ def concat_logs(*logs: TickLog | None) -> TickLog:
     return TickLog(*(np.concatenate(fields) for fields in zip(*logs)))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)   # eq=False: hashed by identity, a key of run_ticks' entry cache
 class LoopParams:
     """What the loop needs besides the physics (from ipam.yaml)."""
 
@@ -148,6 +149,16 @@ class LoopParams:
     def compiled(self) -> TickParams:
         """These parameters as the compiled tick reads them, built once (run_ticks runs every env step)."""
         return tick_params(self)
+
+    @functools.cached_property
+    def period_entries(self) -> weakref.WeakKeyDictionary:
+        """run_period's compiled entry per physics these parameters ran with (run_ticks' period_entry)."""
+        return weakref.WeakKeyDictionary()
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()   # the compiled entries are this process's; they are resolved again
+        state.pop("period_entries", None)
+        return state
 
 
 def loop_params(physics: IpamPhysics, watchdog_on: bool = True) -> LoopParams:
@@ -375,25 +386,51 @@ def run_period(n, step_address, model_address, data_address, raw, qpos, qvel, ct
     return -1, NO_EVENT, -1, 0.0
 
 
+def float_array(a, ndim: int) -> np.ndarray:
+    """``a`` as run_period takes it: float64, C order, aligned and writable, ``ndim`` dimensions (a copy
+    only where ``a`` is not). Its compiled entry is resolved once per params and physics (period_entry),
+    so each call must pass the types of the first."""
+    a = np.ascontiguousarray(a, dtype=float)
+    if not (a.flags.writeable and a.flags.aligned):
+        a = a.copy()
+    if a.ndim != ndim:
+        raise ValueError(f"expected an array of {ndim} dimensions, got shape {a.shape}")
+    return a
+
+
+def period_entry(params: LoopParams, physics: IpamPhysics, args: tuple) -> Callable:
+    """run_period's compiled entry for these arguments, resolved on the first call with this params and
+    physics and then reused: numba's dispatcher types every argument on each call, and the records hold
+    some ninety arrays and scalars (30 us a call, measured; the entry's own unboxing 7 us). The records
+    are fixed for the physics' and the params' lives; run_ticks builds the rest with the same types on
+    every call (float_array, the log, Python ints), so the first call's types hold for all."""
+    entry = params.period_entries.get(physics)
+    if entry is None:
+        entry = run_period.compile(tuple(run_period.typeof_pyval(a) for a in args))
+        params.period_entries[physics] = entry
+    return entry
+
+
 def run_ticks(physics: IpamPhysics, state: LoopState, params: LoopParams, prescribed: np.ndarray,
               damping: np.ndarray, stiffness: np.ndarray,
               external: Callable[[IpamPhysics, int], np.ndarray] | None = None) -> TickLog:
     """Run len(prescribed) ticks with gains (c, k) per joint; ``external(physics, tick)`` returns joint
     torques on the arm (the scripted therapist's hands), applied for that tick (one compiled call per
     tick then; without it, one for the whole run up to a stop's first tick)."""
+    prescribed = float_array(prescribed, 2)
     n = len(prescribed)
-    prescribed = np.ascontiguousarray(prescribed, dtype=float)
     log = TickLog(*[np.zeros(shape, dtype) for shape, dtype in _log_shapes(n)])
     log.q_prescribed[:] = prescribed
     st, tp = state.arrays(), params.compiled
-    fixed = (*physics.loop_data, prescribed, np.asarray(damping, float), np.asarray(stiffness, float), physics.arm,
+    fixed = (*physics.loop_data, prescribed, float_array(damping, 1), float_array(stiffness, 1), physics.arm,
              physics.robot_ik, tp, st, log)
+    run = period_entry(params, physics, (n, *fixed, 0))
     i = 0
     while i < n:
         if external is not None:
             physics.apply_arm_torques(external(physics, state.tick))
         chunk = 1 if external is not None else n - i
-        tick, event, joint, value = run_period(chunk, *fixed, i)
+        tick, event, joint, value = run(chunk, *fixed, i)
         if tick == -2:
             raise RuntimeError("the cuffs' constraint rows are not the first rows of mjData.efc_*")
         if event != NO_EVENT:
