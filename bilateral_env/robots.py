@@ -242,18 +242,26 @@ def damped_step(J, err, damping, max_step):
     """The damped least-squares step J^T (J J^T + damping I)^-1 err (pinocchio's IK example), its
     norm capped at ``max_step``; J J^T + damping I is symmetric positive definite (Cholesky)."""
     n, m = J.shape
-    A = np.empty((n, n))
+    dq = np.empty(m)
+    damped_step_into(J, err, damping, max_step, np.empty((n, n)), np.empty((n, n)), np.empty(n), dq)
+    return dq
+
+
+@njit(cache=True, inline='always')
+def damped_step_into(J, err, damping, max_step, A, L, y, dq):
+    """damped_step written into dq (m,), with A and L (n, n) and y (n,) as its work arrays: the iPAM
+    loop's tick runs it without allocating (ipam/arm_model.newton_ik_into). L's upper triangle is
+    never read; the sums run in damped_step's order (the same values)."""
+    n, m = J.shape
     matmul(J, J.T, A)
     for i in range(n):
         A[i, i] += damping
-    L = np.zeros((n, n))
     for i in range(n):
         for j in range(i + 1):
             s = A[i, j]
             for k in range(j):
                 s -= L[i, k] * L[j, k]
             L[i, j] = math.sqrt(s) if i == j else s / L[j, j]
-    y = np.empty(n)
     for i in range(n):
         s = err[i]
         for k in range(i):
@@ -264,12 +272,16 @@ def damped_step(J, err, damping, max_step):
         for k in range(i + 1, n):
             s -= L[k, i] * y[k]
         y[i] = s / L[i, i]
-    dq = np.zeros(m)
     for k in range(m):
+        dq[k] = 0.0
         for i in range(n):
             dq[k] += J[i, k] * y[i]
-    norm = math.sqrt(np.sum(dq * dq))
-    return dq * min(1.0, max_step / max(norm, 1e-12))
+    norm2 = 0.0
+    for k in range(m):   # np.sum(dq * dq)'s order
+        norm2 += dq[k] * dq[k]
+    scale = min(1.0, max_step / max(math.sqrt(norm2), 1e-12))
+    for k in range(m):
+        dq[k] *= scale
 
 
 @njit(cache=True)

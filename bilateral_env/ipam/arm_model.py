@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from ..robots import damped_step
+from ..robots import damped_step_into
 
 JOINTS = ("d1", "d2", "theta3", "theta4", "theta5", "theta6")
 N_JOINTS = len(JOINTS)
@@ -212,6 +212,25 @@ def jt_ik(target, q_seed, arm, gain, tol, max_iter):
     return q, residual, it
 
 
+class NewtonWork(NamedTuple):
+    """newton_ik_into's work arrays: the Jacobian (6, 6) and FK's positions, eq. 4's error (6,), and
+    damped_step_into's A, L (6, 6) and y (6,) and the step (6,)."""
+
+    J: np.ndarray
+    p: np.ndarray
+    err: np.ndarray
+    A: np.ndarray
+    L: np.ndarray
+    y: np.ndarray
+    dq: np.ndarray
+
+
+@njit(cache=True, inline='always')
+def newton_work(J):
+    """NewtonWork around the caller's Jacobian ``J``, the other arrays new."""
+    return NewtonWork(J, np.empty(6), np.empty(6), np.empty((6, 6)), np.empty((6, 6)), np.empty(6), np.empty(6))
+
+
 @njit(cache=True, inline='always')
 def newton_ik(target, q_seed, arm, tol, max_iter, J):
     """Eq. 4's fixed point P = FK(q) by Newton steps (J is square, 6 x 6): the q that ``jt_ik``
@@ -220,14 +239,24 @@ def newton_ik(target, q_seed, arm, tol, max_iter, J):
     tolerance. Returns (q, residual, iterations) as jt_ik, and leaves the Jacobian at q in ``J`` (for
     eq. 6); the damping only guards a singular J."""
     q = q_seed.copy()
-    p, err = np.empty(6), np.empty(6)
+    residual, it = newton_ik_into(target, q, arm, tol, max_iter, newton_work(J))
+    return q, residual, it
+
+
+@njit(cache=True, inline='always')
+def newton_ik_into(target, q, arm, tol, max_iter, work):
+    """newton_ik on ``q`` in place (the seed in, the estimate out) with ``work`` (NewtonWork; the
+    Jacobian at q is left in work.J): the iPAM loop's tick runs it without allocating. Returns
+    (residual, iterations)."""
     residual, it = np.inf, 0
     for it in range(max_iter + 1):
-        residual = _orthosis_error(q, arm, target, J, p, err)
+        residual = _orthosis_error(q, arm, target, work.J, work.p, work.err)
         if residual < tol or it == max_iter:
             break
-        q += damped_step(J, err, NEWTON_DAMPING, NEWTON_MAX_STEP)
-    return q, residual, it
+        damped_step_into(work.J, work.err, NEWTON_DAMPING, NEWTON_MAX_STEP, work.A, work.L, work.y, work.dq)
+        for j in range(6):
+            q[j] += work.dq[j]
+    return residual, it
 
 
 def stable_gain_bound(q: np.ndarray, arm: ArmParams) -> float:

@@ -149,13 +149,17 @@ def admittance_tick(x, force, damping, stiffness, h):
     x + h qF / c."""
     out = np.empty_like(x)
     for j in range(x.shape[0]):
-        k, c = stiffness[j], damping[j]
-        if k == 0.0:
-            out[j] = x[j] + h * force[j] / c
-        else:
-            decay = math.exp(-k * h / c)
-            out[j] = decay * x[j] + (1.0 - decay) * force[j] / k
+        out[j] = admittance_joint(x[j], force[j], damping[j], stiffness[j], h)
     return out
+
+
+@njit(cache=True, inline='always')
+def admittance_joint(x, force, c, k, h):
+    """admittance_tick for one joint, on scalars (the iPAM loop's tick, without an array)."""
+    if k == 0.0:
+        return x + h * force / c
+    decay = math.exp(-k * h / c)
+    return decay * x + (1.0 - decay) * force / k
 
 
 def step_response(t: np.ndarray, force: float, damping: float, stiffness: float) -> np.ndarray:

@@ -31,8 +31,8 @@ from numba import njit
 
 from ..mujoco_c import call_model_data
 from ..robots import serial_chain_ik, ur_analytic_ik_rotated
-from .arm_model import arm_frames, newton_ik
-from .control import admittance_tick
+from .arm_model import NewtonWork, arm_frames, newton_ik_into, newton_work
+from .control import admittance_joint
 from .physics import IpamPhysics
 from .watchdog import (
     EVENT_MODES,
@@ -220,11 +220,17 @@ def bounded_demand(raw, q_demand, params):
     once (from low to high stiffness the demand would snap back to q_p at x k / c, hundreds of deg/s);
     the bound makes that a slew the watchdog's soft speed limit accepts."""
     out = np.empty_like(q_demand)
-    for j in range(out.shape[0]):   # per joint, not as array expressions: no temporaries in the tick
-        q = np.minimum(np.maximum(raw[j], params.demand_lo[j]), params.demand_hi[j])
-        step = params.demand_speed[j] * params.h
-        out[j] = q_demand[j] + np.minimum(np.maximum(q - q_demand[j], -step), step)
+    for j in range(out.shape[0]):
+        out[j] = _bounded_joint(raw[j], q_demand[j], params, j)
     return out
+
+
+@njit(cache=True, inline='always')
+def _bounded_joint(raw, q_demand, params, j):
+    """bounded_demand of joint j, on scalars (the tick's, without an array)."""
+    q = np.minimum(np.maximum(raw, params.demand_lo[j]), params.demand_hi[j])
+    step = params.demand_speed[j] * params.h
+    return q_demand + np.minimum(np.maximum(q - q_demand, -step), step)
 
 
 @njit(cache=True, inline='always')
@@ -237,14 +243,6 @@ def _orthosis_forces(efc_type, efc_id, efc_force, cuffs, out):
             if efc_type[row] == EQUALITY and efc_id[row] == cuffs[r] and n < 3:
                 out[3 * r + n] = -efc_force[row]
                 n += 1
-
-
-@njit(cache=True, inline='always')
-def _differ(a, b):
-    for i in range(a.shape[0]):   # noqa: SIM110 (numba compiles no generator expression)
-        if a[i] != b[i]:
-            return True
-    return False
 
 
 @njit(cache=True, inline='always')
@@ -280,15 +278,18 @@ def _move_robot_targets(q_arm, cmd, arm, rik):
 
 
 @njit(cache=True, inline='always')
-def _next_demand(st, q_p, c, k, q_force, params):
-    """The demand of this tick by mode: eq. 5 bounded (run), the soft stop's ramp, the patient stop's
-    minimum-jerk path to rest, or held (hard). Returns (q_new, bounded)."""
+def _next_demand(st, q_p, c, k, q_force, params, q_run):
+    """The demand of this tick by mode: eq. 5 bounded (run; written into q_run), the soft stop's ramp,
+    the patient stop's minimum-jerk path to rest, or held (hard). Returns (q_new, bounded)."""
     mode, h = st.flags[MODE], params.h
-    if mode == RUN:
-        st.x[:] = admittance_tick(st.x, q_force, c, k, h)
-        raw = q_p + st.x
-        q_new = bounded_demand(raw, st.q_demand, params)
-        return q_new, _differ(q_new, raw)
+    if mode == RUN:   # admittance_tick, then bounded_demand, per joint: no temporaries in the tick
+        bounded = False
+        for j in range(q_run.shape[0]):
+            st.x[j] = admittance_joint(st.x[j], q_force[j], c[j], k[j], h)
+            raw = q_p[j] + st.x[j]
+            q_run[j] = _bounded_joint(raw, st.q_demand[j], params, j)
+            bounded |= q_run[j] != raw
+        return q_run, bounded
     if mode == SOFT:
         v = soft_stop_velocity(st.v_demand, params.soft_decel, h)
         st.flags[DONE] = not np.any(v)
@@ -302,21 +303,23 @@ def _next_demand(st, q_p, c, k, q_force, params):
 
 @njit(cache=True, inline='always')
 def control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, idx, q_p, c, k, arm, rik, params,
-                 st, log):
+                 st, log, work):
     """One 500 Hz tick of the controller up to the robots' joint targets (written to ``ctrl``); fills
-    row i of ``log`` but q_true (run_period's, after the tick's mj_step). Returns the watchdog's
-    (event, joint, value), NO_EVENT when none began this tick."""
-    force, p_robot = log.force[i], np.empty(6)
+    row i of ``log`` but q_true (run_period's, after the tick's mj_step), with ``work``'s arrays
+    (TickWork) as its temporaries. Returns the watchdog's (event, joint, value), NO_EVENT when none
+    began this tick."""
+    force, p_robot = log.force[i], work.p_robot
     _orthosis_forces(efc_type, efc_id, efc_force, idx.cuffs, force)
     for r in range(2):
         p_robot[3 * r:3 * r + 3] = site_xpos[idx.orthosis_sites[r]]
     # eq. 4 warm-started from the last estimate moved by the last tick's demand change (the robots
     # moved the arm by about that much): the iteration then only corrects what the arm did itself.
-    J, seed, q_force = np.empty((6, 6)), log.q_est[i], log.joint_force[i]   # the log's rows as buffers
+    q_est, q_force = log.q_est[i], log.joint_force[i]   # the log's rows as buffers: q_est is the seed
     for j in range(6):
-        seed[j] = st.q_est[j] + st.v_demand[j] * params.h
-    q_est, residual, _ = newton_ik(p_robot, seed, arm, params.ik_tol, params.ik_iters, J)
+        q_est[j] = st.q_est[j] + st.v_demand[j] * params.h
+    residual, _ = newton_ik_into(p_robot, q_est, arm, params.ik_tol, params.ik_iters, work.newton)
     st.q_est[:] = q_est
+    J = work.newton.J   # at q_est
     for j in range(6):   # eq. 6: qF = J^T(q) 0F (arm_model.joint_forces, with eq. 4's last J)
         s = 0.0
         for r in range(6):
@@ -337,7 +340,7 @@ def control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, id
                 st.robot_cmd[:] = qpos[idx.robot_qpos]
                 st.flags[DONE] = 1
     mode = st.flags[MODE]
-    q_new, bounded = _next_demand(st, q_p, c, k, q_force, params)
+    q_new, bounded = _next_demand(st, q_p, c, k, q_force, params, work.q_run)
     if mode != RUN:
         st.flags[STOP_TICKS] += 1
     if mode == HARD:
@@ -348,7 +351,7 @@ def control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, id
         _move_robot_targets(q_new, st.robot_cmd, arm, rik)
     st.q_demand[:] = q_new
     ctrl[idx.actuators] = st.robot_cmd
-    log.q_est[i], log.q_demand[i] = q_est, q_new
+    log.q_demand[i] = q_new
     log.ik_residual[i], log.robot_cmd[i], log.bounded[i], log.mode[i] = residual, st.robot_cmd, bounded, mode
     return event, joint, value
 
@@ -366,21 +369,32 @@ def _constraint_rows(raw, n):
 CUFF_ROWS = 6   # two connect constraints, three rows each
 
 
+class TickWork(NamedTuple):
+    """control_tick's temporaries, made once per run_period call (an allocation each per tick was a
+    fifth of the compiled tick's cost)."""
+
+    newton: NewtonWork   # eq. 4's Newton iteration (newton_ik_into); its J is eq. 6's
+    p_robot: np.ndarray  # (6,) the robots' orthosis centres
+    q_run: np.ndarray    # (6,) the run mode's demand (_next_demand)
+
+
 @njit(cache=True)
 def run_period(n, step_address, model_address, data_address, raw, qpos, qvel, ctrl, site_xpos, idx, prescribed, c, k,
                arm, rik, params, st, log, first):
     """Ticks first .. first + n - 1 of ``log``, each control_tick, mj_step, then q_true. Returns (tick, event,
     joint, value) of the stop that began (tick -1: none), or tick -2 where the cuffs' constraint rows
     were not where expected."""
+    work = TickWork(newton_work(np.empty((6, 6))), np.empty(6), np.empty(6))
     for i in range(first, first + n):
         efc_type, efc_id, efc_force = _constraint_rows(raw, CUFF_ROWS)
         for r in range(2):
             if efc_type[3 * r] != EQUALITY or efc_id[3 * r] != idx.cuffs[r] or efc_id[3 * r + 2] != idx.cuffs[r]:
                 return -2, NO_EVENT, -1, 0.0
         event, joint, value = control_tick(i, efc_type, efc_id, efc_force, qpos, qvel, ctrl, site_xpos, idx,
-                                           prescribed[i], c, k, arm, rik, params, st, log)
+                                           prescribed[i], c, k, arm, rik, params, st, log, work)
         call_model_data(step_address, model_address, data_address)
-        log.q_true[i] = qpos[idx.arm_qpos]   # the state the next tick reads
+        for j in range(6):   # the state the next tick reads (qpos[idx.arm_qpos], without an array)
+            log.q_true[i, j] = qpos[idx.arm_qpos[j]]
         if event != NO_EVENT:
             return i, event, joint, value
     return -1, NO_EVENT, -1, 0.0
