@@ -275,3 +275,9 @@ def clinical_degrees(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(shoulder flexion, elbow flexion) in degrees: the axes of 004 Fig. 6's cyclograms."""
     q = np.asarray(q, float)
     return np.rad2deg(q[..., SHOULDER_FLEXION]), np.rad2deg(elbow_flexion(q))
+
+
+def posture_degrees(q: np.ndarray) -> tuple[float, float]:
+    """clinical_degrees of one posture (6,), as floats: on scalars, as the env's info takes it every step
+    (math.degrees multiplies by 180 / pi as NumPy's rad2deg does: the same values)."""
+    return math.degrees(q[SHOULDER_FLEXION]), math.degrees(q[ELBOW] + ELBOW_OFFSET)

@@ -95,8 +95,7 @@ class AssistanceConfig:
     def action_gains(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`gains` of u (2, 6), rows damping and stiffness (the action reshaped): geometric in u,
         c = c_high lo (hi / lo)^((u + 1) / 2), both gains in one pass of array operations."""
-        high, lo, ratio = self._scales
-        g = high * (lo * ratio ** ((u + 1.0) / 2.0))
+        g = geometric_gains(np.asarray(u, float), *self._scales)
         return g[0], g[1]
 
     def actions(self, damping: np.ndarray, stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -140,6 +139,17 @@ def _geometric_inverse(ratio, range_: np.ndarray, name: str) -> np.ndarray:
         raise ValueError(f"{name} ratio {ratio[j]:.4g} of joint {j} is outside the action's range "
                          f"[{lo[j]:g}, {hi[j]:g}]")
     return 2.0 * np.log(ratio / lo) / np.log(hi / lo) - 1.0
+
+
+@njit(cache=True)
+def geometric_gains(u, high, lo, ratio):
+    """high lo ratio^((u + 1) / 2) elementwise, each product in NumPy's order (the same values): one
+    compiled call where the array expression was five NumPy calls, each a few us in an env step."""
+    g = np.empty(u.shape)
+    for i in range(u.shape[0]):
+        for j in range(u.shape[1]):
+            g[i, j] = high[i, j] * (lo[i, j] * ratio[i, j] ** ((u[i, j] + 1.0) / 2.0))
+    return g
 
 
 @njit(cache=True, inline='always')

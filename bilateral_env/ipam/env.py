@@ -15,7 +15,7 @@ from gymnasium.error import ResetNeeded
 from numba import njit
 
 from ..rendering import OffscreenRenderer
-from .arm_model import N_JOINTS, PRISMATIC, clinical_degrees
+from .arm_model import N_JOINTS, PRISMATIC, posture_degrees
 from .loop import LoopState, TickLog, concat_logs, loop_params, run_ticks
 from .movement import Movement
 from .physics import IpamConfig, IpamPhysics, default_config, subject_arm
@@ -39,6 +39,8 @@ def obs_slice(name: str) -> slice:
 
 
 LAST_ROWS = ("q_true", "q_est", "q_demand", "q_prescribed", "joint_force", "force")   # of a TickLog
+Q_EST, Q_PRESCRIBED, JOINT_FORCE = (LAST_ROWS.index(name) for name in ("q_est", "q_prescribed", "joint_force"))
+TRACK_ERR, OBS_FORCE, DEVIATION, U_DAMPING, U_STIFFNESS = (OBS_SLICES[name].start for name in OBS_FIELDS)
 
 
 @njit(cache=True)
@@ -65,12 +67,37 @@ def period_measures(q_true, q_est, q_demand, q_prescribed, joint_force, force, i
     return math.sqrt(total / q_true.shape[0]), residual, n_bounded, last
 
 
+@njit(cache=True)
+def _within(a, limit):
+    """Every |a_i| <= limit (NaN compares False): one compiled pass for the valid case."""
+    for v in a:   # noqa: SIM110 (numba compiles no generator expression)
+        if not abs(v) <= limit:
+            return False
+    return True
+
+
+@njit(cache=True)
+def observation_of(last, x, u_damping, u_stiffness, phase_sin, phase_cos, progress):
+    """The observation (OBS_FIELDS per joint, then sin, cos of the phase and t / T) from the last tick's
+    LAST_ROWS (6, 6, period_measures'), eq. 5's x and the gains' u: one compiled call where the slice
+    writes and the NumPy expression were seven calls, each a few us after MuJoCo's period."""
+    obs = np.empty(OBS_SIZE, np.float32)
+    for j in range(N_JOINTS):
+        obs[TRACK_ERR + j] = last[Q_PRESCRIBED, j] - last[Q_EST, j]
+        obs[OBS_FORCE + j] = last[JOINT_FORCE, j]
+        obs[DEVIATION + j] = x[j]
+        obs[U_DAMPING + j], obs[U_STIFFNESS + j] = u_damping[j], u_stiffness[j]
+    obs[-3], obs[-2], obs[-1] = phase_sin, phase_cos, progress
+    return obs
+
+
 def validated_action(action) -> np.ndarray:
-    """float64 (12,) in [-1, 1]; NaN, inf, out-of-range or a wrong shape raise ValueError. No clipping."""
-    a = np.asarray(action, dtype=np.float64)
+    """A float64 copy (12,) in [-1, 1]; NaN, inf, out-of-range or a wrong shape raise ValueError. No
+    clipping."""
+    a = np.array(action, dtype=np.float64)   # a copy: the env keeps it as u_damping, u_stiffness
     if a.shape != (ACTION_SIZE,):
         raise ValueError(f"action must have shape ({ACTION_SIZE},), got {a.shape}")
-    if (np.abs(a) <= 1.0 + 1e-6).all():   # one test for the valid case (NaN compares False)
+    if _within(a, 1.0 + 1e-6):
         return a
     if not np.all(np.isfinite(a)):
         raise ValueError(f"action has NaN or inf at indices {np.flatnonzero(~np.isfinite(a)).tolist()}")
@@ -183,7 +210,7 @@ class IpamEnv(gym.Env):
     # ------------------------------------------------------------------------------ step
     def step(self, action):
         self._check_episode_running()
-        u = validated_action(action).reshape(2, N_JOINTS).copy()
+        u = validated_action(action).reshape(2, N_JOINTS)
         self.u_damping, self.u_stiffness = u
         self.gains = c, k = self.cfg.assistance.action_gains(u)
         n = self.ticks_per_step
@@ -234,33 +261,28 @@ class IpamEnv(gym.Env):
     def _measure_period(self) -> float:
         """period_measures of the last log, kept for the observation and info; returns the tracking cost."""
         log = self.last_log
-        cost, residual, bounded_ticks, last = period_measures(*(getattr(log, name) for name in LAST_ROWS),
-                                                              log.ik_residual, log.bounded)
+        cost, residual, bounded_ticks, last = period_measures(log.q_true, log.q_est, log.q_demand, log.q_prescribed,
+                                                              log.joint_force, log.force, log.ik_residual, log.bounded)
         self._last_tick = dict(zip(LAST_ROWS, last))   # rows of one private copy
+        self._last_rows = last
         self._period = (residual, bounded_ticks)
         return cost
 
     def _observation(self) -> np.ndarray:
-        last, obs = self._last_tick, np.empty(OBS_SIZE, np.float32)
-        obs[obs_slice("track_err")] = last["q_prescribed"] - last["q_est"]
-        obs[obs_slice("joint_force")] = last["joint_force"]
-        obs[obs_slice("deviation")] = self.state.x
-        obs[obs_slice("u_damping")] = self.u_damping
-        obs[obs_slice("u_stiffness")] = self.u_stiffness
         phase = 2 * math.pi * self.step_count / self.n_nominal
-        obs[-3:] = (math.sin(phase), math.cos(phase), self.step_count / self.n_nominal)
-        return obs
+        return observation_of(self._last_rows, self.state.x, self.u_damping, self.u_stiffness, math.sin(phase),
+                              math.cos(phase), self.step_count / self.n_nominal)
 
     def _info(self, terms: dict[str, float] | None) -> dict[str, Any]:
         last, (ik_residual, bounded_ticks) = self._last_tick, self._period
-        c, k = (g.copy() for g in self.gains)
-        shoulder, elbow = clinical_degrees(last["q_true"])
+        c, k = self.gains[0].copy(), self.gains[1].copy()
+        shoulder, elbow = posture_degrees(last["q_true"])
         info = {"time": self.step_count * self.dt, "q_true": last["q_true"], "q_est": last["q_est"],
                 "q_demand": last["q_demand"], "q_prescribed": last["q_prescribed"],
                 "joint_force": last["joint_force"], "orthosis_force": last["force"],
                 "damping": c, "stiffness": k, "ik_residual": ik_residual,
                 "demand_bounded_ticks": bounded_ticks, "mode": MODES[self.state.mode],
-                "shoulder_flexion_deg": float(shoulder), "elbow_flexion_deg": float(elbow), "stop": self.stop}
+                "shoulder_flexion_deg": shoulder, "elbow_flexion_deg": elbow, "stop": self.stop}
         if terms is not None:
             info.update({f"reward_{name}": value for name, value in terms.items()})
         return info

@@ -433,7 +433,9 @@ def run_ticks(physics: IpamPhysics, state: LoopState, params: LoopParams, prescr
     tick then; without it, one for the whole run up to a stop's first tick)."""
     prescribed = float_array(prescribed, 2)
     n = len(prescribed)
-    log = TickLog(*[np.zeros(shape, dtype) for shape, dtype in _log_shapes(n)])
+    # np.empty: each tick writes every field of its row (control_tick, then q_true), and run_period runs
+    # all n ticks or raises
+    log = TickLog(*[np.empty(shape, dtype) for shape, dtype in _log_shapes(n)])
     log.q_prescribed[:] = prescribed
     st, tp = state.arrays(), params.compiled
     fixed = (*physics.loop_data, prescribed, float_array(damping, 1), float_array(stiffness, 1), physics.arm,
