@@ -95,8 +95,7 @@ class AssistanceConfig:
     def action_gains(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`gains` of u (2, 6), rows damping and stiffness (the action reshaped): geometric in u,
         c = c_high lo (hi / lo)^((u + 1) / 2), both gains in one pass of array operations."""
-        high, lo, ratio = self._scales
-        g = high * (lo * ratio ** ((u + 1.0) / 2.0))
+        g = geometric_gains(np.asarray(u, float), *self._scales)
         return g[0], g[1]
 
     def actions(self, damping: np.ndarray, stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -142,6 +141,17 @@ def _geometric_inverse(ratio, range_: np.ndarray, name: str) -> np.ndarray:
     return 2.0 * np.log(ratio / lo) / np.log(hi / lo) - 1.0
 
 
+@njit(cache=True)
+def geometric_gains(u, high, lo, ratio):
+    """high lo ratio^((u + 1) / 2) elementwise, each product in NumPy's order (the same values): one
+    compiled call where the array expression was five NumPy calls, each a few us in an env step."""
+    g = np.empty(u.shape)
+    for i in range(u.shape[0]):
+        for j in range(u.shape[1]):
+            g[i, j] = high[i, j] * (lo[i, j] * ratio[i, j] ** ((u[i, j] + 1.0) / 2.0))
+    return g
+
+
 @njit(cache=True, inline='always')
 def admittance_tick(x, force, damping, stiffness, h):
     """One exact ZOH step of c x' + k x = qF per joint (004 eq. 5's lag): the new deviation x of the
@@ -149,13 +159,17 @@ def admittance_tick(x, force, damping, stiffness, h):
     x + h qF / c."""
     out = np.empty_like(x)
     for j in range(x.shape[0]):
-        k, c = stiffness[j], damping[j]
-        if k == 0.0:
-            out[j] = x[j] + h * force[j] / c
-        else:
-            decay = math.exp(-k * h / c)
-            out[j] = decay * x[j] + (1.0 - decay) * force[j] / k
+        out[j] = admittance_joint(x[j], force[j], damping[j], stiffness[j], h)
     return out
+
+
+@njit(cache=True, inline='always')
+def admittance_joint(x, force, c, k, h):
+    """admittance_tick for one joint, on scalars (the iPAM loop's tick, without an array)."""
+    if k == 0.0:
+        return x + h * force / c
+    decay = math.exp(-k * h / c)
+    return decay * x + (1.0 - decay) * force / k
 
 
 def step_response(t: np.ndarray, force: float, damping: float, stiffness: float) -> np.ndarray:
