@@ -352,7 +352,7 @@ def validate(settings: ProbeSettings) -> None:
 def run_probe(settings: ProbeSettings, out_dir: Path, log: Any = None) -> dict[str, Any]:
     """Collect the episodes and score every observation version x window x model x arm (module docstring)."""
     validate(settings)
-    results, regression, stages = {}, {}, {}
+    results, regression, stages, single = {}, {}, {}, []
     for version in settings.observations:
         train, test = (collect(split_episodes(settings.family, split, settings.driver, version, settings.max_steps,
                                               settings.patient), out_dir, log)
@@ -365,6 +365,9 @@ def run_probe(settings: ProbeSettings, out_dir: Path, log: Any = None) -> dict[s
             for model in settings.models:
                 for arm, role in enumerate(layout.ROLES):
                     key = f"{version}/{frames}/{model}/{role}"
+                    if len(set(data_train[1][:, arm].tolist())) < 2:   # e.g. passive's master: always at rest
+                        single.append(key)
+                        continue
                     results[key] = fit_and_score(model, data_train, data_test, arm)
                     if targets_train is not None:
                         regression[key] = feature_scores(model, (data_train[0], targets_train),
@@ -379,6 +382,8 @@ def run_probe(settings: ProbeSettings, out_dir: Path, log: Any = None) -> dict[s
         summary["regression"] = regression
     if stages:
         summary["stage"] = stages
+    if single:
+        summary["single_state"] = single
     return summary
 
 
@@ -403,6 +408,9 @@ def report_markdown(summary: dict[str, Any]) -> str:
                             for state, v in r["states"].items())
         lines.append(f"| {version} | {frames} | {model} | {role} | {r['balanced_accuracy']:.3f} "
                      f"({r['chance']:.2f}) | {recalls} |")
+    if summary.get("single_state"):
+        lines += ["", "One state only in the training episodes (nothing to tell apart, no classifier): "
+                  + ", ".join(f"`{key}`" for key in summary["single_state"]) + "."]
     lines += _gain_table(summary) + _regression_table(summary) + _stage_table(summary)
     return "\n".join(lines) + "\n"
 

@@ -183,3 +183,15 @@ def test_the_v2_probe_labels_with_the_v2_oracles_states_and_features(tmp_path):
     with pytest.raises(probe.UserError, match="unknown patient 'v9'"):
         probe.validate(probe.ProbeSettings("active", (1,), ("v1",), "nominal", settings.train, settings.test,
                                            patient="v9"))
+
+
+def test_an_arm_with_one_state_is_listed_not_fitted(tmp_path):
+    # Passive's master (the unaffected arm, never moved by its hand) is at rest throughout: no classifier
+    # can be fitted on one class, so the probe names it instead of failing.
+    settings = probe.ProbeSettings("passive", (1,), ("v1",), "nominal", probe.Split(("S1",), (5,), (100,)),
+                                   probe.Split(("S8",), (5,), (0,)), max_steps=40, models=("linear",),
+                                   patient="v2")
+    summary = probe.run_probe(settings, tmp_path)
+    assert "v1/1/linear/master" in summary["single_state"] and "v1/1/linear/master" not in summary["results"]
+    assert set(summary["single_state"]) | set(summary["results"]) == {"v1/1/linear/master", "v1/1/linear/slave"}
+    assert "One state only" in probe.report_markdown(summary)
