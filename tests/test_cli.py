@@ -113,9 +113,16 @@ def ours(stderr: str) -> list[str]:
             and not (line.strip() == "logger.deprecation(" and i and "DeprecationWarning: " in lines[i - 1])]
 
 
+def finished_episodes(out: Path) -> list[Path]:
+    """The episodes' done-marks; not the hidden temporaries of their atomic writes (``.<stem>.<pid>.<random>
+    .tmp.json``, engine/atomic.py), which pathlib's glob matches too: an interrupt sent on seeing one
+    came before any episode was done ("0 of 8 kept", seen twice under load)."""
+    return sorted(p for p in (out / "episodes").glob("*.json") if not p.name.startswith("."))
+
+
 def wait_for_first_episode(process: subprocess.Popen, out: Path, timeout_s: float = 120.0) -> None:
     deadline = time.monotonic() + timeout_s
-    while not any((out / "episodes").glob("*.json")):
+    while not finished_episodes(out):
         assert process.poll() is None, "the evaluation ended before its first episode"
         assert time.monotonic() < deadline, "no episode within the time limit"
         time.sleep(0.05)
@@ -124,7 +131,7 @@ def wait_for_first_episode(process: subprocess.Popen, out: Path, timeout_s: floa
 def test_ctrl_c_stops_at_once_with_one_line_no_worker_left_and_a_rerun_resumes(tmp_path, monkeypatch):
     psutil = pytest.importorskip("psutil")
     out, err_path = tmp_path / "out", tmp_path / "stderr.txt"
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONFAULTHANDLER": "1"}   # SIGABRT dumps its threads
     with err_path.open("w") as err:  # a file, not a pipe: the exit is timed, not the pipe's last holder
         process = subprocess.Popen([sys.executable, "-m", "benchmarks.cli", *INTERRUPT_ARGS, "--out", str(out)],
                                    cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=err,
@@ -134,7 +141,12 @@ def test_ctrl_c_stops_at_once_with_one_line_no_worker_left_and_a_rerun_resumes(t
         workers = psutil.Process(process.pid).children(recursive=True)
         os.killpg(process.pid, signal.SIGINT)  # as Ctrl-C: to the whole group, workers included
         start = time.monotonic()
-        code = process.wait(timeout=10)
+        try:
+            code = process.wait(timeout=10)
+        except subprocess.TimeoutExpired:   # once under a loaded full suite: say where it waits
+            os.kill(process.pid, signal.SIGABRT)
+            process.wait(timeout=10)
+            pytest.fail("no exit within 10 s of the interrupt; its threads:\n" + err_path.read_text()[-6000:])
         exit_s = time.monotonic() - start
     finally:
         if process.poll() is None:
@@ -148,7 +160,7 @@ def test_ctrl_c_stops_at_once_with_one_line_no_worker_left_and_a_rerun_resumes(t
     told = re.fullmatch(rf"bilateral-bench evaluate: interrupted: (\d) of 8 episodes kept in {re.escape(str(out))}; "
                         "rerun the same command to resume", line)
     assert told, stderr
-    kept = sorted((out / "episodes").glob("*.json"))
+    kept = finished_episodes(out)
     assert 1 <= int(told.group(1)) <= len(kept) < 8
     assert list(out.rglob("*.tmp*")) == []
     # The rerun keeps every finished episode (its files are whole) and runs only the others (cut short).
