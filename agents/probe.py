@@ -359,19 +359,22 @@ def run_probe(settings: ProbeSettings, out_dir: Path, log: Any = None) -> dict[s
                        for split in (settings.train, settings.test))
         targets_train, targets_test = feature_targets(train), feature_targets(test)
         stage_train, stage_test = stage_targets(train), stage_targets(test)
+        if settings.patient != "v1" and (stage_train is None or stage_test is None) and log is not None:
+            print(f"{version}: no stage probe: episodes in {out_dir / 'episodes'} were collected before the "
+                  "stage was recorded; remove them to collect again", file=log)
         for frames in settings.windows:
             data_train = design_matrix(train, version, settings.keep_gains, frames)
             data_test = design_matrix(test, version, settings.keep_gains, frames)
             for model in settings.models:
                 for arm, role in enumerate(layout.ROLES):
                     key = f"{version}/{frames}/{model}/{role}"
+                    if targets_train is not None:
+                        regression[key] = feature_scores(model, (data_train[0], targets_train),
+                                                         (data_test[0], targets_test), arm)
                     if len(set(data_train[1][:, arm].tolist())) < 2:   # e.g. passive's master: always at rest
                         single.append(key)
                         continue
                     results[key] = fit_and_score(model, data_train, data_test, arm)
-                    if targets_train is not None:
-                        regression[key] = feature_scores(model, (data_train[0], targets_train),
-                                                         (data_test[0], targets_test), arm)
                 if stage_train is not None and len(set(stage_train)) > 1:
                     stages[f"{version}/{frames}/{model}"] = fit_and_score(model, (data_train[0], stage_train),
                                                                           (data_test[0], stage_test))

@@ -70,7 +70,10 @@ def decode_best_fixed(family: str, x: Sequence[float]) -> dict:
 
 def decode_oracle(family: str, x: Sequence[float]) -> dict:
     """references_v2.yaml's oracle mapping: per arm, phases x GROUPS x gains; the slave also a slope per
-    feature and gain (the unaffected arm has no spastic state)."""
+    feature and gain (the unaffected arm has no spastic state) and, in FAMILY_STAGES' families, an offset
+    per stage, group and gain."""
+    if len(x) != dimension(family, "oracle"):
+        raise ValueError(f"the {family} oracle's vector has {dimension(family, 'oracle')} entries, got {len(x)}")
     gains, it = FAMILY_GAINS[family], iter(np.asarray(x, float).tolist())
     out = {}
     for role in ROLES:

@@ -119,7 +119,8 @@ class BilateralRehabEnv(gym.Env):
     an oracle's to read, no policy's. The spastic patient adds per arm (spasticity.SpasticState)
     ``reflex`` and ``end_range`` (N m), ``clonus`` (bool), ``drive`` (what slacking left of the
     voluntary drive and weight support), ``tone`` and the shoulder's ``stretch`` (rad from the start,
-    about the exercise's stretch axis).
+    about the exercise's stretch axis), and the affected arm's Brunnstrom ``stage`` (an int; the v2
+    oracle's stage offsets read it).
 
     ## Starting state
     Deterministic: the handles at the reference's start, the arms settled there at rest, the F/T

@@ -185,6 +185,9 @@ class ArmSchedule:
             if name - set(known):
                 raise ConfigError(f"references_v2.yaml: unknown oracle {where} {sorted(name - set(known))}; "
                                   f"valid: {list(known)}")
+        if self.stages and set(self.stages) != set(ORACLE_STAGES):   # else a missing one fails mid-episode
+            raise ConfigError(f"references_v2.yaml: the oracle's stages give {sorted(self.stages)}; an offset "
+                              f"for every stage {list(ORACLE_STAGES)}, or none")
 
 
 @dataclass(frozen=True)

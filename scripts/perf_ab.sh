@@ -1,7 +1,9 @@
 #!/bin/bash
 # bilateral-bench perf of this checkout beside another one (issue 23: beside e1f6676), alternating,
 # two rounds; then the iPAM env's steps/s against the other tree's iPAM id, three rounds. Each side
-# runs its own tree's code, from its root, with this checkout's virtual environment.
+# runs its own tree's code, from its root, with this checkout's virtual environment. The README's figures
+# were measured with every other job paused (kill -STOP -PGID, then kill -CONT -PGID after): on a shared
+# 2-core machine the ratios move with the load.
 #
 #     scripts/perf_ab.sh /path/to/e1f6676-checkout IpamHandToMouth-v0
 set -euo pipefail

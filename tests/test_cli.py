@@ -4,6 +4,7 @@ worker left and nothing half-written, and a rerun resumes."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -134,7 +135,7 @@ def test_ctrl_c_stops_at_once_with_one_line_no_worker_left_and_a_rerun_resumes(t
     env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONFAULTHANDLER": "1"}   # SIGABRT dumps its threads
     with err_path.open("w") as err:  # a file, not a pipe: the exit is timed, not the pipe's last holder
         process = subprocess.Popen([sys.executable, "-m", "benchmarks.cli", *INTERRUPT_ARGS, "--out", str(out)],
-                                   cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=err,
+                                   cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=err,  # a core file: there
                                    start_new_session=True)  # its own process group, as a terminal's job
     try:
         wait_for_first_episode(process, out)
@@ -146,6 +147,8 @@ def test_ctrl_c_stops_at_once_with_one_line_no_worker_left_and_a_rerun_resumes(t
         except subprocess.TimeoutExpired:   # once under a loaded full suite: say where it waits
             os.kill(process.pid, signal.SIGABRT)
             process.wait(timeout=10)
+            with contextlib.suppress(ProcessLookupError):   # its workers, which the abort leaves behind
+                os.killpg(process.pid, signal.SIGKILL)
             pytest.fail("no exit within 10 s of the interrupt; its threads:\n" + err_path.read_text()[-6000:])
         exit_s = time.monotonic() - start
     finally:

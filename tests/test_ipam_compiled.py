@@ -60,6 +60,33 @@ def test_one_compiled_call_per_tick_or_per_period_give_the_same_log():
         np.testing.assert_array_equal(a, b)
 
 
+def test_the_compiled_period_takes_any_float_layout_and_refuses_a_wrong_size():
+    """The period's compiled entry is called without numba's type checks (loop.period_entry), so
+    run_ticks hands it float64 C arrays whatever it is given: float32, strided, read-only or integer
+    gains give the log of their plain float64 copy; a gain of the wrong size, which the entry would read
+    out of bounds, is refused."""
+    def log_with(gains):
+        u = _moving_env()
+        c, k = u.cfg.assistance.gains(np.zeros(6), np.zeros(6))
+        t = (u.state.tick + np.arange(1, 21)) * u.physics.dt
+        return loop.run_ticks(u.physics, u.state, u.params, u.movement.at(t), gains(c), gains(k))
+
+    def read_only(a):
+        a = np.array(a)
+        a.flags.writeable = False
+        return a
+
+    odd = (lambda a: a.astype(np.float32), lambda a: np.repeat(a, 2)[::2], read_only,
+           lambda a: np.round(a).astype(np.int64))
+    for layout in odd:
+        plain = log_with(lambda a, layout=layout: np.array(layout(a), dtype=np.float64))
+        for a, b in zip(log_with(layout), plain):
+            np.testing.assert_array_equal(a, b)
+    for wrong in (lambda a: 5.0, lambda a: a[:5], lambda a: a.reshape(2, 3)):
+        with pytest.raises(ValueError, match="expected an array of shape"):
+            log_with(wrong)
+
+
 @pytest.mark.parametrize("env_id", sorted(bilateral_env.IPAM_IDS))
 def test_robot_targets_put_the_orthoses_at_the_demand(env_id):
     """Every tick's UR5 targets are the closed-form IK of FK(q_demand) (004 eq. 2): within 1e-9 m of the

@@ -7,10 +7,12 @@ import pytest
 
 from benchmarks import spastic_search as ss
 from benchmarks.benchmark import FULL_V2, QUICK_V2, benchmark_seeds, family_episodes
+from bilateral_env.config import ConfigError, from_mapping
 from bilateral_env.layout import gains_from_action
 from controllers.references import (
     FEATURE_TORQUE_NM,
     FEATURES,
+    ArmSchedule,
     SpasticReferencesConfig,
     make_spastic_reference,
     state_features,
@@ -80,6 +82,12 @@ def test_the_self_oracle_moves_the_slave_by_its_stage_offset_per_axis_group():
     oracle.observe({k: v for k, v in info(phase=(1, 1)).items() if k != "stage"})
     with pytest.raises(KeyError, match="stage"):
         oracle.predict(np.zeros(45))
+    with pytest.raises(ValueError, match="18 entries, got 17"):
+        ss.policy_of(family, "oracle", x[:-1])
+    decoded = ss.decode_oracle(family, x)["slave"]
+    del decoded["stages"]["6"]
+    with pytest.raises(ConfigError, match="an offset for every stage"):
+        from_mapping(ArmSchedule, decoded, "oracle")
 
 
 def test_the_v2_envs_tell_the_oracle_the_affected_arms_stage():

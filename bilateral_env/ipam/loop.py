@@ -2,7 +2,7 @@
 
 Each tick: the orthosis forces 0F and the robots' orthosis positions are read; eq. 4 estimates the arm
 coordinates q from those positions, as iPAM does (its fixed point, by Newton steps warm-started from
-the last estimate: arm_model.newton_ik); eq. 6 maps 0F to the joint forces qF = J^T(q) 0F; eq. 5 moves
+the last estimate: arm_model.newton_ik_into); eq. 6 maps 0F to the joint forces qF = J^T(q) 0F; eq. 5 moves
 the demand q_d = q_p + x; the demand is bounded to safe limits and speeds (004 III.C.2; every tick
 that bounds it is logged); FK (eq. 2) gives the orthosis targets, each UR5's IK its joint targets,
 and MuJoCo steps once. The watchdog checks every tick (watchdog.py); a stop changes how the demand
@@ -31,7 +31,7 @@ from numba import njit
 
 from ..mujoco_c import call_model_data
 from ..robots import serial_chain_ik, ur_analytic_ik_rotated
-from .arm_model import NewtonWork, arm_frames, newton_ik_into, newton_work
+from .arm_model import N_JOINTS, NewtonWork, arm_frames, newton_ik_into, newton_work
 from .control import admittance_joint
 from .physics import IpamPhysics
 from .watchdog import (
@@ -83,7 +83,7 @@ class LoopState:
         st = self._arrays
         if st is None or any(getattr(self, name) is not a for name, a in zip(STATE_ARRAYS, st)):
             for name in STATE_ARRAYS:
-                setattr(self, name, float_array(getattr(self, name), 1))
+                setattr(self, name, float_array(getattr(self, name), (None,)))
             st = self._arrays = StateArrays(*(getattr(self, name) for name in STATE_ARRAYS), np.empty(4, np.int64))
         st.flags[:] = (self.mode, self.stop_ticks, self.patient_request, self.done)   # MODE .. DONE
         return st
@@ -152,7 +152,8 @@ class LoopParams:
 
     @functools.cached_property
     def period_entries(self) -> weakref.WeakKeyDictionary:
-        """run_period's compiled entry per physics these parameters ran with (run_ticks' period_entry)."""
+        """run_period's compiled entry per physics these parameters ran with, beside the records it was
+        compiled for (run_ticks' period_entry)."""
         return weakref.WeakKeyDictionary()
 
     def __getstate__(self) -> dict:
@@ -400,15 +401,17 @@ def run_period(n, step_address, model_address, data_address, raw, qpos, qvel, ct
     return -1, NO_EVENT, -1, 0.0
 
 
-def float_array(a, ndim: int) -> np.ndarray:
-    """``a`` as run_period takes it: float64, C order, aligned and writable, ``ndim`` dimensions (a copy
-    only where ``a`` is not). Its compiled entry is resolved once per params and physics (period_entry),
-    so each call must pass the types of the first."""
+def float_array(a, shape: tuple[int | None, ...]) -> np.ndarray:
+    """``a`` as run_period takes it: float64, C order, aligned and writable, of ``shape`` (None: any
+    length on that axis; a copy only where ``a`` is not so). Its compiled entry is resolved once per
+    params and physics (period_entry), which checks no type or size again: a wrong one would be read
+    out of bounds, not refused, so it is refused here."""
     a = np.ascontiguousarray(a, dtype=float)
     if not (a.flags.writeable and a.flags.aligned):
         a = a.copy()
-    if a.ndim != ndim:
-        raise ValueError(f"expected an array of {ndim} dimensions, got shape {a.shape}")
+    if a.ndim != len(shape) or any(n is not None and n != m for n, m in zip(shape, a.shape)):
+        raise ValueError(f"expected an array of shape {tuple('n' if n is None else n for n in shape)}, "
+                         f"got {a.shape}")
     return a
 
 
@@ -418,11 +421,11 @@ def period_entry(params: LoopParams, physics: IpamPhysics, args: tuple) -> Calla
     some ninety arrays and scalars (30 us a call, measured; the entry's own unboxing 7 us). The records
     are fixed for the physics' and the params' lives; run_ticks builds the rest with the same types on
     every call (float_array, the log, Python ints), so the first call's types hold for all."""
-    entry = params.period_entries.get(physics)
-    if entry is None:
-        entry = run_period.compile(tuple(run_period.typeof_pyval(a) for a in args))
-        params.period_entries[physics] = entry
-    return entry
+    cached = params.period_entries.get(physics)
+    if cached is None or cached[1] is not physics.arm or cached[2] is not physics.robot_ik:   # records replaced
+        cached = (run_period.compile(tuple(run_period.typeof_pyval(a) for a in args)), physics.arm, physics.robot_ik)
+        params.period_entries[physics] = cached
+    return cached[0]
 
 
 def run_ticks(physics: IpamPhysics, state: LoopState, params: LoopParams, prescribed: np.ndarray,
@@ -431,14 +434,15 @@ def run_ticks(physics: IpamPhysics, state: LoopState, params: LoopParams, prescr
     """Run len(prescribed) ticks with gains (c, k) per joint; ``external(physics, tick)`` returns joint
     torques on the arm (the scripted therapist's hands), applied for that tick (one compiled call per
     tick then; without it, one for the whole run up to a stop's first tick)."""
-    prescribed = float_array(prescribed, 2)
+    prescribed = float_array(prescribed, (None, N_JOINTS))
     n = len(prescribed)
     # np.empty: each tick writes every field of its row (control_tick, then q_true), and run_period runs
     # all n ticks or raises
     log = TickLog(*[np.empty(shape, dtype) for shape, dtype in _log_shapes(n)])
     log.q_prescribed[:] = prescribed
     st, tp = state.arrays(), params.compiled
-    fixed = (*physics.loop_data, prescribed, float_array(damping, 1), float_array(stiffness, 1), physics.arm,
+    fixed = (*physics.loop_data, prescribed, float_array(damping, (N_JOINTS,)), float_array(stiffness, (N_JOINTS,)),
+             physics.arm,
              physics.robot_ik, tp, st, log)
     run = period_entry(params, physics, (n, *fixed, 0))
     i = 0
