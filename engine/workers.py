@@ -17,8 +17,8 @@ from __future__ import annotations
 import contextlib
 import signal
 import threading
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
@@ -82,7 +82,7 @@ class Workers:
             # this process, which stops them; one pressed during these few milliseconds is lost.
             with sigint_ignored():
                 futures = {self._pool.submit(function, *args): key for key, args in arguments.items()}
-            for future in as_completed(futures):
+            for future in completed(futures):
                 on_result(futures[future], future.result())
         except BaseException:
             with sigint_ignored():  # a second Ctrl-C must not cut the clean-up short and orphan a worker
@@ -103,6 +103,21 @@ class Workers:
             process.join()
             if self.scratch is not None:
                 remove_temporaries(self.scratch, process.pid)
+
+
+POLL_S = 0.2   # how long the main thread sleeps at most between looks at the pool (and at a Ctrl-C)
+
+
+def completed(futures: Iterable[Future]) -> Iterator[Future]:
+    """The futures as they finish, like as_completed, but waking every POLL_S. A Ctrl-C that the kernel
+    hands to another of this process's threads (the pool's manager or queue feeder, tqdm's monitor)
+    leaves an untimed wait asleep: Python runs the handler in the main thread only when that thread
+    wakes (seen once under load: no exit 10 s after the interrupt, the main thread in as_completed's
+    wait; tests/test_cli.py dumps the threads if it comes back)."""
+    pending = set(futures)
+    while pending:
+        done, pending = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
+        yield from done
 
 
 def run_jobs(function: Callable[..., Any], jobs: Sequence[tuple], workers: int, ray: str | None = None) -> list[Any]:

@@ -79,6 +79,35 @@ def test_workers_map_in_the_jobs_order_in_process_and_in_a_pool():
         assert pool.map(divmod, [(7, 2), (9, 4)]) == [(3, 1), (2, 1)]   # the same warm pool, a second batch
 
 
+ANOTHER_THREADS_CTRL_C = """
+import signal, sys, threading, time
+from engine.workers import Workers
+sent = []
+def send():   # SIGINT to this timer thread itself: the main thread is not woken by the kernel
+    sent.append(time.monotonic())
+    signal.pthread_kill(threading.get_ident(), signal.SIGINT)
+with Workers(2) as pool:
+    threading.Timer(3.0, send).start()
+    try:
+        pool.map(time.sleep, [(30.0,), (30.0,)])
+    except KeyboardInterrupt:
+        print(f"stopped {time.monotonic() - sent[0]:.2f} s after the signal")
+        sys.exit(130)
+"""
+
+
+def test_a_ctrl_c_that_lands_on_another_thread_still_stops_the_pool_at_once():
+    """The kernel may hand a process's SIGINT to any of its threads; Python runs the handler in the main
+    thread only when that one wakes, so an untimed wait for the jobs slept through it (once under load,
+    tests/test_cli.py). A timer thread sends SIGINT to itself while two jobs sleep 30 s: the pool stops
+    within a few POLL_S, not at the jobs' end."""
+    done = subprocess.run([sys.executable, "-c", ANOTHER_THREADS_CTRL_C], capture_output=True, text=True,
+                          timeout=25, env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])})
+    assert done.returncode == 130, done.stderr
+    seconds = float(done.stdout.split()[1])
+    assert seconds < 3.0   # POLL_S is 0.2; the jobs would have taken 30 s
+
+
 def test_a_store_under_the_old_keys_is_read_not_rerun(tmp_path):
     """A store written when every config file entered every key: its episodes keep their keys while no
     config file changed (what those keys hashed), so an old results folder regenerates without a rerun."""
