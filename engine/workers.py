@@ -112,8 +112,8 @@ def completed(futures: Iterable[Future]) -> Iterator[Future]:
     """The futures as they finish, like as_completed, but waking every POLL_S. A Ctrl-C that the kernel
     hands to another of this process's threads (the pool's manager or queue feeder, tqdm's monitor)
     leaves an untimed wait asleep: Python runs the handler in the main thread only when that thread
-    wakes (seen once under load: no exit 10 s after the interrupt, the main thread in as_completed's
-    wait; tests/test_cli.py dumps the threads if it comes back)."""
+    wakes (tests/test_experiment.py: a SIGINT sent to a timer thread stopped the old wait 7.9 s later,
+    at the jobs' end, this one in 0.05 s)."""
     pending = set(futures)
     while pending:
         done, pending = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)

@@ -114,6 +114,14 @@ def ours(stderr: str) -> list[str]:
             and not (line.strip() == "logger.deprecation(" and i and "DeprecationWarning: " in lines[i - 1])]
 
 
+def default_sigint() -> None:
+    """A terminal's foreground job has SIGINT at its default; a suite started in the background (``./test.sh
+    &`` from a script: the shell ignores SIGINT there, and children inherit it) would hand the command an
+    ignored one, and Python then installs no KeyboardInterrupt at all (the "no exit within 10 s" seen
+    three times on 18 December, every time under ``&``)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def finished_episodes(out: Path) -> list[Path]:
     """The episodes' done-marks; not the hidden temporaries of their atomic writes (``.<stem>.<pid>.<random>
     .tmp.json``, engine/atomic.py), which pathlib's glob matches too: an interrupt sent on seeing one
@@ -136,7 +144,8 @@ def test_ctrl_c_stops_at_once_with_one_line_no_worker_left_and_a_rerun_resumes(t
     with err_path.open("w") as err:  # a file, not a pipe: the exit is timed, not the pipe's last holder
         process = subprocess.Popen([sys.executable, "-m", "benchmarks.cli", *INTERRUPT_ARGS, "--out", str(out)],
                                    cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=err,  # a core file: there
-                                   start_new_session=True)  # its own process group, as a terminal's job
+                                   start_new_session=True,  # its own process group, as a terminal's job
+                                   preexec_fn=default_sigint)
     try:
         wait_for_first_episode(process, out)
         workers = psutil.Process(process.pid).children(recursive=True)
@@ -144,7 +153,7 @@ def test_ctrl_c_stops_at_once_with_one_line_no_worker_left_and_a_rerun_resumes(t
         start = time.monotonic()
         try:
             code = process.wait(timeout=10)
-        except subprocess.TimeoutExpired:   # once under a loaded full suite: say where it waits
+        except subprocess.TimeoutExpired:   # say where it waits
             os.kill(process.pid, signal.SIGABRT)
             process.wait(timeout=10)
             with contextlib.suppress(ProcessLookupError):   # its workers, which the abort leaves behind

@@ -7,6 +7,7 @@ import dataclasses
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -98,11 +99,12 @@ with Workers(2) as pool:
 
 def test_a_ctrl_c_that_lands_on_another_thread_still_stops_the_pool_at_once():
     """The kernel may hand a process's SIGINT to any of its threads; Python runs the handler in the main
-    thread only when that one wakes, so an untimed wait for the jobs slept through it (once under load,
-    tests/test_cli.py). A timer thread sends SIGINT to itself while two jobs sleep 30 s: the pool stops
-    within a few POLL_S, not at the jobs' end."""
+    thread only when that one wakes, so an untimed wait for the jobs sleeps through it. A timer thread
+    sends SIGINT to itself while two jobs sleep 30 s: the pool stops within a few POLL_S, not at the
+    jobs' end."""
     done = subprocess.run([sys.executable, "-c", ANOTHER_THREADS_CTRL_C], capture_output=True, text=True,
-                          timeout=25, env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])})
+                          timeout=25, env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])},
+                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))   # as a terminal's
     assert done.returncode == 130, done.stderr
     seconds = float(done.stdout.split()[1])
     assert seconds < 3.0   # POLL_S is 0.2; the jobs would have taken 30 s
