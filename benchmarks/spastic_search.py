@@ -47,6 +47,12 @@ FAMILY_FEATURES = {"passive": ("spasm", "reflex", "end_range"), "active": FEATUR
 # at 7, where the arm helps drive it: scripts/state_headroom.py --by-stage). Passive and active were
 # searched without (their feature slopes carry the state).
 FAMILY_STAGES = {"passive": (), "active": (), "self": ORACLE_STAGES}
+# The oracle's first steps on the master's entries, as a fraction of sigma0, where the best fixed gains
+# put the master at its bound: in self the least damping wins in every state (the master's lag behind the
+# unaffected hand, docs/results/search_v2/pilots/state_headroom_self_master.log), and at sigma0 0.3 each
+# candidate's master drew damping above the floor and lost to its start (5 generations, -0.856 to -0.905
+# against -0.820; CMA-ES repairs a step across the bound, so half the steps move the master up).
+ORACLE_MASTER_STEP = {"self": 1 / 6}
 KINDS = ("best_fixed", "oracle")
 SLOPE_BOUND = 2.0
 
@@ -158,6 +164,16 @@ class Budget:
     seed: int = 1
 
 
+def initial_steps(family: str, kind: str) -> np.ndarray | None:
+    """cma's CMA_stds (per-entry factors on sigma0), or None where every entry starts alike."""
+    factor = ORACLE_MASTER_STEP.get(family) if kind == "oracle" else None
+    if factor is None:
+        return None
+    stds = np.ones(dimension(family, kind))
+    stds[:len(FAMILY_PHASES[family]) * len(GROUPS) * len(FAMILY_GAINS[family])] = factor   # the master's entries
+    return stds
+
+
 def checkpoint_path(folder: Path, family: str, kind: str) -> Path:
     return folder / f"{family}_{kind}.pkl"
 
@@ -171,15 +187,20 @@ def run_cma(pool: Workers, family: str, kind: str, x0: np.ndarray, budget: Budge
     path = checkpoint_path(folder, family, kind)
     started = {"x0": [float(v) for v in x0], "popsize": budget.popsize, "sigma0": budget.sigma0, "seed": budget.seed,
                "episodes": [tuple(vars(ep).values()) for ep in episodes]}
+    stds = initial_steps(family, kind)
+    if stds is not None:   # recorded only where set, so the checkpoints begun without it still resume
+        started["stds"] = stds.tolist()
     if path.is_file():
         state = pickle.loads(path.read_bytes())
         check_resumable(state.get("started"), started, path)
         log(f"{family} {kind}: resuming at generation {len(state['history'])}")
     else:
         lo, hi = bounds_of(family, kind)
-        es = cma.CMAEvolutionStrategy(np.clip(x0, lo, hi), budget.sigma0,
-                                      {"bounds": [lo.tolist(), hi.tolist()], "popsize": budget.popsize,
-                                       "seed": budget.seed, "verbose": -9})
+        options = {"bounds": [lo.tolist(), hi.tolist()], "popsize": budget.popsize, "seed": budget.seed,
+                   "verbose": -9}
+        if stds is not None:
+            options["CMA_stds"] = stds.tolist()
+        es = cma.CMAEvolutionStrategy(np.clip(x0, lo, hi), budget.sigma0, options)
         state = {"es": es, "history": [], "best_x": np.asarray(x0, float), "best_score": -np.inf,
                  "evaluations": 0, "wall_s": 0.0, "started": started}
     if not state["history"] and kind == "oracle" and state["evaluations"] == 0:
@@ -215,7 +236,7 @@ def check_resumable(saved: dict | None, started: dict, path: Path) -> None:
     best fixed gains: if those moved since, its checkpoint belongs to another start."""
     if saved is None:
         raise ValueError(f"{path}: a checkpoint without its start record; remove it to search again")
-    changed = [key for key in started if saved[key] != started[key]]
+    changed = [key for key in started.keys() | saved.keys() if saved.get(key) != started.get(key)]
     if changed:
         raise ValueError(f"{path}: began with another {', '.join(changed)} than this search's (the oracle starts "
                          "from the best fixed gains, so a best_fixed search that moved them needs the oracle's "
@@ -254,6 +275,8 @@ def references_document(results: dict[str, dict], budgets: dict[str, Budget]) ->
                                  "evaluations": found[kind]["evaluations"], "wall_s": round(found[kind]["wall_s"], 1),
                                  "generations": len(found[kind]["history"]), "stop": found[kind]["stop"],
                                  "convergence": found[kind]["history"]} for kind in KINDS}
+        if family in ORACLE_MASTER_STEP:
+            record[family]["oracle"]["master_initial_step"] = round(ORACLE_MASTER_STEP[family], 6)   # x sigma0
     search = {"command": "bilateral-bench search-references --patient v2", "commit": _commit(),
               "optimiser": "CMA-ES (cma package), maximising the mean training score",
               "budgets": {k: vars(b) for k, b in budgets.items()},

@@ -111,6 +111,9 @@ def test_a_search_runs_resumes_from_its_checkpoint_and_writes_loadable_reference
         assert [h["generation"] for h in history] == [1, 2]   # resumed: nothing was rerun
         best = [h["best_so_far"] for h in history]
         assert best == sorted(best)
+    assert record["oracle"]["master_initial_step"] == pytest.approx(1 / 6, abs=1e-6)   # self: master at its bound
+    stds = ss.initial_steps("self", "oracle")
+    assert stds.tolist() == [1 / 6] * 4 + [1.0] * 14 and ss.initial_steps("passive", "oracle") is None
     # The oracle starts from best_fixed (its first evaluation), so it scores at least as well on training.
     assert record["oracle"]["training_score"] >= record["best_fixed"]["training_score"]
     assert record["oracle"]["evaluations"] == 1 + 2 * 3
