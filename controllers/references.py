@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from bilateral_env import BRUNNSTROM_STAGES
 from bilateral_env.config import ConfigError, bounds, config_path, from_mapping, load_yaml
 from bilateral_env.intention import PHASES
 from bilateral_env.layout import action_from_gains
@@ -140,7 +141,7 @@ GROUPS = {"horizontal": (0, 1), "vertical": (2,)}
 FEATURES = ("spasm", "reflex", "end_range", "slack")
 FEATURE_TORQUE_NM = 5.0
 FEATURE_STATE_LEVEL = 0.2            # a feature above this names the arm's state (PhaseStateOracle.state)
-ORACLE_STAGES = ("5", "6", "7")      # the Brunnstrom stages an oracle's stage offsets name (000 Table 2)
+ORACLE_STAGES = tuple(map(str, BRUNNSTROM_STAGES))   # the stages an oracle's offsets name ("5", "6", "7")
 _SLOPE = bounds(-2.0, 2.0)
 
 
