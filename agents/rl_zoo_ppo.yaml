@@ -1,12 +1,15 @@
-# rl-zoo3's hyperparameter file for the benchmark's plain PPO baseline (issue 21): the set-up of
-# bilateral_env/configs/agents/baseline_active_ppo.yaml (hyperparameters, network, VecNormalize, 2 env
-# workers) on the training population of that config, registered by agents/zoo.py. Train with rl-zoo3
-# unmodified:
+# rl-zoo3's hyperparameter file for the benchmark's plain PPO baselines (issue 21): the set-up of
+# agents/configs/baseline_active_ppo.yaml (hyperparameters, network, VecNormalize, 2 env workers) on the
+# training population of that config, and the same set-up on the spastic patient's (v2) populations of
+# baseline_{active,passive,self}_ppo_v2.yaml; each id is registered by agents/zoo.py (POPULATION_IDS).
+# Train with rl-zoo3 unmodified:
 #   python -m rl_zoo3.train --algo ppo --env BilateralActivePopulation-v1 --gym-packages agents.zoo \
 #       --conf-file agents/rl_zoo_ppo.yaml --vec-env subproc --num-threads 1 --seed 0 --eval-freq -1
-# tests/test_zoo.py builds rl-zoo3's model from this file beside agents/train.py's from the config and
-# checks that they are the same PPO.
-BilateralActivePopulation-v1:
+# (or --env BilateralActivePopulation-v2, BilateralPassivePopulation-v2, BilateralSelfPopulation-v2).
+# tests/test_zoo.py builds rl-zoo3's model from this file beside agents/train.py's from each config and
+# checks that they are the same PPO. The configs' max_train_minutes (a wall-clock stop) has no rl-zoo3
+# counterpart: rl-zoo3 runs n_timesteps.
+BilateralActivePopulation-v1: &baseline_ppo
   n_envs: 2
   n_timesteps: 368640
   policy: MlpPolicy
@@ -22,3 +25,7 @@ BilateralActivePopulation-v1:
   vf_coef: 0.5
   max_grad_norm: 0.5
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
+# The spastic patient's (v2) families: the same set-up (YAML merge keys, which rl-zoo3's yaml.safe_load reads).
+BilateralActivePopulation-v2: *baseline_ppo
+BilateralPassivePopulation-v2: *baseline_ppo
+BilateralSelfPopulation-v2: *baseline_ppo

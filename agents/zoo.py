@@ -19,7 +19,10 @@ from pathlib import Path
 import gymnasium as gym
 
 HYPERPARAMETER_FILE = Path(__file__).with_name("rl_zoo_ppo.yaml")
-POPULATION_IDS = {"BilateralActivePopulation-v1": "baseline_active_ppo.yaml"}   # id -> configs/agents file
+# id -> agents/configs file: the v1 benchmark's active baseline, and each family's on the spastic patient (v2)
+POPULATION_IDS = {"BilateralActivePopulation-v1": "baseline_active_ppo.yaml",
+                  **{f"Bilateral{family.capitalize()}Population-v2": f"baseline_{family}_ppo_v2.yaml"
+                     for family in ("active", "passive", "self")}}
 
 
 def population_env(config: str) -> gym.Env:

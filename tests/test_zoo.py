@@ -1,6 +1,8 @@
-"""rl-zoo3 (issue 21, item 6): its hyperparameter file builds the PPO that agents/train.py builds from
-baseline_active_ppo.yaml (two independent constructions of one set-up), on the population that config
-trains on, and a model rl-zoo3 trains loads through the project's loader."""
+"""rl-zoo3 (issue 21, item 6): its hyperparameter file builds, for each population id agents/zoo.py
+registers, the PPO that agents/train.py builds from that id's baseline config (two independent
+constructions of one set-up: baseline_active_ppo.yaml on the v1 patient, baseline_{active,passive,self}_
+ppo_v2.yaml on the spastic patient), on the population that config trains on, and a model rl-zoo3 trains
+loads through the project's loader."""
 
 from __future__ import annotations
 
@@ -17,33 +19,41 @@ from agents.config import AgentConfig
 from agents.population import PopulationEnv
 
 ENV_ID = "BilateralActivePopulation-v1"
-CONFIG = zoo.POPULATION_IDS[ENV_ID]
+every_population = pytest.mark.parametrize("env_id", sorted(zoo.POPULATION_IDS))
 
 
-def zoo_model(tmp_path: Path):
+def test_a_population_id_per_family_on_the_spastic_patient():
+    from bilateral_env import SPASTIC_FAMILIES
+
+    v2 = {AgentConfig.load(config).env_ids for env_id, config in zoo.POPULATION_IDS.items() if env_id.endswith("-v2")}
+    assert v2 == set(SPASTIC_FAMILIES.values())
+
+
+def zoo_model(tmp_path: Path, env_id: str):
     """rl-zoo3's own construction of the model from the hyperparameter file (ExperimentManager)."""
     from rl_zoo3.exp_manager import ExperimentManager
 
-    manager = ExperimentManager(argparse.Namespace(), "ppo", ENV_ID, str(tmp_path / "logs"), eval_freq=-1,
+    manager = ExperimentManager(argparse.Namespace(), "ppo", env_id, str(tmp_path / "logs"), eval_freq=-1,
                                 seed=0, verbose=0, vec_env_type="dummy", device="cpu",
                                 config=str(zoo.HYPERPARAMETER_FILE))
     model, _ = manager.setup_experiment()
     return manager, model
 
 
-def project_model(tmp_path: Path):
+def project_model(tmp_path: Path, env_id: str):
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from agents.train import make_env_fn, make_model, normalized
 
-    config = AgentConfig.load(CONFIG)
+    config = AgentConfig.load(zoo.POPULATION_IDS[env_id])
     venv = normalized(config, DummyVecEnv([make_env_fn(config) for _ in range(config.n_envs)]))
     return config, make_model(config, venv, tmp_path / "tb")
 
 
-def test_the_zoo_file_builds_the_ppo_of_the_baseline_config(tmp_path):
-    manager, theirs = zoo_model(tmp_path)
-    config, ours = project_model(tmp_path)
+@every_population
+def test_the_zoo_file_builds_the_ppo_of_the_baseline_config(tmp_path, env_id):
+    manager, theirs = zoo_model(tmp_path, env_id)
+    config, ours = project_model(tmp_path, env_id)
     try:
         assert manager.n_envs == theirs.n_envs == ours.n_envs == config.n_envs
         assert manager.n_timesteps == config.total_timesteps
@@ -65,15 +75,16 @@ def test_the_zoo_file_builds_the_ppo_of_the_baseline_config(tmp_path):
         ours.get_env().close()
 
 
-def test_the_zoo_id_is_the_configs_population(tmp_path):
+@every_population
+def test_the_zoo_id_is_the_configs_population(tmp_path, env_id):
     import gymnasium as gym
 
-    env = gym.make(ENV_ID)
+    env = gym.make(env_id)
     try:
         population = env
         while not isinstance(population, PopulationEnv):
             population = population.env
-        config = AgentConfig.load(CONFIG)
+        config = AgentConfig.load(zoo.POPULATION_IDS[env_id])
         assert population.env_ids == config.env_ids and population.population == config.population
         env.reset(seed=3)
         env_id, patient = population.current
