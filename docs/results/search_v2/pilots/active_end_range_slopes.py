@@ -27,4 +27,6 @@ scores, stops = [], 0
 for env_id, subject, stage, seed in eps:
     r = rollout_by_id(env_id, PhaseStateOracle(sched), int(seed), subject=subject, stage=int(stage))
     scores.append(r.score); stops += r.safety_stop is not None
+    if r.safety_stop is not None:
+        print(f"  stop: {env_id} {subject} stage {stage} seed {seed} at step {r.steps}: {r.safety_stop}", flush=True)
 print(f"slope_b {slope_b} slope_k {slope_k} {which}: mean {np.mean(scores):.4f} over {len(scores)}, stops {stops}", flush=True)
