@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# What follows a finished v2 reference search for one family (issues 20 and 21), in order, each step
+# skipped where its output is already there, so the same command resumes after an interruption:
+#   1. install the family's references into bilateral_env/configs/references_v2.yaml (search-references
+#      on the finished checkpoints: it runs no generation and keeps the other families);
+#   2. the held-out v2 benchmark of the six references (store runs/benchmark_v2, reused by later runs);
+#   3. check-best-fixed (issue 20: no per-arm or per-axis constant beats best_fixed by > 0.02);
+#   4. three distilled students (agents/configs/distill_FAMILY_v2.yaml, seeds 0-2, one after another);
+#   5. the held-out benchmark again with the students and the plain RL baselines that exist under runs/.
+#
+#     scripts/after_search.sh passive            # or self (active: its store rebuilt on a fresh machine)
+#
+# Fine-tuning (finetune_FAMILY_v2.yaml) needs the seed-0 student's wall time for its budget, so it is
+# written and run after step 4. Run with nothing else on the machine where the timings are reported.
+set -euo pipefail
+FAMILY="${1:?usage: scripts/after_search.sh passive|self|active}"
+cd "$(dirname "$0")/.."
+# shellcheck source=/dev/null
+source scripts/ensure_env.sh
+BENCH=.venv/bin/bilateral-bench
+STORE=runs/benchmark_v2
+say() { echo "$(date -Is) after_search $FAMILY: $*"; }
+
+# The oracle's search must have ended (its 30 generations, or cma's own stop) before anything is built on it.
+.venv/bin/python - "docs/results/search_v2/${FAMILY}_oracle.pkl" <<'EOF'
+import pickle, sys
+state = pickle.load(open(sys.argv[1], "rb"))
+done, stop = len(state["history"]), state["es"].stop()
+if done < 30 and not stop:
+    sys.exit(f"{sys.argv[1]}: the oracle search is at generation {done} of 30: resume it first")
+print(f"{sys.argv[1]}: {done} generations, best {state['best_score']:.4f}, stop {dict(stop) or 'budget'}")
+EOF
+
+say "1. references"
+if ! .venv/bin/python -c "import yaml,sys; sys.exit(0 if '$FAMILY' in yaml.safe_load(open('bilateral_env/configs/references_v2.yaml'))['families'] else 1)"; then
+  "$BENCH" search-references --patient v2 --families "$FAMILY" --generations 20 30 \
+    --checkpoints docs/results/search_v2 --out bilateral_env/configs/references_v2.yaml
+fi
+
+say "2. held-out references"
+"$BENCH" benchmark --patient v2 --families "$FAMILY" --policies limp nominal stiff best_fixed fuzzy oracle \
+  --out "$STORE" --workers 2
+
+say "3. check-best-fixed"
+"$BENCH" check-best-fixed --patient v2 --benchmark "$STORE" --families "$FAMILY" --out runs/check_best_fixed_v2
+
+say "4. students"
+for seed in 0 1 2; do
+  out="runs/distill_spastic_${FAMILY}_seed${seed}"
+  if [ -f "$out/model.zip" ]; then continue; fi
+  resume=(); [ -d "$out" ] && resume=(--resume)
+  "$BENCH" distill --config "agents/configs/distill_${FAMILY}_v2.yaml" --set "seed=$seed" --out "$out" "${resume[@]}"
+done
+
+say "5. held-out learned agents"
+agents=()
+for model in runs/distill_spastic_"${FAMILY}"_seed?/model.zip runs/finetune_spastic_"${FAMILY}"_seed?/model.zip \
+             runs/baseline_spastic_"${FAMILY}"_{ppo,residual}_seed?/model.zip; do
+  [ -f "$model" ] && agents+=("$model")
+done
+"$BENCH" benchmark --patient v2 --families "$FAMILY" --policies limp nominal stiff best_fixed fuzzy oracle \
+  "${agents[@]}" --out "$STORE" --workers 2
+say "done: $STORE/report.md"
