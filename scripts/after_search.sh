@@ -6,7 +6,8 @@
 #   2. the held-out v2 benchmark of the six references (store runs/benchmark_v2, reused by later runs);
 #   3. check-best-fixed (issue 20: no per-arm or per-axis constant beats best_fixed by > 0.02);
 #   4. three distilled students (agents/configs/distill_FAMILY_v2.yaml, seeds 0-2, one after another);
-#   5. the held-out benchmark again with the students and the plain RL baselines that exist under runs/.
+#   5. the held-out benchmark again with the students, the fine-tuned students under runs/ and the
+#      committed plain RL baselines (docs/results/baselines_v2).
 #
 #     scripts/after_search.sh passive            # or self (active: its store rebuilt on a fresh machine)
 #
@@ -55,7 +56,7 @@ done
 say "5. held-out learned agents"
 agents=()
 for model in runs/distill_spastic_"${FAMILY}"_seed?/model.zip runs/finetune_spastic_"${FAMILY}"_seed?/model.zip \
-             runs/baseline_spastic_"${FAMILY}"_{ppo,residual}_seed?/model.zip; do
+             docs/results/baselines_v2/baseline_spastic_"${FAMILY}"_{ppo,residual}_seed?/model.zip; do
   [ -f "$model" ] && agents+=("$model")
 done
 "$BENCH" benchmark --patient v2 --families "$FAMILY" --policies limp nominal stiff best_fixed fuzzy oracle \
