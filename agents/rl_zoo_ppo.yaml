@@ -25,7 +25,7 @@ BilateralActivePopulation-v1: &baseline_ppo
   vf_coef: 0.5
   max_grad_norm: 0.5
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
-# The spastic patient's (v2) families: the same set-up (YAML merge keys, which rl-zoo3's yaml.safe_load reads).
+# The spastic patient's (v2) families: the same set-up (YAML aliases of the anchor above; rl-zoo3's yaml.safe_load reads them).
 BilateralActivePopulation-v2: *baseline_ppo
 BilateralPassivePopulation-v2: *baseline_ppo
 BilateralSelfPopulation-v2: *baseline_ppo
