@@ -20,6 +20,7 @@ cd "$(dirname "$0")/.."
 source scripts/ensure_env.sh
 BENCH=.venv/bin/bilateral-bench
 STORE=runs/benchmark_v2
+REFERENCES=(limp nominal stiff best_fixed fuzzy oracle)
 say() { echo "$(date -Is) after_search $FAMILY: $*"; }
 
 # The oracle's search must have ended (its 30 generations, or cma's own stop) before anything is built on it.
@@ -39,8 +40,7 @@ if ! .venv/bin/python -c "import yaml,sys; sys.exit(0 if '$FAMILY' in yaml.safe_
 fi
 
 say "2. held-out references"
-"$BENCH" benchmark --patient v2 --families "$FAMILY" --policies limp nominal stiff best_fixed fuzzy oracle \
-  --out "$STORE" --workers 2
+"$BENCH" benchmark --patient v2 --families "$FAMILY" --policies "${REFERENCES[@]}" --out "$STORE" --workers 2
 
 say "3. check-best-fixed"
 "$BENCH" check-best-fixed --patient v2 --benchmark "$STORE" --families "$FAMILY" --out runs/check_best_fixed_v2
@@ -59,6 +59,5 @@ for model in runs/distill_spastic_"${FAMILY}"_seed?/model.zip runs/finetune_spas
              docs/results/baselines_v2/baseline_spastic_"${FAMILY}"_{ppo,residual}_seed?/model.zip; do
   [ -f "$model" ] && agents+=("$model")
 done
-"$BENCH" benchmark --patient v2 --families "$FAMILY" --policies limp nominal stiff best_fixed fuzzy oracle \
-  "${agents[@]}" --out "$STORE" --workers 2
+"$BENCH" benchmark --patient v2 --families "$FAMILY" --policies "${REFERENCES[@]}" "${agents[@]}" --out "$STORE" --workers 2
 say "done: $STORE/report.md"
