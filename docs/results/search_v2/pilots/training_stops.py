@@ -2,12 +2,16 @@
 
     PYTHONPATH=. python docs/results/search_v2/pilots/training_stops.py self   # checkpoints copied to /tmp/prov/ckpt
 """
-import pickle, sys
-from benchmarks.spastic_search import training_episodes, policy_of
+import pickle
+import sys
+
+from benchmarks.spastic_search import policy_of, training_episodes
 from engine.rollout import rollout_by_id
+
 fam = sys.argv[1]
 for kind in ("oracle", "best_fixed"):
-    x = pickle.load(open(f"/tmp/prov/ckpt/{fam}_{kind}.pkl", "rb"))["best_x"]
+    with open(f"/tmp/prov/ckpt/{fam}_{kind}.pkl", "rb") as f:
+        x = pickle.load(f)["best_x"]
     rows = []
     for ep in training_episodes(fam):
         r = rollout_by_id(ep.env_id, policy_of(fam, kind, x), ep.seed, subject=ep.subject, stage=ep.stage)
