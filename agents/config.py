@@ -194,6 +194,26 @@ class AgentConfig:
                               f"normalised window, as it acts; this config has {', '.join(clashes)}")
         if not Path(self.init_from).is_file():
             raise ConfigError(f"init_from: the student's model file {self.init_from} does not exist")
+        self._check_student_family()
+
+    def _check_student_family(self) -> None:
+        """A student is fine-tuned on the family and patient it was distilled on: its teacher was that family's
+        oracle, searched on that patient, and another family's episodes are a different task."""
+        from bilateral_env import PATIENT_FAMILIES
+        from engine.agent_file import student_record
+
+        try:
+            trained = student_record(self.init_from)["config"]
+        except ValueError as exc:
+            raise ConfigError(f"init_from: {exc}") from exc
+        # A student saved before its config had ``patient`` was distilled on the key's default (as a resumed
+        # distillation reads it, agents/distill.py check_resumable).
+        family, patient = trained["family"], trained.get("patient", DistillConfig.patient)
+        ids = PATIENT_FAMILIES[patient][family]
+        foreign = [env_id for env_id in self.env_ids if env_id not in ids]
+        if foreign:
+            raise ConfigError(f"init_from ({self.init_from}): the student was distilled on the {family} family "
+                              f"of patient {patient} ({', '.join(ids)}); env_ids {foreign} are not among them")
 
     @property
     def hyperparameters(self) -> PPOParams | SACParams | RecurrentPPOParams:

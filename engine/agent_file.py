@@ -204,13 +204,19 @@ def read_student(path: str | os.PathLike) -> Any:
     file that is not an agent or an agent that is not a student (no window to fine-tune it on)."""
     from .history import StudentInput
 
+    return StudentInput.from_json(student_record(path)["student"])
+
+
+def student_record(path: str | os.PathLike) -> dict[str, Any]:
+    """The agent record of the distilled student saved at ``path`` (its window under "student", its
+    distillation config under "config"); ValueError for a file that is not an agent or not a student."""
     path = Path(path)
     _, record = _read_archive(path)
     _check_record(path, record)
     if record.get("student") is None:
         raise ValueError(f"{path} is not a distilled student (bilateral-bench distill): its record has no "
                          "observation window")
-    return StudentInput.from_json(record["student"])
+    return record
 
 
 PLAIN_ALGORITHMS = (("sb3_contrib", "recurrent", "recurrent_ppo"), ("stable_baselines3.sac", "", "sac"),

@@ -6,13 +6,15 @@
 #   2. the held-out v2 benchmark of the six references (store runs/benchmark_v2, reused by later runs);
 #   3. check-best-fixed (issue 20: no per-arm or per-axis constant beats best_fixed by > 0.02);
 #   4. three distilled students (agents/configs/distill_FAMILY_v2.yaml, seeds 0-2, one after another);
-#   5. the held-out benchmark again with the students, the fine-tuned students under runs/ and the
-#      committed plain RL baselines (docs/results/baselines_v2).
+#   5. PPO fine-tuned from the seed-0 student: finetune_active_v2.yaml's set-up with the family's v2 ids
+#      and that student (--set; a shipped config names a model file that exists), its training capped at
+#      issue 21's 20 minutes less the student's wall time and FINETUNE_EVAL_S for its evaluation;
+#   6. the held-out benchmark again with the students, the fine-tuned student and the committed plain RL
+#      baselines (docs/results/baselines_v2).
 #
 #     scripts/after_search.sh passive            # or self (active: its store rebuilt on a fresh machine)
 #
-# Fine-tuning (finetune_FAMILY_v2.yaml) needs the seed-0 student's wall time for its budget, so it is
-# written and run after step 4. Run with nothing else on the machine where the timings are reported.
+# Run with nothing else on the machine where the timings are reported.
 set -euo pipefail
 FAMILY="${1:?usage: scripts/after_search.sh passive|self|active}"
 cd "$(dirname "$0")/.."
@@ -21,6 +23,8 @@ source scripts/ensure_env.sh
 BENCH=.venv/bin/bilateral-bench
 STORE=runs/benchmark_v2
 REFERENCES=(limp nominal stiff best_fixed fuzzy oracle)
+RUN_BUDGET_S=1200    # issue 21: 20 minutes of wall time per training run, distillation and fine-tuning together
+FINETUNE_EVAL_S=120  # the fine-tune's held-out evaluation after its training (1-2 min in the active run)
 say() { echo "$(date -Is) after_search $FAMILY: $*"; }
 
 # The oracle's search must have ended (its 30 generations, or cma's own stop) before anything is built on it.
@@ -53,7 +57,27 @@ for seed in 0 1 2; do
   "$BENCH" distill --config "agents/configs/distill_${FAMILY}_v2.yaml" --set "seed=$seed" --out "$out" "${resume[@]}"
 done
 
-say "5. held-out learned agents"
+say "5. fine-tuning the seed-0 student"
+student=runs/distill_spastic_${FAMILY}_seed0
+finetune=runs/finetune_spastic_${FAMILY}_seed0
+if [ ! -f "$finetune/model.zip" ]; then
+  minutes=$(.venv/bin/python - "$student/metadata.json" "$RUN_BUDGET_S" "$FINETUNE_EVAL_S" <<'EOF'
+import json, sys
+wall = json.load(open(sys.argv[1]))["wall_s_total"]
+left = float(sys.argv[2]) - wall - float(sys.argv[3])
+if left < 120:
+    sys.exit(f"{sys.argv[1]}: the student took {wall:.0f} s, leaving {left:.0f} s of the run's budget to fine-tune")
+print(f"{left / 60:.2f}")
+EOF
+)
+  say "the student took its share; fine-tuning stops at $minutes min of training"
+  ids=$(.venv/bin/python -c "from bilateral_env import SPASTIC_FAMILIES; print('[' + ', '.join(SPASTIC_FAMILIES['$FAMILY']) + ']')")
+  resume=(); [ -d "$finetune" ] && resume=(--resume)
+  "$BENCH" train --config agents/configs/finetune_active_v2.yaml --set "env_ids=$ids" \
+    --set "init_from=$student/model.zip" --set "max_train_minutes=$minutes" --out "$finetune" "${resume[@]}"
+fi
+
+say "6. held-out learned agents"
 agents=()
 for model in runs/distill_spastic_"${FAMILY}"_seed?/model.zip runs/finetune_spastic_"${FAMILY}"_seed?/model.zip \
              docs/results/baselines_v2/baseline_spastic_"${FAMILY}"_{ppo,residual}_seed?/model.zip; do

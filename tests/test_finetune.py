@@ -4,6 +4,8 @@ the actor does not move, after it it does; the fine-tuned zip loads and acts as 
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -85,7 +87,14 @@ def test_finetuning_starts_from_the_student_keeps_its_actor_while_the_critic_war
                                                  ({"normalize_obs": True}, "normalize_obs: true"),
                                                  ({"residual": True}, "residual: true"),
                                                  ({"init_from": "no/such/model.zip"}, "does not exist"),
-                                                 ({"init_from": None}, "critic_warmup_steps")])
+                                                 ({"init_from": None}, "critic_warmup_steps"),
+                                                 # the student is active's, on the adaptive patient (v1)
+                                                 ({"env_ids": ["BilateralPassive-v1"]},
+                                                  r"distilled on the active family of patient v1 \(Bilateral"
+                                                  r"Active-v1, BilateralActiveAbduction-v1\); env_ids "
+                                                  r"\['BilateralPassive-v1'\]"),
+                                                 ({"env_ids": ["BilateralActive-v2"]},
+                                                  r"patient v1 .*\['BilateralActive-v2'\] are not among them")])
 def test_a_finetuning_config_that_cannot_start_from_the_student_is_refused_naming_why(student, overrides, named):
     data = finetune_dict(student, **overrides)
     if overrides.get("algorithm") == "sac":
@@ -100,3 +109,11 @@ def test_a_finetuning_config_that_cannot_start_from_the_student_is_refused_namin
 def test_a_student_of_another_net_arch_is_refused_when_the_model_is_built(student, tmp_path):
     with pytest.raises(ConfigError, match="net_arch"):
         train_run(AgentConfig.from_dict(finetune_dict(student, net_arch=[32])), tmp_path / "run")
+
+
+def test_a_plain_ppo_agent_is_refused_as_the_student_to_fine_tune(student):
+    """init_from names a distilled student: a plain PPO zip (no observation window) is refused at load."""
+    plain = Path(__file__).parents[1] / "docs/results/baselines_v2/baseline_spastic_passive_ppo_seed0/model.zip"
+    with pytest.raises(ConfigError, match=r"init_from: .*baseline_spastic_passive_ppo_seed0/model.zip is not a "
+                                          r"distilled student"):
+        AgentConfig.from_dict(finetune_dict(plain, env_ids=["BilateralPassive-v2"]))
