@@ -115,18 +115,20 @@ def check_family(pool: Workers, family: str, patient: str, frame, out: Path, del
     base = make_spastic_reference("best_fixed", family, SpasticReferencesConfig.load(references)).action
     gains = ("damping",) if family == "self" else tuple(GAIN_COMPONENTS)
     episodes = [tuple(row) for row in fixed[list(PAIR_COLUMNS)].itertuples(index=False)]
+    named_episodes = [list(map(str, e)) for e in episodes]
     results = {}
     for name, action in probe_actions(base, gains, delta).items():
         path = out / family / f"{name.replace(' ', '_')}.json"
         stored = json.loads(path.read_text()) if path.is_file() else None
-        if stored is not None and stored["action"] == action.tolist():
+        # A stored probe is reused only for the same action on the same episodes (a store of another
+        # design, or of another best_fixed, is run again).
+        if stored is not None and stored["action"] == action.tolist() and stored["episodes"] == named_episodes:
             raws = np.array(stored["raw"])
         else:
             jobs = [(tuple(map(float, action)), env_id, subject, int(stage), int(seed), max_steps)
                     for env_id, subject, stage, seed in episodes]
             raws = np.array(pool.map(probe_score, [(job,) for job in jobs]))
-            atomic_write_bytes(path, json.dumps({"action": action.tolist(), "episodes": [list(map(str, e)) for e in
-                                                                                          episodes],
+            atomic_write_bytes(path, json.dumps({"action": action.tolist(), "episodes": named_episodes,
                                                  "raw": raws.tolist()}).encode())
         raw_diff = raws - fixed["raw"].to_numpy()
         diff = raw_diff / spans["d4rl"]

@@ -63,3 +63,8 @@ def test_a_check_gives_the_paired_normalised_difference_and_resumes_from_its_fil
     again = check_family(NoPool(), "self", "v2", frame, tmp_path / "out", 0.5, references, max_steps=15,
                          log=lambda s: None)
     assert again == check
+    # The stored probes belong to their episodes: a design without the second one runs them again.
+    fewer = frame[frame["seed"] == 11]
+    with pytest.raises(AssertionError, match="must not run episodes again"):
+        check_family(NoPool(), "self", "v2", fewer, tmp_path / "out", 0.5, references, max_steps=15,
+                     log=lambda s: None)
