@@ -3,9 +3,10 @@
 Issue 20 asks that no per-arm or per-axis constant action beat the committed best_fixed by more than
 0.02 normalised on the benchmark's held-out design: a search that stopped short would leave one that
 does. The probes are the 12-value constant actions one step (``--delta``) from best_fixed's action along
-each component the family's gains act on: per arm (master, slave), per axis (x, y, z: the search ties x
-and y together as its horizontal group, the probes do not) and per gain (U_B, U_K; the self family's
-U_K has no effect and is not probed), clipped to [-1, 1] (a component already at a bound has one probe).
+each component the family's gains act on: per arm (master, slave), per axis (x, y, z: a family searched
+with the plane grouping ties x and y together as its horizontal group, the probes do not) and per gain
+(U_B, U_K; the self family's U_K has no effect and is not probed), clipped to [-1, 1] (a component
+already at a bound has one probe).
 
 Each probe runs the design's episodes (the benchmark's: held-out subjects x stages x seeds, the same
 env ids); its paired difference to best_fixed on the same episodes is normalised on a benchmark run's

@@ -4,8 +4,8 @@ Issue 20's references a reviewer can trust: each is searched with a real optimis
 ``cma`` package) on the training population, with its budget and convergence recorded.
 
 - ``best_fixed``: the best constant action with per-arm, per-axis-group gains (controllers.references
-  ArmGroupConstant: master and slave, horizontal and vertical, U_B and U_K; U_B alone in the self
-  family, where K has no effect).
+  ArmGroupConstant: master and slave; horizontal and vertical, or x, y and z in the self family
+  (FAMILY_GROUPING); U_B and U_K, U_B alone in the self family, where K has no effect).
 - ``oracle``: per arm, gains per phase and axis group moved by a slope per continuous state feature of
   the spastic patient (PhaseStateOracle: spasm level, stretch reflex, end range, slacking) and, in self,
   by an offset per Brunnstrom stage (FAMILY_STAGES), started from the best fixed gains (so it can only
@@ -32,7 +32,7 @@ import yaml
 from benchmarks.search_references import TrainingEpisode, design_episodes
 from bilateral_env import SPASTIC_FAMILIES
 from bilateral_env.layout import GAINS, ROLES
-from controllers.references import FEATURES, GROUPS, ORACLE_STAGES
+from controllers.references import AXIS_GROUPINGS, FEATURES, ORACLE_STAGES
 from engine.atomic import atomic_write_bytes
 from engine.workers import Workers
 
@@ -47,6 +47,11 @@ FAMILY_FEATURES = {"passive": ("spasm", "reflex", "end_range"), "active": FEATUR
 # at 7, where the arm helps drive it: scripts/state_headroom.py --by-stage). Passive and active were
 # searched without (their feature slopes carry the state).
 FAMILY_STAGES = {"passive": (), "active": (), "self": ORACLE_STAGES}
+# The axis groups each family's references have (controllers.references.AXIS_GROUPINGS). Self: x, y and z
+# apart, since its best constant with x and y tied lost to one with the slave more damped along x and less
+# along y on 41 of 42 training and 85 of 90 held-out episodes (+0.012 raw, half the tied oracle's held-out
+# margin: docs/results/search_v2/pilots/per_axis_constant.py). Passive and active were searched tied.
+FAMILY_GROUPING = {"passive": "plane", "active": "plane", "self": "axis"}
 # The oracle's first steps on the master's entries, as a fraction of sigma0, where the best fixed gains
 # put the master at its bound: in self the least damping wins in every state (the master's lag behind the
 # unaffected hand, docs/results/search_v2/pilots/state_headroom_self_master.log), and at sigma0 0.3 each
@@ -55,6 +60,11 @@ FAMILY_STAGES = {"passive": (), "active": (), "self": ORACLE_STAGES}
 ORACLE_MASTER_STEP = {"self": 1 / 6}
 KINDS = ("best_fixed", "oracle")
 SLOPE_BOUND = 2.0
+
+
+def groups(family: str) -> tuple[str, ...]:
+    """The family's axis group names, in the search vector's order."""
+    return tuple(AXIS_GROUPINGS[FAMILY_GROUPING[family]])
 
 
 def training_episodes(family: str) -> list[TrainingEpisode]:
@@ -68,14 +78,14 @@ def _group_gains(values: dict[str, float]) -> dict:
 
 
 def decode_best_fixed(family: str, x: Sequence[float]) -> dict:
-    """references_v2.yaml's best_fixed mapping from a search vector (ROLES x GROUPS x the family's gains)."""
+    """references_v2.yaml's best_fixed mapping from a search vector (ROLES x groups x the family's gains)."""
     gains = FAMILY_GAINS[family]
     it = iter(np.asarray(x, float).tolist())
-    return {role: {group: _group_gains({g: next(it) for g in gains}) for group in GROUPS} for role in ROLES}
+    return {role: {group: _group_gains({g: next(it) for g in gains}) for group in groups(family)} for role in ROLES}
 
 
 def decode_oracle(family: str, x: Sequence[float]) -> dict:
-    """references_v2.yaml's oracle mapping: per arm, phases x GROUPS x gains; the slave also a slope per
+    """references_v2.yaml's oracle mapping: per arm, phases x groups x gains; the slave also a slope per
     feature and gain (the unaffected arm has no spastic state) and, in FAMILY_STAGES' families, an offset
     per stage, group and gain."""
     if len(x) != dimension(family, "oracle"):
@@ -83,33 +93,34 @@ def decode_oracle(family: str, x: Sequence[float]) -> dict:
     gains, it = FAMILY_GAINS[family], iter(np.asarray(x, float).tolist())
     out = {}
     for role in ROLES:
-        phases = {p: {group: _group_gains({g: next(it) for g in gains}) for group in GROUPS}
+        phases = {p: {group: _group_gains({g: next(it) for g in gains}) for group in groups(family)}
                   for p in FAMILY_PHASES[family]}
         features = {f: _group_gains({g: next(it) for g in gains}) for f in FAMILY_FEATURES[family]} \
             if role == "slave" else {}
         out[role] = {"phases": phases, "features": features}
         if role == "slave" and FAMILY_STAGES[family]:
-            out[role]["stages"] = {s: {group: _group_gains({g: next(it) for g in gains}) for group in GROUPS}
+            out[role]["stages"] = {s: {group: _group_gains({g: next(it) for g in gains}) for group in groups(family)}
                                    for s in FAMILY_STAGES[family]}
     return out
 
 
 def _slope_count(family: str) -> int:
     """The slave's slopes and stage offsets: the oracle vector's last entries."""
-    return (len(FAMILY_FEATURES[family]) + len(FAMILY_STAGES[family]) * len(GROUPS)) * len(FAMILY_GAINS[family])
+    return (len(FAMILY_FEATURES[family]) + len(FAMILY_STAGES[family]) * len(groups(family))) * \
+        len(FAMILY_GAINS[family])
 
 
 def dimension(family: str, kind: str) -> int:
     n_gains = len(FAMILY_GAINS[family])
     if kind == "best_fixed":
-        return len(ROLES) * len(GROUPS) * n_gains
-    return len(ROLES) * len(FAMILY_PHASES[family]) * len(GROUPS) * n_gains + _slope_count(family)
+        return len(ROLES) * len(groups(family)) * n_gains
+    return len(ROLES) * len(FAMILY_PHASES[family]) * len(groups(family)) * n_gains + _slope_count(family)
 
 
 def oracle_start(family: str, best_fixed: Sequence[float]) -> np.ndarray:
     """The oracle's vector that acts as the best fixed gains: every phase the arm's constant, no slope."""
     n_gains = len(FAMILY_GAINS[family])
-    per_arm = np.asarray(best_fixed, float).reshape(len(ROLES), len(GROUPS) * n_gains)
+    per_arm = np.asarray(best_fixed, float).reshape(len(ROLES), len(groups(family)) * n_gains)
     parts = []
     for r, role in enumerate(ROLES):
         parts += [per_arm[r]] * len(FAMILY_PHASES[family])
@@ -170,7 +181,8 @@ def initial_steps(family: str, kind: str) -> np.ndarray | None:
     if factor is None:
         return None
     stds = np.ones(dimension(family, kind))
-    stds[:len(FAMILY_PHASES[family]) * len(GROUPS) * len(FAMILY_GAINS[family])] = factor   # the master's entries
+    master = len(FAMILY_PHASES[family]) * len(groups(family)) * len(FAMILY_GAINS[family])   # the vector's first entries
+    stds[:master] = factor
     return stds
 
 

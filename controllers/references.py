@@ -132,10 +132,15 @@ def make_reference(name: str, family: str | None = None, config: ReferencesConfi
 
 # ----------------------------------------------------------------------------- the spastic patient (v2)
 # References a reviewer can trust (issue 20): each arm and each axis group has its own gains, and the
-# oracle reads the v2 patient's continuous state. Axis groups of the patient frame: horizontal (x, y)
-# and vertical (z), the one the arm's weight, its slacking and its elevation's end range load; fixed
-# axes, as the admittance's are, and the same for every exercise of a family.
-GROUPS = {"horizontal": (0, 1), "vertical": (2,)}
+# oracle reads the v2 patient's continuous state. Axis groups of the patient frame, fixed axes as the
+# admittance's are, the same for every exercise of a family, in one of two groupings:
+# - "plane": horizontal (x, y) and vertical (z), the one the arm's weight, its slacking and its
+#   elevation's end range load;
+# - "axis": x, y and z each alone, for a family whose arms want other gains along x than along y
+#   (self: check-best-fixed's per-axis probes beat the plane grouping's best constant on 85 of 90
+#   held-out episodes, docs/results/search_v2/README.md, fifth session).
+AXIS_GROUPINGS = {"plane": {"horizontal": (0, 1), "vertical": (2,)}, "axis": {"x": (0,), "y": (1,), "z": (2,)}}
+GROUP_AXES = {name: axes for grouping in AXIS_GROUPINGS.values() for name, axes in grouping.items()}
 # The spastic patient's continuous states (info, per arm), each mapped onto [0, 1]: the spasm's level,
 # the stretch reflex's and the end range's torque over FEATURE_TORQUE_NM, the drive slacking has taken.
 FEATURES = ("spasm", "reflex", "end_range", "slack")
@@ -145,28 +150,59 @@ ORACLE_STAGES = tuple(map(str, BRUNNSTROM_STAGES))   # the stages an oracle's of
 _SLOPE = bounds(-2.0, 2.0)
 
 
-@dataclass(frozen=True)
-class GroupGains:
-    """(U_B, U_K) of each axis group of one arm."""
-
-    horizontal: Gains
-    vertical: Gains
+def grouping_of(groups: Any, where: str) -> str:
+    """The AXIS_GROUPINGS name whose groups are exactly ``groups``; ConfigError naming them otherwise."""
+    for name, grouping in AXIS_GROUPINGS.items():
+        if set(groups) == set(grouping):
+            return name
+    raise ConfigError(f"references_v2.yaml: {where} gives the axis groups {sorted(groups)}; one grouping's, "
+                      f"all of it: {[list(g) for g in AXIS_GROUPINGS.values()]}")
 
 
 @dataclass(frozen=True)
 class Slope:
-    """How much U_B and U_K move per unit of a state feature (both axis groups)."""
+    """How much U_B and U_K move per unit of a state feature (every axis group)."""
 
     damping: float = field(metadata=_SLOPE)
     stiffness: float = field(metadata=_SLOPE)
 
 
 @dataclass(frozen=True)
-class GroupSlopes:
+class _Grouped:
+    """One value per axis group of one grouping (AXIS_GROUPINGS): the groups it sets are one grouping's."""
+
+    def __post_init__(self) -> None:
+        grouping_of(self.named(), type(self).__name__)
+
+    def named(self) -> dict[str, Any]:
+        """Group name -> value, in the grouping's order."""
+        return {name: getattr(self, name) for name in GROUP_AXES if getattr(self, name) is not None}
+
+    @property
+    def grouping(self) -> str:
+        return grouping_of(self.named(), type(self).__name__)
+
+
+@dataclass(frozen=True)
+class GroupGains(_Grouped):
+    """(U_B, U_K) of each axis group of one arm."""
+
+    horizontal: Gains | None = None
+    vertical: Gains | None = None
+    x: Gains | None = None
+    y: Gains | None = None
+    z: Gains | None = None
+
+
+@dataclass(frozen=True)
+class GroupSlopes(_Grouped):
     """How much each axis group's U_B and U_K move at one Brunnstrom stage (an oracle's stage offset)."""
 
-    horizontal: Slope
-    vertical: Slope
+    horizontal: Slope | None = None
+    vertical: Slope | None = None
+    x: Slope | None = None
+    y: Slope | None = None
+    z: Slope | None = None
 
 
 @dataclass(frozen=True)
@@ -189,6 +225,10 @@ class ArmSchedule:
         if self.stages and set(self.stages) != set(ORACLE_STAGES):   # else a missing one fails mid-episode
             raise ConfigError(f"references_v2.yaml: the oracle's stages give {sorted(self.stages)}; an offset "
                               f"for every stage {list(ORACLE_STAGES)}, or none")
+        groupings = {g.grouping for g in [*self.phases.values(), *self.stages.values()]}
+        if len(groupings) > 1:   # a stage offset moves the phase's groups: the same ones
+            raise ConfigError(f"references_v2.yaml: an arm's phases and stage offsets mix the axis groupings "
+                              f"{sorted(groupings)}; one of them throughout")
 
 
 @dataclass(frozen=True)
@@ -209,13 +249,13 @@ class SpasticReferencesConfig:
         return family_of(self.families, family, "references_v2.yaml")
 
 
-def group_action(per_arm: list[GroupGains]) -> np.ndarray:
-    """The 12-value action of each arm's per-group gains (master, slave)."""
+def group_action(per_arm: list[dict[str, Gains]]) -> np.ndarray:
+    """The 12-value action of each arm's per-group gains (master, slave; group name -> gains)."""
     u_b, u_k = np.empty((2, 3)), np.empty((2, 3))
     for r, gains in enumerate(per_arm):
-        for group, axes in GROUPS.items():
-            g = getattr(gains, group)
-            u_b[r, list(axes)], u_k[r, list(axes)] = g.damping, g.stiffness
+        for group, g in gains.items():
+            axes = list(GROUP_AXES[group])
+            u_b[r, axes], u_k[r, axes] = g.damping, g.stiffness
     return action_from_gains(u_b, u_k).astype(np.float32)
 
 
@@ -223,7 +263,7 @@ class ArmGroupConstant:
     """A constant action with per-arm, per-axis-group gains: the v2 best_fixed."""
 
     def __init__(self, per_arm: dict[str, GroupGains]) -> None:
-        self.action = group_action([per_arm["master"], per_arm["slave"]])
+        self.action = group_action([per_arm["master"].named(), per_arm["slave"].named()])
 
     def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
@@ -282,20 +322,21 @@ class PhaseStateOracle:
                            "info['stage'] comes from the v2 envs)")
         return arm.stages[self._stage]
 
-    def _arm_gains(self, r: int) -> GroupGains:
+    def _arm_gains(self, r: int) -> dict[str, Gains]:
         arm = self.schedule[r]
         if self._phase[r] not in arm.phases:
             raise KeyError(f"the oracle's table has no gains for the phase {self._phase[r]!r} (references_v2.yaml)")
         base, offset = arm.phases[self._phase[r]], self._stage_offset(arm)
+        offsets = offset.named() if offset is not None else {}
         d_b = sum(arm.features[f].damping * self._features[r, i] for i, f in enumerate(FEATURES) if f in arm.features)
         d_k = sum(arm.features[f].stiffness * self._features[r, i] for i, f in enumerate(FEATURES) if f in arm.features)
 
         def moved(g: Gains, group: str) -> Gains:
             b, k = g.damping + d_b, g.stiffness + d_k
-            if offset is not None:
-                b, k = b + getattr(offset, group).damping, k + getattr(offset, group).stiffness
+            if group in offsets:
+                b, k = b + offsets[group].damping, k + offsets[group].stiffness
             return Gains(float(np.clip(b, -1, 1)), float(np.clip(k, -1, 1)))
-        return GroupGains(moved(base.horizontal, "horizontal"), moved(base.vertical, "vertical"))
+        return {group: moved(g, group) for group, g in base.named().items()}
 
     def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:

@@ -13,6 +13,7 @@ from controllers.references import (
     FEATURE_TORQUE_NM,
     FEATURES,
     ArmSchedule,
+    GroupGains,
     SpasticReferencesConfig,
     make_spastic_reference,
     state_features,
@@ -42,10 +43,13 @@ def test_best_fixed_has_its_own_gains_per_arm_and_axis_group():
     u_b, u_k = gains_from_action(ss.policy_of("active", "best_fixed", x).predict(np.zeros(45))[0])
     np.testing.assert_allclose(u_b, [[-0.35, -0.35, -0.15], [0.05, 0.05, 0.25]], atol=1e-6)
     np.testing.assert_allclose(u_k, [[-0.25, -0.25, -0.05], [0.15, 0.15, 0.35]], atol=1e-6)
-    # self: U_B alone is searched, U_K held at 0 (K has no effect there)
-    u_b, u_k = gains_from_action(ss.policy_of("self", "best_fixed", [0.1, 0.2, 0.3, 0.4]).predict(np.zeros(45))[0])
-    np.testing.assert_allclose(u_b, [[0.1, 0.1, 0.2], [0.3, 0.3, 0.4]], atol=1e-6)
+    # self: U_B alone is searched, U_K held at 0 (K has no effect there), each axis apart
+    x = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]   # master x, y, z, slave x, y, z
+    u_b, u_k = gains_from_action(ss.policy_of("self", "best_fixed", x).predict(np.zeros(45))[0])
+    np.testing.assert_allclose(u_b, [[0.1, 0.2, 0.3], [0.4, 0.5, 0.6]], atol=1e-6)
     assert np.all(u_k == 0.0)
+    assert ss.decode_best_fixed("self", x)["slave"] == {
+        axis: {"damping": b, "stiffness": 0.0} for axis, b in zip("xyz", x[3:])}
 
 
 def test_a_feature_slope_moves_the_slave_gains_by_slope_times_feature_clipped():
@@ -66,28 +70,40 @@ def test_a_feature_slope_moves_the_slave_gains_by_slope_times_feature_clipped():
     assert len(FEATURES) == features.shape[1]
 
 
-def test_the_self_oracle_moves_the_slave_by_its_stage_offset_per_axis_group():
-    family = "self"   # U_B alone: vector = master (move h, v, hold h, v), slave (same), 4 slopes, 3 x 2 offsets
+def test_the_self_oracle_moves_the_slave_by_its_stage_offset_per_axis():
+    family = "self"   # U_B alone: vector = master (move x, y, z, hold x, y, z), slave (same), 4 slopes, 3 x 3 offsets
     x = ss.oracle_start(family, np.full(ss.dimension(family, "best_fixed"), 0.25))
-    assert ss.dimension(family, "oracle") == 8 + 4 + 6 and np.all(x[-10:] == 0.0)
-    x[-6:] = [0.5, -0.5, 0.0, 0.0, -2.0, 1.0]   # stage 5 (h, v), 6 (h, v), 7 (h, v)
+    assert ss.dimension(family, "oracle") == 12 + 4 + 9 and np.all(x[-13:] == 0.0)
+    x[-9:] = [0.5, -0.5, 0.1, 0.0, 0.0, 0.0, -2.0, 1.0, 0.3]   # stage 5 (x, y, z), 6 (x, y, z), 7 (x, y, z)
     lo, hi = ss.bounds_of(family, "oracle")
-    assert np.all(lo[-10:] == -ss.SLOPE_BOUND) and np.all(hi[:-10] == 1.0)
+    assert np.all(lo[-13:] == -ss.SLOPE_BOUND) and np.all(hi[:-13] == 1.0)
     oracle = ss.policy_of(family, "oracle", x)
-    for stage, slave_h, slave_v in ((5, 0.75, -0.25), (6, 0.25, 0.25), (7, -1.0, 1.0)):   # clipped to [-1, 1]
+    for stage, slave in ((5, [0.75, -0.25, 0.35]), (6, [0.25] * 3), (7, [-1.0, 1.0, 0.55])):   # clipped to [-1, 1]
         oracle.observe(info(phase=(1, 1), stage=stage))
         u_b, _ = gains_from_action(oracle.predict(np.zeros(45))[0])
-        np.testing.assert_allclose(u_b[1], [slave_h, slave_h, slave_v], atol=1e-6)
+        np.testing.assert_allclose(u_b[1], slave, atol=1e-6)
         np.testing.assert_allclose(u_b[0], 0.25, atol=1e-6)   # the master has no stage offset
     oracle.observe({k: v for k, v in info(phase=(1, 1)).items() if k != "stage"})
     with pytest.raises(KeyError, match="stage"):
         oracle.predict(np.zeros(45))
-    with pytest.raises(ValueError, match="18 entries, got 17"):
+    with pytest.raises(ValueError, match="25 entries, got 24"):
         ss.policy_of(family, "oracle", x[:-1])
     decoded = ss.decode_oracle(family, x)["slave"]
     del decoded["stages"]["6"]
     with pytest.raises(ConfigError, match="an offset for every stage"):
         from_mapping(ArmSchedule, decoded, "oracle")
+
+
+def test_axis_groups_of_two_groupings_are_refused_naming_the_groupings():
+    gains = {"damping": 0.0, "stiffness": 0.0}
+    with pytest.raises(ConfigError, match=r"GroupGains gives the axis groups \['horizontal', 'z'\]; one grouping's, "
+                                          r"all of it: \[\['horizontal', 'vertical'\], \['x', 'y', 'z'\]\]"):
+        from_mapping(GroupGains, {"horizontal": gains, "z": gains})
+    plane, axis = {"horizontal": gains, "vertical": gains}, {"x": gains, "y": gains, "z": gains}
+    offsets = {stage: axis for stage in ("5", "6", "7")}
+    with pytest.raises(ConfigError, match=r"phases and stage offsets mix the axis groupings \['axis', 'plane'\]"):
+        from_mapping(ArmSchedule, {"phases": {"move": plane}, "stages": offsets})
+    assert from_mapping(ArmSchedule, {"phases": {"move": axis}, "stages": offsets}).phases["move"].grouping == "axis"
 
 
 def test_the_v2_envs_tell_the_oracle_the_affected_arms_stage():
@@ -113,7 +129,7 @@ def test_a_search_runs_resumes_from_its_checkpoint_and_writes_loadable_reference
         assert best == sorted(best)
     assert record["oracle"]["master_initial_step"] == pytest.approx(1 / 6, abs=1e-6)   # self: master at its bound
     stds = ss.initial_steps("self", "oracle")
-    assert stds.tolist() == [1 / 6] * 4 + [1.0] * 14 and ss.initial_steps("passive", "oracle") is None
+    assert stds.tolist() == [1 / 6] * 6 + [1.0] * 19 and ss.initial_steps("passive", "oracle") is None
     # The oracle starts from best_fixed (its first evaluation), so it scores at least as well on training.
     assert record["oracle"]["training_score"] >= record["best_fixed"]["training_score"]
     assert record["oracle"]["evaluations"] == 1 + 2 * 3
@@ -174,11 +190,11 @@ def test_a_checkpoint_of_another_start_or_population_is_refused(tmp_path):
 
     episodes = [ss.TrainingEpisode("BilateralSelfMimic-v2", "S1", 7, 1000)]
     with Workers(1) as pool:
-        ss.run_cma(pool, "self", "best_fixed", np.zeros(4), ss.Budget(popsize=2, generations=1), tmp_path,
+        ss.run_cma(pool, "self", "best_fixed", np.zeros(6), ss.Budget(popsize=2, generations=1), tmp_path,
                    lambda _: None, episodes)
         with pytest.raises(ValueError, match="popsize"):
-            ss.run_cma(pool, "self", "best_fixed", np.zeros(4), ss.Budget(popsize=3, generations=2), tmp_path,
+            ss.run_cma(pool, "self", "best_fixed", np.zeros(6), ss.Budget(popsize=3, generations=2), tmp_path,
                        lambda _: None, episodes)
         with pytest.raises(ValueError, match="x0"):
-            ss.run_cma(pool, "self", "best_fixed", np.full(4, 0.5), ss.Budget(popsize=2, generations=2), tmp_path,
+            ss.run_cma(pool, "self", "best_fixed", np.full(6, 0.5), ss.Budget(popsize=2, generations=2), tmp_path,
                        lambda _: None, episodes)
