@@ -26,17 +26,20 @@ from engine.rollout import metric_means, rollout_by_id
 
 
 def self_oracle(m_move: float, m_hold: float, s_move: float, s_hold: float, slopes: list[float]) -> list[float]:
-    """The self family's oracle vector: master then slave, move then hold, (horizontal, vertical) damping
-    alike, then the slave's damping slope per feature (spasm, reflex, end_range, slack)."""
-    return [m_move, m_move, m_hold, m_hold, s_move, s_move, s_hold, s_hold, *slopes]
+    """The self family's oracle vector: master then slave, move then hold, the same damping on each axis
+    group, then the slave's damping slope per feature (spasm, reflex, end_range, slack), and no stage offset."""
+    n = len(search.groups("self"))
+    offsets = [0.0] * len(search.FAMILY_STAGES["self"]) * n
+    return [*[m_move] * n, *[m_hold] * n, *[s_move] * n, *[s_hold] * n, *slopes, *offsets]
 
 
 def candidates(family: str) -> dict[str, tuple[str, list[float]]]:
     n = search.dimension(family, "best_fixed")
     out = {"limp": ("best_fixed", [-1.0] * n), "nominal": ("best_fixed", [0.0] * n),
            "stiff": ("best_fixed", [1.0] * n), "half stiff": ("best_fixed", [0.5] * n)}
-    if family == "self":   # best_fixed: master (horizontal, vertical), slave (horizontal, vertical)
-        out |= {f"master -1, slave {s:+g}": ("best_fixed", [-1, -1, s, s]) for s in (-0.5, 0.0, 0.5, 1.0)}
+    if family == "self":   # best_fixed: the master's axis groups, then the slave's
+        half = n // 2
+        out |= {f"master -1, slave {s:+g}": ("best_fixed", [-1] * half + [s] * half) for s in (-0.5, 0.0, 0.5, 1.0)}
         out |= {"slave move -1, hold +1": ("oracle", self_oracle(-1, -1, -1, 1, [0, 0, 0, 0])),
                 "slave move -1, hold 0": ("oracle", self_oracle(-1, -1, -1, 0, [0, 0, 0, 0])),
                 "master hold 0, slave -1 / 0": ("oracle", self_oracle(-1, 0, -1, 0, [0, 0, 0, 0])),
