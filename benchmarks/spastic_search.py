@@ -47,11 +47,14 @@ FAMILY_FEATURES = {"passive": ("spasm", "reflex", "end_range"), "active": FEATUR
 # at 7, where the arm helps drive it: scripts/state_headroom.py --by-stage). Passive and active were
 # searched without (their feature slopes carry the state).
 FAMILY_STAGES = {"passive": (), "active": (), "self": ORACLE_STAGES}
-# The axis groups each family's references have (controllers.references.AXIS_GROUPINGS). Self: x, y and z
-# apart, since its best constant with x and y tied lost to one with the slave more damped along x and less
-# along y on 41 of 42 training and 85 of 90 held-out episodes (+0.012 raw, half the tied oracle's held-out
-# margin: docs/results/search_v2/pilots/per_axis_constant.py). Passive and active were searched tied.
-FAMILY_GROUPING = {"passive": "plane", "active": "plane", "self": "axis"}
+# The axis groups each family's references have (controllers.references.AXIS_GROUPINGS): x, y and z apart in
+# every family, so that best_fixed is issue 20's "best constant 12-value action". The first searches tied x
+# and y ("plane"), and check-best-fixed's per-axis probes beat their best constants on the held-out design:
+# self's slave wants more damping along x and less along y (together +0.012 raw on 41 of 42 training and 85
+# of 90 held-out episodes, half the tied oracle's held-out margin: docs/results/search_v2/pilots/
+# per_axis_constant.py), passive's master more stiffness along x (+0.006, 90 of 90), active's master less
+# damping along x (80 of 90). Their checkpoints are kept as docs/results/search_v2/*_plane.pkl.
+FAMILY_GROUPING = {"passive": "axis", "active": "axis", "self": "axis"}
 # The oracle's first steps on the master's entries, as a fraction of sigma0, where the best fixed gains
 # put the master at its bound: in self the least damping wins in every state (the master's lag behind the
 # unaffected hand, docs/results/search_v2/pilots/state_headroom_self_master.log), and at sigma0 0.3 each

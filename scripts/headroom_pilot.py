@@ -52,28 +52,40 @@ def candidates(family: str) -> dict[str, tuple[str, list[float]]]:
     return out
 
 
-ACTIVE_BEST_FIXED = Path(__file__).resolve().parents[1] / "docs" / "results" / "search_v2" / "active_best_fixed.pkl"
+# The active best_fixed of the plane-grouped search (18 December), as the variants below were measured on it.
+ACTIVE_BEST_FIXED = Path(__file__).resolve().parents[1] / "docs/results/search_v2/active_best_fixed_plane.pkl"
+
+
+def axis_vector_of_plane(family: str, plane: np.ndarray) -> np.ndarray:
+    """A best_fixed vector of the plane grouping (per arm: horizontal, vertical x gains) as the family's
+    axis-grouped one: the horizontal gains on x and y, the vertical on z (the same action)."""
+    n_gains = len(search.FAMILY_GAINS[family])
+    per_arm = np.asarray(plane, float).reshape(2, 2, n_gains)   # arm, (horizontal, vertical), gains
+    return np.concatenate([np.concatenate([arm[0], arm[0], arm[1]]) for arm in per_arm])
 
 
 def active_variants() -> dict[str, tuple[str, list[float]]]:
     """The active oracle's start (the best_fixed CMA-ES found, its checkpoint's best_x) and single
     changes of it: a slope (dB, dK) on one slave feature, or both arms' gains in one phase."""
     with open(ACTIVE_BEST_FIXED, "rb") as f:
-        best = np.asarray(pickle.load(f)["best_x"], float)
+        best = axis_vector_of_plane("active", pickle.load(f)["best_x"])
     start = search.oracle_start("active", best)
     features, phases = search.FAMILY_FEATURES["active"], search.FAMILY_PHASES["active"]
+    n_groups = len(search.groups("active"))
+    per_phase = 2 * n_groups                 # (U_B, U_K) per axis group
+    per_arm = len(phases) * per_phase        # an arm's phase table; the slave's slopes follow both tables
 
     def sloped(feature: str, gains: tuple[float, float]) -> list[float]:
         x = start.copy()
-        i = 24 + 2 * features.index(feature)   # after both arms' phase tables (2 x 3 phases x 2 groups x 2)
+        i = 2 * per_arm + 2 * features.index(feature)
         x[i:i + 2] = gains
         return x.tolist()
 
     def phased(phase: str, gains: tuple[float, float]) -> list[float]:
         x = start.copy()
         for arm in range(2):
-            for group in range(2):
-                i = 12 * arm + 4 * phases.index(phase) + 2 * group
+            for group in range(n_groups):
+                i = per_arm * arm + per_phase * phases.index(phase) + 2 * group
                 x[i:i + 2] = gains
         return x.tolist()
 

@@ -12,6 +12,7 @@ from bilateral_env.layout import gains_from_action
 from controllers.references import (
     FEATURE_TORQUE_NM,
     FEATURES,
+    ArmGroupConstant,
     ArmSchedule,
     GroupGains,
     SpasticReferencesConfig,
@@ -39,10 +40,16 @@ def test_the_oracle_started_from_best_fixed_acts_as_best_fixed_in_every_state(fa
 
 
 def test_best_fixed_has_its_own_gains_per_arm_and_axis_group():
-    x = np.arange(8) / 10 - 0.35   # master h(B, K), master v(B, K), slave h(B, K), slave v(B, K)
+    x = np.arange(12) / 10 - 0.55   # master x(B, K), y(B, K), z(B, K), then the slave's: the 12-value action
     u_b, u_k = gains_from_action(ss.policy_of("active", "best_fixed", x).predict(np.zeros(45))[0])
-    np.testing.assert_allclose(u_b, [[-0.35, -0.35, -0.15], [0.05, 0.05, 0.25]], atol=1e-6)
-    np.testing.assert_allclose(u_k, [[-0.25, -0.25, -0.05], [0.15, 0.15, 0.35]], atol=1e-6)
+    np.testing.assert_allclose(u_b, [[-0.55, -0.35, -0.15], [0.05, 0.25, 0.45]], atol=1e-6)
+    np.testing.assert_allclose(u_k, [[-0.45, -0.25, -0.05], [0.15, 0.35, 0.55]], atol=1e-6)
+    # A references file of the first, plane-grouped searches still loads: x and y share the horizontal gains.
+    plane = {"horizontal": {"damping": -0.35, "stiffness": -0.25}, "vertical": {"damping": -0.15, "stiffness": 0.1}}
+    u_b, u_k = gains_from_action(ArmGroupConstant({r: from_mapping(GroupGains, plane) for r in ("master", "slave")})
+                                 .predict(np.zeros(45))[0])
+    np.testing.assert_allclose(u_b, [[-0.35, -0.35, -0.15]] * 2, atol=1e-6)
+    np.testing.assert_allclose(u_k, [[-0.25, -0.25, 0.1]] * 2, atol=1e-6)
     # self: U_B alone is searched, U_K held at 0 (K has no effect there), each axis apart
     x = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]   # master x, y, z, slave x, y, z
     u_b, u_k = gains_from_action(ss.policy_of("self", "best_fixed", x).predict(np.zeros(45))[0])

@@ -6,7 +6,7 @@ vertical) U_B at stages 5, 6, 7, added to best_fixed's.
 """
 import pickle, numpy as np, sys, time
 from benchmarks.spastic_search import training_episodes, episode_score, oracle_start
-d=pickle.load(open("docs/results/search_v2/self_best_fixed.pkl","rb"))
+d=pickle.load(open("docs/results/search_v2/self_best_fixed_plane.pkl","rb"))
 x0=oracle_start("self", d["best_x"])
 eps=training_episodes("self")
 cands={"A":[1.0,0.5, 0.3,0.0, -0.3,-0.5], "B":[1.7,0.9, 0.7,-0.1, -0.3,-1.1], "C":[0.5,0.3, 0.0,0.0, -0.3,-0.3]}
