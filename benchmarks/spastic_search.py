@@ -52,8 +52,9 @@ FAMILY_STAGES = {"passive": (), "active": (), "self": ORACLE_STAGES}
 # and y ("plane"), and check-best-fixed's per-axis probes beat their best constants on the held-out design:
 # self's slave wants more damping along x and less along y (together +0.012 raw on 41 of 42 training and 85
 # of 90 held-out episodes, half the tied oracle's held-out margin: docs/results/search_v2/pilots/
-# per_axis_constant.py), passive's master more stiffness along x (+0.006, 90 of 90), active's master less
-# damping along x (80 of 90). Their checkpoints are kept as docs/results/search_v2/*_plane.pkl.
+# per_axis_constant.py); passive's master wants more stiffness along x and y and more damping along y
+# (together +0.010 raw on 42 of 42 training episodes: that search also stopped short); active's master
+# less damping along x (80 of 90). Their checkpoints are kept as docs/results/search_v2/*_plane.pkl.
 FAMILY_GROUPING = {"passive": "axis", "active": "axis", "self": "axis"}
 # The oracle's first steps on the master's entries, as a fraction of sigma0, where the best fixed gains
 # put the master at its bound: in self the least damping wins in every state (the master's lag behind the
