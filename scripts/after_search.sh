@@ -2,7 +2,7 @@
 # What follows a finished v2 reference search for one family (issues 20 and 21), in order, each step
 # skipped where its output is already there, so the same command resumes after an interruption:
 #   1. install the family's references into bilateral_env/configs/references_v2.yaml (search-references
-#      on the finished checkpoints: it runs no generation and keeps the other families);
+#      on the finished checkpoints: it runs no generation, replaces the family's and keeps the others);
 #   2. the held-out v2 benchmark of the six references (store runs/benchmark_v2, reused by later runs);
 #   3. check-best-fixed (issue 20: no per-arm or per-axis constant beats best_fixed by > 0.02);
 #   4. three distilled students (agents/configs/distill_FAMILY_v2.yaml, seeds 0-2, one after another);
@@ -38,10 +38,10 @@ print(f"{sys.argv[1]}: {done} generations, best {state['best_score']:.4f}, stop 
 EOF
 
 say "1. references"
-if ! .venv/bin/python -c "import yaml,sys; sys.exit(0 if '$FAMILY' in yaml.safe_load(open('bilateral_env/configs/references_v2.yaml'))['families'] else 1)"; then
-  "$BENCH" search-references --patient v2 --families "$FAMILY" --generations 20 30 \
-    --checkpoints docs/results/search_v2 --out bilateral_env/configs/references_v2.yaml
-fi
+# Always written from the finished checkpoints (no generation runs): the file may hold an earlier search's
+# references of the family (active's plane-grouped ones until its per-axis search ends).
+"$BENCH" search-references --patient v2 --families "$FAMILY" --generations 20 30 \
+  --checkpoints docs/results/search_v2 --out bilateral_env/configs/references_v2.yaml
 
 say "2. held-out references"
 "$BENCH" benchmark --patient v2 --families "$FAMILY" --policies "${REFERENCES[@]}" --out "$STORE" --workers 2
