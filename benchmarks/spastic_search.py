@@ -3,9 +3,9 @@
 Issue 20's references a reviewer can trust: each is searched with a real optimiser (CMA-ES, Hansen's
 ``cma`` package) on the training population, with its budget and convergence recorded.
 
-- ``best_fixed``: the best constant action with per-arm, per-axis-group gains (controllers.references
-  ArmGroupConstant: master and slave; horizontal and vertical, or x, y and z in the self family
-  (FAMILY_GROUPING); U_B and U_K, U_B alone in the self family, where K has no effect).
+- ``best_fixed``: the best constant action with per-arm, per-axis gains (controllers.references
+  ArmGroupConstant: master and slave; x, y and z, FAMILY_GROUPING; U_B and U_K, U_B alone in the self
+  family, where K has no effect): the 12-value action.
 - ``oracle``: per arm, gains per phase and axis group moved by a slope per continuous state feature of
   the spastic patient (PhaseStateOracle: spasm level, stretch reflex, end range, slacking) and, in self,
   by an offset per Brunnstrom stage (FAMILY_STAGES), started from the best fixed gains (so it can only
@@ -52,9 +52,9 @@ FAMILY_STAGES = {"passive": (), "active": (), "self": ORACLE_STAGES}
 # and y ("plane"), and check-best-fixed's per-axis probes beat their best constants on the held-out design:
 # self's slave wants more damping along x and less along y (together +0.012 raw on 41 of 42 training and 85
 # of 90 held-out episodes, half the tied oracle's held-out margin: docs/results/search_v2/pilots/
-# per_axis_constant.py); passive's master wants more stiffness along x and y and more damping along y
-# (together +0.010 raw on 42 of 42 training episodes: that search also stopped short); active's master
-# less damping along x (80 of 90). Their checkpoints are kept as docs/results/search_v2/*_plane.pkl.
+# per_axis_constant.py); passive's master wants more stiffness along x and y (+0.0096 raw on 42 of 42
+# training episodes, inside the tied space: that search stopped short too) and more damping along y;
+# active's master less damping along x (80 of 90). Their checkpoints are docs/results/search_v2/*_plane.pkl.
 FAMILY_GROUPING = {"passive": "axis", "active": "axis", "self": "axis"}
 # The oracle's first steps on the master's entries, as a fraction of sigma0, where the best fixed gains
 # put the master at its bound: in self the least damping wins in every state (the master's lag behind the

@@ -250,12 +250,15 @@ class SpasticReferencesConfig:
 
 
 def group_action(per_arm: list[dict[str, Gains]]) -> np.ndarray:
-    """The 12-value action of each arm's per-group gains (master, slave; group name -> gains)."""
-    u_b, u_k = np.empty((2, 3)), np.empty((2, 3))
+    """The 12-value action of each arm's per-group gains (master, slave; group name -> gains), whose groups
+    cover the three axes (one grouping's, as GroupGains checks)."""
+    u_b, u_k = np.full((2, 3), np.nan), np.full((2, 3), np.nan)
     for r, gains in enumerate(per_arm):
         for group, g in gains.items():
             axes = list(GROUP_AXES[group])
             u_b[r, axes], u_k[r, axes] = g.damping, g.stiffness
+    if np.isnan(u_b).any() or np.isnan(u_k).any():
+        raise ValueError(f"axis groups {[sorted(g) for g in per_arm]} leave an axis without gains")
     return action_from_gains(u_b, u_k).astype(np.float32)
 
 

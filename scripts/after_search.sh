@@ -38,10 +38,29 @@ print(f"{sys.argv[1]}: {done} generations, best {state['best_score']:.4f}, stop 
 EOF
 
 say "1. references"
-# Always written from the finished checkpoints (no generation runs): the file may hold an earlier search's
-# references of the family (active's plane-grouped ones until its per-axis search ends).
-"$BENCH" search-references --patient v2 --families "$FAMILY" --generations 20 30 \
-  --checkpoints docs/results/search_v2 --out bilateral_env/configs/references_v2.yaml
+# Written from the finished checkpoints (no generation runs; each budget the generations they ran) into a
+# scratch file, and installed only if the family's references differ from the installed ones (an earlier
+# search's, e.g. active's plane-grouped ones): the installed file enters every reference episode's key in
+# the benchmark store, so rewriting it unchanged would rerun them.
+budgets=$(.venv/bin/python -c "
+import pickle
+print(' '.join(str(len(pickle.load(open(f'docs/results/search_v2/${FAMILY}_{k}.pkl', 'rb'))['history']))
+               for k in ('best_fixed', 'oracle')))")
+scratch=$(mktemp -d)
+cp bilateral_env/configs/references_v2.yaml "$scratch/references_v2.yaml"
+# shellcheck disable=SC2086  # two generation counts
+"$BENCH" search-references --patient v2 --families "$FAMILY" --generations $budgets \
+  --checkpoints docs/results/search_v2 --out "$scratch/references_v2.yaml"
+if .venv/bin/python -c "
+import sys, yaml
+new, old = (yaml.safe_load(open(p))['families'].get('$FAMILY') for p in sys.argv[1:])
+sys.exit(0 if new == old else 1)" "$scratch/references_v2.yaml" bilateral_env/configs/references_v2.yaml; then
+  say "the installed $FAMILY references are the checkpoints' already"
+else
+  cp "$scratch/references_v2.yaml" bilateral_env/configs/references_v2.yaml
+  say "installed the $FAMILY references ($budgets generations)"
+fi
+rm -r "$scratch"
 
 say "2. held-out references"
 "$BENCH" benchmark --patient v2 --families "$FAMILY" --policies "${REFERENCES[@]}" --out "$STORE" --workers 2
@@ -53,7 +72,7 @@ say "4. students"
 for seed in 0 1 2; do
   out="runs/distill_spastic_${FAMILY}_seed${seed}"
   if [ -f "$out/model.zip" ]; then continue; fi
-  resume=(); [ -d "$out" ] && resume=(--resume)
+  resume=(); [ -f "$out/checkpoints/state.json" ] && resume=(--resume)   # a run cut before its first checkpoint starts again
   "$BENCH" distill --config "agents/configs/distill_${FAMILY}_v2.yaml" --set "seed=$seed" --out "$out" "${resume[@]}"
 done
 
@@ -72,7 +91,7 @@ EOF
 )
   say "the student took its share; fine-tuning stops at $minutes min of training"
   ids=$(.venv/bin/python -c "from bilateral_env import SPASTIC_FAMILIES; print('[' + ', '.join(SPASTIC_FAMILIES['$FAMILY']) + ']')")
-  resume=(); [ -d "$finetune" ] && resume=(--resume)
+  resume=(); [ -f "$finetune/checkpoints/latest.json" ] && resume=(--resume)
   "$BENCH" train --config agents/configs/finetune_active_v2.yaml --set "env_ids=$ids" \
     --set "init_from=$student/model.zip" --set "max_train_minutes=$minutes" --out "$finetune" "${resume[@]}"
 fi

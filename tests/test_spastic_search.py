@@ -15,6 +15,7 @@ from controllers.references import (
     ArmGroupConstant,
     ArmSchedule,
     GroupGains,
+    PhaseStateOracle,
     SpasticReferencesConfig,
     make_spastic_reference,
     state_features,
@@ -99,6 +100,24 @@ def test_the_self_oracle_moves_the_slave_by_its_stage_offset_per_axis():
     del decoded["stages"]["6"]
     with pytest.raises(ConfigError, match="an offset for every stage"):
         from_mapping(ArmSchedule, decoded, "oracle")
+
+
+def test_a_plane_grouped_oracle_moves_x_and_y_together_by_its_slopes_and_stage_offsets():
+    """The first searches' references (horizontal = x and y, vertical = z) keep acting as they did."""
+    def g(b, k):
+        return {"damping": b, "stiffness": k}
+
+    zero = {"horizontal": g(0.0, 0.0), "vertical": g(0.0, 0.0)}
+    master = {"phases": {"move": {"horizontal": g(0.1, 0.2), "vertical": g(0.3, 0.4)}}}
+    slave = {"phases": {"move": {"horizontal": g(-0.2, 0.0), "vertical": g(0.5, -0.5)}},
+             "features": {"spasm": g(0.5, -1.0)},
+             "stages": {"5": {"horizontal": g(0.1, 0.0), "vertical": g(-0.1, 0.0)}, "6": zero, "7": zero}}
+    oracle = PhaseStateOracle({"master": from_mapping(ArmSchedule, master), "slave": from_mapping(ArmSchedule, slave)})
+    oracle.observe(info(phase=(1, 1), spasm=(0.0, 0.4), stage=5))
+    u_b, u_k = gains_from_action(oracle.predict(np.zeros(45))[0])
+    # slave: phase + 0.4 x slope + stage 5's offset; the master has neither
+    np.testing.assert_allclose(u_b, [[0.1, 0.1, 0.3], [0.1, 0.1, 0.6]], atol=1e-6)
+    np.testing.assert_allclose(u_k, [[0.2, 0.2, 0.4], [-0.4, -0.4, -0.9]], atol=1e-6)
 
 
 def test_axis_groups_of_two_groupings_are_refused_naming_the_groupings():

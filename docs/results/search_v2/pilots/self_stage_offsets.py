@@ -3,10 +3,13 @@ episodes, a floor to judge the self oracle's CMA-ES search by. Offsets: the slav
 vertical) U_B at stages 5, 6, 7, added to best_fixed's.
 
     PYTHONPATH=. python docs/results/search_v2/pilots/self_stage_offsets.py A C
+
+It ran on the plane-grouped self search (horizontal, vertical; self_stage_offsets.log). Since d790642 the
+self references are per axis: run it at 83a636c, where self_best_fixed.pkl is the 4-entry plane vector.
 """
 import pickle, numpy as np, sys, time
 from benchmarks.spastic_search import training_episodes, episode_score, oracle_start
-d=pickle.load(open("docs/results/search_v2/self_best_fixed_plane.pkl","rb"))
+d=pickle.load(open("docs/results/search_v2/self_best_fixed.pkl","rb"))
 x0=oracle_start("self", d["best_x"])
 eps=training_episodes("self")
 cands={"A":[1.0,0.5, 0.3,0.0, -0.3,-0.5], "B":[1.7,0.9, 0.7,-0.1, -0.3,-1.1], "C":[0.5,0.3, 0.0,0.0, -0.3,-0.3]}
