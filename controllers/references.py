@@ -136,9 +136,10 @@ def make_reference(name: str, family: str | None = None, config: ReferencesConfi
 # admittance's are, the same for every exercise of a family, in one of two groupings:
 # - "plane": horizontal (x, y) and vertical (z), the one the arm's weight, its slacking and its
 #   elevation's end range load;
-# - "axis": x, y and z each alone, for a family whose arms want other gains along x than along y
-#   (self: check-best-fixed's per-axis probes beat the plane grouping's best constant on 85 of 90
-#   held-out episodes, docs/results/search_v2/README.md, fifth session).
+# - "axis": x, y and z each alone, the 12-value action itself: what every family is searched with now
+#   (benchmarks/spastic_search.py FAMILY_GROUPING), as the plane grouping's best constants lost to per-axis
+#   ones (docs/results/search_v2/README.md, fifth session). "plane" stays for the files of those first
+#   searches (active's installed references).
 AXIS_GROUPINGS = {"plane": {"horizontal": (0, 1), "vertical": (2,)}, "axis": {"x": (0,), "y": (1,), "z": (2,)}}
 GROUP_AXES = {name: axes for grouping in AXIS_GROUPINGS.values() for name, axes in grouping.items()}
 # The spastic patient's continuous states (info, per arm), each mapped onto [0, 1]: the spasm's level,

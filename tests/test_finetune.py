@@ -111,7 +111,7 @@ def test_a_student_of_another_net_arch_is_refused_when_the_model_is_built(studen
         train_run(AgentConfig.from_dict(finetune_dict(student, net_arch=[32])), tmp_path / "run")
 
 
-def test_a_plain_ppo_agent_is_refused_as_the_student_to_fine_tune(student):
+def test_a_plain_ppo_agent_is_refused_as_the_student_to_fine_tune():
     """init_from names a distilled student: a plain PPO zip (no observation window) is refused at load."""
     plain = Path(__file__).parents[1] / "docs/results/baselines_v2/baseline_spastic_passive_ppo_seed0/model.zip"
     with pytest.raises(ConfigError, match=r"init_from: .*baseline_spastic_passive_ppo_seed0/model.zip is not a "
