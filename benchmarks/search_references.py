@@ -164,6 +164,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="v2: CMA-ES population of the best_fixed and the oracle search")
     parser.add_argument("--generations", type=int, nargs=2, default=[20, 30], metavar=("FIXED", "ORACLE"),
                         help="v2: CMA-ES generations of the best_fixed and the oracle search")
+    parser.add_argument("--warm-start", choices=("plane",), default=None,
+                        help="v2: start each search from the best point of the same family's and kind's search of "
+                             "that grouping (CHECKPOINTS/FAMILY_KIND_plane.pkl), widened per axis, at the step size "
+                             "it had reached; the oracle then no longer waits for best_fixed")
+    parser.add_argument("--kinds", nargs="+", choices=("best_fixed", "oracle"), default=["best_fixed", "oracle"],
+                        help="v2, with --warm-start: the searches this run makes (two processes may share a "
+                             "family); the references file is written by a run naming both")
 
 
 def output_path(args: argparse.Namespace) -> Path:
@@ -179,8 +186,10 @@ def main(args: argparse.Namespace) -> int:
 
         budgets = {kind: spastic_search.Budget(popsize=p, generations=g)
                    for kind, p, g in zip(spastic_search.KINDS, args.popsize, args.generations)}
-        spastic_search.search(args.families, out, args.checkpoints, budgets, args.workers, ray=args.ray)
-        print(f"wrote {out}")
+        document = spastic_search.search(args.families, out, args.checkpoints, budgets, args.workers, ray=args.ray,
+                                         kinds=args.kinds, warm=args.warm_start)
+        print(f"wrote {out}" if document else f"searched {' and '.join(args.kinds)}; {out} is written by a run "
+              "naming both kinds once both have ended")
         return 0
     search(args.families, out, args.workers, args.sweeps, ray=args.ray)
     print(f"wrote {out}")

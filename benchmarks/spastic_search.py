@@ -19,6 +19,7 @@ interrupted search resumes where it stopped; the result goes to configs/referenc
 
 from __future__ import annotations
 
+import dataclasses
 import pickle
 import subprocess
 import time
@@ -66,9 +67,9 @@ KINDS = ("best_fixed", "oracle")
 SLOPE_BOUND = 2.0
 
 
-def groups(family: str) -> tuple[str, ...]:
-    """The family's axis group names, in the search vector's order."""
-    return tuple(AXIS_GROUPINGS[FAMILY_GROUPING[family]])
+def groups(family: str, grouping: str | None = None) -> tuple[str, ...]:
+    """The axis group names of the family's grouping (or the one named), in the search vector's order."""
+    return tuple(AXIS_GROUPINGS[grouping or FAMILY_GROUPING[family]])
 
 
 def training_episodes(family: str) -> list[TrainingEpisode]:
@@ -81,44 +82,75 @@ def _group_gains(values: dict[str, float]) -> dict:
     return {"damping": values.get("damping", 0.0), "stiffness": values.get("stiffness", 0.0)}
 
 
-def decode_best_fixed(family: str, x: Sequence[float]) -> dict:
+def decode_best_fixed(family: str, x: Sequence[float], grouping: str | None = None) -> dict:
     """references_v2.yaml's best_fixed mapping from a search vector (ROLES x groups x the family's gains)."""
     gains = FAMILY_GAINS[family]
     it = iter(np.asarray(x, float).tolist())
-    return {role: {group: _group_gains({g: next(it) for g in gains}) for group in groups(family)} for role in ROLES}
+    return {role: {group: _group_gains({g: next(it) for g in gains}) for group in groups(family, grouping)}
+            for role in ROLES}
 
 
-def decode_oracle(family: str, x: Sequence[float]) -> dict:
+def decode_oracle(family: str, x: Sequence[float], grouping: str | None = None) -> dict:
     """references_v2.yaml's oracle mapping: per arm, phases x groups x gains; the slave also a slope per
     feature and gain (the unaffected arm has no spastic state) and, in FAMILY_STAGES' families, an offset
     per stage, group and gain."""
-    if len(x) != dimension(family, "oracle"):
-        raise ValueError(f"the {family} oracle's vector has {dimension(family, 'oracle')} entries, got {len(x)}")
-    gains, it = FAMILY_GAINS[family], iter(np.asarray(x, float).tolist())
+    n = dimension(family, "oracle", grouping)
+    if len(x) != n:
+        raise ValueError(f"the {family} oracle's vector has {n} entries, got {len(x)}")
+    gains, it, names = FAMILY_GAINS[family], iter(np.asarray(x, float).tolist()), groups(family, grouping)
     out = {}
     for role in ROLES:
-        phases = {p: {group: _group_gains({g: next(it) for g in gains}) for group in groups(family)}
+        phases = {p: {group: _group_gains({g: next(it) for g in gains}) for group in names}
                   for p in FAMILY_PHASES[family]}
         features = {f: _group_gains({g: next(it) for g in gains}) for f in FAMILY_FEATURES[family]} \
             if role == "slave" else {}
         out[role] = {"phases": phases, "features": features}
         if role == "slave" and FAMILY_STAGES[family]:
-            out[role]["stages"] = {s: {group: _group_gains({g: next(it) for g in gains}) for group in groups(family)}
+            out[role]["stages"] = {s: {group: _group_gains({g: next(it) for g in gains}) for group in names}
                                    for s in FAMILY_STAGES[family]}
     return out
 
 
-def _slope_count(family: str) -> int:
+def _slope_count(family: str, grouping: str | None = None) -> int:
     """The slave's slopes and stage offsets: the oracle vector's last entries."""
-    return (len(FAMILY_FEATURES[family]) + len(FAMILY_STAGES[family]) * len(groups(family))) * \
+    return (len(FAMILY_FEATURES[family]) + len(FAMILY_STAGES[family]) * len(groups(family, grouping))) * \
         len(FAMILY_GAINS[family])
 
 
-def dimension(family: str, kind: str) -> int:
-    n_gains = len(FAMILY_GAINS[family])
+def dimension(family: str, kind: str, grouping: str | None = None) -> int:
+    n_gains, n_groups = len(FAMILY_GAINS[family]), len(groups(family, grouping))
     if kind == "best_fixed":
-        return len(ROLES) * len(groups(family)) * n_gains
-    return len(ROLES) * len(FAMILY_PHASES[family]) * len(groups(family)) * n_gains + _slope_count(family)
+        return len(ROLES) * n_groups * n_gains
+    return len(ROLES) * len(FAMILY_PHASES[family]) * n_groups * n_gains + _slope_count(family, grouping)
+
+
+def _decode(family: str, kind: str, x: Sequence[float], grouping: str | None = None) -> dict:
+    return (decode_best_fixed if kind == "best_fixed" else decode_oracle)(family, x, grouping)
+
+
+def _leaves(tree: dict, path: tuple = ()) -> dict[tuple, float]:
+    """A decoded mapping's values by their key path."""
+    out = {}
+    for key, value in tree.items():
+        out.update(_leaves(value, path + (key,)) if isinstance(value, dict) else {path + (key,): value})
+    return out
+
+
+def widen(family: str, kind: str, x: Sequence[float], grouping: str) -> np.ndarray:
+    """A search vector of another grouping (the plane searches') as the family's own: each of its axis groups
+    takes the values of the group that held its axes (plane -> axis: x and y the horizontal's, z the
+    vertical's), so the widened vector acts exactly as the one it came from."""
+    owner = {axis: name for name, axes in AXIS_GROUPINGS[grouping].items() for axis in axes}
+    group_of = {name: owner[axes[0]] for name, axes in AXIS_GROUPINGS[FAMILY_GROUPING[family]].items()}
+    # Each leaf decoded from the entries' 1-based positions (0: a gain the family does not search, e.g. self's K)
+    source = _leaves(_decode(family, kind, np.arange(1.0, dimension(family, kind, grouping) + 1), grouping))
+    target = _leaves(_decode(family, kind, np.arange(1.0, dimension(family, kind) + 1)))
+    x = np.asarray(x, float)
+    out = np.empty(dimension(family, kind))
+    for path, position in target.items():
+        if position:
+            out[int(position) - 1] = x[int(source[tuple(group_of.get(k, k) for k in path)]) - 1]
+    return out
 
 
 def oracle_start(family: str, best_fixed: Sequence[float]) -> np.ndarray:
@@ -142,15 +174,14 @@ def bounds_of(family: str, kind: str) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def policy_of(family: str, kind: str, x: Sequence[float]):
+def policy_of(family: str, kind: str, x: Sequence[float], grouping: str | None = None):
     """The reference policy of a search vector (controllers.references)."""
     from bilateral_env.config import from_mapping
     from controllers.references import ArmGroupConstant, ArmSchedule, GroupGains, PhaseStateOracle
 
+    decoded = _decode(family, kind, x, grouping)
     if kind == "best_fixed":
-        decoded = decode_best_fixed(family, x)
         return ArmGroupConstant({r: from_mapping(GroupGains, v, "best_fixed") for r, v in decoded.items()})
-    decoded = decode_oracle(family, x)
     return PhaseStateOracle({r: from_mapping(ArmSchedule, v, "oracle") for r, v in decoded.items()})
 
 
@@ -190,8 +221,23 @@ def initial_steps(family: str, kind: str) -> np.ndarray | None:
     return stds
 
 
-def checkpoint_path(folder: Path, family: str, kind: str) -> Path:
-    return folder / f"{family}_{kind}.pkl"
+def checkpoint_path(folder: Path, family: str, kind: str, suffix: str = "") -> Path:
+    return folder / f"{family}_{kind}{suffix}.pkl"
+
+
+# Where a search may start from another grouping's finished or stopped search (--warm-start): its checkpoint
+# beside this one's, named by the grouping (docs/results/search_v2/*_plane.pkl).
+WARM_STARTS = ("plane",)
+
+
+def warm_start(folder: Path, family: str, kind: str, grouping: str) -> tuple[np.ndarray, float]:
+    """The start a search of the family's grouping takes from another grouping's search of the same kind: its
+    best vector, widened (the same actions), and the step size CMA-ES had reached there."""
+    path = checkpoint_path(folder, family, kind, f"_{grouping}")
+    if not path.is_file():
+        raise FileNotFoundError(f"--warm-start {grouping}: no {grouping}-grouped {family} {kind} search at {path}")
+    state = pickle.loads(path.read_bytes())
+    return widen(family, kind, state["best_x"], grouping), float(state["es"].sigma)
 
 
 def run_cma(pool: Workers, family: str, kind: str, x0: np.ndarray, budget: Budget, folder: Path,
@@ -219,11 +265,13 @@ def run_cma(pool: Workers, family: str, kind: str, x0: np.ndarray, budget: Budge
         es = cma.CMAEvolutionStrategy(np.clip(x0, lo, hi), budget.sigma0, options)
         state = {"es": es, "history": [], "best_x": np.asarray(x0, float), "best_score": -np.inf,
                  "evaluations": 0, "wall_s": 0.0, "started": started}
-    if not state["history"] and kind == "oracle" and state["evaluations"] == 0:
-        # The start (the best fixed gains) is a candidate too, kept at once.
-        state["best_score"] = mean_scores(pool, family, kind, [state["best_x"]], episodes)[0]
+    if not state["history"] and state["evaluations"] == 0:
+        # The start (the oracle's: the best fixed gains; a warm start: the other search's best) is a candidate
+        # too, kept at once: the search can only match or beat it on the training episodes.
+        state["best_score"] = state["start_score"] = mean_scores(pool, family, kind, [state["best_x"]], episodes)[0]
         state["evaluations"] += 1
         atomic_write_bytes(path, pickle.dumps(state))
+        log(f"{family} {kind}: the start scores {state['best_score']:.4f}")
     es = state["es"]
     while len(state["history"]) < budget.generations and not es.stop():
         start = time.perf_counter()
@@ -242,8 +290,8 @@ def run_cma(pool: Workers, family: str, kind: str, x0: np.ndarray, budget: Budge
         log(f"{family} {kind}: generation {len(state['history'])}/{budget.generations} best {max(scores):.4f} "
             f"(so far {state['best_score']:.4f}) sigma {es.sigma:.3f} in {time.perf_counter() - start:.0f} s")
     return {"best_x": state["best_x"], "best_score": state["best_score"], "history": state["history"],
-            "evaluations": state["evaluations"], "wall_s": state["wall_s"],
-            "stop": {k: str(v) for k, v in es.stop().items()}}
+            "evaluations": state["evaluations"], "wall_s": state["wall_s"], "start_score": state.get("start_score"),
+            "sigma0": budget.sigma0, "stop": {k: str(v) for k, v in es.stop().items()}}
 
 
 def check_resumable(saved: dict | None, started: dict, path: Path) -> None:
@@ -260,13 +308,25 @@ def check_resumable(saved: dict | None, started: dict, path: Path) -> None:
 
 
 def search_family(pool: Workers, family: str, budgets: dict[str, Budget], folder: Path,
-                  log: Callable[[str], None], episodes: Sequence[TrainingEpisode] | None = None) -> dict:
+                  log: Callable[[str], None], episodes: Sequence[TrainingEpisode] | None = None,
+                  kinds: Sequence[str] = KINDS, warm: str | None = None) -> dict:
+    """The family's references: best_fixed from the nominal action, then the oracle from it; or, warm, each
+    from the ``warm`` grouping's search of its kind (the two independent, so ``kinds`` may name one)."""
     episodes = episodes or training_episodes(family)
-    fixed = run_cma(pool, family, "best_fixed", np.zeros(dimension(family, "best_fixed")), budgets["best_fixed"],
-                    folder, log, episodes)
-    oracle = run_cma(pool, family, "oracle", oracle_start(family, fixed["best_x"]), budgets["oracle"], folder, log,
-                     episodes)
-    return {"best_fixed": fixed, "oracle": oracle}
+    if warm is None and "best_fixed" not in kinds:
+        raise ValueError("the oracle starts from the best fixed gains: search best_fixed with it, or start warm")
+    found = {}
+    for kind in kinds:
+        if warm is not None:
+            x0, sigma0 = warm_start(folder, family, kind, warm)
+            budget = dataclasses.replace(budgets[kind], sigma0=round(sigma0, 6))
+        else:
+            x0 = np.zeros(dimension(family, kind)) if kind == "best_fixed" else \
+                oracle_start(family, found["best_fixed"]["best_x"])
+            budget = budgets[kind]
+        found[kind] = run_cma(pool, family, kind, x0, budget, folder, log, episodes)
+        found[kind]["warm_start"] = warm
+    return found
 
 
 # ----------------------------------------------------------------------------- the references file
@@ -281,6 +341,14 @@ def _rounded(tree):
     return round(float(tree), 4)
 
 
+def _start_record(found: dict) -> dict:
+    """Where a search started: its start's training score and step size, and the search it was warmed from."""
+    start = {"sigma0": found["sigma0"], "warm_start": found["warm_start"]}
+    if found["start_score"] is not None:   # the checkpoints begun before the start was scored lack it
+        start["start_score"] = round(found["start_score"], 6)
+    return start
+
+
 def references_document(results: dict[str, dict], budgets: dict[str, Budget]) -> dict:
     """references_v2.yaml's contents: the search record (design, budget, convergence) and the families."""
     families, record = {}, {}
@@ -290,7 +358,8 @@ def references_document(results: dict[str, dict], budgets: dict[str, Budget]) ->
         record[family] = {kind: {"training_score": round(found[kind]["best_score"], 6),
                                  "evaluations": found[kind]["evaluations"], "wall_s": round(found[kind]["wall_s"], 1),
                                  "generations": len(found[kind]["history"]), "stop": found[kind]["stop"],
-                                 "convergence": found[kind]["history"]} for kind in KINDS}
+                                 **_start_record(found[kind]), "convergence": found[kind]["history"]}
+                          for kind in KINDS}
         if family in ORACLE_MASTER_STEP:
             record[family]["oracle"]["master_initial_step"] = round(ORACLE_MASTER_STEP[family], 6)   # x sigma0
     search = {"command": "bilateral-bench search-references --patient v2", "commit": _commit(),
@@ -322,11 +391,16 @@ def write_references(out: Path, results: dict[str, dict], budgets: dict[str, Bud
 
 def search(families: Sequence[str], out: Path, checkpoints: Path, budgets: dict[str, Budget], workers: int = 2,
            log: Callable[[str], None] = print, episodes: dict[str, Sequence[TrainingEpisode]] | None = None,
-           ray: str | None = None) -> dict:
-    """Search each family (best_fixed, then the oracle from it) and write ``out``. ``episodes``: per family,
-    training episodes other than the default design (tests); ``ray``: the episodes as Ray tasks."""
+           ray: str | None = None, kinds: Sequence[str] = KINDS, warm: str | None = None) -> dict | None:
+    """Search each family (search_family) and write ``out``; with one of the ``kinds`` alone (a warm search
+    run as two processes), write nothing: the run naming both, once both have ended, writes the file.
+    ``episodes``: per family, training episodes other than the default design (tests); ``ray``: the
+    episodes as Ray tasks."""
     checkpoints.mkdir(parents=True, exist_ok=True)
     with Workers(workers, ray) as pool:
-        results = {family: search_family(pool, family, budgets, checkpoints, log, (episodes or {}).get(family))
+        results = {family: search_family(pool, family, budgets, checkpoints, log, (episodes or {}).get(family),
+                                         kinds, warm)
                    for family in families}
+    if set(kinds) != set(KINDS):
+        return None
     return write_references(out, results, budgets)

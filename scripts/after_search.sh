@@ -27,14 +27,18 @@ RUN_BUDGET_S=1200    # issue 21: 20 minutes of wall time per training run, disti
 FINETUNE_EVAL_S=120  # the fine-tune's held-out evaluation after its training (1-2 min in the active run)
 say() { echo "$(date -Is) after_search $FAMILY: $*"; }
 
-# The oracle's search must have ended (its 30 generations, or cma's own stop) before anything is built on it.
-.venv/bin/python - "docs/results/search_v2/${FAMILY}_oracle.pkl" <<'EOF'
+# Both searches must have ended (their budget: the generations a warm search was given, FIXED_GENERATIONS and
+# ORACLE_GENERATIONS, or cma's own stop) before anything is built on them.
+.venv/bin/python - "$FAMILY" "${FIXED_GENERATIONS:-15}" "${ORACLE_GENERATIONS:-20}" <<'EOF'
 import pickle, sys
-state = pickle.load(open(sys.argv[1], "rb"))
-done, stop = len(state["history"]), state["es"].stop()
-if done < 30 and not stop:
-    sys.exit(f"{sys.argv[1]}: the oracle search is at generation {done} of 30: resume it first")
-print(f"{sys.argv[1]}: {done} generations, best {state['best_score']:.4f}, stop {dict(stop) or 'budget'}")
+family, budgets = sys.argv[1], dict(zip(("best_fixed", "oracle"), map(int, sys.argv[2:])))
+for kind, budget in budgets.items():
+    path = f"docs/results/search_v2/{family}_{kind}.pkl"
+    state = pickle.load(open(path, "rb"))
+    done, stop = len(state["history"]), state["es"].stop()
+    if done < budget and not stop:
+        sys.exit(f"{path}: the search is at generation {done} of {budget}: resume it first")
+    print(f"{path}: {done} generations, best {state['best_score']:.4f}, stop {dict(stop) or 'budget'}")
 EOF
 
 say "1. references"
@@ -49,7 +53,7 @@ print(' '.join(str(len(pickle.load(open(f'docs/results/search_v2/${FAMILY}_{k}.p
 scratch=$(mktemp -d)
 cp bilateral_env/configs/references_v2.yaml "$scratch/references_v2.yaml"
 # shellcheck disable=SC2086  # two generation counts
-"$BENCH" search-references --patient v2 --families "$FAMILY" --generations $budgets \
+"$BENCH" search-references --patient v2 --families "$FAMILY" --generations $budgets --warm-start plane \
   --checkpoints docs/results/search_v2 --out "$scratch/references_v2.yaml"
 if .venv/bin/python -c "
 import sys, yaml

@@ -120,6 +120,61 @@ def test_a_plane_grouped_oracle_moves_x_and_y_together_by_its_slopes_and_stage_o
     np.testing.assert_allclose(u_k, [[0.2, 0.2, 0.4], [-0.4, -0.4, -0.9]], atol=1e-6)
 
 
+@pytest.mark.parametrize("family", ["passive", "active", "self"])
+@pytest.mark.parametrize("kind", ["best_fixed", "oracle"])
+def test_a_plane_search_vector_widened_per_axis_acts_as_it_did(family, kind):
+    """--warm-start plane: the per-axis search starts where the plane one stood, action for action."""
+    rng = np.random.default_rng(3)
+    x = rng.uniform(-1, 1, ss.dimension(family, kind, "plane"))
+    wide = ss.widen(family, kind, x, "plane")
+    assert wide.shape == (ss.dimension(family, kind),) and set(np.round(wide, 12)) == set(np.round(x, 12))
+    plane, axis = ss.policy_of(family, kind, x, "plane"), ss.policy_of(family, kind, wide)
+    phases = {"passive": [0], "active": [0, 1, 2], "self": [1, 2]}[family]
+    for _ in range(20):
+        state = info(phase=tuple(rng.choice(phases, 2)), spasm=tuple(rng.uniform(0, 1, 2)),
+                     reflex=tuple(rng.uniform(0, 6, 2)), end_range=tuple(rng.uniform(0, 6, 2)),
+                     drive=tuple(rng.uniform(0.3, 1, 2)), stage=int(rng.integers(5, 8)))
+        for policy in (plane, axis):
+            if kind == "oracle":
+                policy.observe(state)
+        np.testing.assert_array_equal(plane.predict(np.zeros(45))[0], axis.predict(np.zeros(45))[0])
+    # best_fixed by hand: master horizontal (B, K), vertical (B, K), then the slave's -> x and y copy horizontal
+    if kind == "best_fixed" and family != "self":
+        np.testing.assert_array_equal(wide, x[[0, 1, 0, 1, 2, 3, 4, 5, 4, 5, 6, 7]])
+
+
+def test_a_warm_search_starts_from_the_plane_search_and_is_scored_there_first(tmp_path):
+    import pickle
+
+    import cma
+
+    from engine.rollout import rollout_by_id
+    from engine.workers import Workers
+
+    episodes = [ss.TrainingEpisode("BilateralSelfMimic-v2", "S1", 7, 1000)]
+    budgets = {k: ss.Budget(2, 1) for k in ss.KINDS}
+    with Workers(1) as pool:
+        with pytest.raises(FileNotFoundError, match="no plane-grouped self best_fixed search at .*_plane"):
+            ss.search_family(pool, "self", budgets, tmp_path, lambda _: None, episodes, warm="plane")
+        with pytest.raises(ValueError, match="the oracle starts from the best fixed gains"):
+            ss.search_family(pool, "self", budgets, tmp_path, lambda _: None, episodes, kinds=("oracle",))
+        # a plane search's checkpoint: master horizontal, vertical; slave horizontal, vertical (U_B)
+        x_plane = np.array([-0.9, 0.2, -0.3, 0.1])
+        plane = {"best_x": x_plane, "es": cma.CMAEvolutionStrategy(x_plane, 0.17, {"verbose": -9})}
+        ss.checkpoint_path(tmp_path, "self", "best_fixed", "_plane").write_bytes(pickle.dumps(plane))
+        found = ss.search_family(pool, "self", budgets, tmp_path, lambda _: None, episodes, kinds=("best_fixed",),
+                                 warm="plane")["best_fixed"]
+    state = pickle.loads(ss.checkpoint_path(tmp_path, "self", "best_fixed").read_bytes())
+    assert state["started"]["x0"] == [-0.9, -0.9, 0.2, -0.3, -0.3, 0.1]
+    assert state["started"]["sigma0"] == found["sigma0"] == 0.17
+    # the start is scored first, and scores as the plane policy does (the same actions)
+    ep = episodes[0]
+    direct = rollout_by_id(ep.env_id, ss.policy_of("self", "best_fixed", x_plane, "plane"), ep.seed,
+                           subject=ep.subject, stage=ep.stage).score
+    assert found["start_score"] == pytest.approx(direct, abs=1e-12)
+    assert found["best_score"] >= found["start_score"] and found["evaluations"] == 1 + 2
+
+
 def test_axis_groups_of_two_groupings_are_refused_naming_the_groupings():
     gains = {"damping": 0.0, "stiffness": 0.0}
     with pytest.raises(ConfigError, match=r"GroupGains gives the axis groups \['horizontal', 'z'\]; one grouping's, "
