@@ -140,6 +140,9 @@ def widen(family: str, kind: str, x: Sequence[float], grouping: str) -> np.ndarr
     """A search vector of another grouping (the plane searches') as the family's own: each of its axis groups
     takes the values of the group that held its axes (plane -> axis: x and y the horizontal's, z the
     vertical's), so the widened vector acts exactly as the one it came from."""
+    if len(x) != dimension(family, kind, grouping):
+        raise ValueError(f"a {grouping}-grouped {family} {kind} vector has {dimension(family, kind, grouping)} "
+                         f"entries, got {len(x)}")
     owner = {axis: name for name, axes in AXIS_GROUPINGS[grouping].items() for axis in axes}
     group_of = {name: owner[axes[0]] for name, axes in AXIS_GROUPINGS[FAMILY_GROUPING[family]].items()}
     # Each leaf decoded from the entries' 1-based positions (0: a gain the family does not search, e.g. self's K)
@@ -316,7 +319,7 @@ def search_family(pool: Workers, family: str, budgets: dict[str, Budget], folder
     if warm is None and "best_fixed" not in kinds:
         raise ValueError("the oracle starts from the best fixed gains: search best_fixed with it, or start warm")
     found = {}
-    for kind in kinds:
+    for kind in (k for k in KINDS if k in kinds):   # best_fixed first: a cold oracle starts from it
         if warm is not None:
             x0, sigma0 = warm_start(folder, family, kind, warm)
             budget = dataclasses.replace(budgets[kind], sigma0=round(sigma0, 6))
@@ -364,7 +367,8 @@ def references_document(results: dict[str, dict], budgets: dict[str, Budget]) ->
             record[family]["oracle"]["master_initial_step"] = round(ORACLE_MASTER_STEP[family], 6)   # x sigma0
     search = {"command": "bilateral-bench search-references --patient v2", "commit": _commit(),
               "optimiser": "CMA-ES (cma package), maximising the mean training score",
-              "budgets": {k: vars(b) for k, b in budgets.items()},
+              # sigma0 is in each family's record: a warm search takes the one its plane search had reached
+              "budgets": {k: {f: v for f, v in vars(b).items() if f != "sigma0"} for k, b in budgets.items()},
               "subjects": list(TRAINING_SUBJECTS), "stages": list(TRAINING_STAGES), "seeds": list(TRAINING_SEEDS),
               "episodes_per_evaluation": len(TRAINING_SUBJECTS) * len(TRAINING_STAGES) * len(TRAINING_SEEDS),
               "families": record}

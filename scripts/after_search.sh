@@ -27,14 +27,19 @@ RUN_BUDGET_S=1200    # issue 21: 20 minutes of wall time per training run, disti
 FINETUNE_EVAL_S=120  # the fine-tune's held-out evaluation after its training (1-2 min in the active run)
 say() { echo "$(date -Is) after_search $FAMILY: $*"; }
 
-# Both searches must have ended (their budget: the generations a warm search was given, FIXED_GENERATIONS and
-# ORACLE_GENERATIONS, or cma's own stop) before anything is built on them.
+# Both searches must have ended (their budget: FIXED_GENERATIONS and ORACLE_GENERATIONS, the generations the
+# warm searches were given, 15 and 20 unless set; set them to a resumed search's larger budget; or cma's own
+# stop) before anything is built on them. Step 1 resumes them with --warm-start plane: every per-axis
+# search starts from its plane checkpoint (docs/results/search_v2/README.md, sixth session).
 .venv/bin/python - "$FAMILY" "${FIXED_GENERATIONS:-15}" "${ORACLE_GENERATIONS:-20}" <<'EOF'
 import pickle, sys
 family, budgets = sys.argv[1], dict(zip(("best_fixed", "oracle"), map(int, sys.argv[2:])))
 for kind, budget in budgets.items():
     path = f"docs/results/search_v2/{family}_{kind}.pkl"
-    state = pickle.load(open(path, "rb"))
+    try:
+        state = pickle.load(open(path, "rb"))
+    except FileNotFoundError:
+        sys.exit(f"{path}: no per-axis {kind} search yet: start it (search-references --warm-start plane)")
     done, stop = len(state["history"]), state["es"].stop()
     if done < budget and not stop:
         sys.exit(f"{path}: the search is at generation {done} of {budget}: resume it first")

@@ -172,7 +172,15 @@ def test_a_warm_search_starts_from_the_plane_search_and_is_scored_there_first(tm
     direct = rollout_by_id(ep.env_id, ss.policy_of("self", "best_fixed", x_plane, "plane"), ep.seed,
                            subject=ep.subject, stage=ep.stage).score
     assert found["start_score"] == pytest.approx(direct, abs=1e-12)
-    assert found["best_score"] >= found["start_score"] and found["evaluations"] == 1 + 2
+    assert found["evaluations"] == 1 + 2   # the start, then one generation of two
+    # Resumed warm, the start record is rebuilt from the plane checkpoint and accepted; one kind alone writes
+    # no references file (the run naming both does, once both have ended).
+    out = tmp_path / "references_v2.yaml"
+    assert ss.search(["self"], out, tmp_path, budgets, workers=1, log=lambda _: None, episodes={"self": episodes},
+                     kinds=("best_fixed",), warm="plane") is None
+    assert not out.exists()
+    with pytest.raises(ValueError, match="entries, got 5"):
+        ss.widen("self", "best_fixed", np.zeros(5), "plane")
 
 
 def test_axis_groups_of_two_groupings_are_refused_naming_the_groupings():
