@@ -235,7 +235,8 @@ WARM_STARTS = ("plane",)
 
 def warm_start(folder: Path, family: str, kind: str, grouping: str) -> tuple[np.ndarray, float]:
     """The start a search of the family's grouping takes from another grouping's search of the same kind: its
-    best vector, widened (the same actions), and the step size CMA-ES had reached there."""
+    best vector, widened (the same actions), and the step size CMA-ES had reached there (search_family takes
+    it where it is above the budget's)."""
     path = checkpoint_path(folder, family, kind, f"_{grouping}")
     if not path.is_file():
         raise FileNotFoundError(f"--warm-start {grouping}: no {grouping}-grouped {family} {kind} search at {path}")
@@ -322,7 +323,11 @@ def search_family(pool: Workers, family: str, budgets: dict[str, Budget], folder
     for kind in (k for k in KINDS if k in kinds):   # best_fixed first: a cold oracle starts from it
         if warm is not None:
             x0, sigma0 = warm_start(folder, family, kind, warm)
-            budget = dataclasses.replace(budgets[kind], sigma0=round(sigma0, 6))
+            # At least the cold step size: the plane search's sigma is its step in the directions it searched,
+            # and the per-axis ones it never explored (x apart from y) start where a cold search would. Self's
+            # best_fixed, warm at the plane's 0.156, shrank to 0.128 in two generations without a better point,
+            # drifting away from one the probes had found on the training episodes (search_v2 README).
+            budget = dataclasses.replace(budgets[kind], sigma0=round(max(sigma0, budgets[kind].sigma0), 6))
         else:
             x0 = np.zeros(dimension(family, kind)) if kind == "best_fixed" else \
                 oracle_start(family, found["best_fixed"]["best_x"])

@@ -166,7 +166,7 @@ def test_a_warm_search_starts_from_the_plane_search_and_is_scored_there_first(tm
                                  warm="plane")["best_fixed"]
     state = pickle.loads(ss.checkpoint_path(tmp_path, "self", "best_fixed").read_bytes())
     assert state["started"]["x0"] == [-0.9, -0.9, 0.2, -0.3, -0.3, 0.1]
-    assert state["started"]["sigma0"] == found["sigma0"] == 0.17
+    assert state["started"]["sigma0"] == found["sigma0"] == 0.3   # the budget's, above the plane search's 0.17
     # the start is scored first, and scores as the plane policy does (the same actions)
     ep = episodes[0]
     direct = rollout_by_id(ep.env_id, ss.policy_of("self", "best_fixed", x_plane, "plane"), ep.seed,
@@ -181,6 +181,14 @@ def test_a_warm_search_starts_from_the_plane_search_and_is_scored_there_first(tm
     assert not out.exists()
     with pytest.raises(ValueError, match="entries, got 5"):
         ss.widen("self", "best_fixed", np.zeros(5), "plane")
+    # A plane search whose step size is above the budget's keeps its own (self's plane oracle: 0.309 > 0.3).
+    x_oracle = np.zeros(ss.dimension("self", "oracle", "plane"))
+    plane = {"best_x": x_oracle, "es": cma.CMAEvolutionStrategy(x_oracle, 0.4, {"verbose": -9})}
+    ss.checkpoint_path(tmp_path, "self", "oracle", "_plane").write_bytes(pickle.dumps(plane))
+    with Workers(1) as pool:
+        oracle = ss.search_family(pool, "self", {k: ss.Budget(2, 0) for k in ss.KINDS}, tmp_path, lambda _: None,
+                                  episodes, kinds=("oracle",), warm="plane")["oracle"]
+    assert oracle["sigma0"] == 0.4 and oracle["evaluations"] == 1   # the start, scored; no generation
 
 
 def test_axis_groups_of_two_groupings_are_refused_naming_the_groupings():
