@@ -167,7 +167,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--warm-start", choices=("plane",), default=None,
                         help="v2: start each search from the best point of the same family's and kind's search of "
                              "that grouping (CHECKPOINTS/FAMILY_KIND_plane.pkl), widened per axis, at the step size "
-                             "it had reached; the oracle then no longer waits for best_fixed")
+                             "it had reached or the cold 0.3, the larger; the oracle then need not wait for "
+                             "best_fixed")
     parser.add_argument("--kinds", nargs="+", choices=("best_fixed", "oracle"), default=["best_fixed", "oracle"],
                         help="v2, with --warm-start: the searches this run makes (two processes may share a "
                              "family); the references file is written by a run naming both")
