@@ -10,6 +10,9 @@ Issue 20's references a reviewer can trust: each is searched with a real optimis
   the spastic patient (PhaseStateOracle: spasm level, stretch reflex, end range, slacking) and, in self,
   by an offset per Brunnstrom stage (FAMILY_STAGES), started from the best fixed gains (so it can only
   match or beat them on the training episodes).
+- ``--warm-start plane``: each kind started instead from the same kind's search of the first, plane
+  grouping (x and y tied), its best point widened per axis (``widen``: the same actions), scored first
+  and kept unless beaten; the two kinds are then independent and may run as two processes (``--kinds``).
 
 Training episodes: subjects S1-S7 x stages 5-7 x TRAINING_SEEDS, the family's env ids alternating; the
 benchmark holds out S8-S10 and draws its seeds from a stream no training default reaches. Each
@@ -228,13 +231,9 @@ def checkpoint_path(folder: Path, family: str, kind: str, suffix: str = "") -> P
     return folder / f"{family}_{kind}{suffix}.pkl"
 
 
-# Where a search may start from another grouping's finished or stopped search (--warm-start): its checkpoint
-# beside this one's, named by the grouping (docs/results/search_v2/*_plane.pkl).
-WARM_STARTS = ("plane",)
-
-
 def warm_start(folder: Path, family: str, kind: str, grouping: str) -> tuple[np.ndarray, float]:
-    """The start a search of the family's grouping takes from another grouping's search of the same kind: its
+    """The start a search of the family's grouping takes from another grouping's finished or stopped search of
+    the same kind (--warm-start; its checkpoint beside this one's, named by the grouping: *_plane.pkl): its
     best vector, widened (the same actions), and the step size CMA-ES had reached there (search_family takes
     it where it is above the budget's)."""
     path = checkpoint_path(folder, family, kind, f"_{grouping}")
