@@ -14,7 +14,8 @@
 #
 #     scripts/after_search.sh passive            # or self (active: its store rebuilt on a fresh machine)
 #
-# Run with nothing else on the machine where the timings are reported.
+# Run with nothing else on the machine where the timings are reported: the searches of other families
+# are paused for steps 4 and 5 (pause_searches).
 set -euo pipefail
 FAMILY="${1:?usage: scripts/after_search.sh passive|self|active}"
 cd "$(dirname "$0")/.."
@@ -26,6 +27,29 @@ REFERENCES=(limp nominal stiff best_fixed fuzzy oracle)
 RUN_BUDGET_S=1200    # issue 21: 20 minutes of wall time per training run, distillation and fine-tuning together
 FINETUNE_EVAL_S=120  # the fine-tune's held-out evaluation after its training (1-2 min in the active run)
 say() { echo "$(date -Is) after_search $FAMILY: $*"; }
+# Steps 4 and 5 are timed runs (issue 21: 20 minutes of wall time each) and get the two cores: the other
+# families' searches still running (scripts/search_queue.sh) are paused, by process group, for them
+# (SIGSTOP; their generation in flight counts the pause in its wall time) and continued after, or on exit.
+PAUSED_GROUPS=()
+pause_searches() {
+  local pid group own
+  own=$(ps -o pgid= -p $$ | tr -d ' ')
+  for pid in $(pgrep -f "bin/bilateral-bench search-references --patient v2" || true); do
+    group=$(ps -o pgid= -p "$pid" | tr -d ' ')   # empty if it has ended since
+    [ -n "$group" ] && [ "$group" != "$own" ] && PAUSED_GROUPS+=("$group")
+  done
+  [ ${#PAUSED_GROUPS[@]} -eq 0 ] && return 0
+  mapfile -t PAUSED_GROUPS < <(printf '%s\n' "${PAUSED_GROUPS[@]}" | sort -u)
+  for group in "${PAUSED_GROUPS[@]}"; do kill -STOP -- "-$group"; done
+  say "paused the searches (process groups ${PAUSED_GROUPS[*]}) for the timed runs"
+}
+continue_searches() {
+  [ ${#PAUSED_GROUPS[@]} -eq 0 ] && return 0
+  for group in "${PAUSED_GROUPS[@]}"; do kill -CONT -- "-$group" 2>/dev/null || true; done
+  say "continued the searches (process groups ${PAUSED_GROUPS[*]})"
+  PAUSED_GROUPS=()
+}
+trap continue_searches EXIT
 
 # Both searches must have ended (their budget: FIXED_GENERATIONS and ORACLE_GENERATIONS, the generations the
 # warm searches were given, 15 and 20 unless set; set them to a resumed search's larger budget; or cma's own
@@ -78,6 +102,7 @@ say "3. check-best-fixed"
 "$BENCH" check-best-fixed --patient v2 --benchmark "$STORE" --families "$FAMILY" --out runs/check_best_fixed_v2
 
 say "4. students"
+pause_searches
 for seed in 0 1 2; do
   out="runs/distill_spastic_${FAMILY}_seed${seed}"
   if [ -f "$out/model.zip" ]; then continue; fi
@@ -105,6 +130,7 @@ EOF
     --set "init_from=$student/model.zip" --set "max_train_minutes=$minutes" --out "$finetune" "${resume[@]}"
 fi
 
+continue_searches
 say "6. held-out learned agents"
 agents=()
 for model in runs/distill_spastic_"${FAMILY}"_seed?/model.zip runs/finetune_spastic_"${FAMILY}"_seed?/model.zip \
