@@ -64,8 +64,10 @@ FAMILY_GROUPING = {"passive": "axis", "active": "axis", "self": "axis"}
 # put the master at its bound: in self the least damping wins in every state (the master's lag behind the
 # unaffected hand, docs/results/search_v2/pilots/state_headroom_self_master.log), and at sigma0 0.3 each
 # candidate's master drew damping above the floor and lost to its start (5 generations, -0.856 to -0.905
-# against -0.820; CMA-ES repairs a step across the bound, so half the steps move the master up).
-ORACLE_MASTER_STEP = {"self": 1 / 6}
+# against -0.820; CMA-ES repairs a step across the bound, so half the steps move the master up). A warm
+# best_fixed starts with the master at its bound too (the plane search's), and at sigma0 0.3 its first
+# generation's best was -0.857 against the start's -0.820: the same steps apply to it.
+MASTER_STEP = {"self": 1 / 6}
 KINDS = ("best_fixed", "oracle")
 SLOPE_BOUND = 2.0
 
@@ -216,14 +218,16 @@ class Budget:
     seed: int = 1
 
 
-def initial_steps(family: str, kind: str) -> np.ndarray | None:
-    """cma's CMA_stds (per-entry factors on sigma0), or None where every entry starts alike."""
-    factor = ORACLE_MASTER_STEP.get(family) if kind == "oracle" else None
+def initial_steps(family: str, kind: str, warm: bool = False) -> np.ndarray | None:
+    """cma's CMA_stds (per-entry factors on sigma0), or None where every entry starts alike: MASTER_STEP on the
+    master's entries (the vector's first) where the start puts them at their bound, the oracle's and a warm
+    best_fixed's."""
+    factor = MASTER_STEP.get(family) if kind == "oracle" or warm else None
     if factor is None:
         return None
     stds = np.ones(dimension(family, kind))
-    master = len(FAMILY_PHASES[family]) * len(groups(family)) * len(FAMILY_GAINS[family])   # the vector's first entries
-    stds[:master] = factor
+    phases = len(FAMILY_PHASES[family]) if kind == "oracle" else 1
+    stds[:phases * len(groups(family)) * len(FAMILY_GAINS[family])] = factor
     return stds
 
 
@@ -244,7 +248,7 @@ def warm_start(folder: Path, family: str, kind: str, grouping: str) -> tuple[np.
 
 
 def run_cma(pool: Workers, family: str, kind: str, x0: np.ndarray, budget: Budget, folder: Path,
-            log: Callable[[str], None], episodes: Sequence[TrainingEpisode]) -> dict:
+            log: Callable[[str], None], episodes: Sequence[TrainingEpisode], warm: bool = False) -> dict:
     """CMA-ES on the family's training episodes (maximising the mean score), resumed from its checkpoint;
     returns the search's record: the best vector and score, and the per-generation convergence."""
     import cma
@@ -252,7 +256,7 @@ def run_cma(pool: Workers, family: str, kind: str, x0: np.ndarray, budget: Budge
     path = checkpoint_path(folder, family, kind)
     started = {"x0": [float(v) for v in x0], "popsize": budget.popsize, "sigma0": budget.sigma0, "seed": budget.seed,
                "episodes": [tuple(vars(ep).values()) for ep in episodes]}
-    stds = initial_steps(family, kind)
+    stds = initial_steps(family, kind, warm)
     if stds is not None:   # recorded only where set, so the checkpoints begun without it still resume
         started["stds"] = stds.tolist()
     if path.is_file():
@@ -294,7 +298,8 @@ def run_cma(pool: Workers, family: str, kind: str, x0: np.ndarray, budget: Budge
             f"(so far {state['best_score']:.4f}) sigma {es.sigma:.3f} in {time.perf_counter() - start:.0f} s")
     return {"best_x": state["best_x"], "best_score": state["best_score"], "history": state["history"],
             "evaluations": state["evaluations"], "wall_s": state["wall_s"], "start_score": state.get("start_score"),
-            "sigma0": budget.sigma0, "stop": {k: str(v) for k, v in es.stop().items()}}
+            "sigma0": budget.sigma0, "master_initial_step": None if stds is None else MASTER_STEP[family],
+            "stop": {k: str(v) for k, v in es.stop().items()}}
 
 
 def check_resumable(saved: dict | None, started: dict, path: Path) -> None:
@@ -331,7 +336,7 @@ def search_family(pool: Workers, family: str, budgets: dict[str, Budget], folder
             x0 = np.zeros(dimension(family, kind)) if kind == "best_fixed" else \
                 oracle_start(family, found["best_fixed"]["best_x"])
             budget = budgets[kind]
-        found[kind] = run_cma(pool, family, kind, x0, budget, folder, log, episodes)
+        found[kind] = run_cma(pool, family, kind, x0, budget, folder, log, episodes, warm is not None)
         found[kind]["warm_start"] = warm
     return found
 
@@ -351,6 +356,8 @@ def _rounded(tree):
 def _start_record(found: dict) -> dict:
     """Where a search started: its start's training score and step size, and the search it was warmed from."""
     start = {"sigma0": found["sigma0"], "warm_start": found["warm_start"]}
+    if found["master_initial_step"] is not None:   # x sigma0, on the master's entries
+        start["master_initial_step"] = round(found["master_initial_step"], 6)
     if found["start_score"] is not None:   # the checkpoints begun before the start was scored lack it
         start["start_score"] = round(found["start_score"], 6)
     return start
@@ -367,8 +374,6 @@ def references_document(results: dict[str, dict], budgets: dict[str, Budget]) ->
                                  "generations": len(found[kind]["history"]), "stop": found[kind]["stop"],
                                  **_start_record(found[kind]), "convergence": found[kind]["history"]}
                           for kind in KINDS}
-        if family in ORACLE_MASTER_STEP:
-            record[family]["oracle"]["master_initial_step"] = round(ORACLE_MASTER_STEP[family], 6)   # x sigma0
     search = {"command": "bilateral-bench search-references --patient v2", "commit": _commit(),
               "optimiser": "CMA-ES (cma package), maximising the mean training score",
               # sigma0 is in each family's record: a warm search takes the one its plane search had reached

@@ -166,6 +166,7 @@ def test_a_warm_search_starts_from_the_plane_search_and_is_scored_there_first(tm
                                  warm="plane")["best_fixed"]
     state = pickle.loads(ss.checkpoint_path(tmp_path, "self", "best_fixed").read_bytes())
     assert state["started"]["x0"] == [-0.9, -0.9, 0.2, -0.3, -0.3, 0.1]
+    assert state["started"]["stds"] == [1 / 6] * 3 + [1.0] * 3 and found["master_initial_step"] == 1 / 6
     assert state["started"]["sigma0"] == found["sigma0"] == 0.3   # the budget's, above the plane search's 0.17
     # the start is scored first, and scores as the plane policy does (the same actions)
     ep = episodes[0]
@@ -227,6 +228,9 @@ def test_a_search_runs_resumes_from_its_checkpoint_and_writes_loadable_reference
     assert record["oracle"]["master_initial_step"] == pytest.approx(1 / 6, abs=1e-6)   # self: master at its bound
     stds = ss.initial_steps("self", "oracle")
     assert stds.tolist() == [1 / 6] * 6 + [1.0] * 19 and ss.initial_steps("passive", "oracle") is None
+    # a warm best_fixed starts with self's master at its bound too (the plane search's); a cold one does not
+    assert ss.initial_steps("self", "best_fixed", warm=True).tolist() == [1 / 6] * 3 + [1.0] * 3
+    assert ss.initial_steps("self", "best_fixed") is None and ss.initial_steps("active", "best_fixed", True) is None
     # The oracle starts from best_fixed (its first evaluation), so it scores at least as well on training.
     assert record["oracle"]["training_score"] >= record["best_fixed"]["training_score"]
     assert record["oracle"]["evaluations"] == 1 + 2 * 3
