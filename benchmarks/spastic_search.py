@@ -220,8 +220,8 @@ class Budget:
 
 def initial_steps(family: str, kind: str, warm: bool = False) -> np.ndarray | None:
     """cma's CMA_stds (per-entry factors on sigma0), or None where every entry starts alike: MASTER_STEP on the
-    master's entries (the vector's first) where the start puts them at their bound, the oracle's and a warm
-    best_fixed's."""
+    master's entries (the vector's first) in the families it names, whose oracle and warm best_fixed start
+    with the master at its bound (not checked here: the family's searches showed it)."""
     factor = MASTER_STEP.get(family) if kind == "oracle" or warm else None
     if factor is None:
         return None
@@ -376,7 +376,7 @@ def references_document(results: dict[str, dict], budgets: dict[str, Budget]) ->
                           for kind in KINDS}
     search = {"command": "bilateral-bench search-references --patient v2", "commit": _commit(),
               "optimiser": "CMA-ES (cma package), maximising the mean training score",
-              # sigma0 is in each family's record: a warm search takes the one its plane search had reached
+              # sigma0 is in each family's record: a warm search's is the larger of its plane search's and 0.3
               "budgets": {k: {f: v for f, v in vars(b).items() if f != "sigma0"} for k, b in budgets.items()},
               "subjects": list(TRAINING_SUBJECTS), "stages": list(TRAINING_STAGES), "seeds": list(TRAINING_SEEDS),
               "episodes_per_evaluation": len(TRAINING_SUBJECTS) * len(TRAINING_STAGES) * len(TRAINING_SEEDS),

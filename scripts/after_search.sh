@@ -31,17 +31,28 @@ say() { echo "$(date -Is) after_search $FAMILY: $*"; }
 # families' searches still running (scripts/search_queue.sh) are paused, by process group, for them
 # (SIGSTOP; their generation in flight counts the pause in its wall time) and continued after, or on exit.
 PAUSED_GROUPS=()
+# The search processes themselves: a python running bilateral-bench's search-references (not a shell or a
+# tool whose arguments name it).
+SEARCH_PATTERN='^[^ ]*python[^ ]* [^ ]*bin/bilateral-bench search-references --patient v2'
 pause_searches() {
   local pid group own
   own=$(ps -o pgid= -p $$ | tr -d ' ')
-  for pid in $(pgrep -f "bin/bilateral-bench search-references --patient v2" || true); do
-    group=$(ps -o pgid= -p "$pid" | tr -d ' ')   # empty if it has ended since
-    [ -n "$group" ] && [ "$group" != "$own" ] && PAUSED_GROUPS+=("$group")
+  for pid in $(pgrep -f "$SEARCH_PATTERN" || true); do
+    group=$(ps -o pgid= -p "$pid" 2>/dev/null | tr -d ' ' || true)   # empty if it has ended since
+    if [ "$group" = "$own" ]; then
+      say "a search (pid $pid) runs in this script's own process group: not paused"
+    elif [ -n "$group" ]; then
+      PAUSED_GROUPS+=("$group")
+    fi
   done
-  [ ${#PAUSED_GROUPS[@]} -eq 0 ] && return 0
+  if [ ${#PAUSED_GROUPS[@]} -eq 0 ]; then
+    say "no search to pause: the timed runs have the machine"
+    return 0
+  fi
   mapfile -t PAUSED_GROUPS < <(printf '%s\n' "${PAUSED_GROUPS[@]}" | sort -u)
-  for group in "${PAUSED_GROUPS[@]}"; do kill -STOP -- "-$group"; done
-  say "paused the searches (process groups ${PAUSED_GROUPS[*]}) for the timed runs"
+  for group in "${PAUSED_GROUPS[@]}"; do kill -STOP -- "-$group" 2>/dev/null || true; done
+  say "paused the searches (process groups ${PAUSED_GROUPS[*]}) for the timed runs;" \
+      "if this script dies unhandled, continue them with: kill -CONT -- -PGID"
 }
 continue_searches() {
   [ ${#PAUSED_GROUPS[@]} -eq 0 ] && return 0
@@ -56,10 +67,15 @@ trap continue_searches EXIT
 # stop) before anything is built on them. Step 1 resumes them with --warm-start plane: every per-axis
 # search starts from its plane checkpoint (docs/results/search_v2/README.md, sixth session).
 .venv/bin/python - "$FAMILY" "${FIXED_GENERATIONS:-15}" "${ORACLE_GENERATIONS:-20}" <<'EOF'
-import pickle, sys
+import fcntl, pickle, sys
 family, budgets = sys.argv[1], dict(zip(("best_fixed", "oracle"), map(int, sys.argv[2:])))
 for kind, budget in budgets.items():
     path = f"docs/results/search_v2/{family}_{kind}.pkl"
+    try:   # a queued search holds its lock while it runs (scripts/search_queue.sh)
+        with open(f"docs/results/search_v2/.{family}_{kind}.lock", "a") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        sys.exit(f"{path}: its search is still running (scripts/search_queue.sh holds its lock)")
     try:
         state = pickle.load(open(path, "rb"))
     except FileNotFoundError:
@@ -69,6 +85,11 @@ for kind, budget in budgets.items():
         sys.exit(f"{path}: the search is at generation {done} of {budget}: resume it first")
     print(f"{path}: {done} generations, best {state['best_score']:.4f}, stop {dict(stop) or 'budget'}")
 EOF
+
+if pgrep -f "$SEARCH_PATTERN.* --families $FAMILY( |$)" > /dev/null; then
+  echo "a $FAMILY search is still running (pgrep -af search-references): let it end first" >&2
+  exit 1
+fi
 
 say "1. references"
 # Written from the finished checkpoints (no generation runs; each budget the generations they ran) into a

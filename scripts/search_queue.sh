@@ -4,7 +4,8 @@
 # order that finishes whole families first: self, passive, active, the longer oracle before best_fixed.
 # A job resumes its checkpoint and returns at once if that search has ended, so the same command picks
 # the queue up again after a session's end. Each job holds a lock on its checkpoint (flock), so a search
-# is never run twice at once from this script; a job whose lock is held is skipped.
+# is never run twice at once from this script; a job whose lock is held is skipped. A search started by
+# hand takes no lock: stop it (kill -- -PGID) before starting the queue.
 #
 #     scripts/search_queue.sh [WORKTREE]     # default /work/search, a checkout of the commit to run
 #
@@ -12,9 +13,11 @@
 # the checkpoints, the log and the references files are this checkout's docs/results/search_v2/. The
 # queue runs at nice 10 in its own autogroup, so foreground work here takes the cores it needs.
 set -euo pipefail
+SELF="$(cd "$(dirname "$0")" && pwd)/$(basename "$0")"   # the jobs call it again, from the checkout's root
 cd "$(dirname "$0")/.."
 RESULTS="$(pwd)/docs/results/search_v2"
-read -r -a GENERATIONS <<< "${GENERATIONS:-15 20}"   # best_fixed, oracle: the warm budgets (search_v2 README)
+export GENERATIONS="${GENERATIONS:-15 20}"   # best_fixed, oracle: the warm budgets (search_v2 README)
+read -r -a BUDGETS <<< "$GENERATIONS"
 
 if [ "${1:-}" = "--job" ]; then   # one search: --job FAMILY KIND (WORKTREE from the environment)
   family=$2 kind=$3
@@ -23,23 +26,24 @@ if [ "${1:-}" = "--job" ]; then   # one search: --job FAMILY KIND (WORKTREE from
     echo "[queue $(date -u +%FT%T)] $family $kind: its lock is held, skipped" >> "$RESULTS/search.log"
     exit 0
   fi
-  echo "[queue $(date -u +%FT%T)] $family $kind: started (generations ${GENERATIONS[*]}, code at" \
+  echo "[queue $(date -u +%FT%T)] $family $kind: started (generations ${BUDGETS[*]}, code at" \
        "$(git -C "$WORKTREE" rev-parse --short HEAD))" >> "$RESULTS/search.log"
   PYTHONPATH="$WORKTREE" nice -n 10 "$WORKTREE/.venv/bin/bilateral-bench" search-references --patient v2 \
-    --families "$family" --kinds "$kind" --warm-start plane --generations "${GENERATIONS[@]}" --workers 1 \
-    --checkpoints "$RESULTS" --out "$RESULTS/references_v2_${family}.yaml" >> "$RESULTS/search.log" 2>&1
+    --families "$family" --kinds "$kind" --warm-start plane --generations "${BUDGETS[@]}" --workers 1 \
+    --checkpoints "$RESULTS" --out "$RESULTS/references_v2_${family}.yaml" >> "$RESULTS/search.log" 2>&1 ||
+    echo "[queue $(date -u +%FT%T)] $family $kind: ended with status $?" >> "$RESULTS/search.log"
   exit 0
 fi
 
-export WORKTREE="${1:-/work/search}" GENERATIONS="${GENERATIONS[*]}"
+export WORKTREE="${1:-/work/search}"
 if [ ! -x "$WORKTREE/.venv/bin/bilateral-bench" ]; then
   echo "$WORKTREE: no checkout with a .venv; make one:" >&2
   echo "  git worktree add --detach $WORKTREE main && ln -s $(pwd)/.venv $WORKTREE/.venv" >&2
   exit 1
 fi
 printf '%s\n' "self oracle" "self best_fixed" "passive oracle" "passive best_fixed" "active oracle" \
-  "active best_fixed" | setsid xargs -P "${JOBS:-2}" -L 1 "$0" --job > /dev/null 2>&1 &
+  "active best_fixed" | setsid xargs -P "${JOBS:-2}" -L 1 "$SELF" --job >> "$RESULTS/search.log" 2>&1 &
 queue=$!
-sleep 1
-echo 10 > "/proc/$queue/autogroup" 2>/dev/null || true   # the queue's autogroup (setsid) at nice 10
+sleep 1   # setsid has made the queue's session (and autogroup) by now
+{ echo 10 > "/proc/$queue/autogroup"; } 2>/dev/null || true   # that autogroup at nice 10
 echo "queue started (xargs pid $queue); its log: $RESULTS/search.log"

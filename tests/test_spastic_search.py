@@ -231,6 +231,8 @@ def test_a_search_runs_resumes_from_its_checkpoint_and_writes_loadable_reference
     # a warm best_fixed starts with self's master at its bound too (the plane search's); a cold one does not
     assert ss.initial_steps("self", "best_fixed", warm=True).tolist() == [1 / 6] * 3 + [1.0] * 3
     assert ss.initial_steps("self", "best_fixed") is None and ss.initial_steps("active", "best_fixed", True) is None
+    assert ss.initial_steps("self", "oracle", warm=True).tolist() == stds.tolist()   # what self_oracle.pkl resumes
+    assert "master_initial_step" not in record["best_fixed"]   # a cold best_fixed starts from the nominal action
     # The oracle starts from best_fixed (its first evaluation), so it scores at least as well on training.
     assert record["oracle"]["training_score"] >= record["best_fixed"]["training_score"]
     assert record["oracle"]["evaluations"] == 1 + 2 * 3
