@@ -60,14 +60,18 @@ FAMILY_STAGES = {"passive": (), "active": (), "self": ORACLE_STAGES}
 # training episodes, inside the tied space: that search stopped short too) and more damping along y;
 # active's master less damping along x (80 of 90). Their checkpoints are docs/results/search_v2/*_plane.pkl.
 FAMILY_GROUPING = {"passive": "axis", "active": "axis", "self": "axis"}
-# The oracle's first steps on the master's entries, as a fraction of sigma0, where the best fixed gains
-# put the master at its bound: in self the least damping wins in every state (the master's lag behind the
-# unaffected hand, docs/results/search_v2/pilots/state_headroom_self_master.log), and at sigma0 0.3 each
-# candidate's master drew damping above the floor and lost to its start (5 generations, -0.856 to -0.905
-# against -0.820; CMA-ES repairs a step across the bound, so half the steps move the master up). A warm
-# best_fixed starts with the master at its bound too (the plane search's), and at sigma0 0.3 its first
-# generation's best was -0.857 against the start's -0.820: the same steps apply to it.
-MASTER_STEP = {"self": 1 / 6}
+# First steps at a bound. An entry the start holds at its bound (within BOUND_MARGIN) takes its first steps
+# at BOUND_STEP of sigma0. CMA-ES repairs a step across the bound, so every step there moves the entry
+# inward, and where the start sits at the bound because the optimum lies at or beyond it, each such step
+# loses: in self the least damping wins for the master in every state (docs/results/search_v2/pilots/
+# state_headroom_self_master.log), and at sigma0 0.3 with every entry alike the oracle's candidates drew the
+# master's damping off its floor and lost to their start (5 generations, -0.856 to -0.905 against -0.820),
+# as did the warm best_fixed's first generation (-0.857 against -0.820). With the master's entries at 1/6
+# (MASTER_STEP until the seventh session, which named self's master; the entries at a bound in self's starts
+# are exactly those) both searches rose from their starts. The warm passive and active starts hold entries at
+# a bound too (passive best_fixed 3, oracle 2; active oracle 7; search_v2 README), so the rule is the bound's.
+BOUND_STEP = 1 / 6
+BOUND_MARGIN = 0.02
 KINDS = ("best_fixed", "oracle")
 SLOPE_BOUND = 2.0
 
@@ -218,17 +222,13 @@ class Budget:
     seed: int = 1
 
 
-def initial_steps(family: str, kind: str, warm: bool = False) -> np.ndarray | None:
-    """cma's CMA_stds (per-entry factors on sigma0), or None where every entry starts alike: MASTER_STEP on the
-    master's entries (the vector's first) in the families it names, whose oracle and warm best_fixed start
-    with the master at its bound (not checked here: the family's searches showed it)."""
-    factor = MASTER_STEP.get(family) if kind == "oracle" or warm else None
-    if factor is None:
-        return None
-    stds = np.ones(dimension(family, kind))
-    phases = len(FAMILY_PHASES[family]) if kind == "oracle" else 1
-    stds[:phases * len(groups(family)) * len(FAMILY_GAINS[family])] = factor
-    return stds
+def initial_steps(family: str, kind: str, x0: Sequence[float]) -> np.ndarray | None:
+    """cma's CMA_stds (per-entry factors on sigma0) for a search starting at x0: BOUND_STEP on the entries x0
+    holds within BOUND_MARGIN of a bound, or None where no entry is at a bound (every entry starts alike)."""
+    lo, hi = bounds_of(family, kind)
+    x0 = np.asarray(x0, float)
+    at_bound = (x0 - lo < BOUND_MARGIN) | (hi - x0 < BOUND_MARGIN)
+    return np.where(at_bound, BOUND_STEP, 1.0) if at_bound.any() else None
 
 
 def checkpoint_path(folder: Path, family: str, kind: str, suffix: str = "") -> Path:
@@ -248,7 +248,7 @@ def warm_start(folder: Path, family: str, kind: str, grouping: str) -> tuple[np.
 
 
 def run_cma(pool: Workers, family: str, kind: str, x0: np.ndarray, budget: Budget, folder: Path,
-            log: Callable[[str], None], episodes: Sequence[TrainingEpisode], warm: bool = False) -> dict:
+            log: Callable[[str], None], episodes: Sequence[TrainingEpisode]) -> dict:
     """CMA-ES on the family's training episodes (maximising the mean score), resumed from its checkpoint;
     returns the search's record: the best vector and score, and the per-generation convergence."""
     import cma
@@ -256,7 +256,7 @@ def run_cma(pool: Workers, family: str, kind: str, x0: np.ndarray, budget: Budge
     path = checkpoint_path(folder, family, kind)
     started = {"x0": [float(v) for v in x0], "popsize": budget.popsize, "sigma0": budget.sigma0, "seed": budget.seed,
                "episodes": [tuple(vars(ep).values()) for ep in episodes]}
-    stds = initial_steps(family, kind, warm)
+    stds = initial_steps(family, kind, x0)
     if stds is not None:   # recorded only where set, so the checkpoints begun without it still resume
         started["stds"] = stds.tolist()
     if path.is_file():
@@ -298,7 +298,8 @@ def run_cma(pool: Workers, family: str, kind: str, x0: np.ndarray, budget: Budge
             f"(so far {state['best_score']:.4f}) sigma {es.sigma:.3f} in {time.perf_counter() - start:.0f} s")
     return {"best_x": state["best_x"], "best_score": state["best_score"], "history": state["history"],
             "evaluations": state["evaluations"], "wall_s": state["wall_s"], "start_score": state.get("start_score"),
-            "sigma0": budget.sigma0, "master_initial_step": None if stds is None else MASTER_STEP[family],
+            "sigma0": budget.sigma0,
+            "entries_at_a_bound": [] if stds is None else np.flatnonzero(stds < 1).tolist(),
             "stop": {k: str(v) for k, v in es.stop().items()}}
 
 
@@ -336,7 +337,7 @@ def search_family(pool: Workers, family: str, budgets: dict[str, Budget], folder
             x0 = np.zeros(dimension(family, kind)) if kind == "best_fixed" else \
                 oracle_start(family, found["best_fixed"]["best_x"])
             budget = budgets[kind]
-        found[kind] = run_cma(pool, family, kind, x0, budget, folder, log, episodes, warm is not None)
+        found[kind] = run_cma(pool, family, kind, x0, budget, folder, log, episodes)
         found[kind]["warm_start"] = warm
     return found
 
@@ -356,8 +357,9 @@ def _rounded(tree):
 def _start_record(found: dict) -> dict:
     """Where a search started: its start's training score and step size, and the search it was warmed from."""
     start = {"sigma0": found["sigma0"], "warm_start": found["warm_start"]}
-    if found["master_initial_step"] is not None:   # x sigma0, on the master's entries
-        start["master_initial_step"] = round(found["master_initial_step"], 6)
+    if found["entries_at_a_bound"]:   # their first steps: BOUND_STEP x sigma0
+        start["entries_at_a_bound"] = found["entries_at_a_bound"]
+        start["bound_initial_step"] = round(BOUND_STEP, 6)
     if found["start_score"] is not None:   # the checkpoints begun before the start was scored lack it
         start["start_score"] = round(found["start_score"], 6)
     return start

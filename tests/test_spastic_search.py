@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -166,7 +168,8 @@ def test_a_warm_search_starts_from_the_plane_search_and_is_scored_there_first(tm
                                  warm="plane")["best_fixed"]
     state = pickle.loads(ss.checkpoint_path(tmp_path, "self", "best_fixed").read_bytes())
     assert state["started"]["x0"] == [-0.9, -0.9, 0.2, -0.3, -0.3, 0.1]
-    assert state["started"]["stds"] == [1 / 6] * 3 + [1.0] * 3 and found["master_initial_step"] == 1 / 6
+    # the master's U_B at -0.9 lies 0.1 from its floor, outside BOUND_MARGIN: every entry starts alike
+    assert "stds" not in state["started"] and found["entries_at_a_bound"] == []
     assert state["started"]["sigma0"] == found["sigma0"] == 0.3   # the budget's, above the plane search's 0.17
     # the start is scored first, and scores as the plane policy does (the same actions)
     ep = episodes[0]
@@ -225,14 +228,7 @@ def test_a_search_runs_resumes_from_its_checkpoint_and_writes_loadable_reference
         assert [h["generation"] for h in history] == [1, 2]   # resumed: nothing was rerun
         best = [h["best_so_far"] for h in history]
         assert best == sorted(best)
-    assert record["oracle"]["master_initial_step"] == pytest.approx(1 / 6, abs=1e-6)   # self: master at its bound
-    stds = ss.initial_steps("self", "oracle")
-    assert stds.tolist() == [1 / 6] * 6 + [1.0] * 19 and ss.initial_steps("passive", "oracle") is None
-    # a warm best_fixed starts with self's master at its bound too (the plane search's); a cold one does not
-    assert ss.initial_steps("self", "best_fixed", warm=True).tolist() == [1 / 6] * 3 + [1.0] * 3
-    assert ss.initial_steps("self", "best_fixed") is None and ss.initial_steps("active", "best_fixed", True) is None
-    assert ss.initial_steps("self", "oracle", warm=True).tolist() == stds.tolist()   # what self_oracle.pkl resumes
-    assert "master_initial_step" not in record["best_fixed"]   # a cold best_fixed starts from the nominal action
+    assert "entries_at_a_bound" not in record["oracle"] and "entries_at_a_bound" not in record["best_fixed"]
     # The oracle starts from best_fixed (its first evaluation), so it scores at least as well on training.
     assert record["oracle"]["training_score"] >= record["best_fixed"]["training_score"]
     assert record["oracle"]["evaluations"] == 1 + 2 * 3
@@ -240,6 +236,36 @@ def test_a_search_runs_resumes_from_its_checkpoint_and_writes_loadable_reference
     policy = make_spastic_reference("oracle", "self", config)
     policy.observe(info(phase=(1, 2)))
     assert policy.predict(np.zeros(45))[0].shape == (12,)
+
+
+def test_entries_the_start_holds_at_a_bound_take_smaller_first_steps():
+    """BOUND_STEP x sigma0 on the entries within BOUND_MARGIN of either bound (the slopes' bounds are +-2),
+    the others at sigma0; a start with none at a bound leaves CMA_stds unset."""
+    x = np.zeros(ss.dimension("passive", "best_fixed"))
+    assert ss.initial_steps("passive", "best_fixed", x) is None
+    x[[0, 3, 5]] = -1.0, 0.985, 0.97   # the floor, 0.015 from the ceiling (in), 0.03 from it (out)
+    stds = ss.initial_steps("passive", "best_fixed", x)
+    assert np.flatnonzero(stds < 1).tolist() == [0, 3] and stds[0] == stds[3] == ss.BOUND_STEP == 1 / 6
+    assert np.count_nonzero(stds == 1.0) == x.size - 2
+    oracle = np.zeros(ss.dimension("self", "oracle"))
+    oracle[-1] = 1.0   # a slope: well inside its bound of 2
+    assert ss.initial_steps("self", "oracle", oracle) is None
+    oracle[-1] = -1.99
+    assert np.flatnonzero(ss.initial_steps("self", "oracle", oracle) < 1).tolist() == [oracle.size - 1]
+
+
+def test_self_s_committed_checkpoints_resume_under_the_bound_rule():
+    """The rule replaced one that named self's master (MASTER_STEP): for self's warm starts it gives the same
+    first steps, the master's entries, so docs/results/search_v2/self_*.pkl still resume."""
+    import pickle
+
+    folder = Path(__file__).parents[1] / "docs/results/search_v2"
+    for kind, masters in (("best_fixed", 3), ("oracle", 6)):
+        x0, _ = ss.warm_start(folder, "self", kind, "plane")
+        stds = ss.initial_steps("self", kind, x0)
+        assert np.flatnonzero(stds < 1).tolist() == list(range(masters))
+        started = pickle.loads(ss.checkpoint_path(folder, "self", kind).read_bytes())["started"]
+        assert started["stds"] == stds.tolist() and started["x0"] == x0.tolist()
 
 
 def test_the_v2_benchmark_seeds_come_from_a_stream_no_training_default_reaches():
