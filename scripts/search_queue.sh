@@ -8,6 +8,8 @@
 # hand takes no lock: stop it (kill -- -PGID) before starting the queue.
 #
 #     scripts/search_queue.sh [WORKTREE]     # default /work/search, a checkout of the commit to run
+#     WORKERS=2 JOBS=1 scripts/search_queue.sh   # one search at a time on both cores (the same scores:
+#                                                # each episode's score does not depend on the pool)
 #
 # The code runs from WORKTREE (a detached checkout: edits in this checkout do not reach a running search);
 # the checkpoints, the log and the references files are this checkout's docs/results/search_v2/. The
@@ -29,8 +31,9 @@ if [ "${1:-}" = "--job" ]; then   # one search: --job FAMILY KIND (WORKTREE from
   echo "[queue $(date -u +%FT%T)] $family $kind: started (generations ${BUDGETS[*]}, code at" \
        "$(git -C "$WORKTREE" rev-parse --short HEAD))" >> "$RESULTS/search.log"
   PYTHONPATH="$WORKTREE" nice -n 10 "$WORKTREE/.venv/bin/bilateral-bench" search-references --patient v2 \
-    --families "$family" --kinds "$kind" --warm-start plane --generations "${BUDGETS[@]}" --workers 1 \
-    --checkpoints "$RESULTS" --out "$RESULTS/references_v2_${family}.yaml" >> "$RESULTS/search.log" 2>&1 ||
+    --families "$family" --kinds "$kind" --warm-start plane --generations "${BUDGETS[@]}" \
+    --workers "${WORKERS:-1}" --checkpoints "$RESULTS" --out "$RESULTS/references_v2_${family}.yaml" \
+    >> "$RESULTS/search.log" 2>&1 ||
     echo "[queue $(date -u +%FT%T)] $family $kind: ended with status $?" >> "$RESULTS/search.log"
   exit 0
 fi
