@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
 # Issue 20's per-axis reference searches, queued: each family's best_fixed and oracle searches (warm from
 # the plane checkpoints, so the two are independent) as one job each, JOBS at a time (xargs -P), in the
-# order that finishes whole families first: self, passive, active, the longer oracle before best_fixed.
+# order that finishes whole families first (FAMILIES, default "self passive active"), the longer oracle before
+# best_fixed.
 # A job resumes its checkpoint and returns at once if that search has ended, so the same command picks
 # the queue up again after a session's end. Each job holds a lock on its checkpoint (flock), so a search
 # is never run twice at once from this script; a job whose lock is held is skipped. A search started by
 # hand takes no lock: stop it (kill -- -PGID) before starting the queue.
 #
 #     scripts/search_queue.sh [WORKTREE]     # default /work/search, a checkout of the commit to run
+#     FAMILIES="passive active" scripts/search_queue.sh   # those families only, in that order
 #     WORKERS=2 JOBS=1 scripts/search_queue.sh   # one search at a time on both cores (the same scores:
 #                                                # each episode's score does not depend on the pool)
 #
@@ -44,8 +46,14 @@ if [ ! -x "$WORKTREE/.venv/bin/bilateral-bench" ]; then
   echo "  git worktree add --detach $WORKTREE main && ln -s $(pwd)/.venv $WORKTREE/.venv" >&2
   exit 1
 fi
-printf '%s\n' "self oracle" "self best_fixed" "passive oracle" "passive best_fixed" "active oracle" \
-  "active best_fixed" | setsid xargs -P "${JOBS:-2}" -L 1 "$SELF" --job >> "$RESULTS/search.log" 2>&1 &
+for family in ${FAMILIES:-self passive active}; do
+  case $family in
+    self|passive|active) ;;
+    *) echo "FAMILIES: unknown family $family (self, passive, active)" >&2; exit 1 ;;
+  esac
+done
+for family in ${FAMILIES:-self passive active}; do printf '%s oracle\n%s best_fixed\n' "$family" "$family"; done |
+  setsid xargs -P "${JOBS:-2}" -L 1 "$SELF" --job >> "$RESULTS/search.log" 2>&1 &
 queue=$!
 sleep 1   # setsid has made the queue's session (and autogroup) by now
 { echo 10 > "/proc/$queue/autogroup"; } 2>/dev/null || true   # that autogroup at nice 10
