@@ -53,7 +53,7 @@ for family in ${FAMILIES:-self passive active}; do
   esac
 done
 for family in ${FAMILIES:-self passive active}; do printf '%s oracle\n%s best_fixed\n' "$family" "$family"; done |
-  setsid xargs -P "${JOBS:-2}" -L 1 "$SELF" --job >> "$RESULTS/search.log" 2>&1 &
+  setsid xargs -r -P "${JOBS:-2}" -L 1 "$SELF" --job >> "$RESULTS/search.log" 2>&1 &
 queue=$!
 sleep 1   # setsid has made the queue's session (and autogroup) by now
 { echo 10 > "/proc/$queue/autogroup"; } 2>/dev/null || true   # that autogroup at nice 10

@@ -161,15 +161,17 @@ def test_a_warm_search_starts_from_the_plane_search_and_is_scored_there_first(tm
         with pytest.raises(ValueError, match="the oracle starts from the best fixed gains"):
             ss.search_family(pool, "self", budgets, tmp_path, lambda _: None, episodes, kinds=("oracle",))
         # a plane search's checkpoint: master horizontal, vertical; slave horizontal, vertical (U_B)
-        x_plane = np.array([-0.9, 0.2, -0.3, 0.1])
+        x_plane = np.array([-1.0, 0.2, -0.3, 0.1])
         plane = {"best_x": x_plane, "es": cma.CMAEvolutionStrategy(x_plane, 0.17, {"verbose": -9})}
         ss.checkpoint_path(tmp_path, "self", "best_fixed", "_plane").write_bytes(pickle.dumps(plane))
         found = ss.search_family(pool, "self", budgets, tmp_path, lambda _: None, episodes, kinds=("best_fixed",),
                                  warm="plane")["best_fixed"]
     state = pickle.loads(ss.checkpoint_path(tmp_path, "self", "best_fixed").read_bytes())
-    assert state["started"]["x0"] == [-0.9, -0.9, 0.2, -0.3, -0.3, 0.1]
-    # the master's U_B at -0.9 lies 0.1 from its floor, outside BOUND_MARGIN: every entry starts alike
-    assert "stds" not in state["started"] and found["entries_at_a_bound"] == []
+    assert state["started"]["x0"] == [-1.0, -1.0, 0.2, -0.3, -0.3, 0.1]
+    # the master's horizontal U_B, widened to x and y, is at its floor: those two entries start small
+    assert state["started"]["stds"] == [1 / 6] * 2 + [1.0] * 4 and found["entries_at_a_bound"] == [0, 1]
+    assert {k: v for k, v in ss._start_record(found).items() if "bound" in k} == {
+        "entries_at_a_bound": [0, 1], "bound_initial_step": round(1 / 6, 6)}
     assert state["started"]["sigma0"] == found["sigma0"] == 0.3   # the budget's, above the plane search's 0.17
     # the start is scored first, and scores as the plane policy does (the same actions)
     ep = episodes[0]
@@ -254,17 +256,20 @@ def test_entries_the_start_holds_at_a_bound_take_smaller_first_steps():
     assert np.flatnonzero(ss.initial_steps("self", "oracle", oracle) < 1).tolist() == [oracle.size - 1]
 
 
-def test_self_s_committed_checkpoints_resume_under_the_bound_rule():
+def test_the_committed_per_axis_checkpoints_resume_under_the_bound_rule():
     """The rule replaced one that named self's master (MASTER_STEP): for self's warm starts it gives the same
-    first steps, the master's entries, so docs/results/search_v2/self_*.pkl still resume."""
+    first steps, the master's entries, so docs/results/search_v2/self_*.pkl still resume; passive's began
+    under it. (A physiology revision that restarts a family's searches replaces its row here.)"""
     import pickle
 
     folder = Path(__file__).parents[1] / "docs/results/search_v2"
-    for kind, masters in (("best_fixed", 3), ("oracle", 6)):
-        x0, _ = ss.warm_start(folder, "self", kind, "plane")
-        stds = ss.initial_steps("self", kind, x0)
-        assert np.flatnonzero(stds < 1).tolist() == list(range(masters))
-        started = pickle.loads(ss.checkpoint_path(folder, "self", kind).read_bytes())["started"]
+    at_bound = {("self", "best_fixed"): [0, 1, 2], ("self", "oracle"): [0, 1, 2, 3, 4, 5],
+                ("passive", "best_fixed"): [4, 7, 9], ("passive", "oracle"): [7, 9]}
+    for (family, kind), entries in at_bound.items():
+        x0, _ = ss.warm_start(folder, family, kind, "plane")
+        stds = ss.initial_steps(family, kind, x0)
+        assert np.flatnonzero(stds < 1).tolist() == entries
+        started = pickle.loads(ss.checkpoint_path(folder, family, kind).read_bytes())["started"]
         assert started["stds"] == stds.tolist() and started["x0"] == x0.tolist()
 
 
